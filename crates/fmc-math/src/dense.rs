@@ -48,7 +48,7 @@ pub fn singular_values(a: &DMatrix<f64>) -> Result<DVector<f64>, LinalgError> {
 /// singular values); infinite when `a` is rank deficient.
 pub fn condition_number(a: &DMatrix<f64>) -> Result<f64, LinalgError> {
     let s = singular_values(a)?;
-    match (s.iter().next(), s.iter().last()) {
+    match (s.iter().next(), s.iter().next_back()) {
         (Some(&max), Some(&min)) if min > 0.0 => Ok(max / min),
         (Some(_), Some(_)) => Ok(f64::INFINITY),
         _ => Err(LinalgError::DimensionMismatch {

@@ -55,9 +55,8 @@ pub fn weighted_right_pinv<const M: usize, const N: usize>(
     let chol_w = Cholesky::<f64, Const<N>>::new(*w).ok_or(LinalgError::Singular { what: "W" })?;
     let w_inv_gt = chol_w.solve(&g.transpose()); // N x M
     let a = g * w_inv_gt; // M x M
-    let chol_a = Cholesky::<f64, Const<M>>::new(a).ok_or(LinalgError::Singular {
-        what: "G W^-1 G^T",
-    })?;
+    let chol_a =
+        Cholesky::<f64, Const<M>>::new(a).ok_or(LinalgError::Singular { what: "G W^-1 G^T" })?;
     // G⁺ = W⁻¹Gᵀ A⁻¹ = (A⁻¹ (W⁻¹Gᵀ)ᵀ)ᵀ, A symmetric.
     Ok(chol_a.solve(&w_inv_gt.transpose()).transpose())
 }
@@ -132,9 +131,17 @@ pub fn damped_least_squares(
     out: &mut DVector<f64>,
 ) -> Result<(), LinalgError> {
     let n = j.ncols();
-    assert_eq!(out.len(), n, "DLS output length must equal the Jacobian's columns");
+    assert_eq!(
+        out.len(),
+        n,
+        "DLS output length must equal the Jacobian's columns"
+    );
     if let Some(w) = w_inv_diag {
-        assert_eq!(w.len(), n, "DLS weight length must equal the Jacobian's columns");
+        assert_eq!(
+            w.len(),
+            n,
+            "DLS weight length must equal the Jacobian's columns"
+        );
         if w.iter().any(|x| !x.is_finite() || *x <= 0.0) {
             return Err(LinalgError::Singular {
                 what: "joint weight matrix W",
@@ -213,7 +220,12 @@ pub fn plane_basis(
     p2: &Vector3<f64>,
     p3: &Vector3<f64>,
 ) -> Result<Matrix3x2<f64>, LinalgError> {
-    if !p1.iter().chain(p2.iter()).chain(p3.iter()).all(|x| x.is_finite()) {
+    if !p1
+        .iter()
+        .chain(p2.iter())
+        .chain(p3.iter())
+        .all(|x| x.is_finite())
+    {
         return Err(LinalgError::NotFinite {
             what: "plane points",
         });
@@ -317,7 +329,13 @@ mod tests {
 
     #[test]
     fn weighted_dls_moves_heavily_weighted_joints_more() {
-        let j = Matrix6xX::from_fn(7, |r, c| if r == c { 1.0 } else if c == 6 && r == 0 { 1.0 } else { 0.0 });
+        let j = Matrix6xX::from_fn(7, |r, c| {
+            if r == c || (c == 6 && r == 0) {
+                1.0
+            } else {
+                0.0
+            }
+        });
         let e = Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         let mut plain = DVector::zeros(7);
         damped_least_squares(&j, None, &e, 0.0, &mut plain).unwrap();
@@ -334,10 +352,16 @@ mod tests {
         let g = Matrix2x3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0);
         assert!(matches!(right_pinv(&g), Err(LinalgError::Singular { .. })));
         let tall = Matrix6x3::<f64>::zeros();
-        assert!(matches!(right_pinv(&tall), Err(LinalgError::DimensionMismatch { .. })));
+        assert!(matches!(
+            right_pinv(&tall),
+            Err(LinalgError::DimensionMismatch { .. })
+        ));
         let mut nan = Matrix2x3::<f64>::identity();
         nan[(0, 2)] = f64::NAN;
-        assert!(matches!(right_pinv(&nan), Err(LinalgError::NotFinite { .. })));
+        assert!(matches!(
+            right_pinv(&nan),
+            Err(LinalgError::NotFinite { .. })
+        ));
         let w_bad = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0);
         assert!(matches!(
             weighted_right_pinv(&Matrix2x3::identity(), &w_bad),

@@ -110,17 +110,7 @@ impl Pose {
         let (sa, ca) = alpha.sin_cos();
         let (st, ct) = theta.sin_cos();
         // Closed form of the product (Craig, eq. 3.6).
-        let rotation = Matrix3::new(
-            ct,
-            -st,
-            0.0,
-            st * ca,
-            ct * ca,
-            -sa,
-            st * sa,
-            ct * sa,
-            ca,
-        );
+        let rotation = Matrix3::new(ct, -st, 0.0, st * ca, ct * ca, -sa, st * sa, ct * sa, ca);
         Self::new(
             Rotation3::from_matrix_unchecked(rotation),
             Vector3::new(a, -sa * d, ca * d),
@@ -249,7 +239,8 @@ impl Pose {
     /// The 4x4 homogeneous matrix `[R p; 0 1]`.
     pub fn to_homogeneous(&self) -> Matrix4<f64> {
         let mut m = Matrix4::identity();
-        m.fixed_view_mut::<3, 3>(0, 0).copy_from(self.rotation.matrix());
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(self.rotation.matrix());
         m.fixed_view_mut::<3, 1>(0, 3).copy_from(&self.translation);
         m
     }
@@ -334,7 +325,11 @@ impl Mul<&Pose> for &Pose {
 pub(crate) fn rotation_log(r: &Rotation3<f64>) -> Vector3<f64> {
     let m = r.matrix();
     let cos = ((m.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let v = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
+    let v = Vector3::new(
+        m[(2, 1)] - m[(1, 2)],
+        m[(0, 2)] - m[(2, 0)],
+        m[(1, 0)] - m[(0, 1)],
+    );
     let sin2 = v.norm(); // = 2 sin(angle)
     let angle = (sin2 * 0.5).atan2(cos);
     if angle < 1e-6 {
@@ -375,10 +370,18 @@ fn fixed_angles_of(r: &Rotation3<f64>) -> (f64, f64, f64) {
         (rx, ry, rz)
     } else if sy > 0.0 {
         // ry = +π/2: R = Rz(rz) Ry(π/2) Rx(rx) depends on rz − rx only.
-        (0.0, core::f64::consts::FRAC_PI_2, (-m[(0, 1)]).atan2(m[(1, 1)]))
+        (
+            0.0,
+            core::f64::consts::FRAC_PI_2,
+            (-m[(0, 1)]).atan2(m[(1, 1)]),
+        )
     } else {
         // ry = −π/2: depends on rz + rx only.
-        (0.0, -core::f64::consts::FRAC_PI_2, (-m[(0, 1)]).atan2(m[(1, 1)]))
+        (
+            0.0,
+            -core::f64::consts::FRAC_PI_2,
+            (-m[(0, 1)]).atan2(m[(1, 1)]),
+        )
     }
 }
 
@@ -441,7 +444,11 @@ mod tests {
     fn homogeneous_round_trip_and_rejection() {
         let p = Pose::from_fixed_angles(0.1, 0.2, 0.3, 0.4, 0.5, 0.6);
         let m = p.to_homogeneous();
-        assert!(Pose::from_homogeneous(&m, 1e-12).unwrap().approx_eq(&p, 1e-15));
+        assert!(
+            Pose::from_homogeneous(&m, 1e-12)
+                .unwrap()
+                .approx_eq(&p, 1e-15)
+        );
         let mut bad = m;
         bad[(0, 0)] = 2.0;
         assert!(Pose::from_homogeneous(&bad, 1e-9).is_none());

@@ -251,8 +251,7 @@ mod tests {
         // first factor "R_{Z,π/2}" but prints the matrix of a −π/2 rotation; the product it
         // prints equals Rz(−π/2)·Rx(π), which is what the fixtures store.
         let r = Pose::rot_z(-PI / 2.0) * Pose::rot_x(PI);
-        let expected =
-            nalgebra::Matrix3::new(0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
+        let expected = nalgebra::Matrix3::new(0.0, -1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
         assert!((r.rotation.matrix() - expected).amax() < 1e-15);
         // With no offset, X_S^T is block-diagonal (appendix E).
         let x = force_transform(&r);

@@ -1,0 +1,273 @@
+//! `fmc fk`, `fmc jacobian`, `fmc ik`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::{Args, ValueEnum};
+use fmc_kinematics::{
+    Chain, ChainData, IkOptions, PowerCubeIk, compute_jacobian, condition_number,
+    forward_kinematics, manipulability, solve_ik,
+};
+use fmc_math::Pose;
+use serde_json::json;
+
+use crate::args::{
+    Numbers, joint_values, load_model, number_list, warn_outside_limits, write_json,
+};
+
+/// Arguments of `fmc fk`.
+#[derive(Debug, Args)]
+pub struct FkArgs {
+    /// Robot model file (.toml or .urdf).
+    file: PathBuf,
+    /// Joint values, comma-separated: rad (or deg with --deg) and m.
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    q: Numbers,
+    /// Revolute joint values and printed angles are in degrees.
+    #[arg(long)]
+    deg: bool,
+    /// Print `{"T": [[...4 rows of 4...]]}` (row-major, metres).
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `fmc jacobian`.
+#[derive(Debug, Args)]
+pub struct JacobianArgs {
+    /// Robot model file (.toml or .urdf).
+    file: PathBuf,
+    /// Joint values, comma-separated: rad (or deg with --deg) and m.
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    q: Numbers,
+    /// Revolute joint values are in degrees.
+    #[arg(long)]
+    deg: bool,
+    /// Print `{"J": [[...6 rows of N...]]}`.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Which inverse-kinematics solver to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Solver {
+    /// The closed form when the geometry allows it, else damped least squares.
+    Auto,
+    /// The closed form for the PowerCube geometry (spherical wrist); error elsewhere.
+    Analytic,
+    /// Damped least squares with joint limits.
+    Dls,
+}
+
+/// Arguments of `fmc ik`.
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    /// Robot model file (.toml or .urdf).
+    file: PathBuf,
+    /// Target pose of the end-effector in the base frame: X,Y,Z (m) and fixed X-Y-Z angles
+    /// RX,RY,RZ (rad, or deg with --deg).
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    pose: Numbers,
+    /// Starting joint values (default: the middle of each joint's range).
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    seed: Option<Numbers>,
+    /// Angles (pose, seed and output) are in degrees.
+    #[arg(long)]
+    deg: bool,
+    /// Solver.
+    #[arg(long, value_enum, default_value_t = Solver::Auto)]
+    solver: Solver,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn prepare(
+    file: &std::path::Path,
+    q: &[f64],
+    deg: bool,
+) -> Result<(fmc_model::RobotModel, Chain, Vec<f64>)> {
+    let model = load_model(file)?;
+    let q = joint_values(&model, q, deg, "--q")?;
+    warn_outside_limits(&model, &q);
+    let chain = Chain::from_model(&model);
+    Ok((model, chain, q))
+}
+
+fn angle(x: f64, deg: bool) -> f64 {
+    if deg { x.to_degrees() } else { x }
+}
+
+/// `fmc fk`.
+pub fn fk(a: FkArgs, out: &mut dyn Write) -> Result<()> {
+    let (_model, chain, q) = prepare(&a.file, &a.q.0, a.deg)?;
+    let mut data = ChainData::new(&chain);
+    let t = *forward_kinematics(&chain, &mut data, &q);
+    let m = t.to_homogeneous();
+    if a.json {
+        let rows: Vec<Vec<f64>> = (0..4)
+            .map(|r| (0..4).map(|c| m[(r, c)]).collect())
+            .collect();
+        return write_json(out, &json!({ "T": rows }));
+    }
+    let frame = if chain.has_tool() {
+        "tool frame".to_string()
+    } else {
+        format!("frame {}", chain.dof())
+    };
+    let u = t.to_fixed_angles();
+    let unit = if a.deg { "deg" } else { "rad" };
+    writeln!(
+        out,
+        "{} end-effector ({frame}) in the base frame:",
+        chain.name()
+    )?;
+    writeln!(
+        out,
+        "  position        x = {:.6} m, y = {:.6} m, z = {:.6} m",
+        u[0], u[1], u[2]
+    )?;
+    writeln!(
+        out,
+        "  fixed XYZ angles rx = {:.6}, ry = {:.6}, rz = {:.6} {unit}",
+        angle(u[3], a.deg),
+        angle(u[4], a.deg),
+        angle(u[5], a.deg)
+    )?;
+    writeln!(out, "  homogeneous transform:")?;
+    for r in 0..4 {
+        writeln!(
+            out,
+            "    [{:>10.6} {:>10.6} {:>10.6} {:>10.6}]",
+            m[(r, 0)],
+            m[(r, 1)],
+            m[(r, 2)],
+            m[(r, 3)]
+        )?;
+    }
+    Ok(())
+}
+
+/// `fmc jacobian`.
+pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
+    let (_model, chain, q) = prepare(&a.file, &a.q.0, a.deg)?;
+    let mut data = ChainData::new(&chain);
+    let j = compute_jacobian(&chain, &mut data, &q).clone();
+    if a.json {
+        let rows: Vec<Vec<f64>> = (0..6)
+            .map(|r| (0..j.ncols()).map(|c| j[(r, c)]).collect())
+            .collect();
+        return write_json(out, &json!({ "J": rows }));
+    }
+    writeln!(
+        out,
+        "{}: Jacobian of the end-effector origin, base frame (rows vx vy vz [m/s], wx wy wz [rad/s] per unit joint rate):",
+        chain.name()
+    )?;
+    let labels = ["vx", "vy", "vz", "wx", "wy", "wz"];
+    for (r, label) in labels.iter().enumerate() {
+        write!(out, "  {label} [")?;
+        for c in 0..j.ncols() {
+            write!(out, " {:>10.6}", j[(r, c)])?;
+        }
+        writeln!(out, " ]")?;
+    }
+    writeln!(
+        out,
+        "  manipulability sqrt(det(J J^T)) = {:.6e}",
+        manipulability(&j)
+    )?;
+    writeln!(out, "  condition number = {:.6e}", condition_number(&j))?;
+    Ok(())
+}
+
+/// `fmc ik`.
+pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
+    let model = load_model(&a.file)?;
+    let chain = Chain::from_model(&model);
+    if a.pose.0.len() != 6 {
+        bail!(
+            "--pose needs 6 values X,Y,Z,RX,RY,RZ, got {}",
+            a.pose.0.len()
+        );
+    }
+    let r = |x: f64| if a.deg { x.to_radians() } else { x };
+    let p = &a.pose.0;
+    let target = Pose::from_fixed_angles(p[0], p[1], p[2], r(p[3]), r(p[4]), r(p[5]));
+    let seed = match &a.seed {
+        Some(s) => joint_values(&model, &s.0, a.deg, "--seed")?,
+        None => (0..chain.dof())
+            .map(|i| {
+                let (lo, hi) = chain.limits_of(i);
+                if lo.is_finite() && hi.is_finite() {
+                    0.5 * (lo + hi)
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+    };
+    let mut data = ChainData::new(&chain);
+    let analytic = PowerCubeIk::new(&chain);
+    let (q, solver, iterations) = match (a.solver, &analytic) {
+        (Solver::Analytic, Err(e)) => bail!("{e}"),
+        (Solver::Analytic | Solver::Auto, Ok(ik)) => {
+            let seed6: [f64; 6] = core::array::from_fn(|i| seed[i]);
+            let q = ik.solve_nearest(&target, &seed6).map_err(|_| {
+                anyhow::anyhow!(
+                    "pose out of reach: no closed-form solution within the joint limits"
+                )
+            })?;
+            (q.to_vec(), "analytic", 0)
+        }
+        (Solver::Auto, Err(_)) | (Solver::Dls, _) => {
+            let sol = solve_ik(&chain, &mut data, &target, &seed, &IkOptions::default())?;
+            (sol.q.iter().copied().collect(), "dls", sol.iterations)
+        }
+    };
+    let reached = *forward_kinematics(&chain, &mut data, &q);
+    let e = reached.error_to(&target);
+    let (ep, eo) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+    let shown: Vec<f64> = q
+        .iter()
+        .zip(&model.joints)
+        .map(|(v, j)| {
+            if a.deg && j.kind == fmc_model::JointKind::Revolute {
+                v.to_degrees()
+            } else {
+                *v
+            }
+        })
+        .collect();
+    if a.json {
+        return write_json(
+            out,
+            &json!({
+                "q": shown,
+                "solver": solver,
+                "iterations": iterations,
+                "position_error_m": ep,
+                "orientation_error_rad": eo,
+            }),
+        );
+    }
+    let unit = if a.deg { "deg" } else { "rad" };
+    writeln!(out, "{}: inverse kinematics ({solver})", chain.name())?;
+    for (v, j) in shown.iter().zip(&model.joints) {
+        let u = match j.kind {
+            fmc_model::JointKind::Revolute => unit,
+            fmc_model::JointKind::Prismatic => "m",
+        };
+        writeln!(out, "  {:<16} {:>12.6} {u}", j.name, v)?;
+    }
+    writeln!(
+        out,
+        "  residual: {ep:.3e} m, {eo:.3e} rad{}",
+        if solver == "dls" {
+            format!(" after {iterations} iterations")
+        } else {
+            String::new()
+        }
+    )?;
+    Ok(())
+}

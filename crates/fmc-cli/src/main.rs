@@ -1,0 +1,87 @@
+//! `fmc`: the command-line tool of the fmc force/motion control framework.
+//!
+//! Every command prints to standard output; errors are one line on standard error with a
+//! non-zero exit status (2 for bad arguments, 1 for failures such as an invalid model
+//! file or an unreachable pose). Run `fmc --help` for the list of commands.
+#![warn(missing_docs)]
+#![allow(clippy::print_stdout, clippy::print_stderr)]
+
+mod args;
+mod kinematics;
+mod model;
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// fmc: force/motion control of robots and multi-input actuators.
+#[derive(Debug, Parser)]
+#[command(name = "fmc", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Robot model files (TOML or URDF).
+    #[command(subcommand)]
+    Model(model::ModelCommand),
+    /// Forward kinematics: the end-effector pose at joint values.
+    Fk(kinematics::FkArgs),
+    /// The 6xN Jacobian of the end-effector origin (linear rows first, base frame).
+    Jacobian(kinematics::JacobianArgs),
+    /// Inverse kinematics: joint values that reach an end-effector pose.
+    Ik(kinematics::IkArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || matches!(
+                    e.kind(),
+                    ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+                )
+            {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            // One line: clap's first line names the argument and what is wrong with it.
+            // Some messages continue on the next lines (e.g. the list of missing
+            // arguments): join everything before the usage block into one line.
+            let text = e.render().to_string();
+            let line = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect::<Vec<_>>()
+                .join(" ");
+            eprintln!("{line} (see fmc --help)");
+            return ExitCode::from(2);
+        }
+    };
+    let mut out = std::io::stdout().lock();
+    let result = match cli.command {
+        Command::Model(cmd) => model::run(cmd, &mut out),
+        Command::Fk(a) => kinematics::fk(a, &mut out),
+        Command::Jacobian(a) => kinematics::jacobian(a, &mut out),
+        Command::Ik(a) => kinematics::ik(a, &mut out),
+    };
+    let flushed = out.flush();
+    match result.and_then(|()| flushed.map_err(anyhow::Error::from)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // `{:#}` joins the error chain into one line.
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,163 @@
+//! `fmc model ...`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Subcommand;
+use fmc_math::units;
+use fmc_model::{JointGeometry, JointKind, RobotModel};
+
+use crate::args::load_model;
+
+/// Subcommands of `fmc model`.
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Load, validate and describe a model: joints, links, limits, total mass.
+    Show {
+        /// Robot model file (.toml or .urdf).
+        file: PathBuf,
+    },
+}
+
+/// Runs an `fmc model` subcommand.
+pub fn run(cmd: ModelCommand, out: &mut dyn Write) -> Result<()> {
+    match cmd {
+        ModelCommand::Show { file } => show(&load_model(&file)?, out),
+    }
+}
+
+fn fmt_value(kind: JointKind, v: f64) -> String {
+    match kind {
+        JointKind::Revolute => format!("{:.2} deg", v.to_degrees()),
+        JointKind::Prismatic => format!("{:.4} m", v),
+    }
+}
+
+fn show(m: &RobotModel, out: &mut dyn Write) -> Result<()> {
+    writeln!(out, "model `{}`: {} joints", m.name, m.dof())?;
+    writeln!(
+        out,
+        "  total mass {:.3} kg ({:.2} lb), gravity [{:.3}, {:.3}, {:.3}] m/s^2",
+        m.total_mass(),
+        units::kg_to_lb(m.total_mass()),
+        m.gravity.x,
+        m.gravity.y,
+        m.gravity.z
+    )?;
+    writeln!(out, "joints:")?;
+    for (i, j) in m.joints.iter().enumerate() {
+        let kind = match j.kind {
+            JointKind::Revolute => "revolute",
+            JointKind::Prismatic => "prismatic",
+        };
+        let geometry = match j.geometry {
+            JointGeometry::ModifiedDh { alpha, a, d, theta } => format!(
+                "DH alpha {:.2} deg, a {:.4} m, d {:.4} m, theta {:.2} deg",
+                alpha.to_degrees(),
+                a,
+                d,
+                theta.to_degrees()
+            ),
+            JointGeometry::Fixed { origin, axis } => {
+                let u = origin.to_fixed_angles();
+                format!(
+                    "origin xyz [{:.4}, {:.4}, {:.4}] m rpy [{:.2}, {:.2}, {:.2}] deg, axis [{:.3}, {:.3}, {:.3}]",
+                    u[0],
+                    u[1],
+                    u[2],
+                    u[3].to_degrees(),
+                    u[4].to_degrees(),
+                    u[5].to_degrees(),
+                    axis.x,
+                    axis.y,
+                    axis.z
+                )
+            }
+        };
+        let limits = match j.limits {
+            Some(l) => {
+                let mut s = format!(
+                    "limits [{}, {}]",
+                    fmt_value(j.kind, l.min),
+                    fmt_value(j.kind, l.max)
+                );
+                if let Some(v) = l.max_velocity {
+                    s += &format!(", max velocity {}/s", fmt_value(j.kind, v));
+                }
+                if let Some(e) = l.max_effort {
+                    let unit = if j.kind == JointKind::Revolute {
+                        "N m"
+                    } else {
+                        "N"
+                    };
+                    s += &format!(", max effort {e:.2} {unit}");
+                }
+                s
+            }
+            None => "no limits".to_string(),
+        };
+        writeln!(out, "  {:>2} {:<16} {kind:<9} {geometry}", i + 1, j.name)?;
+        writeln!(
+            out,
+            "     offset {}, {limits}{}",
+            fmt_value(j.kind, j.offset),
+            j.module
+                .as_deref()
+                .map(|s| format!(", module {s}"))
+                .unwrap_or_default()
+        )?;
+    }
+    writeln!(out, "links:")?;
+    for (i, l) in m.links.iter().enumerate() {
+        writeln!(
+            out,
+            "  {:>2} {:<16} mass {:.3} kg, com [{:.4}, {:.4}, {:.4}] m, inertia diag [{:.6}, {:.6}, {:.6}] kg m^2",
+            i + 1,
+            l.name,
+            l.mass,
+            l.com.x,
+            l.com.y,
+            l.com.z,
+            l.inertia[(0, 0)],
+            l.inertia[(1, 1)],
+            l.inertia[(2, 2)]
+        )?;
+    }
+    match &m.tool {
+        Some(t) => {
+            let u = t.to_fixed_angles();
+            writeln!(
+                out,
+                "tool: xyz [{:.4}, {:.4}, {:.4}] m, rpy [{:.2}, {:.2}, {:.2}] deg in frame {}",
+                u[0],
+                u[1],
+                u[2],
+                u[3].to_degrees(),
+                u[4].to_degrees(),
+                u[5].to_degrees(),
+                m.dof()
+            )?;
+        }
+        None => writeln!(out, "tool: none (the end-effector is frame {})", m.dof())?,
+    }
+    if let Some(s) = &m.ft_sensor {
+        writeln!(out, "force/torque sensor: {}", s.model)?;
+        if let Some(c) = s.capacity {
+            writeln!(
+                out,
+                "  capacity axial {:.1} N ({:.0} lb), transverse {:.1} N ({:.0} lb), torque {:.2} N m ({:.0} in-lb)",
+                c.axial_force,
+                units::n_to_lbf(c.axial_force),
+                c.transverse_force,
+                units::n_to_lbf(c.transverse_force),
+                c.torque,
+                units::nm_to_inlb(c.torque)
+            )?;
+        }
+        if let Some(r) = s.max_rate_hz {
+            writeln!(out, "  max rate {r:.0} Hz")?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,94 @@
+//! Robot descriptions for fmc: the [`RobotModel`] of a serial robot (modified-DH joints as
+//! in the thesis's appendix A, or general fixed-transform joints as in URDF), joint limits,
+//! link inertial parameters, the tool frame and the wrist force/torque sensor mounting;
+//! loaders from the TOML fixture format ([`toml_format`]) and from URDF ([`urdf`]); and
+//! validation ([`RobotModel::validate`]) with errors that name the file, the line, the
+//! item and the field ([`ModelError`]).
+//!
+//! Everything is SI inside (m, rad, kg, kg·m², N, N·m). Degrees and the thesis's pound and
+//! inch units are accepted only by the TOML loader, at the file edge, and converted with
+//! [`fmc_math::units`].
+//!
+//! ```
+//! use fmc_model::{JointGeometry, RobotModel};
+//!
+//! let text = r#"
+//! name = "planar-2r"
+//!
+//! [[joint]]
+//! name = "shoulder"
+//! limits_deg = [-170.0, 170.0]
+//!
+//! [[joint]]
+//! name = "elbow"
+//! a = 0.4
+//! limits_deg = [-150.0, 150.0]
+//!
+//! [[link]]
+//! mass = 2.0
+//! com = [0.2, 0.0, 0.0]
+//! inertia_diag = [0.002, 0.03, 0.03]
+//!
+//! [[link]]
+//! mass = 1.0
+//! com = [0.15, 0.0, 0.0]
+//! inertia_diag = [0.001, 0.01, 0.01]
+//! "#;
+//!
+//! let model = RobotModel::from_toml_str(text, None)?;
+//! assert_eq!(model.dof(), 2);
+//! assert_eq!(model.total_mass(), 3.0);
+//! assert!(matches!(model.joints[1].geometry, JointGeometry::ModifiedDh { a, .. } if a == 0.4));
+//! let limits = model.joints[0].limits.expect("limits were given");
+//! assert!((limits.max - 170f64.to_radians()).abs() < 1e-15);
+//!
+//! // A bad value is reported with its line, item and key.
+//! let bad = text.replace("mass = 1.0", "mass = -1.0");
+//! let err = RobotModel::from_toml_str(&bad, Some("arm.toml".as_ref())).unwrap_err();
+//! assert_eq!(err.to_string(), "arm.toml:19: link 2 field `mass`: negative mass -1 kg");
+//! # Ok::<(), fmc_model::ModelError>(())
+//! ```
+#![warn(missing_docs)]
+#![allow(
+    clippy::result_large_err,
+    reason = "ModelError carries file, line, item, field and problem by value; loading and \
+              validating models is off the control loop, where its size costs nothing"
+)]
+
+mod error;
+mod model;
+pub mod toml_format;
+pub mod urdf;
+mod validate;
+
+use std::path::Path;
+
+pub use error::{Item, ModelError, Problem};
+pub use model::{
+    FtCapacity, FtSensorMount, Joint, JointGeometry, JointKind, JointLimits, Link, RobotModel,
+};
+pub use toml_format::load_toml;
+pub use urdf::load_urdf;
+
+/// Loads a robot model from a file, choosing the loader by the file's extension:
+/// `.toml` ([`load_toml`]) or `.urdf` ([`load_urdf`], with the default tip: the tree's
+/// single leaf). Any other extension is [`ModelError::UnknownFormat`].
+///
+/// ```no_run
+/// let model = fmc_model::load("fixtures/robots/powercube.toml".as_ref())?;
+/// println!("{}: {} joints", model.name, model.dof());
+/// # Ok::<(), fmc_model::ModelError>(())
+/// ```
+pub fn load(path: &Path) -> Result<RobotModel, ModelError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("toml") => load_toml(path),
+        Some("urdf") => load_urdf(path, None),
+        _ => Err(ModelError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+    }
+}

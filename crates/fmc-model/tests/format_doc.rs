@@ -1,0 +1,46 @@
+//! `docs/model-format.md` is the module documentation of `src/toml_format.rs` under a
+//! title, kept identical by this test. After editing the module doc, run the test with
+//! `UPDATE_DOCS=1` to rewrite the page.
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    reason = "test code"
+)]
+
+use std::path::PathBuf;
+
+const HEADER: &str = "# The fmc robot model format (TOML)\n\n\
+<!-- This page is the module documentation of crates/fmc-model/src/toml_format.rs; the test\n     \
+crates/fmc-model/tests/format_doc.rs keeps the two identical (UPDATE_DOCS=1 rewrites it). -->\n\n";
+
+fn module_doc() -> String {
+    let src = include_str!("../src/toml_format.rs");
+    let mut out = String::new();
+    for line in src.lines().take_while(|l| l.starts_with("//!")) {
+        let body = line.strip_prefix("//!").unwrap_or_default();
+        out.push_str(body.strip_prefix(' ').unwrap_or(body));
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn docs_page_matches_module_doc() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/model-format.md");
+    let expected = format!("{HEADER}{}", module_doc());
+    let page = std::fs::read_to_string(&path).unwrap_or_default();
+    if page == expected {
+        return;
+    }
+    if std::env::var_os("UPDATE_DOCS").is_some() {
+        std::fs::write(&path, expected).unwrap();
+        return;
+    }
+    panic!(
+        "{} differs from the module doc of crates/fmc-model/src/toml_format.rs; \
+         run `UPDATE_DOCS=1 cargo test -p fmc-model --test format_doc` to rewrite it",
+        path.display()
+    );
+}
