@@ -7,8 +7,11 @@
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod args;
+mod dynamics;
+mod ft;
 mod kinematics;
 mod model;
+mod sim;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -34,6 +37,16 @@ enum Command {
     Jacobian(kinematics::JacobianArgs),
     /// Inverse kinematics: joint values that reach an end-effector pose.
     Ik(kinematics::IkArgs),
+    /// Inverse dynamics: joint torques, mass matrix, gravity and Coriolis torques.
+    Dynamics(dynamics::DynamicsArgs),
+    /// Integrate the forward dynamics under gravity and constant joint torques.
+    Simulate(dynamics::SimulateArgs),
+    /// ATI force/torque sensors: read samples, calibrate a tool.
+    #[command(subcommand)]
+    Ft(ft::FtCommand),
+    /// Run a device simulator on its own (ATI serial controller, Net F/T).
+    #[command(subcommand)]
+    Sim(sim::SimCommand),
 }
 
 fn main() -> ExitCode {
@@ -74,6 +87,10 @@ fn main() -> ExitCode {
         Command::Fk(a) => kinematics::fk(a, &mut out),
         Command::Jacobian(a) => kinematics::jacobian(a, &mut out),
         Command::Ik(a) => kinematics::ik(a, &mut out),
+        Command::Dynamics(a) => dynamics::dynamics(a, &mut out),
+        Command::Simulate(a) => dynamics::simulate(a, &mut out),
+        Command::Ft(cmd) => ft::run(cmd, &mut out),
+        Command::Sim(cmd) => sim::run(cmd, &mut out),
     };
     let flushed = out.flush();
     match result.and_then(|()| flushed.map_err(anyhow::Error::from)) {

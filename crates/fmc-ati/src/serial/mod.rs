@@ -1,0 +1,10 @@
+//! The stand-alone ATI F/T controller over RS-232 (reference part 1): the byte-level
+//! codec ([`codec`], pure), the driver ([`SerialFt`], [`SerialFtStream`]) and a simulator
+//! on a pseudo-terminal ([`SerialSimulator`]).
+
+pub mod codec;
+mod driver;
+mod sim;
+
+pub use driver::{PollCommand, SerialConfig, SerialFt, SerialFtStream, SerialStats};
+pub use sim::{SerialSimConfig, SerialSimulator};

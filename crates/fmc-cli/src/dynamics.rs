@@ -1,0 +1,286 @@
+//! `fmc dynamics`, `fmc simulate`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use fmc_dynamics::{
+    ArmPlant, DynamicsData, Friction, Rk4, SemiImplicitEuler, coriolis_centrifugal,
+    gravity_torques, kinetic_energy, mass_matrix, potential_energy, rnea,
+};
+use fmc_kinematics::Chain;
+use serde_json::json;
+
+use crate::args::{Numbers, joint_values, load_model, number_list, write_json};
+
+/// Arguments of `fmc dynamics`.
+#[derive(Debug, Args)]
+pub struct DynamicsArgs {
+    /// Robot model file (.toml or .urdf).
+    file: PathBuf,
+    /// Joint positions: rad (or deg with --deg) and m.
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    q: Numbers,
+    /// Joint velocities (default zero): rad/s (or deg/s) and m/s.
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    qd: Option<Numbers>,
+    /// Joint accelerations (default zero): rad/s² (or deg/s²) and m/s².
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    qdd: Option<Numbers>,
+    /// Revolute joint values are in degrees.
+    #[arg(long)]
+    deg: bool,
+    /// Print `{"tau": [..], "M": [[..]], "g": [..], "c": [..]}`.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Integration scheme of `fmc simulate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Integrator {
+    /// Classic fourth-order Runge-Kutta.
+    Rk4,
+    /// Semi-implicit (symplectic) Euler.
+    Euler,
+}
+
+/// Joint friction of `fmc simulate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FrictionChoice {
+    /// Frictionless joints.
+    None,
+    /// The thesis's harmonic-drive Stribeck model (eq. 5-29) on every joint.
+    Eq529,
+}
+
+/// Arguments of `fmc simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Robot model file (.toml or .urdf).
+    file: PathBuf,
+    /// Constant joint torques, N·m (N for prismatic joints).
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    tau: Numbers,
+    /// Initial joint positions (default zero): rad (or deg with --deg) and m.
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    q0: Option<Numbers>,
+    /// Initial joint velocities (default zero).
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    qd0: Option<Numbers>,
+    /// Simulated time, s.
+    #[arg(long, allow_negative_numbers = true)]
+    duration: f64,
+    /// Fixed step, s.
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    dt: f64,
+    /// Integration scheme.
+    #[arg(long, value_enum, default_value_t = Integrator::Rk4)]
+    integrator: Integrator,
+    /// Joint friction.
+    #[arg(long, value_enum, default_value_t = FrictionChoice::None)]
+    friction: FrictionChoice,
+    /// Initial values are in degrees (revolute joints).
+    #[arg(long)]
+    deg: bool,
+    /// Write the trajectory (one row per step: t, q, qd, energies) to this CSV file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn vector_or_zero(
+    model: &fmc_model::RobotModel,
+    v: Option<&Numbers>,
+    deg: bool,
+    what: &str,
+) -> Result<Vec<f64>> {
+    match v {
+        Some(v) => joint_values(model, &v.0, deg, what),
+        None => Ok(vec![0.0; model.dof()]),
+    }
+}
+
+/// `fmc dynamics`.
+pub fn dynamics(a: DynamicsArgs, out: &mut dyn Write) -> Result<()> {
+    let model = load_model(&a.file)?;
+    let q = joint_values(&model, &a.q.0, a.deg, "--q")?;
+    let qd = vector_or_zero(&model, a.qd.as_ref(), a.deg, "--qd")?;
+    let qdd = vector_or_zero(&model, a.qdd.as_ref(), a.deg, "--qdd")?;
+    let chain = Chain::from_model(&model);
+    let mut data = DynamicsData::new(&chain);
+    let tau: Vec<f64> = rnea(&chain, &mut data, &q, &qd, &qdd)
+        .iter()
+        .copied()
+        .collect();
+    let m = mass_matrix(&chain, &mut data, &q).clone();
+    let g: Vec<f64> = gravity_torques(&chain, &mut data, &q)
+        .iter()
+        .copied()
+        .collect();
+    let c: Vec<f64> = coriolis_centrifugal(&chain, &mut data, &q, &qd)
+        .iter()
+        .copied()
+        .collect();
+    let n = chain.dof();
+    let rows: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..n).map(|j| m[(i, j)]).collect())
+        .collect();
+    if a.json {
+        return write_json(out, &json!({ "tau": tau, "M": rows, "g": g, "c": c }));
+    }
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:>11.5}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    writeln!(
+        out,
+        "{}: inverse dynamics (SI: N m for revolute joints, N for prismatic)",
+        chain.name()
+    )?;
+    writeln!(out, "  tau = M qdd + c + g  [{}]", list(&tau))?;
+    writeln!(out, "  g (gravity)          [{}]", list(&g))?;
+    writeln!(out, "  c (Coriolis, centr.) [{}]", list(&c))?;
+    writeln!(out, "  M (mass matrix):")?;
+    for r in &rows {
+        writeln!(out, "    [{}]", list(r))?;
+    }
+    Ok(())
+}
+
+/// `fmc simulate`.
+pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
+    if !(a.duration.is_finite() && a.duration > 0.0) {
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            a.duration
+        );
+    }
+    if !(a.dt.is_finite() && a.dt > 0.0 && a.dt <= a.duration) {
+        bail!(
+            "--dt must be positive and no longer than --duration, got {}",
+            a.dt
+        );
+    }
+    let steps = (a.duration / a.dt).round();
+    if steps > 1e8 {
+        bail!("--duration / --dt gives {steps:.0} steps; at most 1e8 are allowed");
+    }
+    let steps = steps as usize;
+    let model = load_model(&a.file)?;
+    let tau = joint_values(&model, &a.tau.0, false, "--tau")?;
+    let mut q = vector_or_zero(&model, a.q0.as_ref(), a.deg, "--q0")?;
+    let mut qd = vector_or_zero(&model, a.qd0.as_ref(), a.deg, "--qd0")?;
+    let chain = Chain::from_model(&model);
+    let n = chain.dof();
+    let mut plant = ArmPlant::new(&chain);
+    plant.set_torques(&tau)?;
+    if a.friction == FrictionChoice::Eq529 {
+        plant.set_friction(&vec![Friction::thesis_eq_5_29(); n]);
+    }
+    let mut csv = match &a.csv {
+        Some(path) => {
+            let f = std::fs::File::create(path)
+                .with_context(|| format!("{}: cannot create", path.display()))?;
+            let mut w = std::io::BufWriter::new(f);
+            let mut header = vec!["t".to_string()];
+            header.extend((1..=n).map(|i| format!("q{i}")));
+            header.extend((1..=n).map(|i| format!("qd{i}")));
+            header.extend(["kinetic_J".into(), "potential_J".into(), "total_J".into()]);
+            writeln!(w, "{}", header.join(","))?;
+            Some(w)
+        }
+        None => None,
+    };
+    let mut energies = DynamicsData::new(&chain);
+    let mut energy = |q: &[f64], qd: &[f64]| {
+        let k = kinetic_energy(&chain, &mut energies, q, qd);
+        let p = potential_energy(&chain, &mut energies, q);
+        (k, p)
+    };
+    let write_row = |w: &mut std::io::BufWriter<std::fs::File>,
+                     t: f64,
+                     q: &[f64],
+                     qd: &[f64],
+                     k: f64,
+                     p: f64|
+     -> Result<()> {
+        let mut row = format!("{t:.9}");
+        for v in q.iter().chain(qd) {
+            row += &format!(",{v:.12e}");
+        }
+        row += &format!(",{k:.12e},{p:.12e},{:.12e}", k + p);
+        writeln!(w, "{row}")?;
+        Ok(())
+    };
+    let (k0, p0) = energy(&q, &qd);
+    if let Some(w) = csv.as_mut() {
+        write_row(w, 0.0, &q, &qd, k0, p0)?;
+    }
+    let mut rk = Rk4::new(2 * n);
+    let mut eu = SemiImplicitEuler::new(n);
+    let mut t = 0.0;
+    for k in 0..steps {
+        t = (k + 1) as f64 * a.dt;
+        match a.integrator {
+            Integrator::Rk4 => rk.step_mechanical(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?,
+            Integrator::Euler => eu.step(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?,
+        }
+        if q.iter().chain(&qd).any(|x| !x.is_finite()) {
+            bail!("the simulation diverged at t = {t:.6} s (non-finite state); try a smaller --dt");
+        }
+        if let Some(w) = csv.as_mut() {
+            let (kk, pp) = energy(&q, &qd);
+            write_row(w, t, &q, &qd, kk, pp)?;
+        }
+    }
+    if let Some(mut w) = csv {
+        w.flush()?;
+    }
+    let (k1, p1) = energy(&q, &qd);
+    if a.json {
+        return write_json(
+            out,
+            &json!({
+                "steps": steps,
+                "t_end_s": t,
+                "q": q,
+                "qd": qd,
+                "energy_start_J": k0 + p0,
+                "energy_end_J": k1 + p1,
+            }),
+        );
+    }
+    writeln!(
+        out,
+        "{}: {steps} steps of {} s ({:?}), friction {:?}",
+        chain.name(),
+        a.dt,
+        a.integrator,
+        a.friction
+    )?;
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:>10.5}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    writeln!(out, "  final q  [{}]", list(&q))?;
+    writeln!(out, "  final qd [{}]", list(&qd))?;
+    writeln!(
+        out,
+        "  energy: start {:.6} J, end {:.6} J (kinetic {:.6} J, potential {:.6} J)",
+        k0 + p0,
+        k1 + p1,
+        k1,
+        p1
+    )?;
+    if let Some(path) = &a.csv {
+        writeln!(out, "  trajectory written to {}", path.display())?;
+    }
+    Ok(())
+}

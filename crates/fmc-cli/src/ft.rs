@@ -1,0 +1,347 @@
+//! `fmc ft read` and `fmc ft calibrate-tool`: talk to an ATI sensor (serial F/T
+//! controller or Net F/T) through the fmc-devices pipeline.
+
+use std::io::{BufRead, Write};
+use std::net::{SocketAddr, ToSocketAddrs};
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use fmc_ati::netft::SideChannel;
+use fmc_ati::serial::codec::Checksum;
+use fmc_ati::{AtiError, Calibration, NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
+use fmc_devices::{ForceTorqueSensor, FtPipeline, Smoothing, ToolObservation, identify_tool};
+use fmc_math::nalgebra::Vector3;
+use fmc_math::units::STANDARD_GRAVITY;
+use fmc_math::{Pose, Wrench};
+use serde_json::json;
+
+use crate::args::{Numbers, number_list, write_json};
+
+/// `fmc ft ...`
+#[derive(Debug, Subcommand)]
+pub enum FtCommand {
+    /// Read samples (SI, sensor frame) from a sensor.
+    Read(ReadArgs),
+    /// Identify a tool's mass, centre of mass and the sensor offset from readings at three
+    /// or more orientations.
+    CalibrateTool(CalibrateArgs),
+}
+
+/// Which sensor, and how to reach it.
+#[derive(Debug, Args)]
+pub struct DeviceArgs {
+    /// Serial F/T controller on this port (e.g. /dev/ttyUSB0 or a `fmc sim ati-serial` pty).
+    #[arg(long, conflicts_with = "netft")]
+    serial: Option<String>,
+    /// Baud rate of the serial line (8N1).
+    #[arg(long, default_value_t = 38_400)]
+    baud: u32,
+    /// Use binary records (`CD B`, with the `CD E` checksum) instead of ASCII.
+    #[arg(long)]
+    binary: bool,
+    /// Net F/T at `HOST[:PORT]` (RDT port 49152 if not given).
+    #[arg(long)]
+    netft: Option<String>,
+    /// HTTP port of the Net F/T for netftapi2.xml (0: do not ask, use --config).
+    #[arg(long, default_value_t = 80)]
+    http_port: u16,
+    /// Sensor configuration (TOML: `[calibration]`, optional `[capacity]`); required for the
+    /// serial controller, a fallback for the Net F/T.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Read timeout, milliseconds.
+    #[arg(long, default_value_t = 500)]
+    timeout_ms: u64,
+}
+
+/// Arguments of `fmc ft read`.
+#[derive(Debug, Args)]
+pub struct ReadArgs {
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// Samples to print.
+    #[arg(long, default_value_t = 10)]
+    count: usize,
+    /// Bias first: average 100 readings and subtract them (thesis section 3.1.2.2).
+    #[arg(long)]
+    bias: bool,
+    /// Moving average over N points (the thesis uses 16).
+    #[arg(long, value_name = "N")]
+    filter: Option<usize>,
+    /// One JSON object per sample.
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// CSV with a header line.
+    #[arg(long)]
+    csv: bool,
+}
+
+/// Arguments of `fmc ft calibrate-tool`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Readings from a CSV file instead of a device: `rx,ry,rz,fx,fy,fz,tx,ty,tz` per
+    /// line: the sensor's fixed X-Y-Z angles in the base (degrees) and the mean reading
+    /// (N, N·m); `#` starts a comment.
+    #[arg(long, conflicts_with_all = ["serial", "netft"])]
+    observations: Option<PathBuf>,
+    #[command(flatten)]
+    device: DeviceArgs,
+    /// Sensor orientation for each reading, `rx,ry,rz` degrees (fixed X-Y-Z angles of the
+    /// sensor in the base); give it once per pose, three or more times.
+    #[arg(long = "orientation", value_parser = number_list, allow_hyphen_values = true)]
+    orientations: Vec<Numbers>,
+    /// Readings averaged per pose.
+    #[arg(long, default_value_t = 200)]
+    samples: usize,
+    /// Do not wait for Enter before each pose.
+    #[arg(long)]
+    no_wait: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+type Sensor = Box<dyn ForceTorqueSensor<Error = AtiError>>;
+
+fn load_config(path: &Option<PathBuf>) -> Result<Option<SensorConfig>> {
+    match path {
+        None => Ok(None),
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            Ok(Some(
+                SensorConfig::from_toml(&text).with_context(|| format!("in {}", p.display()))?,
+            ))
+        }
+    }
+}
+
+fn netft_addr(text: &str) -> Result<SocketAddr> {
+    let with_port = if text.contains(':') {
+        text.to_string()
+    } else {
+        format!("{text}:49152")
+    };
+    with_port
+        .to_socket_addrs()
+        .with_context(|| format!("resolving `{text}`"))?
+        .next()
+        .with_context(|| format!("`{text}` has no address"))
+}
+
+fn open(d: &DeviceArgs) -> Result<(Sensor, Option<SensorConfig>)> {
+    let config = load_config(&d.config)?;
+    let timeout = Duration::from_millis(d.timeout_ms.max(1));
+    if let Some(path) = &d.serial {
+        let Some(cfg) = config else {
+            bail!("--serial needs --config with the transducer's counts per unit ([calibration])");
+        };
+        let mut sc = SerialConfig::new(cfg.calibration);
+        if d.binary {
+            sc = sc.binary(Checksum::Sum8);
+        }
+        sc.timeout = timeout;
+        let ft = SerialFt::open(path, d.baud, sc)
+            .with_context(|| format!("F/T controller on {path}"))?;
+        let stream = ft.start_stream()?;
+        return Ok((Box::new(stream), config));
+    }
+    let Some(host) = &d.netft else {
+        bail!("give --serial PATH or --netft HOST[:PORT]");
+    };
+    let addr = netft_addr(host)?;
+    let mut nc = NetFtConfig::new(addr);
+    nc.timeout = timeout;
+    nc.side_channel = if d.http_port == 0 {
+        SideChannel::None
+    } else {
+        SideChannel::Http { port: d.http_port }
+    };
+    nc.calibration = config.map(|c| c.calibration);
+    if d.http_port == 0 && nc.calibration.is_none() {
+        nc.calibration = Some(Calibration::netft_default());
+    }
+    let mut ft = NetFt::connect(nc).with_context(|| format!("Net F/T at {addr}"))?;
+    ft.start_realtime(0)?;
+    Ok((Box::new(ft), config))
+}
+
+/// Runs an `fmc ft` command.
+pub fn run(cmd: FtCommand, out: &mut dyn Write) -> Result<()> {
+    match cmd {
+        FtCommand::Read(a) => read(a, out),
+        FtCommand::CalibrateTool(a) => calibrate(a, out),
+    }
+}
+
+fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
+    let (sensor, config) = open(&a.device)?;
+    let mut p = FtPipeline::new(sensor);
+    if let Some(cap) = config.and_then(|c| c.capacity) {
+        p.processor_mut().set_capacity(Some(cap.to_capacity()?));
+    }
+    if let Some(n) = a.filter {
+        p.processor_mut()
+            .set_smoothing(Smoothing::MovingAverage { points: n })?;
+    }
+    if a.bias {
+        p.auto_bias(100).context("bias")?;
+    }
+    if a.csv {
+        writeln!(out, "sequence,fx,fy,fz,tx,ty,tz,status")?;
+    }
+    for _ in 0..a.count {
+        let s = p.read().context("reading")?;
+        let f = s.wrench.force;
+        let t = s.wrench.torque;
+        if a.json {
+            write_json(
+                out,
+                &json!({
+                    "sequence": s.sequence,
+                    "force": [f.x, f.y, f.z],
+                    "torque": [t.x, t.y, t.z],
+                    "status": s.status.to_string(),
+                    "device_status": s.device_status,
+                }),
+            )?;
+        } else if a.csv {
+            writeln!(
+                out,
+                "{},{},{},{},{},{},{},{}",
+                s.sequence, f.x, f.y, f.z, t.x, t.y, t.z, s.status
+            )?;
+        } else {
+            writeln!(
+                out,
+                "{:>8}  F [{:9.4} {:9.4} {:9.4}] N  T [{:8.5} {:8.5} {:8.5}] N·m  {}",
+                s.sequence, f.x, f.y, f.z, t.x, t.y, t.z, s.status
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn orientation(deg: &[f64]) -> Result<fmc_math::nalgebra::Rotation3<f64>> {
+    if deg.len() != 3 {
+        bail!("an orientation is rx,ry,rz (3 values), got {}", deg.len());
+    }
+    Ok(Pose::from_fixed_angles(
+        0.0,
+        0.0,
+        0.0,
+        deg[0].to_radians(),
+        deg[1].to_radians(),
+        deg[2].to_radians(),
+    )
+    .rotation)
+}
+
+fn read_observations(path: &PathBuf) -> Result<Vec<ToolObservation>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut obs = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let v = number_list(line)
+            .map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), i + 1))?
+            .0;
+        if v.len() != 9 {
+            bail!(
+                "{}:{}: expected 9 values (rx,ry,rz,fx,fy,fz,tx,ty,tz), got {}",
+                path.display(),
+                i + 1,
+                v.len()
+            );
+        }
+        obs.push(ToolObservation {
+            sensor_orientation: orientation(&v[..3])?,
+            wrench: Wrench::new(
+                Vector3::new(v[3], v[4], v[5]),
+                Vector3::new(v[6], v[7], v[8]),
+            ),
+        });
+    }
+    Ok(obs)
+}
+
+fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
+    let obs = if let Some(path) = &a.observations {
+        read_observations(path)?
+    } else {
+        if a.orientations.len() < 3 {
+            bail!("give --orientation at least three times (one per pose)");
+        }
+        let (sensor, _) = open(&a.device)?;
+        let mut p = FtPipeline::new(sensor);
+        let mut obs = Vec::new();
+        let stdin = std::io::stdin();
+        for (k, o) in a.orientations.iter().enumerate() {
+            p.processor_mut().set_tool_orientation(orientation(&o.0)?)?;
+            if !a.no_wait {
+                eprintln!(
+                    "pose {}: hold the tool still at rx,ry,rz = {:?} deg, then press Enter",
+                    k + 1,
+                    o.0
+                );
+                let mut line = String::new();
+                stdin.lock().read_line(&mut line)?;
+            }
+            obs.push(
+                p.observe_tool(a.samples)
+                    .with_context(|| format!("pose {}", k + 1))?,
+            );
+        }
+        obs
+    };
+    let g = Vector3::new(0.0, 0.0, -STANDARD_GRAVITY);
+    let id = identify_tool(&obs, &g)?;
+    let (c, f0, t0) = (id.load.com, id.offset.force, id.offset.torque);
+    if a.json {
+        write_json(
+            out,
+            &json!({
+                "mass_kg": id.load.mass,
+                "com_m": [c.x, c.y, c.z],
+                "offset_force_n": [f0.x, f0.y, f0.z],
+                "offset_torque_nm": [t0.x, t0.y, t0.z],
+                "residual_rms": id.residual_rms.to_vector().as_slice(),
+                "observations": id.observations,
+                "distinct_orientations": id.distinct_orientations,
+            }),
+        )?;
+    } else {
+        writeln!(out, "mass            {:.5} kg", id.load.mass)?;
+        writeln!(
+            out,
+            "centre of mass  [{:.5} {:.5} {:.5}] m (sensor frame)",
+            c.x, c.y, c.z
+        )?;
+        writeln!(
+            out,
+            "offset force    [{:.4} {:.4} {:.4}] N",
+            f0.x, f0.y, f0.z
+        )?;
+        writeln!(
+            out,
+            "offset torque   [{:.5} {:.5} {:.5}] N·m",
+            t0.x, t0.y, t0.z
+        )?;
+        writeln!(
+            out,
+            "residual rms    {:?}",
+            id.residual_rms.to_vector().as_slice()
+        )?;
+        writeln!(
+            out,
+            "observations    {} ({} distinct orientations)",
+            id.observations, id.distinct_orientations
+        )?;
+    }
+    Ok(())
+}

@@ -1,0 +1,133 @@
+//! `fmc sim ati-serial` and `fmc sim netft`: run the ATI simulators on their own so other
+//! programs can connect.
+
+use std::io::Write;
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+
+use anyhow::{Result, bail};
+use clap::{Args, Subcommand};
+use fmc_ati::sim::ConstantWrench;
+use fmc_ati::{NetFtSimConfig, NetFtSimulator, SerialSimConfig, SerialSimulator};
+use fmc_math::Wrench;
+use fmc_math::nalgebra::Vector6;
+
+use crate::args::{Numbers, number_list};
+
+/// `fmc sim ...`
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// A simulated serial F/T controller on a pseudo-terminal; prints the path it serves.
+    AtiSerial(SerialArgs),
+    /// A simulated Net F/T box on UDP (RDT), with optional HTTP and READCALINFO servers.
+    Netft(NetftArgs),
+}
+
+/// What both simulators take.
+#[derive(Debug, Args)]
+pub struct CommonArgs {
+    /// The constant true wrench, `fx,fy,fz,tx,ty,tz` in N and N·m (sensor frame).
+    #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
+    wrench: Option<Numbers>,
+    /// Signal-to-noise ratio (noise σ = rated capacity / SNR; `inf` for none).
+    #[arg(long, default_value_t = 75.0)]
+    snr: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+/// Arguments of `fmc sim ati-serial`.
+#[derive(Debug, Args)]
+pub struct SerialArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Baud rate to throttle the output to.
+    #[arg(long, default_value_t = 38_400)]
+    baud: u32,
+}
+
+/// Arguments of `fmc sim netft`.
+#[derive(Debug, Args)]
+pub struct NetftArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// UDP address for RDT.
+    #[arg(long, default_value = "127.0.0.1:49152")]
+    bind: SocketAddr,
+    /// RDT output rate, Hz (1..=7000).
+    #[arg(long, default_value_t = 7000)]
+    rate: u32,
+    /// Records per datagram in buffered mode.
+    #[arg(long, default_value_t = 40)]
+    buffer: u32,
+    /// Serve netftapi2.xml and comm.cgi on this TCP address.
+    #[arg(long)]
+    http: Option<SocketAddr>,
+    /// Serve READCALINFO on this TCP address.
+    #[arg(long)]
+    calinfo: Option<SocketAddr>,
+}
+
+fn wrench(c: &CommonArgs) -> Result<Wrench> {
+    match &c.wrench {
+        None => Ok(Wrench::ZERO),
+        Some(Numbers(v)) if v.len() == 6 => Ok(Wrench::from_vector(&Vector6::from_column_slice(v))),
+        Some(Numbers(v)) => bail!("--wrench needs 6 values, got {}", v.len()),
+    }
+}
+
+fn serve(duration: Option<f64>, alive: impl Fn() -> bool) -> Result<()> {
+    let end = match duration {
+        Some(d) if d.is_finite() && d >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(d)),
+        Some(d) => bail!("--duration {d} must be finite and >= 0"),
+        None => None,
+    };
+    while end.is_none_or(|e| Instant::now() < e) {
+        if !alive() {
+            bail!("the simulator stopped");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Ok(())
+}
+
+/// Runs an `fmc sim` command (until killed or `--duration`).
+pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
+    match cmd {
+        SimCommand::AtiSerial(a) => {
+            let cfg = SerialSimConfig {
+                snr: a.common.snr,
+                seed: a.common.seed,
+                baud: a.baud,
+                ..SerialSimConfig::thesis()
+            };
+            let sim = SerialSimulator::spawn(cfg, ConstantWrench(wrench(&a.common)?))?;
+            writeln!(out, "{}", sim.path())?;
+            out.flush()?;
+            serve(a.common.duration, || sim.is_running())
+        }
+        SimCommand::Netft(a) => {
+            let mut cfg = NetFtSimConfig::new(a.bind);
+            cfg.rate_hz = a.rate;
+            cfg.buffer_records = a.buffer;
+            cfg.http_bind = a.http;
+            cfg.calinfo_bind = a.calinfo;
+            cfg.snr = a.common.snr;
+            cfg.seed = a.common.seed;
+            let sim = NetFtSimulator::spawn(cfg, ConstantWrench(wrench(&a.common)?))?;
+            writeln!(out, "rdt {}", sim.addr())?;
+            if let Some(h) = sim.http_addr() {
+                writeln!(out, "http {h}")?;
+            }
+            if let Some(c) = sim.calinfo_addr() {
+                writeln!(out, "calinfo {c}")?;
+            }
+            out.flush()?;
+            serve(a.common.duration, || true)
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! The preallocated workspace of the dynamics algorithms.
+
+use fmc_kinematics::{Chain, ChainData, Hessian};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Vector3};
+
+/// Workspace of the dynamics algorithms for one [`Chain`]: the kinematic workspace plus
+/// every buffer RNEA, CRBA, forward dynamics and the influence-coefficient form need. Sized
+/// once by [`DynamicsData::new`]; no algorithm allocates after that.
+///
+/// Vectors and matrices are in the base frame and SI units; per-body arrays are indexed
+/// by body `1..=N` at `[body − 1]`.
+#[derive(Debug, Clone)]
+pub struct DynamicsData {
+    pub(crate) n: usize,
+    /// Kinematic workspace (frames, axes, Jacobians).
+    pub kinematics: ChainData,
+    // RNEA, per body (index body − 1), base frame.
+    pub(crate) omega: Vec<Vector3<f64>>,
+    pub(crate) omega_dot: Vec<Vector3<f64>>,
+    pub(crate) acc_origin: Vec<Vector3<f64>>,
+    pub(crate) force: Vec<Vector3<f64>>,
+    pub(crate) moment: Vec<Vector3<f64>>,
+    pub(crate) com_world: Vec<Vector3<f64>>,
+    pub(crate) inertia_world: Vec<Matrix3<f64>>,
+    /// Joint torques (forces) of the last inverse dynamics, N·m or N.
+    pub(crate) tau: DVector<f64>,
+    /// Gravity torques of the last [`crate::gravity_torques`].
+    pub(crate) gravity: DVector<f64>,
+    /// Velocity-product torques `C(q, q̇) q̇` of the last [`crate::coriolis_centrifugal`].
+    pub(crate) coriolis: DVector<f64>,
+    /// Joint-space mass matrix of the last [`crate::mass_matrix`].
+    pub(crate) mass: DMatrix<f64>,
+    /// Cholesky factor workspace of forward dynamics.
+    pub(crate) chol: DMatrix<f64>,
+    /// Joint accelerations of the last forward dynamics.
+    pub(crate) qdd: DVector<f64>,
+    pub(crate) zeros: DVector<f64>,
+    // CRBA composite bodies (mass, first moment, rotational inertia about the base origin).
+    pub(crate) comp_mass: Vec<f64>,
+    pub(crate) comp_h: Vec<Vector3<f64>>,
+    pub(crate) comp_inertia: Vec<Matrix3<f64>>,
+    // Influence-coefficient form.
+    pub(crate) g_com: Vec<Matrix6xX<f64>>,
+    pub(crate) h_com: Vec<Hessian>,
+    pub(crate) g_scratch: Matrix6xX<f64>,
+    pub(crate) effective_inertia: DMatrix<f64>,
+    pub(crate) power: Vec<f64>,
+    pub(crate) coriolis_matrix: DMatrix<f64>,
+    pub(crate) gdot: Matrix6xX<f64>,
+}
+
+impl DynamicsData {
+    /// A workspace sized for `chain`.
+    pub fn new(chain: &Chain) -> DynamicsData {
+        let n = chain.dof();
+        DynamicsData {
+            n,
+            kinematics: ChainData::new(chain),
+            omega: vec![Vector3::zeros(); n],
+            omega_dot: vec![Vector3::zeros(); n],
+            acc_origin: vec![Vector3::zeros(); n],
+            force: vec![Vector3::zeros(); n],
+            moment: vec![Vector3::zeros(); n],
+            com_world: vec![Vector3::zeros(); n],
+            inertia_world: vec![Matrix3::zeros(); n],
+            tau: DVector::zeros(n),
+            gravity: DVector::zeros(n),
+            coriolis: DVector::zeros(n),
+            mass: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
+            qdd: DVector::zeros(n),
+            zeros: DVector::zeros(n),
+            comp_mass: vec![0.0; n],
+            comp_h: vec![Vector3::zeros(); n],
+            comp_inertia: vec![Matrix3::zeros(); n],
+            g_com: vec![Matrix6xX::zeros(n); n],
+            h_com: (0..n).map(|_| Hessian::zeros(n)).collect(),
+            g_scratch: Matrix6xX::zeros(n),
+            effective_inertia: DMatrix::zeros(n, n),
+            power: vec![0.0; n * n * n],
+            coriolis_matrix: DMatrix::zeros(n, n),
+            gdot: Matrix6xX::zeros(n),
+        }
+    }
+
+    /// Number of joints this workspace is sized for.
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+
+    /// Joint torques of the last inverse dynamics ([`crate::rnea`]).
+    pub fn tau(&self) -> &DVector<f64> {
+        &self.tau
+    }
+
+    /// The mass matrix of the last [`crate::mass_matrix`] (full, symmetric).
+    pub fn mass_matrix(&self) -> &DMatrix<f64> {
+        &self.mass
+    }
+
+    /// Joint accelerations of the last [`crate::forward_dynamics`].
+    pub fn qdd(&self) -> &DVector<f64> {
+        &self.qdd
+    }
+
+    /// The effective inertia `I*` of the last [`crate::effective_inertia`] (eq. 2-13).
+    pub fn effective_inertia(&self) -> &DMatrix<f64> {
+        &self.effective_inertia
+    }
+
+    /// The inertia power array `P*` of the last [`crate::inertia_power`] (eq. 2-14):
+    /// `P*[i][j][k]`, with `c_i = Σ_jk P*_ijk q̇_j q̇_k`.
+    pub fn inertia_power(&self, i: usize, j: usize, k: usize) -> f64 {
+        let n = self.n;
+        assert!(i < n && j < n && k < n, "P* index out of range");
+        self.power[(i * n + j) * n + k]
+    }
+
+    /// The Coriolis matrix of the last [`crate::coriolis_matrix`].
+    pub fn coriolis_matrix(&self) -> &DMatrix<f64> {
+        &self.coriolis_matrix
+    }
+
+    #[track_caller]
+    pub(crate) fn check(&self, chain: &Chain) {
+        assert_eq!(
+            self.n,
+            chain.dof(),
+            "DynamicsData was made for a chain with a different number of joints"
+        );
+    }
+}

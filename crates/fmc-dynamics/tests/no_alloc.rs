@@ -1,0 +1,81 @@
+//! RNEA, CRBA, forward dynamics, the GKIC arrays, energies and integrator steps allocate
+//! nothing on a prepared `DynamicsData`: a counting global allocator proves it.
+#![allow(unsafe_code)] // the counting allocator
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use fmc_dynamics::{
+    ArmPlant, DynamicsData, Friction, Rk4, SemiImplicitEuler, coriolis_centrifugal,
+    coriolis_matrix, effective_inertia, forward_dynamics, gkic_torque, gravity_torques,
+    inertia_power, kinetic_energy, mass_matrix, potential_energy, rnea, rnea_with_tool_load,
+};
+use fmc_math::Wrench;
+use nalgebra::DVector;
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<F: FnMut()>(mut f: F) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+#[test]
+fn dynamics_hot_path_allocates_nothing() {
+    for chain in [common::powercube(), common::redundant7()] {
+        let n = chain.dof();
+        let mut data = DynamicsData::new(&chain);
+        let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.2).collect();
+        let qd: Vec<f64> = (0..n).map(|i| 0.3 - 0.05 * i as f64).collect();
+        let qdd: Vec<f64> = (0..n).map(|i| 0.2 * i as f64).collect();
+        let tau = vec![0.5; n];
+        let w = Wrench::from_vector(&nalgebra::Vector6::new(1.0, 2.0, 3.0, 0.1, 0.2, 0.3));
+        let mut out = DVector::zeros(n);
+        let mut plant = ArmPlant::new(&chain);
+        plant.set_friction(&vec![Friction::thesis_eq_5_29(); n]);
+        let mut rk = Rk4::new(2 * n);
+        let mut eu = SemiImplicitEuler::new(n);
+        let (mut qs, mut qds) = (q.clone(), qd.clone());
+        let allocations = count(|| {
+            for _ in 0..50 {
+                rnea(&chain, &mut data, &q, &qd, &qdd);
+                rnea_with_tool_load(&chain, &mut data, &q, &qd, &qdd, &w);
+                gravity_torques(&chain, &mut data, &q);
+                coriolis_centrifugal(&chain, &mut data, &q, &qd);
+                mass_matrix(&chain, &mut data, &q);
+                let _ = forward_dynamics(&chain, &mut data, &q, &qd, &tau);
+                effective_inertia(&chain, &mut data, &q);
+                inertia_power(&chain, &mut data, &q);
+                coriolis_matrix(&chain, &mut data, &q, &qd);
+                gkic_torque(&chain, &mut data, &q, &qd, &qdd, &[], &mut out);
+                let _ = kinetic_energy(&chain, &mut data, &q, &qd);
+                let _ = potential_energy(&chain, &mut data, &q);
+                let _ = plant.set_torques(&tau);
+                let _ = rk.step_mechanical(&mut plant, 0.0, &mut qs, &mut qds, 1e-3);
+                let _ = eu.step(&mut plant, 0.0, &mut qs, &mut qds, 1e-3);
+            }
+        });
+        assert_eq!(allocations, 0, "{}: dynamics allocated", chain.name());
+    }
+}
