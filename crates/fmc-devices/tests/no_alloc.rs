@@ -1,10 +1,6 @@
 //! Per-sample processing allocates nothing after configuration (DESIGN.md: nothing
 //! allocates on the hot path): a counting global allocator armed around `process`.
-#![allow(unsafe_code)] // implementing GlobalAlloc requires `unsafe impl`
 #![allow(clippy::unwrap_used)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use fmc_devices::{
     SensorCapacity, Smoothing, ToolLoad, WrenchFrame, WrenchProcessor, WrenchSample,
@@ -13,50 +9,12 @@ use fmc_math::nalgebra::Vector3;
 use fmc_math::{Pose, Wrench};
 use fmc_signal::{DeadBand6, DeadBandMode};
 
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    let _ = ARMED.try_with(|a| {
-        if a.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every call forwards to `System` unchanged; the bookkeeping touches only
-// const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: fmc_testkit::CountingAllocator = fmc_testkit::CountingAllocator;
 
 #[test]
 fn processing_a_sample_does_not_allocate() {
+    fmc_testkit::assert_counting();
     let mut p = WrenchProcessor::new();
     p.set_bias(Wrench::new(Vector3::new(0.1, 0.2, 0.3), Vector3::zeros()))
         .unwrap();
@@ -81,11 +39,11 @@ fn processing_a_sample_does_not_allocate() {
         1,
     );
     let mut sum = 0.0;
-    ARMED.with(|a| a.set(true));
-    for _ in 0..1000 {
-        sum += p.process(&s).unwrap().wrench.force.z;
-    }
-    ARMED.with(|a| a.set(false));
+    let allocations = fmc_testkit::allocations_in(|| {
+        for _ in 0..1000 {
+            sum += p.process(&s).unwrap().wrench.force.z;
+        }
+    });
     assert!(sum.is_finite());
-    assert_eq!(COUNT.with(Cell::get), 0);
+    assert_eq!(allocations, 0);
 }

@@ -1,11 +1,7 @@
 //! RNEA, CRBA, forward dynamics, the GKIC arrays, energies and integrator steps allocate
 //! nothing on a prepared `DynamicsData`: a counting global allocator proves it.
-#![allow(unsafe_code)] // the counting allocator
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fmc_dynamics::{
     ArmPlant, DynamicsData, Friction, Rk4, SemiImplicitEuler, coriolis_centrifugal,
@@ -15,34 +11,12 @@ use fmc_dynamics::{
 use fmc_math::Wrench;
 use nalgebra::DVector;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn count<F: FnMut()>(mut f: F) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
-}
+static GLOBAL: fmc_testkit::CountingAllocator = fmc_testkit::CountingAllocator;
 
 #[test]
 fn dynamics_hot_path_allocates_nothing() {
+    fmc_testkit::assert_counting();
     for chain in [common::powercube(), common::redundant7()] {
         let n = chain.dof();
         let mut data = DynamicsData::new(&chain);
@@ -57,7 +31,7 @@ fn dynamics_hot_path_allocates_nothing() {
         let mut rk = Rk4::new(2 * n);
         let mut eu = SemiImplicitEuler::new(n);
         let (mut qs, mut qds) = (q.clone(), qd.clone());
-        let allocations = count(|| {
+        let allocations = fmc_testkit::allocations_in(|| {
             for _ in 0..50 {
                 rnea(&chain, &mut data, &q, &qd, &qdd);
                 rnea_with_tool_load(&chain, &mut data, &q, &qd, &qdd, &w);

@@ -1,11 +1,7 @@
 //! Forward kinematics, the Jacobian, the Hessian, point g-/h-functions and an IK step on a
 //! prepared `ChainData` allocate nothing: a counting global allocator proves it.
-#![allow(unsafe_code)] // the counting allocator
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fmc_kinematics::{
     ChainData, Frame, Hessian, IkOptions, PowerCubeIk, compute_hessian, compute_jacobian,
@@ -14,35 +10,12 @@ use fmc_kinematics::{
 };
 use nalgebra::{Matrix3xX, Matrix6xX, Vector3};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn count<F: FnMut()>(mut f: F) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
-}
+static GLOBAL: fmc_testkit::CountingAllocator = fmc_testkit::CountingAllocator;
 
 #[test]
 fn kinematics_hot_path_allocates_nothing() {
+    fmc_testkit::assert_counting();
     for chain in [common::powercube(), common::redundant7()] {
         let n = chain.dof();
         let mut data = ChainData::new(&chain);
@@ -55,7 +28,7 @@ fn kinematics_hot_path_allocates_nothing() {
         let target = *forward_kinematics(&chain, &mut data, &vec![0.05; n]);
         let options = IkOptions::default();
         let p = Vector3::new(0.01, 0.02, 0.03);
-        let allocations = count(|| {
+        let allocations = fmc_testkit::allocations_in(|| {
             for _ in 0..100 {
                 forward_kinematics(&chain, &mut data, &q);
                 compute_jacobian(&chain, &mut data, &q);
@@ -76,7 +49,7 @@ fn kinematics_hot_path_allocates_nothing() {
     let ik = PowerCubeIk::new(&chain).unwrap();
     let mut data = ChainData::new(&chain);
     let target = *forward_kinematics(&chain, &mut data, &[0.1, -0.2, 0.3, 0.4, 0.5, 0.6]);
-    let allocations = count(|| {
+    let allocations = fmc_testkit::allocations_in(|| {
         for _ in 0..100 {
             let _ = ik.solve_all(&target, &[0.0; 6]);
         }

@@ -3,10 +3,6 @@
 //!
 //! A counting global allocator counts allocations made by the current thread while a
 //! thread-local flag is armed, so the test harness's other threads cannot interfere.
-#![allow(unsafe_code)] // implementing GlobalAlloc requires `unsafe impl`
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use fmc_signal::{
     BiasEstimator, BiasEstimator6, DeadBand, DeadBand6, DeadBandMode, FilteredDifferentiator,
@@ -15,57 +11,8 @@ use fmc_signal::{
 };
 use nalgebra::Vector6;
 
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    // `try_with` so an allocation during thread teardown cannot panic.
-    let _ = ARMED.try_with(|a| {
-        if a.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every call forwards to `System` with the same arguments; the bookkeeping
-// touches only const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: forwarded unchanged.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by this thread while running `f`.
-fn allocations_in(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(0));
-    ARMED.with(|a| a.set(true));
-    f();
-    ARMED.with(|a| a.set(false));
-    COUNT.with(|c| c.get())
-}
+static GLOBAL: fmc_testkit::CountingAllocator = fmc_testkit::CountingAllocator;
 
 const SAMPLES: usize = 10_000;
 
@@ -82,7 +29,7 @@ fn six(k: usize) -> Vector6<f64> {
 fn run<T: Sample>(sample: fn(usize) -> T, mut push: impl FnMut(T) -> bool) -> usize {
     let nan = T::splat(f64::NAN);
     let mut ok = 0usize;
-    let n = allocations_in(|| {
+    let n = fmc_testkit::allocations_in(|| {
         for k in 0..SAMPLES {
             if push(sample(k)) {
                 ok += 1;
@@ -102,7 +49,7 @@ fn run<T: Sample>(sample: fn(usize) -> T, mut push: impl FnMut(T) -> bool) -> us
 #[test]
 fn counter_sees_allocations() {
     // Sanity check of the harness itself.
-    let n = allocations_in(|| {
+    let n = fmc_testkit::allocations_in(|| {
         let v: Vec<u8> = Vec::with_capacity(std::hint::black_box(64));
         std::hint::black_box(&v);
     });
@@ -116,7 +63,7 @@ fn moving_average_push_does_not_allocate() {
     let mut f6 = MovingAverage6::new(thesis::MOVING_AVERAGE_POINTS).unwrap();
     assert_eq!(run(six, |x| f6.push(x).is_ok()), 0);
     assert_eq!(
-        allocations_in(|| {
+        fmc_testkit::allocations_in(|| {
             f.reset();
             f6.reset();
         }),
@@ -163,7 +110,7 @@ fn bias_estimator_push_does_not_allocate() {
     assert_eq!(run(six, |x| f6.push(x).is_ok()), 0);
     assert!(f6.is_complete());
     assert_eq!(
-        allocations_in(|| {
+        fmc_testkit::allocations_in(|| {
             std::hint::black_box(f6.estimate());
             f6.reset();
         }),
