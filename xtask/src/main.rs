@@ -7,10 +7,15 @@
 //! * `bench [--quick] [FILTER]`: runs the criterion benchmarks and writes
 //!   `target/bench-summary.json` with each benchmark's median time and its ratio to the
 //!   baseline benchmark measured in the same run.
+//! * `bench --vs pinocchio [--quick] [FILTER]`: builds the PowerCube model in Pinocchio
+//!   (the `pin` wheel from PyPI, in a virtual environment under `target/`), checks that
+//!   both libraries give the same kinematics and dynamics, then times both and writes
+//!   `target/pinocchio-comparison.json` (see `docs/performance.md`). Not part of `ci`.
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod bench;
+mod pinocchio;
 mod tidy;
 
 use std::path::{Path, PathBuf};
@@ -43,7 +48,12 @@ fn usage() -> &'static str {
      \n\
      commands:\n\
      \x20 ci                     fmt check, clippy -D warnings, all tests, doc tests, docs -D warnings\n\
-     \x20 bench [--quick] [F]    criterion benchmarks (filter F) -> target/bench-summary.json"
+     \x20 bench [--quick] [F]    criterion benchmarks (filter F) -> target/bench-summary.json\n\
+     \x20 bench --vs pinocchio [--quick] [F]\n\
+     \x20                        the same PowerCube in Pinocchio 4.1.0 (pip wheel in\n\
+     \x20                        target/pinocchio-venv, needs python3 and g++): checks both\n\
+     \x20                        agree, times both (fmc: kinematics + dynamics benches,\n\
+     \x20                        filter F) -> target/pinocchio-comparison.json"
 }
 
 /// The workspace root (the parent of this crate's directory).
@@ -52,6 +62,15 @@ pub fn root() -> PathBuf {
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// The cargo target directory: `CARGO_TARGET_DIR` when set (relative to the workspace
+/// root if not absolute), else `target/` in the workspace root.
+pub fn target_dir() -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(dir) if !dir.is_empty() => root().join(dir),
+        _ => root().join("target"),
+    }
 }
 
 /// Runs `cargo` with `args` in the workspace root, failing on a non-zero exit.

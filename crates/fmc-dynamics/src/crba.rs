@@ -1,10 +1,11 @@
 //! The joint-space mass matrix by the composite rigid body algorithm.
 
-use fmc_kinematics::{Chain, forward_kinematics};
+use fmc_kinematics::Chain;
 use fmc_model::JointKind;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::data::DynamicsData;
+use crate::rnea::prepare;
 
 /// The joint-space mass matrix `M(q)` (kg·m², kg, kg·m for mixed entries) by the
 /// composite rigid body algorithm, kept in `data` and returned. Allocates nothing.
@@ -20,21 +21,23 @@ use crate::data::DynamicsData;
 /// If `q` or `data` does not match the chain.
 #[track_caller]
 pub fn mass_matrix<'a>(chain: &Chain, data: &'a mut DynamicsData, q: &[f64]) -> &'a DMatrix<f64> {
-    data.check(chain);
+    prepare(chain, data, q);
+    mass_matrix_prepared(chain, data);
+    &data.mass
+}
+
+/// CRBA on the frames and link quantities of a previous [`prepare`].
+pub(crate) fn mass_matrix_prepared(chain: &Chain, data: &mut DynamicsData) {
     let n = chain.dof();
-    assert_eq!(q.len(), n, "q must have one value per joint");
-    forward_kinematics(chain, &mut data.kinematics, q);
     let links = chain.links();
     // Composite bodies from the tip inward.
     let mut m = 0.0;
     let mut h = Vector3::zeros();
     let mut ibar = Matrix3::zeros();
     for j in (0..n).rev() {
-        let frame = data.kinematics.frame(j + 1);
         let link = &links[j];
-        let rot = frame.rotation.matrix();
-        let c = frame.translation + rot * link.com;
-        let iw = rot * link.inertia * rot.transpose();
+        let c = data.kinematics.frame(j + 1).translation + data.com_world[j];
+        let iw = data.inertia_world[j];
         // Parallel-axis theorem about the base origin: m (|c|² I − c cᵀ).
         let cc = c.dot(&c);
         ibar += iw + (Matrix3::identity() * cc - c * c.transpose()) * link.mass;
@@ -58,7 +61,6 @@ pub fn mass_matrix<'a>(chain: &Chain, data: &'a mut DynamicsData, q: &[f64]) -> 
             data.mass[(j, i)] = mij;
         }
     }
-    &data.mass
 }
 
 /// Joint `j`'s motion subspace at the base origin, `[ω; v_O]`.

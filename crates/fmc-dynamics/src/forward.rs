@@ -3,15 +3,15 @@
 use fmc_kinematics::Chain;
 use nalgebra::DVector;
 
-use crate::crba::mass_matrix;
+use crate::crba::mass_matrix_prepared;
 use crate::data::DynamicsData;
 use crate::error::DynamicsError;
-use crate::rnea::bias;
+use crate::rnea::{bias_prepared, prepare};
 
 /// Forward dynamics: the joint accelerations `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q))` for
 /// applied joint torques `tau`, kept in `data` and returned.
 ///
-/// Method: the mass matrix by the composite rigid body algorithm ([`mass_matrix`]), the
+/// Method: the mass matrix by the composite rigid body algorithm ([`crate::mass_matrix`]), the
 /// bias by RNEA at `q̈ = 0`, and an in-place Cholesky factorisation `M = L Lᵀ` with two
 /// triangular solves. For the small chains fmc targets (N ≤ 10) the `O(N³)` factorisation
 /// costs less than the bookkeeping of the articulated-body algorithm, it reuses the one
@@ -42,8 +42,10 @@ pub fn forward_dynamics<'a>(
             return Err(DynamicsError::NotFinite { what, index: i });
         }
     }
-    mass_matrix(chain, data, q);
-    bias(chain, data, q, qd);
+    // One forward kinematics for both the mass matrix and the bias.
+    prepare(chain, data, q);
+    mass_matrix_prepared(chain, data);
+    bias_prepared(chain, data, qd);
     for i in 0..n {
         data.qdd[i] = tau[i] - data.tau[i];
     }

@@ -3,7 +3,7 @@
 use fmc_kinematics::{Chain, forward_kinematics};
 use fmc_math::Wrench;
 use fmc_model::JointKind;
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DVector, Matrix3, Vector3};
 
 use crate::data::DynamicsData;
 
@@ -138,14 +138,14 @@ pub fn coriolis_centrifugal<'a>(
     &data.coriolis
 }
 
-/// The bias torques `C(q, q̇) q̇ + g(q)` (inverse dynamics at `q̈ = 0`), into `data.tau`.
+/// The bias torques `C(q, q̇) q̇ + g(q)` (inverse dynamics at `q̈ = 0`) on the frames of
+/// a previous [`prepare`], into `data.tau`.
 #[track_caller]
-pub(crate) fn bias(chain: &Chain, data: &mut DynamicsData, q: &[f64], qd: &[f64]) {
+pub(crate) fn bias_prepared(chain: &Chain, data: &mut DynamicsData, qd: &[f64]) {
     let zeros = core::mem::take(&mut data.zeros);
-    run(
+    run_prepared(
         chain,
         data,
-        q,
         qd,
         zeros.as_slice(),
         Options {
@@ -165,13 +165,59 @@ pub(crate) fn run(
     qdd: &[f64],
     opts: Options<'_>,
 ) {
+    prepare(chain, data, q);
+    run_prepared(chain, data, qd, qdd, opts);
+}
+
+/// Forward kinematics plus, for every link, its centre of mass relative to its frame
+/// origin and its inertia about the centre of mass, both in base axes. Shared by RNEA and
+/// CRBA so that forward dynamics computes them once.
+#[track_caller]
+pub(crate) fn prepare(chain: &Chain, data: &mut DynamicsData, q: &[f64]) {
     data.check(chain);
+    assert_eq!(q.len(), chain.dof(), "q must have one value per joint");
+    forward_kinematics(chain, &mut data.kinematics, q);
+    for (j, link) in chain.links().iter().enumerate() {
+        let rot = data.kinematics.frame(j + 1).rotation.matrix();
+        data.com_world[j] = rot * link.com;
+        data.inertia_world[j] = rotate_inertia(rot, &link.inertia);
+    }
+}
+
+/// `R I Rᵀ`, with a cheaper path for the common diagonal inertia tensor.
+#[inline]
+pub(crate) fn rotate_inertia(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
+    let diagonal = i[(0, 1)] == 0.0
+        && i[(0, 2)] == 0.0
+        && i[(1, 2)] == 0.0
+        && i[(1, 0)] == 0.0
+        && i[(2, 0)] == 0.0
+        && i[(2, 1)] == 0.0;
+    if !diagonal {
+        return r * i * r.transpose();
+    }
+    let (d0, d1, d2) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
+    let e = |a: usize, b: usize| {
+        d0 * r[(a, 0)] * r[(b, 0)] + d1 * r[(a, 1)] * r[(b, 1)] + d2 * r[(a, 2)] * r[(b, 2)]
+    };
+    let (xx, yy, zz, xy, xz, yz) = (e(0, 0), e(1, 1), e(2, 2), e(0, 1), e(0, 2), e(1, 2));
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
+/// The RNEA passes on frames and link quantities from [`prepare`].
+#[track_caller]
+pub(crate) fn run_prepared(
+    chain: &Chain,
+    data: &mut DynamicsData,
+    qd: &[f64],
+    qdd: &[f64],
+    opts: Options<'_>,
+) {
     let n = chain.dof();
     assert!(
-        q.len() == n && qd.len() == n && qdd.len() == n,
-        "q, qd and qdd must have one value per joint"
+        qd.len() == n && qdd.len() == n,
+        "qd and qdd must have one value per joint"
     );
-    forward_kinematics(chain, &mut data.kinematics, q);
     let joints = chain.joints();
     let links = chain.links();
 
@@ -204,17 +250,13 @@ pub(crate) fn run(
         }
         acc = a;
         origin = o;
-        let link = &links[j];
-        let rot = frame.rotation.matrix();
-        let rc = rot * link.com;
-        let iw = rot * link.inertia * rot.transpose();
+        let rc = data.com_world[j];
+        let iw = data.inertia_world[j];
         let a_com = acc + omega_dot.cross(&rc) + omega.cross(&omega.cross(&rc));
         data.omega[j] = omega;
         data.omega_dot[j] = omega_dot;
         data.acc_origin[j] = acc;
-        data.com_world[j] = rc;
-        data.inertia_world[j] = iw;
-        data.force[j] = a_com * link.mass;
+        data.force[j] = a_com * links[j].mass;
         data.moment[j] = iw * omega_dot + omega.cross(&(iw * omega));
     }
 

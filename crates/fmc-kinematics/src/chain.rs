@@ -25,6 +25,10 @@ pub struct ChainJoint {
     /// Whether `axis` is exactly `+z` (every DH joint): forward kinematics takes a cheaper
     /// path then.
     pub(crate) axis_is_z: bool,
+    /// For a revolute modified-DH joint, `(cos α, sin α, a, d)`: forward kinematics then
+    /// applies `RotX(α)·TransX(a)·TransZ(d)·RotZ(θ)` as column mixes instead of a full
+    /// transform product.
+    pub(crate) dh: Option<[f64; 4]>,
     /// Constant added to the joint value, rad or m (includes a DH joint's constant `θ`).
     pub offset: f64,
     /// Position, velocity and effort limits, if any.
@@ -73,12 +77,20 @@ impl Chain {
                     (JointGeometry::Fixed { origin, axis }, _) => (origin, axis, 0.0),
                 };
                 let axis_is_z = axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0;
+                let dh = match (j.geometry, j.kind) {
+                    (JointGeometry::ModifiedDh { alpha, a, d, .. }, JointKind::Revolute) => {
+                        let (sa, ca) = alpha.sin_cos();
+                        Some([ca, sa, a, d])
+                    }
+                    _ => None,
+                };
                 ChainJoint {
                     name: j.name.clone(),
                     kind: j.kind,
                     fixed,
                     axis,
                     axis_is_z,
+                    dh,
                     offset: j.offset + extra_offset,
                     limits: j.limits,
                     geometry: j.geometry,

@@ -34,8 +34,22 @@ pub fn forward_kinematics<'a>(chain: &Chain, data: &'a mut ChainData, q: &[f64])
     data.check(chain);
     assert_eq!(q.len(), chain.dof(), "q must have one value per joint");
     for (j, joint) in chain.joints().iter().enumerate() {
-        let a = data.frames[j].compose(&joint.fixed);
         let v = q[j] + joint.offset;
+        if let Some([ca, sa, a, d]) = joint.dh {
+            // R_parent · RotX(α) mixes columns 1 and 2; RotZ(θ) then mixes 0 and 1.
+            let parent = &data.frames[j];
+            let r = parent.rotation.matrix();
+            let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+            let c1a = c1 * ca + c2 * sa;
+            let c2a = c2 * ca - c1 * sa;
+            let (s, c) = v.sin_cos();
+            let m = Matrix3::from_columns(&[c0 * c + c1a * s, c1a * c - c0 * s, c2a]);
+            let translation = parent.translation + c0 * a + c2a * d;
+            data.frames[j + 1] = Pose::new(Rotation3::from_matrix_unchecked(m), translation);
+            data.axes[j] = c2a;
+            continue;
+        }
+        let a = data.frames[j].compose(&joint.fixed);
         let r = a.rotation.matrix();
         let (rotation, translation, axis) = match (joint.kind, joint.axis_is_z) {
             (JointKind::Revolute, true) => {

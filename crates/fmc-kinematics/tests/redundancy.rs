@@ -23,8 +23,8 @@ proptest! {
         let mut data = ChainData::new(&chain);
         let j = compute_jacobian(&chain, &mut data, &q).clone();
         let g = SMatrix::<f64, 6, 7>::from_fn(|r, c| j[(r, c)]);
-        // Skip the (measure-zero) singular configurations.
-        prop_assume!(fmc_kinematics::condition_number(&j) < 1e6);
+        // Keep away from singular configurations: the closed forms lose about cond² ε.
+        prop_assume!(fmc_kinematics::condition_number(&j) < 1e3);
         let weight = SMatrix::<f64, 7, 7>::from_diagonal(&w.into());
         for gp in [right_pinv(&g).unwrap(), weighted_right_pinv(&g, &weight).unwrap()] {
             prop_assert!((g * gp - SMatrix::<f64, 6, 6>::identity()).amax() < 1e-8);
@@ -41,7 +41,7 @@ proptest! {
         let chain = common::powercube();
         let mut data = ChainData::new(&chain);
         let j = compute_jacobian(&chain, &mut data, &q).clone();
-        prop_assume!(fmc_kinematics::condition_number(&j) < 1e6);
+        prop_assume!(fmc_kinematics::condition_number(&j) < 1e3);
         let g = SMatrix::<f64, 6, 6>::from_fn(|r, c| j[(r, c)]);
         let gp = right_pinv(&g).unwrap();
         prop_assert!((g * gp - SMatrix::<f64, 6, 6>::identity()).amax() < 1e-7);
