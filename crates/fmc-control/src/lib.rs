@@ -1,0 +1,57 @@
+//! Control systems of fmc (the thesis's OSCAR `RRControl` family, section 3.2 and
+//! chapter 4).
+//!
+//! * Joint and torque-level control: [`ComputedTorquePd`] (figure 3-13), [`Impedance`],
+//!   [`ActiveStiffness`].
+//! * The position-based Cartesian laws of chapter 4, each a [`CartesianLaw`]:
+//!   [`Accommodation`] (eq. 4-2 / 4-3), [`VirtualSpring`] (eq. 4-4 / 4-5),
+//!   [`VirtualFixture`] (plane eq. 4-6..4-8, and line), [`ForcePid`] (eq. 4-10),
+//!   [`CompliantControl`] (eq. 4-11), [`HybridControl`] (selection matrix in a task frame),
+//!   [`Admittance`] (mass-damper-spring target); [`GuardedApproach`] puts the approach
+//!   and contact detection of figure 4-17 in front of any of them.
+//! * Resolution of Cartesian displacements to joints: [`Resolver`] with the g-function
+//!   inverse, damped least squares, or a weighted pseudo-inverse with a null-space
+//!   [`Criterion`].
+//! * The [`Supervisor`]: wrench, speed, workspace, joint and following-error limits, NaN
+//!   guards, a stale-sensor watchdog; every stop is a typed [`StopReason`].
+//! * [`PositionForceController`]: one full position-based cycle over any
+//!   [`fmc_devices::ForceTorqueSensor`] and [`fmc_devices::Arm`], allocation-free.
+//! * [`LoopRunner`]: fixed rate on simulated or wall-clock time with [`CycleStats`].
+//!
+//! Units are SI throughout; the thesis's mm/lbf gains enter through
+//! [`gains_mm_per_lbf`]. See `docs/control.md` for each law's equation and use.
+//!
+//! ```
+//! use fmc_control::{CartesianLaw, CartesianState, CompliantControl, gains_mm_per_lbf};
+//! use fmc_math::{Pose, nalgebra::Vector6, units::lbf_to_n};
+//! // Eq. 4-11 with K_P = 0.01 mm/lbf per cycle and a 5 lbf reference.
+//! let mut law = CompliantControl::new(
+//!     gains_mm_per_lbf([0.0, 0.0, 0.01]),
+//!     Vector6::new(0.0, 0.0, lbf_to_n(5.0), 0.0, 0.0, 0.0),
+//! )?;
+//! let du = law.step(&CartesianState { wrench: Vector6::zeros(), pose: Pose::IDENTITY, dt: 1.0 / 15.0 })?;
+//! assert!((du[2] + 0.05e-3).abs() < 1e-12); // 0.05 mm toward the surface this cycle
+//! # Ok::<(), fmc_control::ControlError>(())
+//! ```
+#![warn(missing_docs)]
+
+mod cartesian;
+mod controller;
+mod error;
+mod guarded;
+mod joint;
+mod resolve;
+mod runner;
+mod supervisor;
+
+pub use cartesian::{
+    Accommodation, Admittance, CartesianLaw, CartesianState, CompliantControl, ForcePid,
+    HybridControl, THESIS_DEAD_BAND_N, VirtualFixture, VirtualSpring, dead_band, gains_mm_per_lbf,
+};
+pub use controller::{CycleReport, PositionForceController};
+pub use error::ControlError;
+pub use guarded::{ApproachPhase, GuardedApproach};
+pub use joint::{ActiveStiffness, ComputedTorquePd, Impedance};
+pub use resolve::{Criterion, GradientFn, Resolution, Resolver, manipulability6};
+pub use runner::{Clock, CycleStats, LoopRunner, RATE_RANGE_HZ};
+pub use supervisor::{JointLimitPolicy, SafetyLimits, SensorVerdict, StopReason, Supervisor};
