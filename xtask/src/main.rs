@@ -11,10 +11,13 @@
 //!   (the `pin` wheel from PyPI, in a virtual environment under `target/`), checks that
 //!   both libraries give the same kinematics and dynamics, then times both and writes
 //!   `target/pinocchio-comparison.json` (see `docs/performance.md`). Not part of `ci`.
+//! * `hil [TASK]`: one contact task on the simulated and the wire-level backends, metrics
+//!   compared within tolerance (`hil.rs`). Not part of `ci` (about a minute).
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod bench;
+mod hil;
 mod pinocchio;
 mod tidy;
 
@@ -28,6 +31,7 @@ fn main() -> std::process::ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("ci") => ci(),
         Some("bench") => bench::run(&args[1..]),
+        Some("hil") => hil::run(&args[1..]),
         Some("-h" | "--help" | "help") | None => {
             println!("{}", usage());
             Ok(())
@@ -49,6 +53,8 @@ fn usage() -> &'static str {
      commands:\n\
      \x20 ci                     fmt check, clippy -D warnings, all tests, doc tests, docs -D warnings\n\
      \x20 bench [--quick] [F]    criterion benchmarks (filter F) -> target/bench-summary.json\n\
+     \x20 hil [TASK]             a task on the sim and the wire-level (CAN + UDP) backends;\n\
+     \x20                        metrics must agree within tolerance\n\
      \x20 bench --vs pinocchio [--quick] [F]\n\
      \x20                        the same PowerCube in Pinocchio 4.1.0 (pip wheel in\n\
      \x20                        target/pinocchio-venv, needs python3 and g++): checks both\n\

@@ -8,9 +8,14 @@
 
 mod args;
 mod dynamics;
+mod fma;
 mod ft;
+mod hil;
 mod kinematics;
 mod model;
+mod powercube;
+mod reproduce;
+mod run;
 mod sim;
 
 use std::io::Write;
@@ -47,6 +52,18 @@ enum Command {
     /// Run a device simulator on its own (ATI serial controller, Net F/T).
     #[command(subcommand)]
     Sim(sim::SimCommand),
+    /// PowerCube modules over CAN: scan, status, home, move, vel, cur, halt, reset.
+    #[command(subcommand)]
+    Powercube(powercube::PowercubeCommand),
+    /// Run a contact task file on the simulated testbed and print its metrics.
+    Run(run::RunArgs),
+    /// Multi-input actuators: the force/motion actuator's gear train, simulation,
+    /// comparison of actuator classes, performance envelopes.
+    #[command(subcommand)]
+    Fma(fma::FmaCommand),
+    /// Reproduce the thesis's experiments on the simulated testbed (all of them when no
+    /// subcommand is given, into `--out`, default `target/fmc-report/`).
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 fn main() -> ExitCode {
@@ -91,6 +108,10 @@ fn main() -> ExitCode {
         Command::Simulate(a) => dynamics::simulate(a, &mut out),
         Command::Ft(cmd) => ft::run(cmd, &mut out),
         Command::Sim(cmd) => sim::run(cmd, &mut out),
+        Command::Powercube(cmd) => powercube::run(cmd, &mut out),
+        Command::Run(a) => run::run(a, &mut out),
+        Command::Fma(cmd) => fma::run(cmd, &mut out),
+        Command::Reproduce(cmd) => reproduce::run(cmd, &mut out),
     };
     let flushed = out.flush();
     match result.and_then(|()| flushed.map_err(anyhow::Error::from)) {

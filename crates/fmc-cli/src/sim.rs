@@ -21,6 +21,10 @@ pub enum SimCommand {
     AtiSerial(SerialArgs),
     /// A simulated Net F/T box on UDP (RDT), with optional HTTP and READCALINFO servers.
     Netft(NetftArgs),
+    // --- fmc-powercube (issue 6) ---
+    /// A simulated PowerCube arm on a virtual CAN bus, served over socketcand; prints
+    /// `socketcand ADDR BUS`.
+    Powercube(crate::powercube::SimPowercubeArgs),
 }
 
 /// What both simulators take.
@@ -98,6 +102,8 @@ fn serve(duration: Option<f64>, alive: impl Fn() -> bool) -> Result<()> {
 /// Runs an `fmc sim` command (until killed or `--duration`).
 pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
+        // --- fmc-powercube (issue 6) ---
+        SimCommand::Powercube(a) => crate::powercube::serve_sim(a, out),
         SimCommand::AtiSerial(a) => {
             let cfg = SerialSimConfig {
                 snr: a.common.snr,

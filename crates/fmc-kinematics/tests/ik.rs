@@ -76,7 +76,12 @@ proptest! {
         let seed: Vec<f64> = q.iter().map(|x| x + 0.05).collect();
         let seed6: [f64; 6] = seed.clone().try_into().unwrap();
         let opts = IkOptions { restarts: 0, ..IkOptions::default() };
+        // Away from the wrist singularity (q5 = 0) and the shoulder singularity (wrist
+        // centre on axis 1), where the solutions form a continuum and both solvers may
+        // legitimately pick different members of it.
         prop_assume!(q[4].abs() > 0.1);
+        let wrist = data.frame(4).translation;
+        prop_assume!((wrist.x * wrist.x + wrist.y * wrist.y).sqrt() > 0.05);
         if let Ok(dls) = solve_ik(&chain, &mut data, &target, &seed, &opts) {
             let closed = ik.solve_nearest(&target, &seed6).unwrap();
             let d: f64 = closed.iter().zip(dls.q.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);

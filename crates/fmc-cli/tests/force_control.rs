@@ -1,0 +1,83 @@
+//! `fmc run` and `fmc reproduce force-control` end to end.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn fmc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fmc"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run fmc")
+}
+
+#[test]
+fn run_prints_metrics_as_json() {
+    let out = fmc(&["run", "fixtures/tasks/force-regulation.toml", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m = &v["metrics"];
+    assert_eq!(m["stopped"], "completed");
+    let f = m["final_force_N"].as_f64().unwrap();
+    assert!((f - 22.24).abs() < 0.5, "{f}");
+    for k in [
+        "settling_time_s",
+        "overshoot_pct",
+        "contact_impulse_Ns",
+        "rms_error_N",
+        "peak_force_N",
+    ] {
+        assert!(m.get(k).is_some(), "missing {k}");
+    }
+}
+
+#[test]
+fn hil_refuses_csv_in_one_line() {
+    let out = fmc(&[
+        "run",
+        "fixtures/tasks/force-regulation.toml",
+        "--backend",
+        "hil",
+        "--csv",
+        "target/x.csv",
+    ]);
+    assert!(!out.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr)
+            .trim_end()
+            .lines()
+            .count(),
+        1
+    );
+}
+
+#[test]
+fn reproduce_force_control_json_names_every_experiment() {
+    let out = fmc(&["reproduce", "force-control", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = v["experiments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 10);
+    assert!(names.contains(&"force-tracking-compliant"));
+    let reg = &v["experiments"][3]["metrics"];
+    assert!(reg["final_force_N"].as_f64().is_some());
+    assert!(reg.get("settling_time_s").is_some());
+}

@@ -1,0 +1,159 @@
+//! The error type of the PowerCube drivers.
+
+use std::time::Duration;
+
+use fmc_devices::{Error, ErrorKind};
+use thiserror::Error;
+
+use crate::codec::{CodecError, CubeState, Fault, ModuleId, ParamId};
+
+/// What went wrong driving PowerCube modules. Every variant maps to an [`ErrorKind`]
+/// ([`Error::kind`]; the table is in `docs/devices/powercube.md`).
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum PowerCubeError {
+    /// The bus backend failed (its own error kind is kept).
+    #[error("CAN bus: {source}")]
+    Bus {
+        /// The backend's error kind.
+        kind: ErrorKind,
+        /// The backend's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A module did not answer a request in time.
+    #[error("{module}: no reply to {what} within {after:?}")]
+    Timeout {
+        /// The module.
+        module: ModuleId,
+        /// The request.
+        what: &'static str,
+        /// The time-out.
+        after: Duration,
+    },
+    /// A chain cycle's deadline passed before this module answered.
+    #[error("{module} missed the cycle deadline of {deadline:?}")]
+    DeadlineMissed {
+        /// The first module without a reply.
+        module: ModuleId,
+        /// The per-cycle deadline.
+        deadline: Duration,
+    },
+    /// The module reports a fault in its state word.
+    #[error("{module}: {fault} (state {state})")]
+    Fault {
+        /// The module.
+        module: ModuleId,
+        /// The fault.
+        fault: Fault,
+        /// The full state word.
+        state: CubeState,
+    },
+    /// The module is halted and refuses motion until RESET.
+    #[error("{module} is halted; reset it first")]
+    Halted {
+        /// The module.
+        module: ModuleId,
+    },
+    /// The module is not homed and refuses motion.
+    #[error("{module} is not homed")]
+    NotHomed {
+        /// The module.
+        module: ModuleId,
+    },
+    /// A target outside the module's soft limits.
+    #[error("{module}: {value} is outside the limits [{min}, {max}]")]
+    OutOfLimits {
+        /// The module.
+        module: ModuleId,
+        /// The target.
+        value: f64,
+        /// MinPos.
+        min: f64,
+        /// MaxPos.
+        max: f64,
+    },
+    /// A parameter that cannot be written (or read).
+    #[error("parameter {param} cannot be {}", if *.write { "written" } else { "read" })]
+    Access {
+        /// The parameter.
+        param: ParamId,
+        /// Whether a write was refused (else a read).
+        write: bool,
+    },
+    /// A reply that does not fit the request.
+    #[error("{module}: unexpected reply ({detail})")]
+    UnexpectedReply {
+        /// The module.
+        module: ModuleId,
+        /// What was wrong.
+        detail: &'static str,
+    },
+    /// A frame could not be encoded.
+    #[error(transparent)]
+    Codec(#[from] CodecError),
+    /// A command the driver cannot send (non-finite value, effort without a
+    /// current–torque map, step time out of range, wrong slice length).
+    #[error("invalid command: {0}")]
+    InvalidCommand(&'static str),
+    /// Commands or states sized for another number of joints.
+    #[error("expected {expected} joints, got {got}")]
+    WrongLength {
+        /// The chain's number of modules.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// No module answered at an address (or no module at all in a scan).
+    #[error("no PowerCube module answers at {0}")]
+    NotFound(ModuleId),
+    /// The configuration is invalid.
+    #[error("configuration: {0}")]
+    Config(&'static str),
+}
+
+impl PowerCubeError {
+    pub(crate) fn bus<E: Error + Send + Sync + 'static>(e: E) -> PowerCubeError {
+        PowerCubeError::Bus {
+            kind: e.kind(),
+            source: Box::new(e),
+        }
+    }
+
+    /// The module this error is about, if it names one.
+    pub fn module(&self) -> Option<ModuleId> {
+        match self {
+            PowerCubeError::Timeout { module, .. }
+            | PowerCubeError::DeadlineMissed { module, .. }
+            | PowerCubeError::Fault { module, .. }
+            | PowerCubeError::Halted { module }
+            | PowerCubeError::NotHomed { module }
+            | PowerCubeError::OutOfLimits { module, .. }
+            | PowerCubeError::UnexpectedReply { module, .. } => Some(*module),
+            PowerCubeError::NotFound(m) => Some(*m),
+            _ => None,
+        }
+    }
+}
+
+impl Error for PowerCubeError {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            PowerCubeError::Bus { kind, .. } => *kind,
+            PowerCubeError::Timeout { .. } | PowerCubeError::DeadlineMissed { .. } => {
+                ErrorKind::Timeout
+            }
+            PowerCubeError::Fault { fault, .. } => fault.kind(),
+            PowerCubeError::Halted { .. }
+            | PowerCubeError::NotHomed { .. }
+            | PowerCubeError::OutOfLimits { .. }
+            | PowerCubeError::Access { .. }
+            | PowerCubeError::InvalidCommand(_)
+            | PowerCubeError::WrongLength { .. } => ErrorKind::InvalidCommand,
+            PowerCubeError::UnexpectedReply { .. } => ErrorKind::Protocol,
+            PowerCubeError::Codec(c) => c.kind(),
+            PowerCubeError::NotFound(_) => ErrorKind::Disconnected,
+            PowerCubeError::Config(_) => ErrorKind::Configuration,
+        }
+    }
+}

@@ -1,0 +1,67 @@
+//! Amtec / Schunk PowerCube modules over CAN (thesis section 3.1.1: the PR 110, PR 090 and
+//! PW 090 modules of the 6-DOF testbed arm), speaking the "M5" protocol of
+//! `shared/protocols/powercube-can.md` ("the reference"; sections cited as §n).
+//!
+//! * [`codec`] — every command and reply of the reference as typed values: reset, home,
+//!   halt, watchdog, get/set extended with typed [`codec::ParamId`]s, set motion with
+//!   every sub-ID (float and integer, plain and extended acknowledge), save, start
+//!   motion, broadcast set-bit-rate; the 28-bit [`CubeState`] word and [`ShortState`]
+//!   byte; little-endian IEEE-754. Pure; exact inverses; typed errors, never panics.
+//! * [`bus`] — backends of [`fmc_devices::CanBus`] with an [`bus::AcceptanceFilter`] and a
+//!   [`bus::BusClock`]: SocketCAN (Linux, feature `socketcan`), a socketcand TCP client,
+//!   and the in-process [`bus::VirtualBus`] with a bit-timing model and arbitration, in
+//!   simulated or paced time, which can be served to third-party tools as a socketcand
+//!   server.
+//! * [`PowerCube`] — one module as a [`fmc_devices::JointModule`]: identify, reset, home
+//!   and wait, halt, state; ramp, step, velocity and current (effort through the
+//!   thesis's current–torque dead band, [`CurrentTorqueMap`]); parameters; faults as
+//!   [`PowerCubeError::Fault`] with an [`fmc_devices::ErrorKind`].
+//! * [`PowerCubeChain`] — N modules as one [`fmc_devices::Arm`]: pipelined reads and
+//!   writes with a per-cycle deadline that names the late module, synchronised motion,
+//!   comm watchdog, streaming [`PowerCubeChain::cycle`].
+//! * [`sim`] — simulated modules (motor, harmonic drive, friction and dead band, internal
+//!   loops, soft limits, brake, homing, injectable faults) that answer the same frames on
+//!   any backend; parameters in `fixtures/modules/`.
+//!
+//! Protocol choices where the reference is uncertain, wiring, bit rates, the CLI and the
+//! measured rates are in `docs/devices/powercube.md`.
+//!
+//! ```
+//! use std::time::Duration;
+//! use fmc_devices::{Arm, JointCommand, JointCommands, JointStates};
+//! use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
+//! use fmc_powercube::sim::SimArm;
+//! use fmc_powercube::{ChainConfig, PowerCubeChain};
+//!
+//! // The thesis's six-module arm on a simulated 1 Mbit/s bus.
+//! let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+//! let _modules = SimArm::thesis(&bus)?;
+//! let mut arm = PowerCubeChain::discover(bus.node(), ChainConfig::default())?;
+//! arm.home_all(Duration::from_secs(30))?;
+//! let mut cmd = JointCommands::new(arm.dof());
+//! cmd.set_positions(&[0.2, -0.1, 0.3, 0.0, 0.1, 0.0])?;
+//! arm.write(&cmd)?;
+//! arm.wait_all_motion(Duration::from_secs(30))?;
+//! let mut q = JointStates::new(arm.dof());
+//! arm.read(&mut q)?;
+//! assert!((q.as_slice()[2].position - 0.3).abs() < 3e-3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs)]
+
+pub mod bus;
+mod chain;
+pub mod codec;
+mod error;
+pub mod link;
+mod module;
+pub mod sim;
+
+pub use chain::{ChainConfig, ChainStats, PositionMode, PowerCubeChain, ReadMode, WATCHDOG_PERIOD};
+pub use codec::{ConfigWord, CubeState, Fault, ModuleId, ShortState};
+pub use error::PowerCubeError;
+pub use module::{
+    CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
+    state_error,
+};
+pub use sim::ModuleSpec;

@@ -1,0 +1,250 @@
+//! Running simulated modules on a bus: [`SimRunner`] serves modules on any
+//! [`CanBus`] + [`BusClock`] (a virtual-bus node, a socketcand client, a SocketCAN
+//! socket) in a thread; [`SimArm`] puts one module per node on a [`VirtualBus`].
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use fmc_devices::{CanBus, Error, ErrorKind};
+use thiserror::Error;
+
+use super::module::{Injection, SimModule};
+use super::spec::{ModuleSpec, SpecError};
+use crate::bus::{BusClock, VirtualBus};
+use crate::codec::ModuleId;
+
+/// How long a runner waits for a frame before it advances its modules anyway (bus time).
+pub const IDLE_TICK: Duration = Duration::from_millis(10);
+
+/// A simulated module shared between its runner thread and the test or tool that
+/// inspects it or injects faults.
+pub type SharedModule = Arc<Mutex<SimModule>>;
+
+/// A simulator could not be started.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A module specification is invalid.
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    /// The thread could not be started.
+    #[error("simulator thread: {0}")]
+    Thread(#[from] std::io::Error),
+    /// Two modules with one address.
+    #[error("{0} appears twice")]
+    DuplicateId(ModuleId),
+}
+
+impl Error for SimError {
+    fn kind(&self) -> ErrorKind {
+        ErrorKind::Configuration
+    }
+}
+
+fn lock(m: &SharedModule) -> MutexGuard<'_, SimModule> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Modules served on one bus endpoint by one thread, until dropped.
+pub struct SimRunner {
+    stop: Arc<AtomicBool>,
+    closer: Option<Box<dyn Fn() + Send>>,
+    thread: Option<JoinHandle<()>>,
+    modules: Vec<SharedModule>,
+}
+
+impl core::fmt::Debug for SimRunner {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SimRunner")
+            .field("modules", &self.modules.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl SimRunner {
+    /// Serves `modules` on `bus` in a new thread. `closer` (if given) interrupts a
+    /// blocked `recv` when the runner is dropped (needed for a clocked node on a
+    /// simulated bus, whose timeouts pass in bus time).
+    ///
+    /// # Errors
+    /// The thread could not be started.
+    pub fn spawn<B>(
+        mut bus: B,
+        modules: Vec<SimModule>,
+        closer: Option<Box<dyn Fn() + Send>>,
+    ) -> Result<SimRunner, SimError>
+    where
+        B: CanBus + BusClock + Send + 'static,
+    {
+        let modules: Vec<SharedModule> = modules
+            .into_iter()
+            .map(|m| Arc::new(Mutex::new(m)))
+            .collect();
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let modules = modules.clone();
+            let stop = Arc::clone(&stop);
+            std::thread::Builder::new()
+                .name("powercube-sim".into())
+                .spawn(move || serve(&mut bus, &modules, &stop))?
+        };
+        Ok(SimRunner {
+            stop,
+            closer,
+            thread: Some(thread),
+            modules,
+        })
+    }
+
+    /// The served modules.
+    pub fn modules(&self) -> &[SharedModule] {
+        &self.modules
+    }
+
+    /// Whether the thread is still serving.
+    pub fn is_running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+}
+
+fn serve<B: CanBus + BusClock>(bus: &mut B, modules: &[SharedModule], stop: &AtomicBool) {
+    let mut replies = Vec::with_capacity(modules.len());
+    while !stop.load(Ordering::SeqCst) {
+        match bus.recv(IDLE_TICK) {
+            Ok(Some(frame)) => {
+                let now = bus.now();
+                replies.clear();
+                for m in modules {
+                    if let Some(r) = lock(m).handle(now, &frame) {
+                        replies.push(r);
+                    }
+                }
+                for r in &replies {
+                    if let Err(e) = bus.send(r) {
+                        tracing::warn!(error = %e, "simulated module could not reply");
+                    }
+                }
+            }
+            Ok(None) => {
+                let now = bus.now();
+                for m in modules {
+                    lock(m).advance_to(now);
+                }
+            }
+            Err(e) if e.kind() == ErrorKind::Disconnected => break,
+            Err(e) => {
+                tracing::warn!(error = %e, "simulator bus error");
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+}
+
+impl Drop for SimRunner {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(c) = &self.closer {
+            c();
+        }
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Simulated modules on a [`VirtualBus`], one bus node and thread per module (so their
+/// replies arbitrate as separate CAN nodes do).
+///
+/// ```
+/// use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
+/// use fmc_powercube::sim::SimArm;
+/// let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+/// let arm = SimArm::thesis(&bus)?; // ids 1..=6: PR 110 ×2, PR 090 ×2, PW 090 ×2
+/// assert_eq!(arm.ids().len(), 6);
+/// # Ok::<(), fmc_powercube::sim::SimError>(())
+/// ```
+#[derive(Debug)]
+pub struct SimArm {
+    runners: Vec<(ModuleId, SimRunner)>,
+}
+
+impl SimArm {
+    /// Modules `(id, spec)` on `bus`.
+    ///
+    /// # Errors
+    /// [`SimError`] for an invalid spec, a duplicate id, or a thread that cannot start.
+    pub fn spawn(
+        bus: &VirtualBus,
+        modules: Vec<(ModuleId, ModuleSpec)>,
+    ) -> Result<SimArm, SimError> {
+        let mut runners: Vec<(ModuleId, SimRunner)> = Vec::with_capacity(modules.len());
+        for (id, spec) in modules {
+            if runners.iter().any(|(i, _)| *i == id) {
+                return Err(SimError::DuplicateId(id));
+            }
+            let m = SimModule::new(id, spec)?;
+            let node = bus.node();
+            let closer = node.closer();
+            let r = SimRunner::spawn(node, vec![m], Some(Box::new(move || closer.close())))?;
+            runners.push((id, r));
+        }
+        Ok(SimArm { runners })
+    }
+
+    /// The thesis's arm (section 3.1.1) at addresses 1..=6: PR 110, PR 110, PR 090,
+    /// PR 090, PW 090 (two axes).
+    ///
+    /// # Errors
+    /// [`SimError`].
+    pub fn thesis(bus: &VirtualBus) -> Result<SimArm, SimError> {
+        SimArm::first_n(bus, 6)
+    }
+
+    /// `n` modules (1..=31) at addresses 1..=n: the thesis's arm for the first six, PR 090
+    /// modules beyond.
+    ///
+    /// # Errors
+    /// [`SimError`].
+    pub fn first_n(bus: &VirtualBus, n: usize) -> Result<SimArm, SimError> {
+        let arm = ModuleSpec::thesis_arm()?;
+        let mut modules = Vec::with_capacity(n);
+        for (k, id) in ModuleId::all().take(n.min(31)).enumerate() {
+            let spec = match arm.get(k) {
+                Some(s) => s.clone(),
+                None => ModuleSpec::pr090()?,
+            };
+            modules.push((id, spec));
+        }
+        SimArm::spawn(bus, modules)
+    }
+
+    /// The addresses, in order.
+    pub fn ids(&self) -> Vec<ModuleId> {
+        self.runners.iter().map(|(i, _)| *i).collect()
+    }
+
+    /// The module at `id`.
+    pub fn module(&self, id: ModuleId) -> Option<&SharedModule> {
+        self.runners
+            .iter()
+            .find(|(i, _)| *i == id)
+            .and_then(|(_, r)| r.modules().first())
+    }
+
+    /// Runs `f` on the module at `id` (locked).
+    pub fn with_module<R>(&self, id: ModuleId, f: impl FnOnce(&mut SimModule) -> R) -> Option<R> {
+        self.module(id).map(|m| f(&mut lock(m)))
+    }
+
+    /// Injects a fault into module `id`; `false` if there is no such module.
+    pub fn inject(&self, id: ModuleId, what: Injection) -> bool {
+        self.with_module(id, |m| m.inject(what)).is_some()
+    }
+
+    /// Whether every module thread is still serving.
+    pub fn is_running(&self) -> bool {
+        self.runners.iter().all(|(_, r)| r.is_running())
+    }
+}

@@ -1,0 +1,244 @@
+//! Driver ↔ simulated module over the socketcand backend on TCP loopback: the driver is
+//! a socketcand client of this crate's server, which serves a paced virtual bus; the
+//! simulated modules are on the bus directly or themselves socketcand clients. Plus the
+//! server's protocol as a raw TCP client sees it (python-can's handshake and send form).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // helpers outside #[test] fns
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::time::{Duration, Instant};
+
+use fmc_devices::{Arm, Error, ErrorKind, JointCommand, JointCommands, JointModule, JointStates};
+use fmc_powercube::bus::{BitRate, ClockMode, SocketcandClient, SocketcandServer, VirtualBus};
+use fmc_powercube::codec::{ModuleId, ParamId, ParamValue};
+use fmc_powercube::sim::{Injection, ModuleSpec, SimArm, SimModule, SimRunner};
+use fmc_powercube::{
+    ChainConfig, CubeState, ModuleConfig, PowerCube, PowerCubeChain, PowerCubeError,
+};
+
+const LONG: Duration = Duration::from_secs(60);
+const TCP: Duration = Duration::from_secs(10);
+
+fn id(n: u8) -> ModuleId {
+    ModuleId::new(n).unwrap()
+}
+
+fn server() -> (VirtualBus, SocketcandServer) {
+    let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
+    let srv = SocketcandServer::spawn("127.0.0.1:0".parse().unwrap(), bus.clone(), "can0").unwrap();
+    (bus, srv)
+}
+
+fn client(srv: &SocketcandServer) -> SocketcandClient {
+    SocketcandClient::connect(srv.addr(), "can0", TCP).unwrap()
+}
+
+#[test]
+fn module_commands_over_socketcand_with_the_simulator_as_a_client_too() {
+    let (_bus, srv) = server();
+    // The simulated module reaches the bus through its own socketcand connection.
+    let sim_module = SimModule::new(id(5), ModuleSpec::pw090().unwrap()).unwrap();
+    let runner = SimRunner::spawn(client(&srv), vec![sim_module], None).unwrap();
+    let cfg = ModuleConfig {
+        reply_timeout: Duration::from_secs(2),
+        ..ModuleConfig::default()
+    };
+    let mut m = PowerCube::open(client(&srv), id(5), cfg).unwrap();
+    assert_eq!(m.info().serial, 90501);
+    m.reset().unwrap();
+    m.home_and_wait(LONG).unwrap();
+    m.move_ramp(0.3, Some(1.0), Some(4.0)).unwrap();
+    let s = m.wait_motion(LONG).unwrap();
+    assert!((s.position - 0.3).abs() < 3e-3, "{s:?}");
+    m.move_step(0.1, Duration::from_millis(300)).unwrap();
+    let s = m.wait_motion(LONG).unwrap();
+    assert!((s.position - 0.1).abs() < 3e-3, "{s:?}");
+    m.set_velocity(0.2).unwrap();
+    std::thread::sleep(Duration::from_millis(600));
+    let v = m.status().unwrap().velocity;
+    assert!((v - 0.2).abs() < 0.02, "{v}");
+    m.set_current(0.3).unwrap(); // inside the dead band: stops
+    std::thread::sleep(Duration::from_millis(300));
+    let s = m.status().unwrap();
+    assert!(
+        s.velocity.abs() < 1e-3 && (s.current - 0.3).abs() < 0.01,
+        "{s:?}"
+    );
+    m.set_max_velocity(1.5).unwrap();
+    assert!((m.max_velocity().unwrap() - 1.5).abs() < 1e-6);
+    m.halt().unwrap();
+    assert!(m.status().unwrap().state.contains(CubeState::HALTED));
+    assert!(matches!(
+        m.set_velocity(0.1),
+        Err(PowerCubeError::Halted { .. })
+    ));
+    m.reset().unwrap();
+    m.command(JointCommand::position(0.0).unwrap()).unwrap();
+    m.wait_motion(LONG).unwrap();
+    assert!(m.state().unwrap().position.abs() < 3e-3);
+    // Injected lost replies time out naming the module.
+    runner.modules()[0]
+        .lock()
+        .unwrap()
+        .inject(Injection::LoseReplies(1));
+    let e = m.status().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Timeout);
+    assert_eq!(e.module(), Some(id(5)));
+    m.status().unwrap();
+}
+
+#[test]
+fn the_six_module_arm_over_socketcand() {
+    let (bus, srv) = server();
+    let sim = SimArm::thesis(&bus).unwrap();
+    let cfg = ChainConfig {
+        reply_timeout: Duration::from_secs(2),
+        cycle_deadline: Duration::from_secs(2),
+        sync_motion: true,
+        ..ChainConfig::default()
+    };
+    let mut chain = PowerCubeChain::discover(client(&srv), cfg).unwrap();
+    assert_eq!(chain.dof(), 6);
+    chain.reset_all().unwrap();
+    chain.home_all(LONG).unwrap();
+    let mut cmd = JointCommands::new(6);
+    cmd.set_positions(&[0.1, -0.1, 0.1, -0.1, 0.1, -0.1])
+        .unwrap();
+    chain.write(&cmd).unwrap();
+    chain.wait_all_motion(LONG).unwrap();
+    let mut st = JointStates::new(6);
+    chain.read(&mut st).unwrap();
+    for (k, s) in st.as_slice().iter().enumerate() {
+        let want = if k % 2 == 0 { 0.1 } else { -0.1 };
+        assert!((s.position - want).abs() < 3e-3, "joint {k}: {s:?}");
+    }
+    chain.set_sync_motion(false).unwrap();
+    for k in 0..6 {
+        cmd.set(k, JointCommand::velocity(0.1).unwrap()).unwrap();
+    }
+    for _ in 0..50 {
+        chain.cycle(&cmd, &mut st).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    sim.inject(id(4), Injection::OverTemperature);
+    let e = chain.cycle(&cmd, &mut st).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::DeviceFault, "{e}");
+    assert_eq!(e.module(), Some(id(4)));
+    chain.halt_all().unwrap();
+    chain.reset_all().unwrap();
+    chain.cycle(&cmd, &mut st).unwrap();
+    assert!(bus.stats().frames > 500);
+}
+
+struct Raw {
+    s: TcpStream,
+    buf: Vec<u8>,
+}
+
+impl Raw {
+    fn connect(srv: &SocketcandServer) -> Raw {
+        let s = TcpStream::connect(srv.addr()).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(100)))
+            .unwrap();
+        Raw { s, buf: Vec::new() }
+    }
+    fn send(&mut self, t: &str) {
+        self.s.write_all(t.as_bytes()).unwrap();
+    }
+    /// Reads until `want` messages `< … >` have arrived (or 10 s), returns them.
+    fn messages(&mut self, want: usize) -> Vec<String> {
+        let end = Instant::now() + TCP;
+        let mut b = [0u8; 1024];
+        loop {
+            let text = String::from_utf8_lossy(&self.buf).into_owned();
+            let n = text.matches('>').count();
+            if n >= want || Instant::now() > end {
+                let mut out = Vec::new();
+                let mut rest = text.as_str();
+                while let (Some(a), Some(z)) = (rest.find('<'), rest.find('>')) {
+                    out.push(rest[a..=z].to_string());
+                    rest = &rest[z + 1..];
+                }
+                self.buf = rest.as_bytes().to_vec();
+                return out;
+            }
+            match self.s.read(&mut b) {
+                Ok(0) => return vec!["EOF".into()],
+                Ok(k) => self.buf.extend_from_slice(&b[..k]),
+                Err(_) => {}
+            }
+        }
+    }
+    fn handshake(&mut self) {
+        assert_eq!(self.messages(1), ["< hi >"]);
+        self.send("< open can0 >");
+        assert_eq!(self.messages(1), ["< ok >"]);
+        self.send("< rawmode >");
+        assert_eq!(self.messages(1), ["< ok >"]);
+    }
+}
+
+#[test]
+fn the_server_speaks_socketcand_to_raw_clients() {
+    let (bus, srv) = server();
+    let _sim = SimArm::first_n(&bus, 1).unwrap();
+    // Unknown bus: error, then the server closes.
+    let mut r = Raw::connect(&srv);
+    assert_eq!(r.messages(1), ["< hi >"]);
+    r.send("< open vcan9 >");
+    assert_eq!(r.messages(1), ["< error could not open bus >"]);
+    assert_eq!(r.messages(1), ["EOF"]);
+    // NO_BUS: unknown command.
+    let mut r = Raw::connect(&srv);
+    assert_eq!(r.messages(1), ["< hi >"]);
+    r.send("< rawmode >");
+    assert_eq!(r.messages(1), ["< error unknown command >"]);
+    r.send("< open can0 >");
+    assert_eq!(r.messages(1), ["< ok >"]);
+    // BCM after open: switching to BCM again is not a switch; echo works.
+    r.send("< bcmmode >< echo >");
+    assert_eq!(r.messages(2), ["< error unknown command >", "< echo >"]);
+    r.send("< rawmode >");
+    assert_eq!(r.messages(1), ["< ok >"]);
+
+    // A second client sends python-can style (lowercase, unpadded): GET version of
+    // module 1; the first client sees the request and the module's reply, the sender
+    // sees only the reply.
+    let mut py = Raw::connect(&srv);
+    py.handshake();
+    py.send("< send 0C1 2 a 1d >");
+    let seen = r.messages(2);
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    let check = |m: &str, id: &str, data: &str| {
+        let parts: Vec<&str> = m.split(' ').collect();
+        assert_eq!(parts[0], "<");
+        assert_eq!(parts[1], "frame");
+        assert_eq!(parts[2], id, "{m}");
+        let (secs, micros) = parts[3].split_once('.').unwrap();
+        assert!(secs.parse::<u64>().unwrap() > 1_600_000_000);
+        assert_eq!(micros.len(), 6);
+        assert_eq!(parts[4], data, "{m}");
+        assert_eq!(parts[5], ">");
+    };
+    check(&seen[0], "0C1", "0A1D");
+    check(&seen[1], "0A1", "0A1D3846");
+    let got = py.messages(1);
+    assert_eq!(got.len(), 1, "{got:?}");
+    check(&got[0], "0A1", "0A1D3846");
+    // Malformed sends are dropped silently; the session goes on.
+    py.send("< send 0C1 3 a 1d >< send 12345678 0  >< echo >");
+    assert_eq!(py.messages(1), ["< echo >"]);
+    // The driver's client shares the bus.
+    let mut c = SocketcandClient::connect(srv.addr(), "can0", TCP).unwrap();
+    let mut m = PowerCube::open(
+        &mut c,
+        id(1),
+        ModuleConfig {
+            reply_timeout: Duration::from_secs(2),
+            ..ModuleConfig::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(m.get_param(ParamId::DefAddress).unwrap(), ParamValue::U8(1));
+    assert!(srv.sessions() >= 3);
+}
