@@ -16,13 +16,9 @@ mod common;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use fmc_control::{
-    Clock, CompliantControl, LoopRunner, PositionForceController, Resolver, SafetyLimits,
-    Supervisor, gains_mm_per_lbf,
-};
-use fmc_devices::{FtPipeline, Smoothing};
+use fmc_control::{Clock, LoopRunner};
 use fmc_math::Wrench;
-use fmc_math::nalgebra::{Vector3, Vector6};
+use fmc_math::nalgebra::Vector3;
 
 fn main() {
     let seconds: f64 = std::env::args()
@@ -31,36 +27,15 @@ fn main() {
         .unwrap_or(5.0);
     let rate = 1000.0;
     let cycles = (seconds * rate) as u64;
-    let chain = common::powercube();
-    let limits: Vec<_> = (0..6).map(|i| chain.limits_of(i)).collect();
-    let law = CompliantControl::new(
-        gains_mm_per_lbf([0.01, 0.01, 0.01]),
-        Vector6::new(0.0, 0.0, 22.0, 0.0, 0.0, 0.0),
-    )
-    .unwrap();
-    let sup = Supervisor::new(SafetyLimits::thesis_defaults(limits)).unwrap();
-    let mut ctl =
-        PositionForceController::new(chain, law, Resolver::dls_default(6), sup, 1.0 / rate)
-            .unwrap();
-    let mut ft = FtPipeline::new(common::ConstSensor {
-        seq: 0,
-        wrench: Wrench::new(Vector3::new(0.0, 0.0, 22.0), Vector3::zeros()),
-        fail: None,
-        freeze: false,
-    });
-    ft.processor_mut()
-        .set_smoothing(Smoothing::MovingAverage { points: 16 })
-        .unwrap();
-    let mut arm = common::PerfectArm {
-        q: vec![0.1, -0.5, 1.0, 0.2, 0.8, -0.3],
-        writes: 0,
-        fail: None,
-    };
+    let (mut ctl, mut ft, mut arm) = common::compliant_cycle(
+        rate,
+        Wrench::new(Vector3::new(0.0, 0.0, 22.0), Vector3::zeros()),
+    );
     let mut starts: Vec<Instant> = Vec::with_capacity(cycles as usize);
     let mut runner = LoopRunner::new(rate, Clock::WallClock).unwrap();
     runner.run(cycles, |_k, _t| {
         starts.push(Instant::now());
-        arm.q.copy_from_slice(&[0.1, -0.5, 1.0, 0.2, 0.8, -0.3]);
+        arm.q.copy_from_slice(&common::CYCLE_POSE);
         std::hint::black_box(ctl.step(&mut ft, &mut arm).unwrap());
         ControlFlow::<()>::Continue(())
     });
