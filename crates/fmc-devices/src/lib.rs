@@ -14,6 +14,9 @@
 //!   average or low-pass ([`Smoothing`]), per-axis dead band (section 4.2), saturation
 //!   against the rated capacity ([`SensorCapacity`]), staleness, and tool gravity
 //!   compensation ([`ToolLoad`]).
+//! * Time ([`Timestamp`], [`Clock`], [`Pacer`]; [`WallClock`] for hardware, [`SimClock`]
+//!   shared by every simulated device of a cell, [`AnyClock`] for either): the one time
+//!   model of every sample, staleness check, bus deadline and loop.
 //! * Tool identification: [`identify_tool`] finds a tool's mass, centre of mass and the
 //!   sensor offset from readings at three or more orientations.
 //!
@@ -49,6 +52,7 @@ mod joint;
 mod pipeline;
 mod processor;
 mod sample;
+mod time;
 mod tool_id;
 mod traits;
 
@@ -67,4 +71,5 @@ pub use tool_id::{
     IdentificationError, MIN_ORIENTATION_ANGLE_DEG, ToolIdentification, ToolObservation,
     identify_tool,
 };
+pub use time::{AnyClock, Clock, Pacer, SimClock, Timestamp, WallClock};
 pub use traits::{Arm, CanBus, ForceTorqueSensor, JointModule};

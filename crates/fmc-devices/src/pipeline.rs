@@ -1,7 +1,7 @@
 //! The force/torque sensor pipeline over any [`ForceTorqueSensor`]: OSCAR's `RRATISensor`
 //! (thesis table 3-1) plus auto-bias, staleness detection and tool observation.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use fmc_math::Wrench;
 use fmc_signal::{BiasEstimate6, BiasEstimator6, BiasProgress, SignalError};
@@ -10,6 +10,7 @@ use thiserror::Error;
 use crate::error::{Error, ErrorKind, ErrorType};
 use crate::processor::{ProcessError, WrenchProcessor};
 use crate::sample::WrenchSample;
+use crate::time::{AnyClock, Clock, Timestamp};
 use crate::tool_id::ToolObservation;
 use crate::traits::ForceTorqueSensor;
 
@@ -93,9 +94,10 @@ impl<E: Error + 'static> Error for PipelineError<E> {
 pub struct FtPipeline<S> {
     sensor: S,
     processor: WrenchProcessor,
+    clock: AnyClock,
     stale_after: Option<Duration>,
     last_sequence: Option<u64>,
-    last_fresh: Instant,
+    last_fresh: Timestamp,
     stats: PipelineStats,
 }
 
@@ -115,21 +117,48 @@ pub struct PipelineStats {
 }
 
 impl<S: ForceTorqueSensor> FtPipeline<S> {
-    /// A pipeline with the identity [`WrenchProcessor`] and no staleness deadline.
+    /// A pipeline with the identity [`WrenchProcessor`], no staleness deadline, on the
+    /// wall clock.
     pub fn new(sensor: S) -> Self {
         Self::with_processor(sensor, WrenchProcessor::new())
     }
 
-    /// A pipeline with a configured processor.
+    /// A pipeline with a configured processor, on the wall clock.
     pub fn with_processor(sensor: S, processor: WrenchProcessor) -> Self {
+        Self::with_clock(sensor, processor, AnyClock::wall())
+    }
+
+    /// A pipeline on `clock` (the cell's clock; give a simulated cell its
+    /// [`crate::SimClock`] so that staleness is judged in simulated time).
+    pub fn with_clock(sensor: S, processor: WrenchProcessor, clock: AnyClock) -> Self {
+        let last_fresh = clock.now();
         Self {
             sensor,
             processor,
+            clock,
             stale_after: None,
             last_sequence: None,
-            last_fresh: Instant::now(),
+            last_fresh,
             stats: PipelineStats::default(),
         }
+    }
+
+    /// The clock staleness is judged on.
+    pub fn clock(&self) -> &AnyClock {
+        &self.clock
+    }
+
+    /// Sets the rotation of the tool frame in the base frame, `R_T^B` of eq. 4-1 (the
+    /// controller's forward kinematics, once per cycle), as
+    /// [`WrenchProcessor::set_tool_orientation`].
+    ///
+    /// # Errors
+    /// A non-finite rotation; the previous one is kept.
+    pub fn set_tool_orientation(
+        &mut self,
+        rotation: fmc_math::nalgebra::Rotation3<f64>,
+    ) -> Result<(), crate::ConfigError> {
+        self.processor.set_tool_orientation(rotation)
     }
 
     /// The processing settings.
@@ -157,15 +186,15 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
         self.sensor
     }
 
-    /// Sets (or clears) the staleness deadline. The clock restarts now.
+    /// Sets (or clears) the staleness deadline. The age restarts now.
     pub fn set_stale_after(&mut self, deadline: Option<Duration>) {
         self.stale_after = deadline;
-        self.last_fresh = Instant::now();
+        self.last_fresh = self.clock.now();
     }
 
     /// Time since the last new sample (or since the deadline was set).
     pub fn age(&self) -> Duration {
-        self.last_fresh.elapsed()
+        self.clock.now() - self.last_fresh
     }
 
     /// The counters.
@@ -175,7 +204,7 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
 
     fn stale_check(&mut self) -> Option<PipelineError<S::Error>> {
         let deadline = self.stale_after?;
-        let age = self.last_fresh.elapsed();
+        let age = self.age();
         if age > deadline {
             self.stats.stale += 1;
             Some(PipelineError::Stale { age, deadline })
@@ -189,12 +218,20 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
     /// # Errors
     /// [`PipelineError::Sensor`], [`PipelineError::Stale`].
     pub fn read_raw(&mut self) -> Result<WrenchSample, PipelineError<S::Error>> {
-        match self.sensor.read() {
+        let r = self.sensor.read();
+        self.track(r)
+    }
+
+    /// Staleness bookkeeping of one sensor result.
+    fn track(
+        &mut self,
+        r: Result<WrenchSample, S::Error>,
+    ) -> Result<WrenchSample, PipelineError<S::Error>> {
+        match r {
             Ok(s) => {
-                let fresh = self.last_sequence.is_none_or(|last| s.sequence > last);
-                if fresh {
+                if self.is_fresh(&s) {
                     self.last_sequence = Some(s.sequence);
-                    self.last_fresh = s.timestamp.max(self.last_fresh);
+                    self.last_fresh = self.clock.now();
                 } else {
                     self.stats.repeated += 1;
                     if let Some(e) = self.stale_check() {
@@ -212,6 +249,60 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
                 self.stats.sensor_errors += 1;
                 Err(PipelineError::Sensor(e))
             }
+        }
+    }
+
+    fn is_fresh(&self, s: &WrenchSample) -> bool {
+        self.last_sequence.is_none_or(|last| s.sequence > last)
+    }
+
+    /// Processes one raw sample, counting it.
+    fn process_counted(&mut self, raw: &WrenchSample) -> Result<WrenchSample, PipelineError<S::Error>> {
+        match self.processor.process(raw) {
+            Ok(s) => {
+                self.stats.delivered += 1;
+                Ok(s)
+            }
+            Err(e) => {
+                if matches!(e, ProcessError::Saturated { .. }) {
+                    self.stats.saturated += 1;
+                }
+                Err(e.into())
+            }
+        }
+    }
+
+    /// The newest processed sample, with every sample queued since the last call passed
+    /// through the processor first (so a moving average runs over the sensor's stream,
+    /// not over control cycles): the control loop's read.
+    ///
+    /// Drains [`ForceTorqueSensor::try_read`]; when nothing was queued, waits for the
+    /// next sample with [`ForceTorqueSensor::read`]. A repeated (old) sample is returned
+    /// as it is read, so the caller can tell by its sequence number that nothing new came.
+    ///
+    /// # Errors
+    /// As [`ForceTorqueSensor::read`] on the pipeline; a failure of any queued sample
+    /// ends the drain with that error (the samples before it have updated the filters).
+    pub fn read_latest(&mut self) -> Result<WrenchSample, PipelineError<S::Error>> {
+        let mut latest = None;
+        loop {
+            match self.sensor.try_read() {
+                Ok(Some(s)) => {
+                    let fresh = self.is_fresh(&s);
+                    let raw = self.track(Ok(s))?;
+                    if fresh {
+                        latest = Some(self.process_counted(&raw)?);
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.track(Err(e))?;
+                }
+            }
+        }
+        match latest {
+            Some(s) => Ok(s),
+            None => self.read(),
         }
     }
 
@@ -293,17 +384,6 @@ where
     /// The next processed sample (in the processor's output frame).
     fn read(&mut self) -> Result<WrenchSample, Self::Error> {
         let raw = self.read_raw()?;
-        match self.processor.process(&raw) {
-            Ok(s) => {
-                self.stats.delivered += 1;
-                Ok(s)
-            }
-            Err(e) => {
-                if matches!(e, ProcessError::Saturated { .. }) {
-                    self.stats.saturated += 1;
-                }
-                Err(e.into())
-            }
-        }
+        self.process_counted(&raw)
     }
 }

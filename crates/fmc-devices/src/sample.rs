@@ -1,9 +1,9 @@
 //! The value a force/torque sensor delivers: [`WrenchSample`].
 
 use core::fmt;
-use std::time::Instant;
-
 use fmc_math::Wrench;
+
+use crate::time::Timestamp;
 
 /// Driver-independent status of one sample, decoded from the device's own status word.
 ///
@@ -137,8 +137,9 @@ pub struct WrenchSample {
     /// Monotonic sample number: the device's own counter widened to 64 bits where it has
     /// one (Net F/T `ft_sequence`), else the driver's count of records received.
     pub sequence: u64,
-    /// When the host received the sample (monotonic clock).
-    pub timestamp: Instant,
+    /// When the host received the sample, on the driver's [`crate::Clock`] (the cell's
+    /// clock: the wall clock on hardware, simulated time in a simulated cell).
+    pub timestamp: Timestamp,
     /// Decoded status.
     pub status: StatusFlags,
     /// The device's raw status word (0 = healthy on ATI devices).
@@ -146,16 +147,24 @@ pub struct WrenchSample {
 }
 
 impl WrenchSample {
-    /// A healthy sensor-frame sample received now.
+    /// A healthy sensor-frame sample at [`Timestamp::ZERO`] (set the time with
+    /// [`WrenchSample::at`]).
     pub fn new(wrench: Wrench, sequence: u64) -> Self {
         Self {
             wrench,
             frame: WrenchFrame::Sensor,
             sequence,
-            timestamp: Instant::now(),
+            timestamp: Timestamp::ZERO,
             status: StatusFlags::OK,
             device_status: 0,
         }
+    }
+
+    /// The same sample received at `timestamp`.
+    #[must_use]
+    pub fn at(mut self, timestamp: Timestamp) -> Self {
+        self.timestamp = timestamp;
+        self
     }
 
     /// Whether the status has no error flag (warnings allowed).

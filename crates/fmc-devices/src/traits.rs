@@ -21,6 +21,22 @@ pub trait ForceTorqueSensor: ErrorType {
     /// # Errors
     /// The driver's error: timeout, disconnection, protocol, device status.
     fn read(&mut self) -> Result<WrenchSample, Self::Error>;
+
+    /// The next sample if one has already arrived, without waiting for one: `Ok(None)`
+    /// when nothing new is there. A streaming driver (Net F/T RDT, the serial
+    /// controller's stream) returns its queued samples one by one, oldest first, so a
+    /// pipeline can pass the whole stream through its filters and a controller can use the
+    /// newest ([`crate::FtPipeline::read_latest`]).
+    ///
+    /// A sensor that makes a sample only when asked (a simulated sensor evaluated on
+    /// demand, a polled device) never has one queued: the provided method returns
+    /// `Ok(None)`, and readers fall back to [`ForceTorqueSensor::read`].
+    ///
+    /// # Errors
+    /// As [`ForceTorqueSensor::read`].
+    fn try_read(&mut self) -> Result<Option<WrenchSample>, Self::Error> {
+        Ok(None)
+    }
 }
 
 /// One actuated joint (a PowerCube module, a simulated joint).
@@ -63,6 +79,26 @@ pub trait Arm: ErrorType {
     /// The driver's error; [`crate::ErrorKind::InvalidCommand`] if `commands` has the
     /// wrong length.
     fn write(&mut self, commands: &JointCommands) -> Result<(), Self::Error>;
+
+    /// One control cycle's traffic: sends `commands` and fills `states`, as
+    /// [`Arm::write`] then [`Arm::read`] (the provided method). A driver whose protocol
+    /// answers a command with the joint's state implements it as one pipelined exchange
+    /// (the PowerCube chain: one frame out and one back per module, instead of three
+    /// rounds), which is what a closed loop calls once per cycle.
+    ///
+    /// The states are those measured when the commands arrived: the loop that computes
+    /// its next command from them sees them one period old.
+    ///
+    /// # Errors
+    /// As [`Arm::write`] and [`Arm::read`].
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), Self::Error> {
+        self.write(commands)?;
+        self.read(states)
+    }
 }
 
 /// A CAN bus endpoint (SocketCAN, a virtual bus).
@@ -84,11 +120,17 @@ impl<T: ForceTorqueSensor + ?Sized> ForceTorqueSensor for &mut T {
     fn read(&mut self) -> Result<WrenchSample, Self::Error> {
         T::read(self)
     }
+    fn try_read(&mut self) -> Result<Option<WrenchSample>, Self::Error> {
+        T::try_read(self)
+    }
 }
 
 impl<T: ForceTorqueSensor + ?Sized> ForceTorqueSensor for Box<T> {
     fn read(&mut self) -> Result<WrenchSample, Self::Error> {
         T::read(self)
+    }
+    fn try_read(&mut self) -> Result<Option<WrenchSample>, Self::Error> {
+        T::try_read(self)
     }
 }
 
@@ -113,6 +155,32 @@ impl<T: Arm + ?Sized> Arm for &mut T {
     }
     fn write(&mut self, commands: &JointCommands) -> Result<(), Self::Error> {
         T::write(self, commands)
+    }
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), Self::Error> {
+        T::exchange(self, commands, states)
+    }
+}
+
+impl<T: Arm + ?Sized> Arm for Box<T> {
+    fn dof(&self) -> usize {
+        T::dof(self)
+    }
+    fn read(&mut self, states: &mut JointStates) -> Result<(), Self::Error> {
+        T::read(self, states)
+    }
+    fn write(&mut self, commands: &JointCommands) -> Result<(), Self::Error> {
+        T::write(self, commands)
+    }
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), Self::Error> {
+        T::exchange(self, commands, states)
     }
 }
 
