@@ -284,7 +284,7 @@ fn gravity_compensation_in_ten_random_orientations_reads_zero_within_the_noise()
     let sigma_mean_f = 2.0 / (points as f64).sqrt();
     let sigma_mean_t = 0.2 / (points as f64).sqrt();
     for _ in 0..10 {
-        let a = [0, 1, 2].map(|_| (rng.next_f64() * 2.0 - 1.0) * std::f64::consts::PI);
+        let a = [0, 1, 2].map(|_| (rng.uniform() * 2.0 - 1.0) * std::f64::consts::PI);
         let r = Pose::from_fixed_angles(0.0, 0.0, 0.0, a[0], a[1] / 2.0, a[2]).rotation;
         *orientation.lock().unwrap() = r;
         p.processor_mut().set_tool_orientation(r).unwrap(); // identity mount: R_S^B = R_T^B

@@ -2,4 +2,55 @@
 //! on any backend (simulated plants, simulated devices over the wire, hardware), built
 //! from a cell file; the one place where a sensor, a pipeline, a controller, a resolver, a
 //! supervisor and an arm are wired together.
+//!
+//! * [`CellSpec`]: what a cell is made of — a cell file (`docs/cell-format.md`, errors
+//!   naming file, line and key) or a preset (`sim`, `hil`).
+//! * [`Cell`]: a built cell on its backend ([`Backend`]): the sensor pipeline over the
+//!   cell's sensor, the arm, the pacer and the clock (simulated time on simulated cells,
+//!   the wall clock on hardware), and the ground truth of a simulated world.
+//! * [`Cell::run`]: a task on a cell — start pose, bias, then the task's law in the
+//!   position-based controller with the cell's supervisor, one [`fmc_devices::Arm::exchange`]
+//!   per cycle, paced on the cell's clock — with its metrics ([`CellRun`]).
+//! * [`SimulatedCell`]: a simulated cell served as hardware (socketcand + Net F/T on UDP,
+//!   one contact world), for the hardware path without hardware (`fmc sim cell`).
+//! * [`Rig`]: the thesis's set-up on the simulated testbed for the chapter-4 experiments.
+//!
+//! ```no_run
+//! use fmc_cell::{Cell, CellSpec, SimWorld};
+//! use fmc_task::Task;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let task = Task::load("fixtures/tasks/force-regulation.toml".as_ref())?;
+//! let spec = CellSpec::load("fixtures/cells/socketcand-netft.toml".as_ref())?;
+//! let mut cell = Cell::build(&spec, &task.robot, &SimWorld::default())?;
+//! let run = cell.run(&task)?;
+//! println!("final force {:.2} N ({})", run.metrics.final_force_n, run.metrics.stopped);
+//! # Ok(())
+//! # }
+//! ```
 #![warn(missing_docs)]
+
+mod backend;
+mod cell;
+mod erased;
+mod error;
+mod file;
+mod rig;
+mod run;
+mod serve;
+mod task;
+
+pub use backend::sim::PlantPacer;
+pub use backend::hil::ModuleWorld;
+pub use cell::{Backend, Cell, GroundTruth, SimWorld};
+pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
+pub use error::CellError;
+pub use file::{
+    ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec,
+};
+pub use rig::{Record, Rig, RigConfig, RunRecord};
+pub use run::{CellRun, CycleRecord};
+pub use serve::{ServeConfig, SimulatedCell};
+pub use task::{
+    ContactMetrics, ForceLaw, TaskLaw, TaskRun, contact_metrics, normal_series, run_task,
+    run_task_in,
+};

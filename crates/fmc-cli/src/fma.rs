@@ -292,7 +292,7 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     }
     if let Some(dir) = &a.plots {
         let label = model.name();
-        fmc_fma::plot::task_figures(dir, &[(label, &run)])?;
+        fmc_repro::plot::task_figures(dir, &[(label, &run)])?;
     }
     if a.json {
         return write_json(
@@ -506,10 +506,10 @@ fn envelope(a: EnvelopeArgs, out: &mut dyn Write) -> Result<()> {
             &DeburringTask::thesis(),
             &SimConfig::default(),
         )?;
-        let points = fmc_fma::report::operating_points(&run);
+        let points = fmc_fma::compare::operating_points(&run);
         coverage = Some(grid.coverage(&points)?);
         let path = dir.join(format!("envelope-{}.svg", class.name()));
-        fmc_fma::plot::envelope_chart(
+        fmc_repro::plot::envelope_chart(
             &path,
             &format!("Torque–speed envelope, {}", class.name()),
             &grid,

@@ -10,7 +10,6 @@ mod args;
 mod dynamics;
 mod fma;
 mod ft;
-mod hil;
 mod kinematics;
 mod model;
 mod powercube;
@@ -49,13 +48,15 @@ enum Command {
     /// ATI force/torque sensors: read samples, calibrate a tool.
     #[command(subcommand)]
     Ft(ft::FtCommand),
-    /// Run a device simulator on its own (ATI serial controller, Net F/T).
+    /// Run a device simulator on its own (ATI serial controller, Net F/T, PowerCube arm),
+    /// or a whole simulated cell served as hardware.
     #[command(subcommand)]
     Sim(sim::SimCommand),
     /// PowerCube modules over CAN: scan, status, home, move, vel, cur, halt, reset.
     #[command(subcommand)]
     Powercube(powercube::PowercubeCommand),
-    /// Run a contact task file on the simulated testbed and print its metrics.
+    /// Run a contact task file on a cell (simulated testbed, wire-level simulators or
+    /// hardware) and print its metrics.
     Run(run::RunArgs),
     /// Multi-input actuators: the force/motion actuator's gear train, simulation,
     /// comparison of actuator classes, performance envelopes.

@@ -1,21 +1,32 @@
-//! `fmc run TASK.toml`: run a contact task (fmc-task file) and print its metrics.
+//! `fmc run TASK.toml [--cell CELL.toml | --backend sim|hil]`: run a contact task (fmc-task
+//! file) on a cell and print its metrics.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use fmc_sim::{ContactMetrics, TaskRun};
+use fmc_cell::{Cell, CellRun, CellSpec, SimWorld};
+use fmc_sim::EnvironmentFile;
 use fmc_task::Task;
 
-/// Where the task runs.
+/// The built-in cells.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
-    /// The simulated testbed (fmc-sim devices, simulated time).
+    /// The simulated testbed (fmc-sim plant and sensor, simulated time): the `sim` preset.
     Sim,
-    /// The wire-level simulators: PowerCube modules on a virtual CAN bus, the ATI Net F/T
-    /// simulator on UDP loopback (see `hil.rs`).
+    /// The wire-level simulators on simulated time: PowerCube modules on a virtual CAN bus
+    /// and the Net F/T simulator, through the real drivers: the `hil` preset.
     Hil,
+}
+
+impl Backend {
+    fn preset(self) -> &'static str {
+        match self {
+            Backend::Sim => "sim",
+            Backend::Hil => "hil",
+        }
+    }
 }
 
 /// Arguments of `fmc run`.
@@ -23,7 +34,10 @@ pub enum Backend {
 pub struct RunArgs {
     /// The task file (fixtures/tasks/*.toml).
     pub task: PathBuf,
-    /// Backend.
+    /// The cell to run on (docs/cell-format.md; fixtures/cells/*.toml).
+    #[arg(long, conflicts_with = "backend")]
+    pub cell: Option<PathBuf>,
+    /// A built-in cell (shorthand for the presets), when no --cell is given.
     #[arg(long, value_enum, default_value_t = Backend::Sim)]
     pub backend: Backend,
     /// Write the time series (t, force, reference, z) as CSV here.
@@ -35,7 +49,7 @@ pub struct RunArgs {
 }
 
 /// The metrics as `(key, value)` with SI units in the key suffix.
-pub fn metric_pairs(m: &ContactMetrics) -> Vec<(&'static str, Option<f64>)> {
+pub fn metric_pairs(m: &fmc_cell::ContactMetrics) -> Vec<(&'static str, Option<f64>)> {
     vec![
         ("contact_time_s", m.contact_time_s),
         ("final_force_N", Some(m.final_force_n)),
@@ -49,7 +63,7 @@ pub fn metric_pairs(m: &ContactMetrics) -> Vec<(&'static str, Option<f64>)> {
 }
 
 /// JSON object of the metrics (plus `stopped`).
-pub fn metrics_json(m: &ContactMetrics) -> serde_json::Value {
+pub fn metrics_json(m: &fmc_cell::ContactMetrics) -> serde_json::Value {
     let mut map = serde_json::Map::new();
     for (k, v) in metric_pairs(m) {
         map.insert(
@@ -61,48 +75,89 @@ pub fn metrics_json(m: &ContactMetrics) -> serde_json::Value {
     serde_json::Value::Object(map)
 }
 
-fn write_csv(path: &PathBuf, run: &TaskRun) -> Result<()> {
+/// Writes `text` to `path` whole or not at all (a temporary file renamed into place).
+fn write_whole(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("csv.partial");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+fn write_csv(path: &Path, run: &CellRun) -> Result<()> {
     let mut s = String::from("t_s,force_N,reference_N,z_m\n");
-    for (rec, (t, f, r)) in run.record.records.iter().zip(&run.series) {
-        s.push_str(&format!("{t:.4},{f:.5},{r:.5},{:.6}\n", rec.position.z));
+    for r in &run.records {
+        s.push_str(&format!(
+            "{:.4},{:.5},{:.5},{:.6}\n",
+            r.t, r.normal_force, r.reference, r.position.z
+        ));
     }
-    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+    write_whole(path, &s)
 }
 
 /// Runs the command.
 pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     let task = Task::load(&args.task)?;
-    if args.backend == Backend::Hil {
-        if args.csv.is_some() {
-            bail!("--csv is not supported with --backend hil");
-        }
-        let m = crate::hil::run_task_hil(&task)
-            .with_context(|| format!("running {} (hil)", task.name))?;
-        return print_metrics(&task, &m, "hil", args.json, out);
-    }
-    let run = fmc_sim::run_task(&task).with_context(|| format!("running {}", task.name))?;
+    let spec = match &args.cell {
+        Some(p) => CellSpec::load(p)?,
+        None => CellSpec::preset(args.backend.preset())?,
+    };
+    let environment = match spec.environment.as_ref().or(task.environment.as_ref()) {
+        Some(p) if spec.is_simulated() => Some(EnvironmentFile::load(p)?),
+        _ => None,
+    };
+    let world = SimWorld {
+        environment,
+        seed: task.seed,
+    };
+    let mut cell = Cell::build(&spec, &task.robot, &world)
+        .with_context(|| format!("building cell `{}`", spec.name))?;
+    let run = cell
+        .run(&task)
+        .with_context(|| format!("running {} on `{}`", task.name, spec.name))?;
     if let Some(p) = &args.csv {
         write_csv(p, &run)?;
     }
-    print_metrics(&task, &run.metrics, "sim", args.json, out)
+    print_run(&task, &spec, &run, args.json, out)
 }
 
-fn print_metrics(
+fn print_run(
     task: &Task,
-    m: &ContactMetrics,
-    backend: &str,
+    spec: &CellSpec,
+    run: &CellRun,
     json: bool,
     out: &mut impl Write,
 ) -> Result<()> {
+    let m = &run.metrics;
     if json {
-        let v = serde_json::json!({ "task": task.name, "backend": backend, "metrics": metrics_json(m) });
+        let v = serde_json::json!({
+            "task": task.name,
+            "backend": run.backend,
+            "cell": spec.name,
+            "metrics": metrics_json(m),
+            "hold_failed": run.hold_failed.map(|k| k.to_string()),
+            "loop": {
+                "cycles": run.loop_stats.cycles,
+                "overruns": run.loop_stats.overruns,
+                "mean_period_s": run.loop_stats.mean_period_s,
+                "max_jitter_s": run.loop_stats.max_jitter_s,
+                "mean_busy_s": run.loop_stats.mean_busy_s,
+                "max_busy_s": run.loop_stats.max_busy_s,
+            },
+            "sensor": {
+                "delivered": run.sensor_stats.delivered,
+                "repeated": run.sensor_stats.repeated,
+                "stale": run.sensor_stats.stale,
+                "saturated": run.sensor_stats.saturated,
+                "sensor_errors": run.sensor_stats.sensor_errors,
+            },
+            "wall_s": run.wall_s,
+        });
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
     writeln!(
         out,
-        "task {} ({} Hz, {} s, {backend})",
-        task.name, task.rate_hz, task.duration
+        "task {} ({} Hz, {} s, {} on cell {})",
+        task.name, task.rate_hz, task.duration, run.backend, spec.name
     )?;
     for (k, v) in metric_pairs(m) {
         match v {
@@ -111,5 +166,8 @@ fn print_metrics(
         }
     }
     writeln!(out, "  {:<20} {}", "stopped", m.stopped)?;
+    if let Some(k) = run.hold_failed {
+        writeln!(out, "  {:<20} {k} (the arm may not be holding)", "hold_failed")?;
+    }
     Ok(())
 }

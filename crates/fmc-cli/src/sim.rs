@@ -3,6 +3,7 @@
 
 use std::io::Write;
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
@@ -25,6 +26,42 @@ pub enum SimCommand {
     /// A simulated PowerCube arm on a virtual CAN bus, served over socketcand; prints
     /// `socketcand ADDR BUS`.
     Powercube(crate::powercube::SimPowercubeArgs),
+    /// A whole simulated cell served as hardware: PowerCube modules over socketcand and a
+    /// Net F/T on UDP (with its HTTP side channel) sharing one contact world, wall-clock
+    /// time; prints `socketcand ADDR BUS`, `rdt ADDR`, `http ADDR`.
+    Cell(CellArgs),
+}
+
+/// Arguments of `fmc sim cell`.
+#[derive(Debug, Args)]
+pub struct CellArgs {
+    /// The robot file (six PowerCube modules, ids 1..=6).
+    #[arg(long, default_value = "fixtures/robots/powercube.toml")]
+    robot: PathBuf,
+    /// The contact environment (fixtures/environments/*.toml; default: free space).
+    #[arg(long)]
+    environment: Option<PathBuf>,
+    /// The socketcand server's TCP address.
+    #[arg(long, default_value = "127.0.0.1:29536")]
+    can: SocketAddr,
+    /// The bus name clients open.
+    #[arg(long, default_value = "can0")]
+    bus_name: String,
+    /// The Net F/T's RDT address (UDP).
+    #[arg(long, default_value = "127.0.0.1:49152")]
+    netft: SocketAddr,
+    /// The Net F/T's HTTP side channel (default: the RDT port + 1).
+    #[arg(long)]
+    http: Option<SocketAddr>,
+    /// RDT stream rate, Hz (1..=7000).
+    #[arg(long, default_value_t = 1000)]
+    rate: u32,
+    /// Sensor noise seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    duration: Option<f64>,
 }
 
 /// What both simulators take.
@@ -104,6 +141,31 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
         // --- fmc-powercube (issue 6) ---
         SimCommand::Powercube(a) => crate::powercube::serve_sim(a, out),
+        SimCommand::Cell(a) => {
+            let environment = match &a.environment {
+                Some(p) => Some(fmc_sim::EnvironmentFile::load(p)?),
+                None => None,
+            };
+            let cell = fmc_cell::SimulatedCell::serve(&fmc_cell::ServeConfig {
+                robot: a.robot.clone(),
+                world: fmc_cell::SimWorld {
+                    environment,
+                    seed: a.seed,
+                },
+                can: a.can,
+                bus_name: a.bus_name.clone(),
+                netft: a.netft,
+                http: a.http,
+                rdt_rate_hz: a.rate,
+            })?;
+            writeln!(out, "socketcand {} {}", cell.can_addr(), a.bus_name)?;
+            writeln!(out, "rdt {}", cell.netft_addr())?;
+            if let Some(h) = cell.http_addr() {
+                writeln!(out, "http {h}")?;
+            }
+            out.flush()?;
+            serve(a.duration, || cell.is_running())
+        }
         SimCommand::AtiSerial(a) => {
             let cfg = SerialSimConfig {
                 snr: a.common.snr,

@@ -16,7 +16,8 @@ mod common;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use fmc_control::{Clock, LoopRunner};
+use fmc_control::LoopRunner;
+use fmc_devices::WallClock;
 use fmc_math::Wrench;
 use fmc_math::nalgebra::Vector3;
 
@@ -32,8 +33,9 @@ fn main() {
         Wrench::new(Vector3::new(0.0, 0.0, 22.0), Vector3::zeros()),
     );
     let mut starts: Vec<Instant> = Vec::with_capacity(cycles as usize);
-    let mut runner = LoopRunner::new(rate, Clock::WallClock).unwrap();
-    runner.run(cycles, |_k, _t| {
+    let mut runner = LoopRunner::new(rate).unwrap();
+    let mut clock = WallClock::new();
+    let _ = runner.run(&mut clock, cycles, |_k, _t| {
         starts.push(Instant::now());
         arm.q.copy_from_slice(&common::CYCLE_POSE);
         std::hint::black_box(ctl.step(&mut ft, &mut arm).unwrap());

@@ -20,7 +20,8 @@
 use fmc_math::Pose;
 use fmc_math::linalg::{plane_basis, span_projector};
 use fmc_math::nalgebra::{Matrix3, Rotation3, Vector3, Vector6};
-use fmc_math::units::{M_PER_N_PER_MM_PER_LBF, N_PER_LBF};
+use fmc_math::units::M_PER_N_PER_MM_PER_LBF;
+use fmc_signal::{DeadBand, DeadBand6, DeadBandMode};
 
 use crate::error::{ControlError, check_finite6, check_gain6};
 
@@ -56,7 +57,7 @@ impl<L: CartesianLaw + ?Sized> CartesianLaw for Box<L> {
 }
 
 /// The thesis's dead band, 0.25 lbf on the force axes (section 4.2), in N.
-pub const THESIS_DEAD_BAND_N: f64 = 0.25 * N_PER_LBF;
+pub const THESIS_DEAD_BAND_N: f64 = fmc_signal::thesis::DEAD_BAND_N;
 
 /// A per-axis gain vector from the thesis's mm/lbf on the three force axes (zero on the
 /// moment axes, which the chapter-4 experiments disregard).
@@ -71,14 +72,22 @@ pub fn gains_mm_per_lbf(k: [f64; 3]) -> Vector6<f64> {
     )
 }
 
-/// The thesis's pass-through dead band (section 4.2): a component with `|x| <= w` is zero,
-/// any other passes unchanged.
-pub fn dead_band(v: &Vector6<f64>, width: &Vector6<f64>) -> Vector6<f64> {
-    Vector6::from_fn(|i, _| if v[i].abs() <= width[i] { 0.0 } else { v[i] })
+/// The thesis's pass-through dead band (section 4.2, `fmc_signal`'s [`DeadBand`] in
+/// [`DeadBandMode::PassThrough`]) with per-axis half-widths `width` (checked `>= 0` and
+/// finite as a gain).
+fn pass_through(width: &Vector6<f64>) -> Result<DeadBand6, ControlError> {
+    check_gain6(width, "dead band")?;
+    DeadBand6::new(*width, DeadBandMode::PassThrough).map_err(|_| ControlError::InvalidParameter {
+        what: "dead band",
+        reason: "widths must be >= 0",
+    })
 }
 
-fn force_dead_band(width_n: f64) -> Vector6<f64> {
-    Vector6::new(width_n, width_n, width_n, 0.0, 0.0, 0.0)
+/// Applies a dead band to a (checked finite) wrench or wrench error.
+fn banded<T: fmc_signal::Sample>(band: &DeadBand<T>, x: T) -> Result<T, ControlError> {
+    band.apply(x).map_err(|_| ControlError::NotFinite {
+        what: "dead-banded wrench",
+    })
 }
 
 fn check_state(s: &CartesianState) -> Result<(), ControlError> {
@@ -112,7 +121,7 @@ fn check_state(s: &CartesianState) -> Result<(), ControlError> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Accommodation {
     gain: Vector6<f64>,
-    dead_band: Vector6<f64>,
+    dead_band: DeadBand6,
 }
 
 impl Accommodation {
@@ -123,8 +132,10 @@ impl Accommodation {
     /// [`ControlError::InvalidParameter`] / [`ControlError::NotFinite`].
     pub fn new(gain: Vector6<f64>, dead_band: Vector6<f64>) -> Result<Self, ControlError> {
         check_gain6(&gain, "accommodation gain")?;
-        check_gain6(&dead_band, "dead band")?;
-        Ok(Self { gain, dead_band })
+        Ok(Self {
+            gain,
+            dead_band: pass_through(&dead_band)?,
+        })
     }
 
     /// The thesis's section 4.2 law: `K = diag(3.5, 3.5, 5.25, 0, 0, 0)` mm/lbf, 0.25 lbf
@@ -132,7 +143,7 @@ impl Accommodation {
     pub fn thesis() -> Self {
         Self {
             gain: gains_mm_per_lbf([3.5, 3.5, 5.25]),
-            dead_band: force_dead_band(THESIS_DEAD_BAND_N),
+            dead_band: DeadBand6::thesis(),
         }
     }
 
@@ -145,9 +156,7 @@ impl Accommodation {
 impl CartesianLaw for Accommodation {
     fn step(&mut self, s: &CartesianState) -> Result<Vector6<f64>, ControlError> {
         check_state(s)?;
-        Ok(self
-            .gain
-            .component_mul(&dead_band(&s.wrench, &self.dead_band)))
+        Ok(self.gain.component_mul(&banded(&self.dead_band, s.wrench)?))
     }
 }
 
@@ -160,7 +169,7 @@ impl CartesianLaw for Accommodation {
 #[derive(Debug, Clone, PartialEq)]
 pub struct VirtualSpring {
     gain: Vector6<f64>,
-    dead_band: Vector6<f64>,
+    dead_band: DeadBand6,
     equilibrium: Pose,
 }
 
@@ -175,7 +184,7 @@ impl VirtualSpring {
         equilibrium: Pose,
     ) -> Result<Self, ControlError> {
         check_gain6(&gain, "spring compliance")?;
-        check_gain6(&dead_band, "dead band")?;
+        let dead_band = pass_through(&dead_band)?;
         if !equilibrium.is_finite() {
             return Err(ControlError::NotFinite {
                 what: "equilibrium",
@@ -192,7 +201,7 @@ impl VirtualSpring {
     pub fn thesis(equilibrium: Pose) -> Self {
         Self {
             gain: gains_mm_per_lbf([10.0, 3.0, 7.0]),
-            dead_band: force_dead_band(THESIS_DEAD_BAND_N),
+            dead_band: DeadBand6::thesis(),
             equilibrium,
         }
     }
@@ -206,9 +215,7 @@ impl VirtualSpring {
 impl CartesianLaw for VirtualSpring {
     fn step(&mut self, s: &CartesianState) -> Result<Vector6<f64>, ControlError> {
         check_state(s)?;
-        let offset = self
-            .gain
-            .component_mul(&dead_band(&s.wrench, &self.dead_band));
+        let offset = self.gain.component_mul(&banded(&self.dead_band, s.wrench)?);
         let target = self.equilibrium.integrate(&offset);
         Ok(s.pose.error_to(&target))
     }
@@ -222,7 +229,7 @@ impl CartesianLaw for VirtualSpring {
 #[derive(Debug, Clone, PartialEq)]
 pub struct VirtualFixture {
     gain: Vector3<f64>,
-    dead_band: f64,
+    dead_band: DeadBand<Vector3<f64>>,
     omega: Matrix3<f64>,
     origin: Vector3<f64>,
     correction: f64,
@@ -284,12 +291,16 @@ impl VirtualFixture {
                 reason: "gains must be finite and >= 0",
             });
         }
-        if !(dead_band.is_finite() && dead_band >= 0.0) {
-            return Err(ControlError::InvalidParameter {
-                what: "dead band",
-                reason: "must be finite and >= 0",
-            });
-        }
+        let band = DeadBand::uniform(dead_band, DeadBandMode::PassThrough);
+        let dead_band = match band {
+            Ok(b) if dead_band.is_finite() => b,
+            _ => {
+                return Err(ControlError::InvalidParameter {
+                    what: "dead band",
+                    reason: "must be finite and >= 0",
+                });
+            }
+        };
         Ok(Self {
             gain,
             dead_band,
@@ -330,7 +341,7 @@ impl CartesianLaw for VirtualFixture {
     fn step(&mut self, s: &CartesianState) -> Result<Vector6<f64>, ControlError> {
         check_state(s)?;
         let f = Vector3::new(s.wrench[0], s.wrench[1], s.wrench[2]);
-        let f = f.map(|x| if x.abs() <= self.dead_band { 0.0 } else { x });
+        let f = banded(&self.dead_band, f)?;
         let f_pi = self.omega * f; // eq. 4-8
         let dp = self.omega * self.gain.component_mul(&f_pi);
         let r = s.pose.translation - self.origin;
@@ -355,7 +366,7 @@ pub struct ForcePid {
     kv: Vector6<f64>,
     ki: Vector6<f64>,
     reference: Vector6<f64>,
-    dead_band: Vector6<f64>,
+    dead_band: DeadBand6,
     integral: Vector6<f64>,
     integral_limit: f64,
     previous: Option<Vector6<f64>>,
@@ -381,7 +392,7 @@ impl ForcePid {
             kv,
             ki,
             reference,
-            dead_band: Vector6::zeros(),
+            dead_band: DeadBand6::default(),
             integral: Vector6::zeros(),
             integral_limit: 1.0e4,
             previous: None,
@@ -408,8 +419,7 @@ impl ForcePid {
     /// # Errors
     /// [`ControlError::InvalidParameter`].
     pub fn set_dead_band(&mut self, width: Vector6<f64>) -> Result<(), ControlError> {
-        check_gain6(&width, "dead band")?;
-        self.dead_band = width;
+        self.dead_band = pass_through(&width)?;
         Ok(())
     }
 
@@ -432,7 +442,7 @@ impl ForcePid {
 impl CartesianLaw for ForcePid {
     fn step(&mut self, s: &CartesianState) -> Result<Vector6<f64>, ControlError> {
         check_state(s)?;
-        let e = dead_band(&(s.wrench - self.reference), &self.dead_band);
+        let e = banded(&self.dead_band, s.wrench - self.reference)?;
         let de = self.previous.map_or(Vector6::zeros(), |p| e - p);
         self.previous = Some(e);
         let lim = self.integral_limit;
@@ -455,7 +465,7 @@ impl CartesianLaw for ForcePid {
 pub struct CompliantControl {
     kp: Vector6<f64>,
     reference: Vector6<f64>,
-    dead_band: Vector6<f64>,
+    dead_band: DeadBand6,
 }
 
 impl CompliantControl {
@@ -469,7 +479,7 @@ impl CompliantControl {
         Ok(Self {
             kp,
             reference,
-            dead_band: Vector6::zeros(),
+            dead_band: DeadBand6::default(),
         })
     }
 
@@ -488,8 +498,7 @@ impl CompliantControl {
     /// # Errors
     /// [`ControlError::InvalidParameter`].
     pub fn set_dead_band(&mut self, width: Vector6<f64>) -> Result<(), ControlError> {
-        check_gain6(&width, "dead band")?;
-        self.dead_band = width;
+        self.dead_band = pass_through(&width)?;
         Ok(())
     }
 }
@@ -497,7 +506,7 @@ impl CompliantControl {
 impl CartesianLaw for CompliantControl {
     fn step(&mut self, s: &CartesianState) -> Result<Vector6<f64>, ControlError> {
         check_state(s)?;
-        let e = dead_band(&(s.wrench - self.reference), &self.dead_band);
+        let e = banded(&self.dead_band, s.wrench - self.reference)?;
         Ok(self.kp.component_mul(&e))
     }
 }

@@ -1,10 +1,11 @@
 //! The position-based end-point force controller (thesis section 4.1): one full cycle of
-//! read arm → forward kinematics and g-functions → read and process the wrench
-//! (eq. 3-7 / 4-1) → Cartesian law → supervisor → resolution → joint position command.
+//! forward kinematics and g-functions at the commanded configuration → the newest
+//! processed wrench (eq. 3-7 / 4-1) → Cartesian law → supervisor → resolution → one
+//! [`Arm::exchange`] that sends the joint position command and reads the joints back.
 
 use fmc_devices::{
     Arm, Error as _, ErrorKind, ForceTorqueSensor, FtPipeline, JointCommand, JointCommands,
-    JointStates, WrenchFrame,
+    JointStates, PipelineError, ProcessError, WrenchFrame,
 };
 use fmc_kinematics::{Chain, ChainData, compute_jacobian};
 use fmc_math::Pose;
@@ -32,13 +33,21 @@ pub struct CycleReport {
 /// `fmc-devices` traits).
 ///
 /// The controller's state is its commanded configuration `q_cmd` (initialised from the
-/// measured joints on the first cycle): forward kinematics and the g-functions are taken
-/// at `q_cmd`, the law's displacement is resolved to `Δq` and `q_cmd + Δq` is sent as a
-/// position command. The measured joints are checked for finiteness and following error.
+/// measured joints by one [`Arm::read`] on the first cycle): forward kinematics and the
+/// g-functions are taken at `q_cmd`, the law's displacement is resolved to `Δq` and
+/// `q_cmd + Δq` goes out in the cycle's one [`Arm::exchange`], which also reads the joints
+/// back. The measured joints are checked for finiteness and for the following error
+/// against the command they had a period to follow.
+///
+/// The wrench is [`FtPipeline::read_latest`]: every sample the sensor streamed since the
+/// last cycle passes through the pipeline's filters and is counted in its
+/// [`fmc_devices::PipelineStats`]; the law sees the newest.
 ///
 /// **Safe stop** (any [`StopReason`]): every joint is commanded to hold its last measured
 /// position (the position servo stops it within its deceleration limit); the supervisor
-/// latches and every later cycle repeats the hold and returns the same reason.
+/// latches and every later cycle repeats the hold and returns the same reason. If the hold
+/// command itself fails, [`PositionForceController::safe_stop_error`] says why (and an
+/// error event is logged): the arm may not be holding.
 #[derive(Debug)]
 pub struct PositionForceController<L> {
     chain: Chain,
@@ -55,6 +64,7 @@ pub struct PositionForceController<L> {
     commands: JointCommands,
     started: bool,
     have_measure: bool,
+    hold_error: Option<ErrorKind>,
 }
 
 impl<L: CartesianLaw> PositionForceController<L> {
@@ -91,6 +101,7 @@ impl<L: CartesianLaw> PositionForceController<L> {
             commands: JointCommands::new(n),
             started: false,
             have_measure: false,
+            hold_error: None,
         })
     }
 
@@ -129,24 +140,61 @@ impl<L: CartesianLaw> PositionForceController<L> {
         self.dt
     }
 
+    /// Why the last safe-stop hold command failed, if it did (`None`: the hold was sent,
+    /// or no stop happened). A failed hold means the arm may still be moving: the caller
+    /// must escalate (brake, power off).
+    pub fn safe_stop_error(&self) -> Option<ErrorKind> {
+        self.hold_error
+    }
+
+    /// The hold command: the last measured position of every joint (zero velocity before
+    /// any measurement). Every failure is kept in `hold_error` and logged.
     fn hold<A: Arm>(&mut self, arm: &mut A) {
+        // Hold where the arm is now, not where it was at the last exchange (a period ago):
+        // a fresh read if the arm answers, else the last measurement.
+        if let Err(e) = arm.read(&mut self.states) {
+            tracing::warn!(kind = %e.kind(), "safe stop: arm read failed, holding at the last measured position");
+        } else if self.take_measurement().is_err() {
+            tracing::warn!("safe stop: arm state not finite, holding at the last measured position");
+        }
         self.commands.clear();
-        if self.have_measure {
-            for i in 0..self.q_meas.len() {
-                if let Ok(c) = JointCommand::position(self.q_meas[i]) {
-                    let _ = self.commands.set(i, c);
-                }
-            }
-        } else {
-            for i in 0..self.q_meas.len() {
-                if let Ok(c) = JointCommand::velocity(0.0) {
-                    let _ = self.commands.set(i, c);
-                }
+        let mut built = Ok(());
+        for i in 0..self.q_meas.len() {
+            let c = if self.have_measure {
+                JointCommand::position(self.q_meas[i])
+            } else {
+                JointCommand::velocity(0.0)
+            };
+            // A measured position is finite (checked when read), and the length is the
+            // arm's: neither can fail, but a failure is reported, never dropped.
+            built = built.and(
+                c.map_err(|_| ErrorKind::InvalidCommand)
+                    .and_then(|c| self.commands.set(i, c).map_err(|_| ErrorKind::InvalidCommand)),
+            );
+        }
+        let sent = built.and_then(|()| arm.write(&self.commands).map_err(|e| e.kind()));
+        match sent {
+            Ok(()) => self.hold_error = None,
+            Err(kind) => {
+                self.hold_error = Some(kind);
+                tracing::error!(%kind, "safe-stop hold command failed: the arm may not be holding");
             }
         }
-        if let Err(e) = arm.write(&self.commands) {
-            tracing::error!(kind = %e.kind(), "safe-stop hold command failed");
+    }
+
+    /// Copies the joint states into `q_meas`, refusing non-finite ones (the last finite
+    /// measurement is kept for the hold).
+    fn take_measurement(&mut self) -> Result<(), StopReason> {
+        if !self.states.as_slice().iter().all(|s| s.position.is_finite()) {
+            return Err(StopReason::NonFinite {
+                what: "joint state",
+            });
         }
+        for (q, s) in self.q_meas.iter_mut().zip(self.states.as_slice()) {
+            *q = s.position;
+        }
+        self.have_measure = true;
+        Ok(())
     }
 
     fn fail<A: Arm>(&mut self, arm: &mut A, reason: StopReason) -> StopReason {
@@ -171,60 +219,39 @@ impl<L: CartesianLaw> PositionForceController<L> {
             self.hold(arm);
             return Err(r);
         }
-        // 1. Arm state.
-        if let Err(e) = arm.read(&mut self.states) {
-            return Err(self.fail(arm, StopReason::ArmFault(e.kind())));
-        }
-        for (q, s) in self.q_meas.iter_mut().zip(self.states.as_slice()) {
-            *q = s.position;
-        }
-        if !self.q_meas.iter().all(|x| x.is_finite()) {
-            return Err(self.fail(
-                arm,
-                StopReason::NonFinite {
-                    what: "joint state",
-                },
-            ));
-        }
-        self.have_measure = true;
+        // 1. On the first cycle, the arm's state initialises the command.
         if !self.started {
+            if let Err(e) = arm.read(&mut self.states) {
+                return Err(self.fail(arm, StopReason::ArmFault(e.kind())));
+            }
+            if let Err(r) = self.take_measurement() {
+                return Err(self.fail(arm, r));
+            }
             self.q_cmd.copy_from_slice(&self.q_meas);
             self.started = true;
         }
-        if let Err(r) = self.supervisor.check_joints(&self.q_meas, &self.q_cmd) {
-            return Err(self.fail(arm, r));
-        }
         // 2. Kinematics at the commanded configuration.
-        let jac = compute_jacobian(&self.chain, &mut self.data, &self.q_cmd);
-        let _ = jac;
+        compute_jacobian(&self.chain, &mut self.data, &self.q_cmd);
         let pose = *self.data.tool_pose();
-        let p = ft.processor_mut();
-        if p.set_tool_orientation(pose.rotation).is_err() {
+        if ft.set_tool_orientation(pose.rotation).is_err() {
             return Err(self.fail(arm, StopReason::NonFinite { what: "pose" }));
         }
-        if p.output_frame() != WrenchFrame::BaseAligned {
-            p.apply_transform(WrenchFrame::BaseAligned);
+        if ft.processor().output_frame() != WrenchFrame::BaseAligned {
+            ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
         }
-        // 3. Wrench.
-        let raw = ft.read_raw();
-        let raw_ok = raw.as_ref().map_err(|e| e.kind());
-        if let Err(r) = self.supervisor.check_raw(raw_ok) {
-            return Err(self.fail(arm, r));
-        }
-        let verdict = match raw {
-            Ok(raw) => match ft.processor_mut().process(&raw) {
-                Ok(s) => self
-                    .supervisor
-                    .check_wrench(s.sequence, &s.wrench.to_vector()),
-                Err(e) => {
-                    let r = match e.kind() {
-                        ErrorKind::Saturated => StopReason::SensorSaturated,
-                        _ => StopReason::NonFinite { what: "wrench" },
-                    };
-                    Err(r)
-                }
-            },
-            Err(_) => Ok(SensorVerdict::Hold),
+        // 3. Wrench: the newest sample, the stream since the last cycle filtered.
+        let verdict = match ft.read_latest() {
+            Ok(s) if s.status.is_error() => Err(StopReason::SensorFault(ErrorKind::DeviceFault)),
+            Ok(s) => self
+                .supervisor
+                .check_wrench(s.sequence, &s.wrench.to_vector()),
+            Err(PipelineError::Process(ProcessError::NonFinite { .. })) => {
+                Err(StopReason::NonFinite { what: "wrench" })
+            }
+            Err(e) => self
+                .supervisor
+                .check_raw(Err(e.kind()))
+                .map(|()| SensorVerdict::Hold),
         };
         let (wrench, held) = match verdict {
             Ok(SensorVerdict::Fresh(w)) => (w, false),
@@ -263,12 +290,19 @@ impl<L: CartesianLaw> PositionForceController<L> {
         {
             return Err(self.fail(arm, r));
         }
-        // 6. Command.
+        // 6. Command and joint state in one exchange.
         if self.commands.set_positions(&self.q_next).is_err() {
             return Err(self.fail(arm, StopReason::NonFinite { what: "Δq" }));
         }
-        if let Err(e) = arm.write(&self.commands) {
+        if let Err(e) = arm.exchange(&self.commands, &mut self.states) {
             return Err(self.fail(arm, StopReason::ArmFault(e.kind())));
+        }
+        if let Err(r) = self.take_measurement() {
+            return Err(self.fail(arm, r));
+        }
+        // The joints had one period to follow the previous command.
+        if let Err(r) = self.supervisor.check_joints(&self.q_meas, &self.q_cmd) {
+            return Err(self.fail(arm, r));
         }
         self.q_cmd.copy_from_slice(&self.q_next);
         Ok(CycleReport {

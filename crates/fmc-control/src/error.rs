@@ -30,7 +30,7 @@ pub enum ControlError {
     /// The arm is at (or too near) a singularity for an exact inverse.
     #[error("singular configuration: manipulability {manipulability:.3e} below {threshold:.3e}")]
     Singular {
-        /// `sqrt(det(J Jᵀ))` at the configuration.
+        /// Yoshikawa's manipulability `sqrt(det(J Jᵀ))` at the configuration.
         manipulability: f64,
         /// The resolver's threshold.
         threshold: f64,
@@ -38,6 +38,9 @@ pub enum ControlError {
     /// A linear-algebra routine failed.
     #[error(transparent)]
     Linalg(#[from] LinalgError),
+    /// A performance criterion (`fmc-criteria`) could not be evaluated.
+    #[error(transparent)]
+    Criterion(#[from] fmc_criteria::CriteriaError),
 }
 
 pub(crate) fn check_finite6(

@@ -11,12 +11,14 @@
 //!   and contact detection of figure 4-17 in front of any of them.
 //! * Resolution of Cartesian displacements to joints: [`Resolver`] with the g-function
 //!   inverse, damped least squares, or a weighted pseudo-inverse with a null-space
-//!   [`Criterion`].
+//!   [`ArmCriterion`]: any table 5-5 criterion of `fmc-criteria` on the joints
+//!   ([`JointCriterion`], e.g. motion range) or the arm's [`Manipulability`].
 //! * The [`Supervisor`]: wrench, speed, workspace, joint and following-error limits, NaN
 //!   guards, a stale-sensor watchdog; every stop is a typed [`StopReason`].
 //! * [`PositionForceController`]: one full position-based cycle over any
 //!   [`fmc_devices::ForceTorqueSensor`] and [`fmc_devices::Arm`], allocation-free.
-//! * [`LoopRunner`]: fixed rate on simulated or wall-clock time with [`CycleStats`].
+//! * [`LoopRunner`]: fixed rate on any [`fmc_devices::Pacer`] (wall clock, simulated time)
+//!   with [`CycleStats`].
 //!
 //! Units are SI throughout; the thesis's mm/lbf gains enter through
 //! [`gains_mm_per_lbf`]. See `docs/control.md` for each law's equation and use.
@@ -40,18 +42,20 @@ mod controller;
 mod error;
 mod guarded;
 mod joint;
+mod null_space;
 mod resolve;
 mod runner;
 mod supervisor;
 
 pub use cartesian::{
     Accommodation, Admittance, CartesianLaw, CartesianState, CompliantControl, ForcePid,
-    HybridControl, THESIS_DEAD_BAND_N, VirtualFixture, VirtualSpring, dead_band, gains_mm_per_lbf,
+    HybridControl, THESIS_DEAD_BAND_N, VirtualFixture, VirtualSpring, gains_mm_per_lbf,
 };
 pub use controller::{CycleReport, PositionForceController};
 pub use error::ControlError;
 pub use guarded::{ApproachPhase, GuardedApproach};
 pub use joint::{ActiveStiffness, ComputedTorquePd, Impedance};
-pub use resolve::{Criterion, GradientFn, Resolution, Resolver, manipulability6};
-pub use runner::{Clock, CycleStats, LoopRunner, RATE_RANGE_HZ};
+pub use null_space::{ArmCriterion, Goal, JointCriterion, Manipulability};
+pub use resolve::{Resolution, Resolver};
+pub use runner::{CycleStats, LoopRunner, RATE_RANGE_HZ};
 pub use supervisor::{JointLimitPolicy, SafetyLimits, SensorVerdict, StopReason, Supervisor};

@@ -1,70 +1,11 @@
 //! Resolution of a Cartesian displacement `Δu` to joint displacements `Δq`
 //! (the `[G_θ^u]⁻¹` of eq. 4-10 / 4-11).
 
-use core::fmt;
-
-use fmc_math::linalg::damped_least_squares;
+use fmc_math::linalg::{damped_least_squares, manipulability};
 use fmc_math::nalgebra::{DVector, Matrix6, Matrix6xX, Vector6};
 
 use crate::error::{ControlError, check_finite6};
-
-/// A criterion gradient `∇H(q)` written into the second argument.
-pub type GradientFn = Box<dyn Fn(&[f64], &mut [f64]) + Send + Sync>;
-
-/// A null-space criterion `H(q)` whose gradient the redundant resolution descends
-/// (eq. 5-34 / 5-36).
-pub enum Criterion {
-    /// No criterion: the minimum-norm solution.
-    None,
-    /// Keep joints near the middle of their ranges: `H = ½ Σ ((q_i − mid_i) / half_i)²`.
-    JointCentering {
-        /// Range midpoints, rad.
-        mid: Vec<f64>,
-        /// Half ranges, rad (`> 0`).
-        half: Vec<f64>,
-    },
-    /// Any gradient `∇H(q)` written into the second argument.
-    Custom(GradientFn),
-}
-
-impl fmt::Debug for Criterion {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::None => f.write_str("None"),
-            Self::JointCentering { mid, half } => f
-                .debug_struct("JointCentering")
-                .field("mid", mid)
-                .field("half", half)
-                .finish(),
-            Self::Custom(_) => f.write_str("Custom(..)"),
-        }
-    }
-}
-
-impl Criterion {
-    /// Joint centring from `(lower, upper)` limits.
-    pub fn joint_centering(limits: &[(f64, f64)]) -> Self {
-        Self::JointCentering {
-            mid: limits.iter().map(|(l, u)| 0.5 * (l + u)).collect(),
-            half: limits
-                .iter()
-                .map(|(l, u)| (0.5 * (u - l)).max(1e-6))
-                .collect(),
-        }
-    }
-
-    fn gradient(&self, q: &[f64], out: &mut [f64]) {
-        match self {
-            Self::None => out.iter_mut().for_each(|x| *x = 0.0),
-            Self::JointCentering { mid, half } => {
-                for i in 0..out.len() {
-                    out[i] = (q[i] - mid[i]) / (half[i] * half[i]);
-                }
-            }
-            Self::Custom(g) => g(q, out),
-        }
-    }
-}
+use crate::null_space::ArmCriterion;
 
 /// How the [`Resolver`] inverts the Jacobian.
 #[derive(Debug)]
@@ -85,8 +26,10 @@ pub enum Resolution {
         w0: f64,
     },
     /// Weighted pseudo-inverse for redundant arms (eq. 5-18 with the null-space term of
-    /// eq. 5-34): `Δq = z + W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ (Δu − J z)`, `z = −k ∇H(q)`, which is
-    /// `J#Δu + (I − J#J) z` with `J# = W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹`.
+    /// eq. 5-34): `Δq = z + W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ (Δu − J z)`, which is
+    /// `J#Δu + (I − J#J) z` with `J# = W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹`, and `z = ±k ∇h(q)` the
+    /// homogeneous term of eq. 5-36 for a table 5-5 criterion `h` ([`ArmCriterion`]):
+    /// `−k ∇h` to minimise it, `+k ∇h` to maximise it ([`crate::Goal`]).
     WeightedPinv {
         /// Diagonal of `W⁻¹` (larger moves that joint more), one per joint, `> 0`.
         w_inv: Vec<f64>,
@@ -94,8 +37,8 @@ pub enum Resolution {
         lambda: f64,
         /// Null-space step gain `k` (rad per unit gradient per cycle).
         gain: f64,
-        /// The criterion.
-        criterion: Criterion,
+        /// The criterion (`None`: the minimum-norm solution, `z = 0`).
+        criterion: Option<Box<dyn ArmCriterion>>,
     },
 }
 
@@ -108,16 +51,6 @@ pub struct Resolver {
     w: Option<DVector<f64>>,
     z: Vec<f64>,
     last_manipulability: f64,
-}
-
-/// `sqrt(det(J Jᵀ))` of a 6 × N Jacobian, computed without allocating.
-pub fn manipulability6(j: &Matrix6xX<f64>) -> f64 {
-    let mut a = Matrix6::<f64>::zeros();
-    for k in 0..j.ncols() {
-        let c = j.fixed_view::<6, 1>(0, k);
-        a += c * c.transpose();
-    }
-    a.determinant().max(0.0).sqrt()
 }
 
 impl Resolver {
@@ -167,11 +100,9 @@ impl Resolver {
                         reason: "must be finite, lambda >= 0",
                     });
                 }
-                if let Criterion::JointCentering { mid, half } = criterion
-                    && (mid.len() != dof || half.len() != dof)
-                {
+                if criterion.as_ref().is_some_and(|c| c.dof() != dof) {
                     return Err(ControlError::Dimension {
-                        what: "criterion limits per joint",
+                        what: "the criterion's joints vs the resolver's",
                     });
                 }
                 w = Some(DVector::from_row_slice(w_inv));
@@ -200,7 +131,8 @@ impl Resolver {
         }
     }
 
-    /// The manipulability at the last call.
+    /// The manipulability (Yoshikawa's measure, [`fmc_math::linalg::manipulability`]: the
+    /// product of the Jacobian's singular values) at the last call.
     pub fn last_manipulability(&self) -> f64 {
         self.last_manipulability
     }
@@ -209,7 +141,8 @@ impl Resolver {
     ///
     /// # Errors
     /// [`ControlError::NotFinite`], [`ControlError::Dimension`], [`ControlError::Singular`]
-    /// (g-function inverse only), [`ControlError::Linalg`].
+    /// (g-function inverse only), [`ControlError::Linalg`], and what the null-space
+    /// criterion reports (weighted pseudo-inverse only).
     pub fn resolve(
         &mut self,
         j: &Matrix6xX<f64>,
@@ -227,9 +160,9 @@ impl Resolver {
         if !j.iter().all(|x| x.is_finite()) {
             return Err(ControlError::NotFinite { what: "Jacobian" });
         }
-        let w = manipulability6(j);
+        let w = manipulability(j);
         self.last_manipulability = w;
-        match &self.method {
+        match &mut self.method {
             Resolution::GInverse { min_manipulability } => {
                 if w < *min_manipulability {
                     return Err(ControlError::Singular {
@@ -260,9 +193,15 @@ impl Resolver {
                 criterion,
                 ..
             } => {
-                criterion.gradient(q, &mut self.z);
-                for z in self.z.iter_mut() {
-                    *z *= -gain;
+                match criterion {
+                    Some(c) => {
+                        c.gradient(q, j, &mut self.z)?;
+                        let k = c.goal().sign() * *gain;
+                        for z in self.z.iter_mut() {
+                            *z *= k;
+                        }
+                    }
+                    None => self.z.iter_mut().for_each(|z| *z = 0.0),
                 }
                 let mut e = *du;
                 for k in 0..n {
@@ -285,7 +224,11 @@ impl Resolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::null_space::{Goal, JointCriterion, Manipulability};
+    use fmc_criteria::WeightedNorm;
     use fmc_kinematics::{Chain, ChainData, compute_jacobian};
+    use fmc_math::nalgebra::{SMatrix, SVector};
+    use std::sync::Arc;
 
     fn load(p: &str) -> Chain {
         Chain::from_model(&fmc_model::load(std::path::Path::new(p)).unwrap())
@@ -353,13 +296,20 @@ mod tests {
         let q = [0.1, 0.2, 0.3, -1.2, 0.4, 0.5, 0.6];
         let j = compute_jacobian(&c, &mut d, &q).clone();
         let limits: Vec<(f64, f64)> = (0..n).map(|i| c.limits_of(i)).collect();
-        let crit = Criterion::joint_centering(&limits);
+        // Joint centring `½ Σ ((q_i − mid_i) / half_i)²` as the weighted norm of eq. 5-33
+        // with `W = diag(1 / half²)` about the range midpoints.
+        let w = SMatrix::<f64, 7, 7>::from_diagonal(&SVector::from_fn(|i, _| {
+            let (l, u) = limits[i];
+            (0.5 * (u - l)).powi(-2)
+        }));
+        let mid = SVector::<f64, 7>::from_fn(|i, _| 0.5 * (limits[i].0 + limits[i].1));
+        let crit = JointCriterion::new(WeightedNorm::new(w, mid).unwrap(), Goal::Minimise);
         let mut r = Resolver::new(
             Resolution::WeightedPinv {
                 w_inv: vec![1.0; n],
                 lambda: 0.0,
                 gain: 0.01,
-                criterion: crit,
+                criterion: Some(Box::new(crit)),
             },
             n,
         )
@@ -383,5 +333,94 @@ mod tests {
         };
         let q2: Vec<f64> = q.iter().zip(&dq).map(|(a, b)| a + b).collect();
         assert!(h(&q2) < h(&q));
+    }
+
+    /// Runs `steps` cycles of pure null-space motion (`Δu = 0`) on the redundant arm from
+    /// `q0` and returns the configurations visited, checking that none moves the tool.
+    fn null_space_walk(criterion: Box<dyn ArmCriterion>, gain: f64, steps: usize) -> Vec<Vec<f64>> {
+        let c = load("../../fixtures/robots/redundant7.urdf");
+        let n = c.dof();
+        let mut d = ChainData::new(&c);
+        let mut r = Resolver::new(
+            Resolution::WeightedPinv {
+                w_inv: vec![1.0; n],
+                lambda: 0.0,
+                gain,
+                criterion: Some(criterion),
+            },
+            n,
+        )
+        .unwrap();
+        let mut q = vec![0.1, 0.2, 0.3, -1.2, 0.4, 0.5, 0.6];
+        let mut path = vec![q.clone()];
+        let mut dq = vec![0.0; n];
+        for _ in 0..steps {
+            let j = compute_jacobian(&c, &mut d, &q).clone();
+            r.resolve(&j, &Vector6::zeros(), &q, &mut dq).unwrap();
+            let task = &j * DVector::from_row_slice(&dq);
+            assert!(
+                task.amax() < 1e-9,
+                "null-space motion leaks into the task: {task}"
+            );
+            for (qi, dqi) in q.iter_mut().zip(&dq) {
+                *qi += dqi;
+            }
+            path.push(q.clone());
+        }
+        path
+    }
+
+    #[test]
+    fn null_space_motion_ascends_the_manipulability_of_table_5_5() {
+        let c = Arc::new(load("../../fixtures/robots/redundant7.urdf"));
+        let mut d = ChainData::new(&c);
+        let path = null_space_walk(Box::new(Manipulability::new(c.clone())), 0.5, 20);
+        let w: Vec<f64> = path
+            .iter()
+            .map(|q| manipulability(compute_jacobian(&c, &mut d, q)))
+            .collect();
+        for k in 1..w.len() {
+            assert!(
+                w[k] > w[k - 1],
+                "step {k}: manipulability {} -> {}",
+                w[k - 1],
+                w[k]
+            );
+        }
+        assert!(w[w.len() - 1] > 1.01 * w[0], "{w:?}");
+    }
+
+    #[test]
+    fn null_space_motion_descends_the_motion_range_of_table_5_5() {
+        let c = load("../../fixtures/robots/redundant7.urdf");
+        let limits: Vec<(f64, f64)> = (0..c.dof()).map(|i| c.limits_of(i)).collect();
+        let range = JointCriterion::<_, 7>::joint_range(&limits).unwrap();
+        let mut h = range.clone();
+        let path = null_space_walk(Box::new(range), 0.05, 10);
+        let j = Matrix6xX::zeros(7);
+        let v: Vec<f64> = path.iter().map(|q| h.value(q, &j).unwrap()).collect();
+        for k in 1..v.len() {
+            assert!(
+                v[k] < v[k - 1],
+                "step {k}: motion range {} -> {}",
+                v[k - 1],
+                v[k]
+            );
+        }
+    }
+
+    #[test]
+    fn a_criterion_for_another_arm_is_refused() {
+        let range = JointCriterion::<_, 6>::joint_range(&[(-1.0, 1.0); 6]).unwrap();
+        let e = Resolver::new(
+            Resolution::WeightedPinv {
+                w_inv: vec![1.0; 7],
+                lambda: 0.0,
+                gain: 0.01,
+                criterion: Some(Box::new(range)),
+            },
+            7,
+        );
+        assert!(matches!(e, Err(ControlError::Dimension { .. })));
     }
 }

@@ -14,6 +14,11 @@
 //! | mixed: precision, disturbance rejection, power/energy, kinetic-energy partition | [`precision`], [`DisturbanceRejection`], [`ElectricalPower`], [`EnergyMeter`], [`KineticEnergy`], [`pvke`], [`PartitionTarget`] |
 //! | (arms) | [`manipulability`] on a 6 × N Jacobian |
 //!
+//! The tracking errors of a recorded run are reported through [`TrackingStats`] (RMS,
+//! largest, mean and bias of one error series) and [`response`]: settling time, overshoot,
+//! contact impulse, lag by cross-correlation and RMS error, the response metrics of the
+//! thesis's force-control runs (sections 4.3..4.5, table 6-3).
+//!
 //! Criteria that are functions of one vector (prime-mover velocities, joint positions)
 //! implement [`Criterion`], whose `gradient` is exact (analytic) and checked against
 //! finite differences in the tests. Criteria of a g-function matrix (ellipsoids, load
@@ -48,6 +53,7 @@ mod manip;
 mod motion;
 mod power;
 pub mod precision;
+pub mod response;
 mod tracking;
 
 pub use criterion::{

@@ -197,6 +197,12 @@ impl<T: Pacer + ?Sized> Pacer for &mut T {
     }
 }
 
+impl<T: Pacer + ?Sized> Pacer for Box<T> {
+    fn wait_until(&mut self, deadline: Timestamp) -> Result<(), Self::Error> {
+        T::wait_until(self, deadline)
+    }
+}
+
 /// The host's monotonic clock, from an origin (`Copy`; copies share the origin).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WallClock {

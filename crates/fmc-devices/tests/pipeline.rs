@@ -224,13 +224,8 @@ fn gravity_compensation_in_random_orientations_reads_zero() {
     let tool = ToolLoad::new(1.3, Vector3::new(0.02, -0.01, 0.07)).unwrap();
     let mount = Pose::rot_z(-PI / 2.0) * Pose::rot_x(PI);
     let g = Vector3::new(0.0, 0.0, -9.80665);
-    let mut state = 12345u64;
-    let mut rnd = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 * PI - PI
-    };
+    let mut rng = fmc_signal::SplitMix64::new(12345);
+    let mut rnd = move || rng.uniform() * 2.0 * PI - PI;
     for _ in 0..10 {
         let tool_in_base =
             Pose::from_fixed_angles(0.0, 0.0, 0.0, rnd(), rnd() / 2.0, rnd()).rotation;

@@ -36,9 +36,6 @@ pub enum FmaError {
     /// The requested combination is not available (named in the message).
     #[error("unsupported: {0}")]
     Unsupported(&'static str),
-    /// Writing a report, figure or file failed.
-    #[error("{0}")]
-    Output(String),
     /// An unknown name (criterion, class, model) was given.
     #[error("unknown {kind} `{name}` (expected one of: {expected})")]
     UnknownName {

@@ -22,8 +22,10 @@
 //! * [`envelope`] — torque–speed envelopes with the C ⊂ E ⊂ R regions of figure 5-12, swept
 //!   in parallel.
 //! * [`classes`] — FVA, FFA, VVA, FfA, VvA and the uni-domain baselines.
-//! * [`report`] — the reproduction of section 5.4 / table 6-2 as a markdown report.
-//! * `plot` (feature `plots`) — SVG figures.
+//! * [`compare`] — sample-by-sample agreement of two runs and a run's operating points.
+//!
+//! The reproduction of section 5.4 / table 6-2 (its report and figures) is built on this
+//! crate in `fmc-repro`.
 //!
 //! ```
 //! use fmc_fma::{gear::StarCompound, classes::ActuatorClass, sim::{AsBuilt, ModelKind, SimConfig}};
@@ -45,6 +47,7 @@
 
 pub mod actuator;
 pub mod classes;
+pub mod compare;
 pub mod control;
 pub mod coupled;
 pub mod envelope;
@@ -52,13 +55,8 @@ mod error;
 pub mod gear;
 pub mod params;
 pub mod plant;
-#[cfg(feature = "plots")]
-pub mod plot;
 pub mod reduced;
-pub mod report;
-mod rng;
 pub mod sim;
 pub mod task;
 
 pub use error::FmaError;
-pub use rng::Rng;

@@ -4,6 +4,7 @@
 
 use fmc_criteria::Summing;
 use fmc_dynamics::Friction;
+use fmc_signal::SplitMix64;
 use nalgebra::SVector;
 use serde::Serialize;
 
@@ -14,7 +15,6 @@ use crate::error::{FmaError, positive};
 use crate::params::Link;
 use crate::plant::{ActuatorPlant, EnergyLedger, Fault, MotorStatus, StepInputs};
 use crate::reduced::ReducedPlant;
-use crate::rng::Rng;
 use crate::task::DeburringTask;
 
 /// The most prime movers a recorded sample holds.
@@ -46,7 +46,7 @@ pub struct SimConfig {
     pub dt: f64,
     /// Simulated time, s.
     pub duration: f64,
-    /// Seed of the disturbance noise.
+    /// Seed of the disturbance noise ([`fmc_signal::SplitMix64`]).
     pub seed: u64,
     /// Keep every sample.
     pub record: bool,
@@ -435,7 +435,7 @@ fn run_loop<const N: usize, const K: usize, P: ActuatorPlant<N>>(
     } else {
         Vec::new()
     };
-    let mut rng = Rng::new(cfg.seed);
+    let mut rng = SplitMix64::new(cfg.seed);
     let mut acc = Acc {
         share_min: f64::INFINITY,
         share_max: f64::NEG_INFINITY,

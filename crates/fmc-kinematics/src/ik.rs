@@ -2,6 +2,7 @@
 
 use fmc_math::Pose;
 use fmc_math::linalg::damped_least_squares;
+use fmc_signal::SplitMix64;
 use nalgebra::{DVector, Vector6};
 
 use crate::chain::Chain;
@@ -30,7 +31,8 @@ pub struct IkOptions {
     /// Further attempts from pseudo-random seeds within the joint limits when an attempt
     /// stalls (local minimum, limit lock).
     pub restarts: usize,
-    /// Seed of the pseudo-random restarts (the solver is deterministic for a given seed).
+    /// Seed of the pseudo-random restarts ([`fmc_signal::SplitMix64`]; the solver is
+    /// deterministic for a given seed).
     pub random_seed: u64,
 }
 
@@ -196,7 +198,7 @@ pub fn solve_ik(
         let (lo, hi) = chain.limits_of(i);
         seed[i].clamp(lo, hi)
     });
-    let mut rng = SplitMix64(options.random_seed);
+    let mut rng = SplitMix64::new(options.random_seed);
     let mut iterations = 0;
     let mut best = f64::INFINITY;
     let mut best_res = IkResidual {
@@ -211,7 +213,7 @@ pub fn solve_ik(
                     lo.max(-core::f64::consts::PI),
                     hi.min(core::f64::consts::PI),
                 );
-                q[i] = lo + (hi - lo) * rng.next_f64();
+                q[i] = lo + (hi - lo) * rng.uniform();
             }
         }
         let mut last = f64::INFINITY;
@@ -259,18 +261,4 @@ pub fn solve_ik(
         orientation_error: best_res.orientation_error,
         iterations,
     })
-}
-
-/// A tiny deterministic generator for restart seeds (SplitMix64).
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
 }

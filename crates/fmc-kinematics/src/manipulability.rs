@@ -21,13 +21,11 @@ pub fn singular_values(j: &Matrix6xX<f64>) -> Vector6<f64> {
     s
 }
 
-/// Yoshikawa's manipulability `w = √det(J Jᵀ)` for `N ≥ 6`, and the product of the `N`
-/// singular values (`√det(JᵀJ)`) for `N < 6`: the volume of the velocity ellipsoid. It is
-/// zero at a singularity. Units mix m and rad, so values compare only for one robot.
-pub fn manipulability(j: &Matrix6xX<f64>) -> f64 {
-    let s = singular_values(j);
-    s.iter().take(j.ncols().min(6)).product()
-}
+/// Yoshikawa's manipulability of a Jacobian, the product of its `min(6, N)` singular values
+/// (`√det(J Jᵀ)` for `N ≥ 6`, `√det(JᵀJ)` for `N < 6`), re-exported from
+/// `fmc_math::linalg` (where `fmc-criteria` and the resolvers of `fmc-control` take it
+/// too); its gradient from the h-functions is [`fmc_math::linalg::manipulability_gradient`].
+pub use fmc_math::linalg::manipulability;
 
 /// The 2-norm condition number `σ_max / σ_min` over the `min(6, N)` singular values of
 /// `J`; infinite at a singularity.
@@ -42,5 +40,23 @@ pub fn condition_number(j: &Matrix6xX<f64>) -> f64 {
         f64::INFINITY
     } else {
         s[0] / smin
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn manipulability_is_the_product_of_the_singular_values_for_any_column_count() {
+        for n in [3usize, 4, 6, 7] {
+            let j = Matrix6xX::from_fn(n, |r, c| {
+                f64::from(u8::from(r == c)) + 0.2 * ((r * n + c) as f64 * 1.3).cos()
+            });
+            let product: f64 = singular_values(&j).iter().take(n.min(6)).product();
+            let w = manipulability(&j);
+            assert!(w > 0.1, "n = {n}: {w}");
+            assert!((w - product).abs() < 1e-9, "n = {n}: {w} vs {product}");
+        }
     }
 }

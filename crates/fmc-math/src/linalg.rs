@@ -1,12 +1,14 @@
 //! Small linear-algebra routines of the thesis: skew matrices, generalized inverses for
-//! redundancy resolution, damped least squares and projection onto a span.
+//! redundancy resolution, damped least squares, Yoshikawa's manipulability of a Jacobian
+//! with its gradient, and projection onto a span.
 //!
 //! The fixed-size (`SMatrix`) routines never allocate. The routines on a `6 × N` Jacobian
 //! write into a caller-provided output and do not allocate either.
 
+use nalgebra::storage::Storage;
 use nalgebra::{
-    Cholesky, Const, DVector, Matrix3, Matrix3x2, Matrix6, Matrix6xX, SMatrix, SVector, Vector3,
-    Vector6,
+    Cholesky, Const, DVector, Dim, Matrix, Matrix3, Matrix3x2, Matrix6, Matrix6xX, SMatrix,
+    SVector, U6, Vector3, Vector6,
 };
 
 use crate::LinalgError;
@@ -180,6 +182,123 @@ pub fn damped_least_squares(
     Ok(())
 }
 
+/// The Gram matrix of a `6 × N` Jacobian in a fixed `6 × 6` buffer: `J Jᵀ` for `N ≥ 6`,
+/// and `JᵀJ` (top-left `N × N` block) padded with the identity for `N < 6`, so that its
+/// determinant is `det(J Jᵀ)` or `det(JᵀJ)` and its inverse holds `(JᵀJ)⁻¹` in the same
+/// block. Accumulated column by column; allocates nothing.
+fn jacobian_gram<C: Dim, S: Storage<f64, U6, C>>(j: &Matrix<f64, U6, C, S>) -> Matrix6<f64> {
+    let n = j.ncols();
+    if n >= 6 {
+        let mut a = Matrix6::<f64>::zeros();
+        for k in 0..n {
+            let c = j.fixed_view::<6, 1>(0, k);
+            a += c * c.transpose();
+        }
+        a
+    } else {
+        let mut a = Matrix6::<f64>::identity();
+        for r in 0..n {
+            for c in 0..n {
+                a[(r, c)] = j.column(r).dot(&j.column(c));
+            }
+        }
+        a
+    }
+}
+
+/// Yoshikawa's manipulability of a `6 × N` Jacobian: the product `σ₁ ⋯ σₘ` of its
+/// `m = min(6, N)` singular values, the volume of the velocity ellipsoid (up to a
+/// constant). For `N ≥ 6` it is `w = √det(J Jᵀ)` (Yoshikawa's definition); for `N < 6`,
+/// where `J Jᵀ` is singular and that formula is identically zero, it is `√det(JᵀJ)`; both
+/// are evaluated as `√det` of a `6 × 6` Gram matrix, so nothing allocates, and `J` may be
+/// a `Matrix6xX`, a fixed-size `SMatrix<f64, 6, N>` or a view.
+///
+/// Zero at a singularity (rank below `m`), `1` for `N = 0` (the empty product), NaN if
+/// `J` holds NaN. Units mix m and rad, so values compare only for one robot. The
+/// gradient is [`manipulability_gradient`].
+///
+/// ```
+/// use nalgebra::{Matrix6xX, SMatrix};
+/// use fmc_math::linalg::manipulability;
+/// // Orthogonal columns of lengths 2 and 3: the singular values are 2 and 3.
+/// let mut j = SMatrix::<f64, 6, 2>::zeros();
+/// j[(0, 0)] = 2.0;
+/// j[(4, 1)] = 3.0;
+/// assert!((manipulability(&j) - 6.0).abs() < 1e-12);
+/// assert!((manipulability(&Matrix6xX::<f64>::identity(7)) - 1.0).abs() < 1e-12);
+/// ```
+pub fn manipulability<C: Dim, S: Storage<f64, U6, C>>(j: &Matrix<f64, U6, C, S>) -> f64 {
+    jacobian_gram(j).determinant().max(0.0).sqrt()
+}
+
+/// The gradient of [`manipulability`] with respect to the joint positions, from the
+/// derivatives `dj[k] = ∂J/∂q_k` (for a serial arm, the h-functions of eq. 2-10: column
+/// `i` of `∂J/∂q_k` is `H(i, k)`), written into `out` (length `N`); returns `w`.
+///
+/// From `d ln det A = tr(A⁻¹ dA)`:
+///
+/// * `N ≥ 6`: `∂w/∂q_k = w · tr((J Jᵀ)⁻¹ ∂J/∂q_k Jᵀ)`;
+/// * `N < 6`: `∂w/∂q_k = w · tr((JᵀJ)⁻¹ Jᵀ ∂J/∂q_k)`.
+///
+/// Exact (no differencing), allocation-free.
+///
+/// # Errors
+/// [`LinalgError::DimensionMismatch`] unless there are `N` derivatives of `N` columns and
+/// `N` outputs; [`LinalgError::NotFinite`] for a non-finite entry;
+/// [`LinalgError::Singular`] at a singularity (the Gram matrix is not positive definite),
+/// where `w = 0` is not differentiable.
+pub fn manipulability_gradient<C: Dim, S: Storage<f64, U6, C>, SD: Storage<f64, U6, C>>(
+    j: &Matrix<f64, U6, C, S>,
+    dj: &[Matrix<f64, U6, C, SD>],
+    out: &mut [f64],
+) -> Result<f64, LinalgError> {
+    let n = j.ncols();
+    if dj.len() != n || out.len() != n || dj.iter().any(|d| d.ncols() != n) {
+        return Err(LinalgError::DimensionMismatch {
+            what: "one Jacobian derivative of N columns and one output entry per joint",
+        });
+    }
+    if !j.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NotFinite { what: "Jacobian" });
+    }
+    if !dj.iter().all(|d| d.iter().all(|x| x.is_finite())) {
+        return Err(LinalgError::NotFinite {
+            what: "Jacobian derivative",
+        });
+    }
+    let a = jacobian_gram(j);
+    let w = a.determinant().max(0.0).sqrt();
+    let a_inv = Cholesky::new(a)
+        .ok_or(LinalgError::Singular {
+            what: "the Jacobian's Gram matrix",
+        })?
+        .inverse();
+    for (k, d) in dj.iter().enumerate() {
+        let mut tr = 0.0;
+        if n >= 6 {
+            // tr(A⁻¹ D Jᵀ) = Σ_rs (A⁻¹)_rs (D Jᵀ)_sr, (D Jᵀ)_sr = Σ_c D_sc J_rc.
+            for r in 0..6 {
+                for s in 0..6 {
+                    let mut djt = 0.0;
+                    for c in 0..n {
+                        djt += d[(s, c)] * j[(r, c)];
+                    }
+                    tr += a_inv[(r, s)] * djt;
+                }
+            }
+        } else {
+            // tr(B⁻¹ Jᵀ D) = Σ_pr (B⁻¹)_pr (Jᵀ D)_rp, (Jᵀ D)_rp = (column r of J) · (column p of D).
+            for p in 0..n {
+                for r in 0..n {
+                    tr += a_inv[(p, r)] * j.column(r).dot(&d.column(p));
+                }
+            }
+        }
+        out[k] = w * tr;
+    }
+    Ok(w)
+}
+
 /// The orthogonal projector onto the span of the columns of `A` (eq. 4-7):
 /// `Ω = A (AᵀA)⁻¹ Aᵀ`. Applied to a vector it gives its component in the span (eq. 4-8).
 ///
@@ -325,6 +444,52 @@ mod tests {
             let normal = a.column(0).cross(&a.column(1));
             prop_assert!((o * x).dot(&normal).abs() < 1e-9);
         }
+    }
+
+    proptest! {
+        #[test]
+        fn manipulability_is_the_product_of_the_singular_values(
+            n in 1usize..=8,
+            jv in prop::collection::vec(-1.0..1.0f64, 48),
+        ) {
+            // Cross-check against an independent route: nalgebra's SVD of the same matrix.
+            let j = Matrix6xX::from_fn(n, |r, c| jv[r * 8 + c] + if r == c { 0.5 } else { 0.0 });
+            let sv = nalgebra::DMatrix::from_fn(6, n, |r, c| j[(r, c)]).singular_values();
+            let product: f64 = sv.iter().take(n.min(6)).product();
+            let w = manipulability(&j);
+            prop_assert!((w - product).abs() <= 1e-10 * (1.0 + product), "{w} vs {product}");
+            // Transposed Gram route, N ≤ 6: √det(JᵀJ) (dynamic, off the fixed-size path).
+            if n <= 6 {
+                let jd = nalgebra::DMatrix::from_fn(6, n, |r, c| j[(r, c)]);
+                let d = (jd.transpose() * &jd).determinant().max(0.0).sqrt();
+                prop_assert!((w - d).abs() <= 1e-10 * (1.0 + d));
+            }
+        }
+    }
+
+    #[test]
+    fn manipulability_of_fixed_and_dynamic_jacobians_agree_and_vanish_at_a_singularity() {
+        let fixed = SMatrix::<f64, 6, 4>::from_fn(|r, c| {
+            f64::from(u8::from(r == c)) + 0.3 * ((r * 4 + c) as f64).sin()
+        });
+        let dynamic = Matrix6xX::from_fn(4, |r, c| fixed[(r, c)]);
+        assert_eq!(manipulability(&fixed), manipulability(&dynamic));
+        assert!(manipulability(&fixed) > 1e-3);
+        // Two equal columns: rank 3 of 4.
+        let mut singular = fixed;
+        singular.set_column(3, &fixed.column(0));
+        assert!(manipulability(&singular) < 1e-7);
+        let mut out = [0.0; 4];
+        let dj = [SMatrix::<f64, 6, 4>::zeros(); 4];
+        assert!(matches!(
+            manipulability_gradient(&singular, &dj, &mut out),
+            Err(LinalgError::Singular { .. })
+        ));
+        assert!(matches!(
+            manipulability_gradient(&fixed, &dj[..3], &mut out),
+            Err(LinalgError::DimensionMismatch { .. })
+        ));
+        assert_eq!(manipulability(&Matrix6xX::<f64>::zeros(0)), 1.0);
     }
 
     #[test]

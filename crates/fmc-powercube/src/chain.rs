@@ -10,10 +10,9 @@
 use std::time::Duration;
 
 use fmc_devices::{
-    Arm, CanBus, ErrorType, JointCommand, JointCommands, JointSetpoint, JointState, JointStates,
+    Arm, CanBus, Clock, ErrorType, JointCommand, JointCommands, JointSetpoint, JointState,
+    JointStates, Timestamp,
 };
-
-use crate::bus::BusClock;
 use crate::codec::{
     AckPosition, BroadcastCommand, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue,
     ParamId, ParamValue, Reply, Request, ShortState,
@@ -96,7 +95,7 @@ struct Last {
     position: f64,
     velocity: f64,
     current: f64,
-    at: Option<Duration>,
+    at: Option<Timestamp>,
     ramp_velocity: Option<f32>,
 }
 
@@ -133,7 +132,7 @@ pub struct PowerCubeChain<B> {
     reqs: Vec<Option<Request>>,
     replies: Vec<Option<Reply>>,
     stats: ChainStats,
-    last_watchdog: Option<Duration>,
+    last_watchdog: Option<Timestamp>,
 }
 
 /// How often the chain broadcasts WATCHDOG when the watchdog is on (KTH's 40 ms period,
@@ -142,7 +141,7 @@ pub const WATCHDOG_PERIOD: Duration = Duration::from_millis(40);
 
 impl<B> PowerCubeChain<B>
 where
-    B: CanBus + BusClock,
+    B: CanBus + Clock,
     B::Error: Send + Sync + 'static,
 {
     /// The modules at `ids` (joint order) on `bus`: reads every module's identification,
@@ -275,7 +274,7 @@ where
         let now = self.link.now();
         if self
             .last_watchdog
-            .is_none_or(|t| now.saturating_sub(t) >= WATCHDOG_PERIOD)
+            .is_none_or(|t| now.saturating_duration_since(t) >= WATCHDOG_PERIOD)
         {
             self.refresh_watchdog()?;
         }
@@ -335,7 +334,7 @@ where
     }
 
     /// One pipelined exchange with the requests in `self.reqs` within `deadline`.
-    fn exchange_until(&mut self, deadline: Duration) -> Result<(), PowerCubeError> {
+    fn exchange_until(&mut self, deadline: Timestamp) -> Result<(), PowerCubeError> {
         self.keep_watchdog()?;
         let missing = self
             .link
@@ -495,7 +494,7 @@ where
         Ok(out)
     }
 
-    fn round(&mut self, req: Request, deadline: Duration) -> Result<(), PowerCubeError> {
+    fn round(&mut self, req: Request, deadline: Timestamp) -> Result<(), PowerCubeError> {
         self.reqs.iter_mut().for_each(|r| *r = Some(req));
         self.exchange_until(deadline)
     }
@@ -614,10 +613,10 @@ where
         Ok(Request::Motion(Motion::extended(value)))
     }
 
-    fn record(&mut self, k: usize, position: f64, at: Duration) {
+    fn record(&mut self, k: usize, position: f64, at: Timestamp) {
         let l = &mut self.last[k];
         if let Some(prev) = l.at {
-            let dt = at.saturating_sub(prev).as_secs_f64();
+            let dt = at.saturating_duration_since(prev).as_secs_f64();
             if dt > 1e-4 {
                 l.velocity = (position - l.position) / dt;
             }
@@ -732,7 +731,7 @@ impl<B> ErrorType for PowerCubeChain<B> {
 
 impl<B> Arm for PowerCubeChain<B>
 where
-    B: CanBus + BusClock,
+    B: CanBus + Clock,
     B::Error: Send + Sync + 'static,
 {
     fn dof(&self) -> usize {
@@ -820,5 +819,24 @@ where
         self.after_exchange(commands)?;
         self.stats.exchanges += 1;
         Ok(())
+    }
+
+    /// One pipelined round, exactly [`PowerCubeChain::cycle`]: each module gets its
+    /// command with the extended acknowledge (`None` entries: a PosStateDio read), so one
+    /// frame goes out and one comes back per module — 2N frames, plus START MOTION (sync
+    /// motion) and WATCHDOG when due — where [`Arm::write`] then [`Arm::read`] take three
+    /// rounds (6N frames in [`ReadMode::Fast`]). `states` gets the positions the modules
+    /// acknowledged when the commands arrived, velocities by differencing them over bus
+    /// time, and efforts from the commanded current (effort commands) or the last current
+    /// read: no current is read on this path.
+    ///
+    /// # Errors
+    /// As [`PowerCubeChain::cycle`].
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), PowerCubeError> {
+        self.cycle(commands, states)
     }
 }

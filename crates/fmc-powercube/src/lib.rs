@@ -7,21 +7,25 @@
 //!   every sub-ID (float and integer, plain and extended acknowledge), save, start
 //!   motion, broadcast set-bit-rate; the 28-bit [`CubeState`] word and [`ShortState`]
 //!   byte; little-endian IEEE-754. Pure; exact inverses; typed errors, never panics.
-//! * [`bus`] — backends of [`fmc_devices::CanBus`] with an [`bus::AcceptanceFilter`] and a
-//!   [`bus::BusClock`]: SocketCAN (Linux, feature `socketcan`), a socketcand TCP client,
-//!   and the in-process [`bus::VirtualBus`] with a bit-timing model and arbitration, in
-//!   simulated or paced time, which can be served to third-party tools as a socketcand
-//!   server.
+//! * [`bus`] — the CAN backends, which live in the `fmc-can` crate (shared with any other
+//!   CAN device driver) and are re-exported here: SocketCAN (Linux, feature `socketcan`),
+//!   a socketcand TCP client and server, the in-process [`bus::VirtualBus`] with a
+//!   bit-timing model and arbitration in simulated or paced time, and [`bus::BusSpec`].
+//!   Every driver here takes any `B: CanBus + Clock` ([`fmc_devices::CanBus`],
+//!   [`fmc_devices::Clock`]) and takes every deadline from that clock.
 //! * [`PowerCube`] — one module as a [`fmc_devices::JointModule`]: identify, reset, home
 //!   and wait, halt, state; ramp, step, velocity and current (effort through the
 //!   thesis's current–torque dead band, [`CurrentTorqueMap`]); parameters; faults as
 //!   [`PowerCubeError::Fault`] with an [`fmc_devices::ErrorKind`].
 //! * [`PowerCubeChain`] — N modules as one [`fmc_devices::Arm`]: pipelined reads and
 //!   writes with a per-cycle deadline that names the late module, synchronised motion,
-//!   comm watchdog, streaming [`PowerCubeChain::cycle`].
-//! * [`sim`] — simulated modules (motor, harmonic drive, friction and dead band, internal
-//!   loops, soft limits, brake, homing, injectable faults) that answer the same frames on
-//!   any backend; parameters in `fixtures/modules/`.
+//!   comm watchdog, streaming [`PowerCubeChain::cycle`], which is also the chain's
+//!   [`fmc_devices::Arm::exchange`] (one frame out and one back per module).
+//! * `sim` (feature `sim`, on by default) — simulated modules (motor, harmonic drive,
+//!   friction and dead band, internal loops, soft limits, brake, homing, injectable
+//!   faults) that answer the same frames on any backend; parameters in
+//!   `fixtures/modules/`. The only user of `fmc-dynamics`: a hardware build
+//!   (`--no-default-features --features socketcan`) compiles neither.
 //!
 //! Protocol choices where the reference is uncertain, wiring, bit rates, the CLI and the
 //! measured rates are in `docs/devices/powercube.md`.
@@ -49,12 +53,16 @@
 //! ```
 #![warn(missing_docs)]
 
-pub mod bus;
+/// The CAN backends: the `fmc-can` crate, re-exported so `fmc_powercube::bus::…` paths
+/// keep working.
+pub use fmc_can as bus;
+
 mod chain;
 pub mod codec;
 mod error;
 pub mod link;
 mod module;
+#[cfg(feature = "sim")]
 pub mod sim;
 
 pub use chain::{ChainConfig, ChainStats, PositionMode, PowerCubeChain, ReadMode, WATCHDOG_PERIOD};
@@ -64,4 +72,5 @@ pub use module::{
     CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
     state_error,
 };
+#[cfg(feature = "sim")]
 pub use sim::ModuleSpec;

@@ -1,12 +1,12 @@
 //! The host side of the M5 protocol on one bus: requests, reply matching (LIBM5's rule:
 //! the ACK identifier of the module and the echoed bytes 0/1, reference §3 \[H\]), time-outs
-//! on the bus clock, pipelined exchanges with several modules, and the scan.
+//! on the bus's [`Clock`], pipelined exchanges with several modules, and the scan.
 
 use std::time::Duration;
 
-use fmc_devices::CanBus;
+use fmc_devices::{CanBus, Clock, Timestamp};
 
-use crate::bus::{AcceptanceFilter, BusClock, CanFilter};
+use crate::bus::{AcceptanceFilter, CanFilter};
 use crate::codec::{
     ACK_BASE, BroadcastCommand, HostMessage, ModuleId, ModuleMessage, ParamId, ParamValue, Reply,
     Request,
@@ -41,7 +41,9 @@ fn what(req: &Request) -> &'static str {
     }
 }
 
-/// A bus with the M5 request/reply discipline on it.
+/// A bus with the M5 request/reply discipline on it. Every time-out and deadline is on
+/// the bus's [`Clock`] (bus time on a simulated [`crate::bus::VirtualBus`], so results do
+/// not depend on machine load).
 #[derive(Debug)]
 pub struct M5Link<B> {
     bus: B,
@@ -51,7 +53,7 @@ pub struct M5Link<B> {
 
 impl<B> M5Link<B>
 where
-    B: CanBus + BusClock,
+    B: CanBus + Clock,
     B::Error: Send + Sync + 'static,
 {
     /// A link with the [`DEFAULT_REPLY_TIMEOUT`].
@@ -79,7 +81,7 @@ where
     }
 
     /// The bus's time.
-    pub fn now(&self) -> Duration {
+    pub fn now(&self) -> Timestamp {
         self.bus.now()
     }
 
@@ -114,7 +116,7 @@ where
     }
 
     /// Receives until `deadline` (bus time); `None` at the deadline.
-    fn recv_until(&mut self, deadline: Duration) -> Result<Option<ModuleMessage>, PowerCubeError> {
+    fn recv_until(&mut self, deadline: Timestamp) -> Result<Option<ModuleMessage>, PowerCubeError> {
         loop {
             let now = self.bus.now();
             if now >= deadline {
@@ -228,7 +230,7 @@ where
         ids: &[ModuleId],
         reqs: &[Option<Request>],
         replies: &mut [Option<Reply>],
-        deadline: Duration,
+        deadline: Timestamp,
     ) -> Result<Option<usize>, PowerCubeError> {
         let mut outstanding = 0usize;
         for (i, r) in reqs.iter().enumerate() {

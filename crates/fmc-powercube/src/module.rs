@@ -5,9 +5,9 @@
 
 use std::time::Duration;
 
-use fmc_devices::{CanBus, ErrorType, JointCommand, JointModule, JointSetpoint, JointState};
-
-use crate::bus::BusClock;
+use fmc_devices::{
+    CanBus, Clock, ErrorType, JointCommand, JointModule, JointSetpoint, JointState,
+};
 use crate::codec::{
     AckPosition, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue, ParamId,
     ParamValue, Reply, Request, ShortState,
@@ -101,7 +101,7 @@ impl ModuleInfo {
         torque_map: Option<CurrentTorqueMap>,
     ) -> Result<ModuleInfo, PowerCubeError>
     where
-        B: CanBus + BusClock,
+        B: CanBus + Clock,
         B::Error: Send + Sync + 'static,
     {
         let version = match link.get(id, ParamId::DefVersion) {
@@ -249,7 +249,7 @@ pub struct PowerCube<B> {
 
 impl<B> PowerCube<B>
 where
-    B: CanBus + BusClock,
+    B: CanBus + Clock,
     B::Error: Send + Sync + 'static,
 {
     /// Opens module `id` on `bus`: probes it and reads its identification and limits.
@@ -713,7 +713,7 @@ impl<B> ErrorType for PowerCube<B> {
 
 impl<B> JointModule for PowerCube<B>
 where
-    B: CanBus + BusClock,
+    B: CanBus + Clock,
     B::Error: Send + Sync + 'static,
 {
     /// Reads position, velocity, current and the state word; a fault in the state word is

@@ -8,8 +8,8 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use fmc_devices::{CanBus, CanFrame, CanId, JointModule};
-use fmc_powercube::bus::{AcceptanceFilter, CanFilter, SocketCanBus};
+use fmc_devices::JointModule;
+use fmc_powercube::bus::SocketCanBus;
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::sim::{ModuleSpec, SimModule, SimRunner};
 use fmc_powercube::{ModuleConfig, PowerCube};
@@ -50,18 +50,7 @@ fn driver_and_simulator_over_vcan() {
         eprintln!("SKIPPED driver_and_simulator_over_vcan: {why}");
         return;
     }
-    // Filters go to the kernel.
-    let mut a = SocketCanBus::open(IFACE).unwrap();
-    let mut b = SocketCanBus::open(IFACE).unwrap();
-    b.set_filters(&[CanFilter::exact(0x0a1)]).unwrap();
-    a.send(&CanFrame::new(CanId::new(0x0e1).unwrap(), &[1]).unwrap())
-        .unwrap();
-    a.send(&CanFrame::new(CanId::new(0x0a1).unwrap(), &[2]).unwrap())
-        .unwrap();
-    let f = b.recv(Duration::from_secs(2)).unwrap().unwrap();
-    assert_eq!(f.id().raw(), 0x0a1);
-    b.set_filters(&[]).unwrap();
-
+    // (Frames, filters and the socket's clock are tested in fmc-can.)
     let id = ModuleId::new(1).unwrap();
     let sim = SimModule::new(id, ModuleSpec::pr090().unwrap()).unwrap();
     let _runner = SimRunner::spawn(SocketCanBus::open(IFACE).unwrap(), vec![sim], None).unwrap();

@@ -1,12 +1,10 @@
 //! Driver ↔ simulated module over the socketcand backend on TCP loopback: the driver is
-//! a socketcand client of this crate's server, which serves a paced virtual bus; the
-//! simulated modules are on the bus directly or themselves socketcand clients. Plus the
-//! server's protocol as a raw TCP client sees it (python-can's handshake and send form).
+//! a socketcand client of fmc-can's server, which serves a paced virtual bus; the
+//! simulated modules are on the bus directly or themselves socketcand clients. (The
+//! server's protocol as raw TCP clients see it is tested in fmc-can.)
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // helpers outside #[test] fns
 
-use std::io::{Read, Write};
-use std::net::TcpStream;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use fmc_devices::{Arm, Error, ErrorKind, JointCommand, JointCommands, JointModule, JointStates};
 use fmc_powercube::bus::{BitRate, ClockMode, SocketcandClient, SocketcandServer, VirtualBus};
@@ -130,115 +128,18 @@ fn the_six_module_arm_over_socketcand() {
     assert!(bus.stats().frames > 500);
 }
 
-struct Raw {
-    s: TcpStream,
-    buf: Vec<u8>,
-}
-
-impl Raw {
-    fn connect(srv: &SocketcandServer) -> Raw {
-        let s = TcpStream::connect(srv.addr()).unwrap();
-        s.set_read_timeout(Some(Duration::from_millis(100)))
-            .unwrap();
-        Raw { s, buf: Vec::new() }
-    }
-    fn send(&mut self, t: &str) {
-        self.s.write_all(t.as_bytes()).unwrap();
-    }
-    /// Reads until `want` messages `< … >` have arrived (or 10 s), returns them.
-    fn messages(&mut self, want: usize) -> Vec<String> {
-        let end = Instant::now() + TCP;
-        let mut b = [0u8; 1024];
-        loop {
-            let text = String::from_utf8_lossy(&self.buf).into_owned();
-            let n = text.matches('>').count();
-            if n >= want || Instant::now() > end {
-                let mut out = Vec::new();
-                let mut rest = text.as_str();
-                while let (Some(a), Some(z)) = (rest.find('<'), rest.find('>')) {
-                    out.push(rest[a..=z].to_string());
-                    rest = &rest[z + 1..];
-                }
-                self.buf = rest.as_bytes().to_vec();
-                return out;
-            }
-            match self.s.read(&mut b) {
-                Ok(0) => return vec!["EOF".into()],
-                Ok(k) => self.buf.extend_from_slice(&b[..k]),
-                Err(_) => {}
-            }
-        }
-    }
-    fn handshake(&mut self) {
-        assert_eq!(self.messages(1), ["< hi >"]);
-        self.send("< open can0 >");
-        assert_eq!(self.messages(1), ["< ok >"]);
-        self.send("< rawmode >");
-        assert_eq!(self.messages(1), ["< ok >"]);
-    }
-}
-
 #[test]
-fn the_server_speaks_socketcand_to_raw_clients() {
+fn a_driver_borrowing_a_client_reaches_a_module_on_the_served_bus() {
     let (bus, srv) = server();
     let _sim = SimArm::first_n(&bus, 1).unwrap();
-    // Unknown bus: error, then the server closes.
-    let mut r = Raw::connect(&srv);
-    assert_eq!(r.messages(1), ["< hi >"]);
-    r.send("< open vcan9 >");
-    assert_eq!(r.messages(1), ["< error could not open bus >"]);
-    assert_eq!(r.messages(1), ["EOF"]);
-    // NO_BUS: unknown command.
-    let mut r = Raw::connect(&srv);
-    assert_eq!(r.messages(1), ["< hi >"]);
-    r.send("< rawmode >");
-    assert_eq!(r.messages(1), ["< error unknown command >"]);
-    r.send("< open can0 >");
-    assert_eq!(r.messages(1), ["< ok >"]);
-    // BCM after open: switching to BCM again is not a switch; echo works.
-    r.send("< bcmmode >< echo >");
-    assert_eq!(r.messages(2), ["< error unknown command >", "< echo >"]);
-    r.send("< rawmode >");
-    assert_eq!(r.messages(1), ["< ok >"]);
-
-    // A second client sends python-can style (lowercase, unpadded): GET version of
-    // module 1; the first client sees the request and the module's reply, the sender
-    // sees only the reply.
-    let mut py = Raw::connect(&srv);
-    py.handshake();
-    py.send("< send 0C1 2 a 1d >");
-    let seen = r.messages(2);
-    assert_eq!(seen.len(), 2, "{seen:?}");
-    let check = |m: &str, id: &str, data: &str| {
-        let parts: Vec<&str> = m.split(' ').collect();
-        assert_eq!(parts[0], "<");
-        assert_eq!(parts[1], "frame");
-        assert_eq!(parts[2], id, "{m}");
-        let (secs, micros) = parts[3].split_once('.').unwrap();
-        assert!(secs.parse::<u64>().unwrap() > 1_600_000_000);
-        assert_eq!(micros.len(), 6);
-        assert_eq!(parts[4], data, "{m}");
-        assert_eq!(parts[5], ">");
+    let mut c = client(&srv);
+    let cfg = ModuleConfig {
+        reply_timeout: Duration::from_secs(2),
+        ..ModuleConfig::default()
     };
-    check(&seen[0], "0C1", "0A1D");
-    check(&seen[1], "0A1", "0A1D3846");
-    let got = py.messages(1);
-    assert_eq!(got.len(), 1, "{got:?}");
-    check(&got[0], "0A1", "0A1D3846");
-    // Malformed sends are dropped silently; the session goes on.
-    py.send("< send 0C1 3 a 1d >< send 12345678 0  >< echo >");
-    assert_eq!(py.messages(1), ["< echo >"]);
-    // The driver's client shares the bus.
-    let mut c = SocketcandClient::connect(srv.addr(), "can0", TCP).unwrap();
-    let mut m = PowerCube::open(
-        &mut c,
-        id(1),
-        ModuleConfig {
-            reply_timeout: Duration::from_secs(2),
-            ..ModuleConfig::default()
-        },
-    )
-    .unwrap();
+    let mut m = PowerCube::open(&mut c, id(1), cfg).unwrap();
     assert_eq!(m.get_param(ParamId::DefAddress).unwrap(), ParamValue::U8(1));
-    assert!(srv.sessions() >= 3);
+    assert_eq!(m.get_param(ParamId::DefVersion).unwrap(), ParamValue::U16(0x4638));
+    drop(m);
+    assert_eq!(srv.sessions(), 1);
 }

@@ -188,7 +188,7 @@ impl<T: Sample> BiasEstimator<T> {
 mod tests {
     use super::*;
     use crate::BiasEstimator6;
-    use crate::test_util::Rng;
+    use crate::SplitMix64;
     use nalgebra::Vector6;
 
     #[test]
@@ -247,9 +247,9 @@ mod tests {
         let tare = Vector6::new(0.3, -0.2, -4.9, 0.01, 0.12, -0.003);
         let sigma = Vector6::new(0.05, 0.05, 0.08, 0.002, 0.002, 0.001);
         let mut b = BiasEstimator6::new(100).unwrap();
-        let mut rng = Rng::new(3);
+        let mut rng = SplitMix64::new(3);
         for k in 0..100 {
-            let noise = Vector6::from_fn(|i, _| sigma[i] * rng.gauss());
+            let noise = Vector6::from_fn(|i, _| sigma[i] * rng.gaussian());
             let p = b.push(tare + noise).unwrap();
             assert_eq!(p.is_complete(), k == 99);
         }

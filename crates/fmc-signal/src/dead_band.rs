@@ -105,7 +105,27 @@ impl<T: Sample> DeadBand<T> {
     }
 }
 
+/// No dead band: zero width on every axis, so every sample passes unchanged.
+impl<T: Sample> Default for DeadBand<T> {
+    fn default() -> Self {
+        Self {
+            width: T::zero(),
+            mode: DeadBandMode::PassThrough,
+        }
+    }
+}
+
 impl DeadBand<Vector6<f64>> {
+    /// The thesis's dead band (section 4.2): [`crate::thesis::DEAD_BAND_N`] (0.25 lbf) on
+    /// the three force axes, none on the torque axes, [`DeadBandMode::PassThrough`].
+    pub fn thesis() -> Self {
+        let f = crate::thesis::DEAD_BAND_N;
+        Self {
+            width: Vector6::new(f, f, f, 0.0, 0.0, 0.0),
+            mode: DeadBandMode::PassThrough,
+        }
+    }
+
     /// A six-axis wrench dead band: `force_width` (N) on the three force axes and
     /// `torque_width` (N·m) on the three torque axes, in the `[f; τ]` order.
     ///
@@ -158,6 +178,22 @@ mod tests {
         // The discontinuity: just outside the edge the output is ~w, not ~0.
         let just_out = DEAD_BAND_N + 1e-9;
         assert!((db.apply(just_out).unwrap() - DEAD_BAND_N).abs() < 1e-8);
+    }
+
+    #[test]
+    fn thesis_and_default_bands() {
+        let t = DeadBand6::thesis();
+        assert_eq!(
+            t,
+            DeadBand6::wrench(DEAD_BAND_N, 0.0, DeadBandMode::PassThrough).unwrap()
+        );
+        let x = Vector6::new(1.0, -1.2, 0.3, 0.01, -0.02, 0.0);
+        assert_eq!(
+            t.apply(x).unwrap(),
+            Vector6::new(0.0, -1.2, 0.0, 0.01, -0.02, 0.0)
+        );
+        assert_eq!(DeadBand6::default().apply(x).unwrap(), x);
+        assert_eq!(DeadBand::<f64>::default().width(), 0.0);
     }
 
     #[test]

@@ -296,7 +296,7 @@ impl<T: Sample> Filter<T> for FilteredDifferentiator<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_util::Rng;
+    use crate::SplitMix64;
     use crate::{FilteredDifferentiator6, LeastSquaresDifferentiator6};
     use core::f64::consts::TAU;
     use nalgebra::Vector6;
@@ -461,12 +461,12 @@ mod tests {
     /// derivative at the instant it estimates (its lag).
     fn rms_error(mut push: impl FnMut(f64) -> f64, lag_samples: f64, skip: usize) -> f64 {
         let (t, f, sigma) = (0.001, 1.0, 0.01);
-        let mut rng = Rng::new(0x5eed);
+        let mut rng = SplitMix64::new(0x5eed);
         let mut acc = 0.0;
         let n = 20_000;
         for k in 0..n {
             let s = k as f64 * t;
-            let y = push((TAU * f * s).sin() + sigma * rng.gauss());
+            let y = push((TAU * f * s).sin() + sigma * rng.gaussian());
             if k >= skip {
                 let s_est = s - lag_samples * t;
                 let truth = TAU * f * (TAU * f * s_est).cos();
@@ -507,11 +507,11 @@ mod tests {
         let t = 0.01;
         let mut ls = LeastSquaresDifferentiator::<f64>::new(16, t).unwrap();
         let mut fd = FilteredDifferentiator::<f64>::new(0.05, t).unwrap();
-        let mut rng = Rng::new(99);
+        let mut rng = SplitMix64::new(99);
         let n = 200_000;
         let (mut a_ls, mut a_fd) = (0.0, 0.0);
         for k in 0..n {
-            let x = rng.gauss();
+            let x = rng.gaussian();
             let y_ls = ls.push(x).unwrap();
             let y_fd = fd.push(x).unwrap();
             if k >= 1000 {

@@ -15,6 +15,8 @@
 //! * [`LowPass`]: first-order low-pass with an exactly discretised pole.
 //! * [`LeastSquaresDifferentiator`] and [`FilteredDifferentiator`]: derivatives of noisy
 //!   signals with stated lag and noise gain (the noisy acceleration of section 4.2).
+//! * [`SplitMix64`] ([`noise`]): the seeded generator behind every simulated noise stream
+//!   (uniform and Gaussian deviates), deterministic on every platform.
 //!
 //! Common behaviour:
 //!
@@ -88,10 +90,9 @@ mod differentiator;
 mod error;
 mod low_pass;
 mod moving_average;
+pub mod noise;
 mod ring;
 mod sample;
-#[cfg(test)]
-mod test_util;
 
 use nalgebra::Vector6;
 
@@ -101,6 +102,7 @@ pub use differentiator::{FilteredDifferentiator, LeastSquaresDifferentiator};
 pub use error::SignalError;
 pub use low_pass::LowPass;
 pub use moving_average::MovingAverage;
+pub use noise::SplitMix64;
 pub use sample::Sample;
 
 /// Re-export of the nalgebra version this crate uses, so callers name the same types.

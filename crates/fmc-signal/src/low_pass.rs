@@ -139,7 +139,7 @@ impl<T: Sample> Filter<T> for LowPass<T> {
 mod tests {
     use super::*;
     use crate::LowPass6;
-    use crate::test_util::Rng;
+    use crate::SplitMix64;
     use nalgebra::Vector6;
 
     /// Amplitude of the steady-state response to a unit sine at `f`, measured by
@@ -265,11 +265,11 @@ mod tests {
     #[test]
     fn noise_gain_matches_monte_carlo() {
         let mut lp = LowPass::<f64>::new(20.0, 1000.0).unwrap();
-        let mut rng = Rng::new(7);
+        let mut rng = SplitMix64::new(7);
         let n = 200_000;
         let mut acc = 0.0;
         for k in 0..n {
-            let y = lp.push(rng.gauss()).unwrap();
+            let y = lp.push(rng.gaussian()).unwrap();
             if k > 1000 {
                 acc += y * y;
             }

@@ -2,21 +2,16 @@
 //! stream, composed generically through the `Filter` trait.
 
 use fmc_signal::{
-    BiasEstimator6, DeadBand6, DeadBandMode, Filter, MovingAverage6, SignalError, thesis,
+    BiasEstimator6, DeadBand6, DeadBandMode, Filter, MovingAverage6, SignalError, SplitMix64,
+    thesis,
 };
 use nalgebra::Vector6;
 
-/// Deterministic pseudo-noise in [-amp, amp].
+/// Deterministic pseudo-noise in [-amp, amp]: uniform deviates of the generator seeded
+/// with the sample index.
 fn noise(k: usize, amp: f64) -> Vector6<f64> {
-    Vector6::from_fn(|i, _| {
-        // SplitMix64 finaliser of (k, axis).
-        let mut h = (k as u64 * 6 + i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        h ^= h >> 31;
-        let u = (h >> 11) as f64 / (1u64 << 53) as f64;
-        amp * (2.0 * u - 1.0)
-    })
+    let mut rng = SplitMix64::new(k as u64);
+    Vector6::from_fn(|_, _| amp * (2.0 * rng.uniform() - 1.0))
 }
 
 /// Runs `x` through each filter of `chain` in turn.

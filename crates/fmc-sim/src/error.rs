@@ -19,3 +19,14 @@ pub enum SimError {
     #[error("dynamics: {0}")]
     Dynamics(String),
 }
+
+impl fmc_devices::Error for SimError {
+    fn kind(&self) -> fmc_devices::ErrorKind {
+        match self {
+            SimError::Invalid(_) | SimError::Io(_) | SimError::Parse(_) => {
+                fmc_devices::ErrorKind::Configuration
+            }
+            SimError::Dynamics(_) => fmc_devices::ErrorKind::DeviceFault,
+        }
+    }
+}

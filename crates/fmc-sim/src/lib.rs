@@ -1,6 +1,8 @@
-//! The simulated fmc testbed (thesis chapter 3): the PowerCube arm, its F/T sensor and the
-//! test surfaces, implementing the `fmc-devices` traits so the same control code runs on
-//! simulation or hardware.
+//! The simulated fmc testbed (thesis chapter 3): the PowerCube arm as a plant, its F/T
+//! sensor and the test surfaces, implementing the `fmc-devices` traits so the same control
+//! code runs on simulation or hardware. It holds plants, contacts and simulated devices
+//! only: it knows no controller and no task (the experiment rig and the task runner are in
+//! `fmc-cell`, the thesis's experiments and their metrics in `fmc-repro`).
 //!
 //! * Plants ([`Fidelity`]): (a) [`ServoPlant`], the modules' own position servo (a
 //!   second-order loop per joint with velocity and acceleration limits: the thesis's
@@ -15,13 +17,6 @@
 //! * Devices: [`SimFtSensor`] (sensor-frame readings with the appendix-E mount, tool
 //!   weight, bias and seeded noise at SNR 75) and [`SimArm`]; scheduled [`Faults`]
 //!   (stale stream, NaN, device faults).
-//!
-//! * [`Rig`]: the thesis's set-up (auto-bias over 100 readings, 16-point moving average,
-//!   base-aligned wrench) and a recorder that runs any position-based controller;
-//!   [`metrics`] for settling, overshoot, lag, impulse.
-//! * [`experiments`]: the chapter-4 experiments for `fmc reproduce force-control`.
-//! * [`run_task`]: an `fmc-task` file executed through the phases of figure 4-17
-//!   ([`TaskLaw`]) with its [`ContactMetrics`].
 //!
 //! Everything runs on simulated time and is deterministic for a given seed.
 //!
@@ -52,12 +47,7 @@
 
 mod contact;
 mod error;
-pub mod experiments;
-pub mod metrics;
 mod plant;
-mod rig;
-mod rng;
-mod task;
 mod world;
 
 pub use contact::{
@@ -65,14 +55,11 @@ pub use contact::{
     series_stiffness,
 };
 pub use error::SimError;
+/// The workspace's seeded generator ([`fmc_signal::SplitMix64`]) under this crate's
+/// former name for it.
+pub use fmc_signal::SplitMix64 as Rng;
 pub use plant::{JointTarget, Plant, RigidPlant, ServoParams, ServoPlant};
-pub use rig::{Record, Rig, RigConfig, RunRecord};
-pub use rng::Rng;
-pub use task::{
-    ContactMetrics, ForceLaw, TaskLaw, TaskRun, contact_metrics, normal_series, run_task,
-    run_task_in,
-};
 pub use world::{
-    ExternalForce, Faults, Fidelity, SensorModel, SharedWorld, SimArm, SimFtSensor, Testbed, World,
-    WorldConfig, nominal_q,
+    ExternalForce, Faults, Fidelity, STREAM_QUEUE_LEN, SensorModel, SharedWorld, SimArm,
+    SimFtSensor, Testbed, World, WorldConfig, nominal_q,
 };

@@ -2,8 +2,7 @@
 
 use std::sync::Arc;
 
-use fmc_control::ComputedTorquePd;
-use fmc_dynamics::{DynamicsData, DynamicsError, MechanicalSystem, Rk4, forward_dynamics};
+use fmc_dynamics::{DynamicsData, DynamicsError, MechanicalSystem, Rk4, forward_dynamics, rnea};
 use fmc_kinematics::Chain;
 
 use crate::error::SimError;
@@ -124,6 +123,59 @@ impl MechanicalSystem for Rigid {
     }
 }
 
+/// The modules' inner loop of fidelity (b), run at the simulation step: computed-torque PD
+/// (figure 3-13) with critically damped gains at `omega` on every joint,
+/// `τ = M(q) a + C(q, q̇) q̇ + g(q)` with `a = q̈_d + K_d (q̇_d − q̇) + K_p (q_d − q)`,
+/// `K_p = ω²`, `K_d = 2ω`; the torque is the inverse dynamics of `a` by recursive
+/// Newton-Euler (eq. 2-15). It stands for the drive electronics, not for a controller of
+/// the cell, so the plant needs no control crate.
+struct InnerLoop {
+    kp: f64,
+    kd: f64,
+    data: DynamicsData,
+    a: Vec<f64>,
+}
+
+impl InnerLoop {
+    fn new(chain: &Chain, omega: f64) -> Result<Self, SimError> {
+        if !omega.is_finite() || omega < 0.0 {
+            return Err(SimError::Invalid(format!(
+                "inner-loop frequency {omega} rad/s: must be finite and >= 0"
+            )));
+        }
+        Ok(Self {
+            kp: omega * omega,
+            kd: 2.0 * omega,
+            data: DynamicsData::new(chain),
+            a: vec![0.0; chain.dof()],
+        })
+    }
+
+    fn torques(
+        &mut self,
+        chain: &Chain,
+        q: &[f64],
+        qd: &[f64],
+        q_des: &[f64],
+        qd_des: &[f64],
+    ) -> Result<&[f64], SimError> {
+        if q.iter()
+            .chain(qd)
+            .chain(q_des)
+            .chain(qd_des)
+            .any(|x| !x.is_finite())
+        {
+            return Err(SimError::Invalid(
+                "non-finite joint state or reference in the inner loop".into(),
+            ));
+        }
+        for i in 0..self.a.len() {
+            self.a[i] = self.kd * (qd_des[i] - qd[i]) + self.kp * (q_des[i] - q[i]);
+        }
+        Ok(rnea(chain, &mut self.data, q, qd, &self.a).as_slice())
+    }
+}
+
 /// Fidelity (b): full rigid-body dynamics (fmc-dynamics' forward dynamics, RK4) driven by
 /// joint torques. Position and velocity targets are turned into torques by an inner
 /// computed-torque PD loop (figure 3-13) at the simulation step; effort targets are applied
@@ -131,7 +183,7 @@ impl MechanicalSystem for Rigid {
 pub struct RigidPlant {
     rigid: Rigid,
     rk4: Rk4,
-    ct: ComputedTorquePd,
+    ct: InnerLoop,
     /// Joint positions, rad.
     pub q: Vec<f64>,
     /// Joint velocities, rad/s.
@@ -140,7 +192,6 @@ pub struct RigidPlant {
     external: Vec<f64>,
     qdes: Vec<f64>,
     qddes: Vec<f64>,
-    zero: Vec<f64>,
     t: f64,
 }
 
@@ -160,8 +211,7 @@ impl RigidPlant {
     /// [`SimError::Invalid`] for bad gains.
     pub fn new(chain: Arc<Chain>, q0: &[f64], omega: f64) -> Result<Self, SimError> {
         let n = chain.dof();
-        let ct = ComputedTorquePd::critically_damped(&chain, omega)
-            .map_err(|e| SimError::Invalid(e.to_string()))?;
+        let ct = InnerLoop::new(&chain, omega)?;
         Ok(Self {
             rigid: Rigid {
                 data: DynamicsData::new(&chain),
@@ -176,7 +226,6 @@ impl RigidPlant {
             external: vec![0.0; n],
             qdes: q0.to_vec(),
             qddes: vec![0.0; n],
-            zero: vec![0.0; n],
             t: 0.0,
         })
     }
@@ -213,17 +262,13 @@ impl RigidPlant {
                 JointTarget::Effort(_) => direct = true,
             }
         }
-        let tau = self
-            .ct
-            .torques(
-                &self.rigid.chain,
-                &self.q,
-                &self.qd,
-                &self.qdes,
-                &self.qddes,
-                &self.zero,
-            )
-            .map_err(|e| SimError::Invalid(e.to_string()))?;
+        let tau = self.ct.torques(
+            &self.rigid.chain,
+            &self.q,
+            &self.qd,
+            &self.qdes,
+            &self.qddes,
+        )?;
         for i in 0..n {
             let t = if direct {
                 match self.target[i] {

@@ -6,17 +6,17 @@ use std::rc::Rc;
 use std::sync::Arc;
 
 use fmc_devices::{
-    Arm, ErrorKind, ErrorType, ForceTorqueSensor, JointCommands, JointSetpoint, JointStates,
-    WrenchSample,
+    Arm, Clock, ErrorKind, ErrorType, ForceTorqueSensor, JointCommands, JointSetpoint, JointStates,
+    Pacer, SimClock, Timestamp, WrenchSample,
 };
 use fmc_kinematics::{Chain, ChainData, compute_jacobian, forward_kinematics};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::{Pose, Wrench};
+use fmc_signal::SplitMix64;
 
 use crate::contact::ContactPlane;
 use crate::error::SimError;
 use crate::plant::{JointTarget, Plant, RigidPlant, ServoParams, ServoPlant};
-use crate::rng::Rng;
 
 /// Which plant the world simulates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,12 +97,12 @@ pub struct Faults {
 
 /// An external force on the tool (a hand pushing, section 4.2): the wrench (N, N·m, base
 /// frame, at the tool point) at time `t` and tool pose.
-pub trait ExternalForce {
+pub trait ExternalForce: Send {
     /// The wrench now.
     fn wrench(&mut self, t: f64, pose: &Pose) -> Vector6<f64>;
 }
 
-impl<F: FnMut(f64, &Pose) -> Vector6<f64>> ExternalForce for F {
+impl<F: FnMut(f64, &Pose) -> Vector6<f64> + Send> ExternalForce for F {
     fn wrench(&mut self, t: f64, pose: &Pose) -> Vector6<f64> {
         self(t, pose)
     }
@@ -146,12 +146,15 @@ pub struct World {
     contact_force: Vector3<f64>,
     hand_wrench: Vector6<f64>,
     sensor: SensorModel,
-    rng: Rng,
+    rng: SplitMix64,
     faults: Faults,
     sensor_reads: u64,
     arm_reads: u64,
     last_sample: Option<WrenchSample>,
+    stream: std::collections::VecDeque<Result<WrenchSample, ErrorKind>>,
+    stream_overruns: u64,
     ext: Vec<f64>,
+    clock: SimClock,
 }
 
 impl core::fmt::Debug for World {
@@ -198,17 +201,39 @@ impl World {
             tool_velocity: Vector3::zeros(),
             contact_force: Vector3::zeros(),
             hand_wrench: Vector6::zeros(),
-            rng: Rng::new(config.sensor.seed),
+            rng: SplitMix64::new(config.sensor.seed),
             sensor: config.sensor,
             faults: config.faults,
             sensor_reads: 0,
+            stream: std::collections::VecDeque::with_capacity(STREAM_QUEUE_LEN),
+            stream_overruns: 0,
             arm_reads: 0,
             last_sample: None,
             ext: vec![0.0; n],
             chain,
+            clock: SimClock::new(),
         };
         w.update_forces();
         Ok(w)
+    }
+
+    /// The world's simulated clock: it reads the world's time ([`World::time`]) and every
+    /// sensor sample is stamped with it. Give it to the pipeline and the loop runner so
+    /// that the whole simulated cell runs on one time.
+    pub fn clock(&self) -> &SimClock {
+        &self.clock
+    }
+
+    /// Puts the world on a shared clock (moved forward to the world's time if behind).
+    pub fn set_clock(&mut self, clock: SimClock) {
+        self.clock = clock;
+        self.sync_clock();
+    }
+
+    fn sync_clock(&self) {
+        if let Some(t) = Timestamp::from_secs_f64(self.t) {
+            self.clock.advance_to(t);
+        }
     }
 
     /// Sets (or clears) the external hand force.
@@ -301,7 +326,60 @@ impl World {
             self.t += h;
             self.update_forces();
         }
+        self.sync_clock();
         Ok(())
+    }
+
+    /// Takes one sensor reading now and queues it in the sensor's stream, as the F/T
+    /// controller streams (a simulated cell's pacer calls this at the stream rate while it
+    /// advances the world); [`SimFtSensor`]'s `try_read` returns the queued readings oldest
+    /// first. A full queue ([`STREAM_QUEUE_LEN`]) drops its oldest reading and counts it.
+    pub fn stream_sample(&mut self) {
+        if self.stream.len() == STREAM_QUEUE_LEN {
+            self.stream.pop_front();
+            self.stream_overruns += 1;
+        }
+        let s = self.read_sensor();
+        self.stream.push_back(s);
+    }
+
+    /// Readings dropped from a full stream queue.
+    pub fn stream_overruns(&self) -> u64 {
+        self.stream_overruns
+    }
+
+    /// Puts the arm at `q` (rad) at time `t_s` (s) — the world follows joints moved by
+    /// something else (simulated PowerCube modules on a bus) instead of its own plant: the
+    /// tool pose, its velocity (by difference from the last pose), the contact and hand
+    /// forces and the clock follow. The plant is left as it is.
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] for a wrong length or a non-finite value.
+    pub fn follow(&mut self, q: &[f64], t_s: f64) -> Result<(), SimError> {
+        if q.len() != self.chain.dof() || !q.iter().all(|x| x.is_finite()) || !t_s.is_finite() {
+            return Err(SimError::Invalid(
+                "followed joints need one finite value per joint and a finite time".into(),
+            ));
+        }
+        let before = self.tool.translation;
+        self.tool = *forward_kinematics(&self.chain, &mut self.kin, q);
+        let dt = t_s - self.t;
+        if dt > 0.0 {
+            self.tool_velocity = (self.tool.translation - before) / dt;
+            self.t = t_s;
+        }
+        self.update_forces();
+        self.sync_clock();
+        Ok(())
+    }
+
+    /// One sensor reading at the world's present state (what the F/T controller would
+    /// send), sensor frame; counted like every reading for the fault schedule.
+    ///
+    /// # Errors
+    /// A scheduled sensor fault.
+    pub fn sensor_reading(&mut self) -> Result<WrenchSample, ErrorKind> {
+        self.read_sensor()
     }
 
     /// One sensor reading (what the F/T controller would send), sensor frame.
@@ -317,10 +395,10 @@ impl World {
             return Ok(s);
         }
         if self.faults.sensor_nan_at == Some(n) {
-            return Ok(WrenchSample::new(
-                Wrench::from_vector(&Vector6::repeat(f64::NAN)),
-                n,
-            ));
+            return Ok(
+                WrenchSample::new(Wrench::from_vector(&Vector6::repeat(f64::NAN)), n)
+                    .at(self.clock.now()),
+            );
         }
         let r_sb = self.tool.rotation * self.sensor.tool_from_sensor.rotation;
         let rt = r_sb.inverse();
@@ -348,11 +426,14 @@ impl World {
                 v[i] += sigma * self.rng.gaussian();
             }
         }
-        let s = WrenchSample::new(Wrench::from_vector(&v), n);
+        let s = WrenchSample::new(Wrench::from_vector(&v), n).at(self.clock.now());
         self.last_sample = Some(s);
         Ok(s)
     }
 }
+
+/// Readings a simulated sensor's stream queue holds ([`World::stream_sample`]).
+pub const STREAM_QUEUE_LEN: usize = 256;
 
 /// A shared handle to a world.
 pub type SharedWorld = Rc<RefCell<World>>;
@@ -367,8 +448,14 @@ impl ErrorType for SimFtSensor {
 }
 
 impl ForceTorqueSensor for SimFtSensor {
+    /// A reading taken now.
     fn read(&mut self) -> Result<WrenchSample, ErrorKind> {
         self.0.borrow_mut().read_sensor()
+    }
+
+    /// The oldest streamed reading ([`World::stream_sample`]), if any.
+    fn try_read(&mut self) -> Result<Option<WrenchSample>, ErrorKind> {
+        self.0.borrow_mut().stream.pop_front().transpose()
     }
 }
 
@@ -460,6 +547,35 @@ impl Testbed {
     /// As [`World::advance`].
     pub fn advance(&self, dt: f64) -> Result<(), SimError> {
         self.world.borrow_mut().advance(dt)
+    }
+
+    /// The world's clock ([`World::clock`]).
+    pub fn clock(&self) -> SimClock {
+        self.world.borrow().clock().clone()
+    }
+}
+
+impl Clock for Testbed {
+    fn now(&self) -> Timestamp {
+        self.world.borrow().clock().now()
+    }
+}
+
+impl ErrorType for Testbed {
+    type Error = SimError;
+}
+
+impl Pacer for Testbed {
+    /// Advances the world to the deadline (in substeps); a deadline less than a
+    /// microsecond ahead is taken as reached, so rounding of the schedule to nanoseconds
+    /// never adds a sliver of a step.
+    fn wait_until(&mut self, deadline: Timestamp) -> Result<(), SimError> {
+        let now = self.now();
+        let ahead = deadline - now;
+        if ahead > std::time::Duration::from_micros(1) {
+            self.advance(ahead.as_secs_f64())?;
+        }
+        Ok(())
     }
 }
 

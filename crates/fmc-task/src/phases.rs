@@ -70,6 +70,16 @@ impl PhaseMachine {
         self.phase
     }
 
+    /// The parameters.
+    pub fn plan(&self) -> PhasePlan {
+        self.plan
+    }
+
+    /// Back to [`Phase::Approach`] with no contact recorded, as [`PhaseMachine::new`].
+    pub fn reset(&mut self) {
+        *self = Self::new(self.plan);
+    }
+
     /// When contact was first detected.
     pub fn contact_time(&self) -> Option<f64> {
         self.contact_at
@@ -132,5 +142,9 @@ mod tests {
         assert_eq!(m.update(3.6, 0.0, 0.005), Phase::Retract);
         assert_eq!(m.update(3.7, 0.0, 0.011), Phase::Done);
         assert_eq!(m.phase().name(), "done");
+        m.reset();
+        assert_eq!(m.phase(), Phase::Approach);
+        assert_eq!(m.contact_time(), None);
+        assert_eq!(m.plan().contact_threshold, 1.0);
     }
 }

@@ -1,9 +1,12 @@
-//! The Net F/T / Ethernet Axia RDT driver: UDP socket I/O over the pure codec.
+//! The Net F/T / Ethernet Axia RDT driver: datagram I/O over any [`RdtTransport`] (UDP on
+//! hardware) and the pure codec.
 
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, UdpSocket};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use fmc_devices::{ErrorType, ForceTorqueSensor, WrenchFrame, WrenchSample};
+use fmc_devices::{
+    AnyClock, Clock, ErrorType, ForceTorqueSensor, Timestamp, WrenchFrame, WrenchSample,
+};
 use socket2::{Domain, Protocol, Socket, Type};
 
 use super::codec::{
@@ -11,6 +14,7 @@ use super::codec::{
     StatusLayout, Widened,
 };
 use super::side_channel;
+use super::transport::{RdtTransport, UdpTransport, is_timeout};
 use crate::calibration::Calibration;
 use crate::error::AtiError;
 
@@ -32,9 +36,9 @@ pub enum SideChannel {
 }
 
 /// Settings of the Net F/T driver.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct NetFtConfig {
-    /// The device's RDT address (port 49152 on the device).
+    /// The device's RDT address (port 49152 on the device). Unused by an in-process link.
     pub addr: SocketAddr,
     /// Side channel to read the calibration from first.
     pub side_channel: SideChannel,
@@ -42,19 +46,27 @@ pub struct NetFtConfig {
     pub calibration: Option<Calibration>,
     /// Status-bit table.
     pub layout: StatusLayout,
-    /// Receive timeout of one read.
+    /// Receive timeout of one read, on the transport's time base (UDP: the host's
+    /// monotonic clock).
     pub timeout: Duration,
     /// Wait for the first datagram after a start command, per attempt (reference 2.7:
     /// 100 ms).
     pub start_wait: Duration,
     /// Start attempts (reference 2.7: 10).
     pub start_attempts: u32,
-    /// Socket receive buffer requested, bytes (the OS may cap it).
+    /// Socket receive buffer requested, bytes (the OS may cap it; an in-process link
+    /// holds this many bytes of datagrams).
     pub recv_buffer: usize,
+    /// The clock every sample is stamped with ([`WrenchSample::timestamp`]: when the
+    /// driver took the sample's datagram off the transport). Default: a wall clock whose
+    /// origin is the configuration's creation; give a cell's clock so that its samples,
+    /// its pipeline and its loop share one time.
+    pub clock: AnyClock,
 }
 
 impl NetFtConfig {
-    /// HTTP side channel on port 80, no fallback, Net F/T status bits, 100 ms timeout.
+    /// HTTP side channel on port 80, no fallback, Net F/T status bits, 100 ms timeout, a
+    /// wall clock.
     pub fn new(addr: SocketAddr) -> Self {
         Self {
             addr,
@@ -65,7 +77,15 @@ impl NetFtConfig {
             start_wait: Duration::from_millis(100),
             start_attempts: 10,
             recv_buffer: 4 << 20,
+            clock: AnyClock::wall(),
         }
+    }
+
+    /// The same with samples stamped on `clock`.
+    #[must_use]
+    pub fn with_clock(mut self, clock: impl Into<AnyClock>) -> Self {
+        self.clock = clock.into();
+        self
     }
 
     /// The same with a fixed calibration and no side channel.
@@ -109,7 +129,9 @@ enum Streaming {
     Buffered,
 }
 
-/// A Net F/T or Ethernet Axia over RDT/UDP (reference part 2).
+/// A Net F/T or Ethernet Axia over RDT (reference part 2), on UDP ([`UdpTransport`], the
+/// default) or on any other [`RdtTransport`] (the in-process link of a simulated-time
+/// box, `SimTimeNetFtSimulator`).
 ///
 /// * [`NetFt::connect`] binds a UDP socket (4 MiB receive buffer requested), connects it
 ///   to the device (so only its datagrams are read) and gets the calibration: from the
@@ -117,22 +139,32 @@ enum Streaming {
 /// * [`NetFt::start_realtime`] / [`NetFt::start_buffered`] send the start command and
 ///   wait for the first datagram, retrying (100 ms × 10); [`NetFt::stop`] sends stop (also
 ///   on drop). [`ForceTorqueSensor::read`] starts real-time streaming if idle.
+/// * [`ForceTorqueSensor::try_read`] returns the stream's queued records without waiting:
+///   the rest of the current datagram first, then the next datagram already received
+///   (a non-blocking receive); `Ok(None)` when there is none, or when the driver is idle
+///   (it never sends a start command itself).
 /// * Each datagram's length must be a positive multiple of 36 (else dropped and counted);
 ///   `rdt_sequence` gaps count lost datagrams, duplicates and late ones are dropped;
 ///   `ft_sequence` is widened to 64 bits as the sample's sequence number.
 /// * The status word is decoded ([`StatusLayout`]); an error status is
-///   [`AtiError::Status`] from `read`, warnings are flags on an `Ok` sample.
+///   [`AtiError::Status`] from `read` and `try_read`, warnings are flags on an `Ok`
+///   sample.
+/// * Samples are stamped on [`NetFtConfig::clock`] when their datagram is taken off the
+///   transport (the records of one buffered datagram share the stamp); timeouts run on
+///   the transport's time base.
 ///
-/// The receive path works in buffers allocated in `connect`.
+/// The receive path works in buffers allocated in `connect`: neither `read` nor
+/// `try_read` allocates.
 #[derive(Debug)]
-pub struct NetFt {
-    socket: UdpSocket,
+pub struct NetFt<T: RdtTransport = UdpTransport> {
+    transport: T,
     config: NetFtConfig,
     calibration: Calibration,
     streaming: Streaming,
     buf: Box<[u8]>,
     len: usize,
     next: usize,
+    received: Timestamp,
     tracker: SequenceTracker,
     ft_seq: Widened,
     stats: NetFtStats,
@@ -142,7 +174,11 @@ fn io(context: &'static str, e: std::io::Error) -> AtiError {
     AtiError::Io { context, source: e }
 }
 
-impl NetFt {
+/// The largest datagram read: 250 records (41 fill a 1500-byte Ethernet frame; jumbo
+/// datagrams are allowed too).
+pub(crate) const MAX_DATAGRAM: usize = 250 * RDT_RECORD_LEN;
+
+impl NetFt<UdpTransport> {
     /// Binds, connects and reads the calibration (see the type's doc).
     ///
     /// # Errors
@@ -168,18 +204,42 @@ impl NetFt {
         socket
             .connect(config.addr)
             .map_err(|e| io("connecting the UDP socket", e))?;
-        socket
-            .set_read_timeout(Some(config.timeout.max(Duration::from_millis(1))))
-            .map_err(|e| io("setting the UDP timeout", e))?;
+        Self::with_transport(UdpTransport::new(socket), config, calibration)
+    }
+
+    /// The local socket address (for diagnostics).
+    ///
+    /// # Errors
+    /// [`AtiError::Io`].
+    pub fn local_addr(&self) -> Result<SocketAddr, AtiError> {
+        self.transport
+            .local_addr()
+            .map_err(|e| io("local address", e))
+    }
+}
+
+impl<T: RdtTransport> NetFt<T> {
+    /// A driver on an open transport with a known calibration (no side channel is asked;
+    /// [`NetFt::connect`] is the UDP constructor that resolves one). Allocates the
+    /// receive buffer.
+    ///
+    /// # Errors
+    /// [`AtiError::Config`] for an invalid calibration.
+    pub fn with_transport(
+        transport: T,
+        config: NetFtConfig,
+        calibration: Calibration,
+    ) -> Result<Self, AtiError> {
+        calibration.validate()?;
         Ok(Self {
-            socket,
-            config,
+            transport,
             calibration,
             streaming: Streaming::Idle,
-            // 41 records fill a 1500-byte Ethernet frame; allow jumbo datagrams too.
-            buf: vec![0u8; 250 * RDT_RECORD_LEN].into_boxed_slice(),
+            buf: vec![0u8; MAX_DATAGRAM].into_boxed_slice(),
             len: 0,
             next: 0,
+            received: config.clock.now(),
+            config,
             tracker: SequenceTracker::new(),
             ft_seq: Widened::default(),
             stats: NetFtStats::default(),
@@ -201,31 +261,39 @@ impl NetFt {
         &self.config
     }
 
-    /// The local socket address (for diagnostics).
-    ///
-    /// # Errors
-    /// [`AtiError::Io`].
-    pub fn local_addr(&self) -> Result<SocketAddr, AtiError> {
-        self.socket.local_addr().map_err(|e| io("local address", e))
+    /// The clock samples are stamped on.
+    pub fn clock(&self) -> &AnyClock {
+        &self.config.clock
     }
 
-    fn send(&self, command: RdtCommand, sample_count: u32) -> Result<(), AtiError> {
+    /// The transport.
+    pub fn transport(&self) -> &T {
+        &self.transport
+    }
+
+    /// The transport, mutable.
+    pub fn transport_mut(&mut self) -> &mut T {
+        &mut self.transport
+    }
+
+    /// Whether a start command is in force (real-time or buffered streaming).
+    pub fn is_streaming(&self) -> bool {
+        self.streaming != Streaming::Idle
+    }
+
+    fn send(&mut self, command: RdtCommand, sample_count: u32) -> Result<(), AtiError> {
         let req = RdtRequest {
             command,
             sample_count,
         };
-        self.socket
+        self.transport
             .send(&req.encode())
-            .map(|_| ())
             .map_err(|e| io("sending an RDT request", e))
     }
 
     /// Discards queued datagrams.
     fn drain(&mut self) {
-        let _ = self.socket.set_nonblocking(true);
-        let mut scratch = [0u8; 64];
-        while self.socket.recv(&mut scratch).is_ok() {}
-        let _ = self.socket.set_nonblocking(false);
+        while let Ok(Some(_)) = self.transport.try_recv(&mut self.buf) {}
         self.len = 0;
         self.next = 0;
     }
@@ -234,37 +302,29 @@ impl NetFt {
         self.drain();
         self.tracker.reset();
         self.ft_seq = Widened::default();
-        let _ = self
-            .socket
-            .set_read_timeout(Some(self.config.start_wait.max(Duration::from_millis(1))));
+        let wait = self.config.start_wait;
         let mut result = Err(AtiError::Timeout {
             what: "the first RDT datagram",
-            after: self.config.start_wait * self.config.start_attempts.max(1),
+            after: wait * self.config.start_attempts.max(1),
         });
         for attempt in 0..self.config.start_attempts.max(1) {
             self.send(command, count)?;
-            match self.socket.recv(&mut self.buf) {
+            match self.transport.recv(&mut self.buf, wait) {
                 Ok(n) => {
                     self.len = n;
                     self.next = 0;
+                    self.received = self.config.clock.now();
                     tracing::debug!(attempt, ?command, "RDT streaming started");
                     result = Ok(());
                     break;
                 }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) => {}
+                Err(e) if is_timeout(&e) || e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => {
                     result = Err(io("receiving the first RDT datagram", e));
                     break;
                 }
             }
         }
-        let _ = self
-            .socket
-            .set_read_timeout(Some(self.config.timeout.max(Duration::from_millis(1))));
         if result.is_ok() {
             self.streaming = mode;
             // Validate the first datagram like any other.
@@ -297,7 +357,7 @@ impl NetFt {
     pub fn stop(&mut self) -> Result<(), AtiError> {
         self.send(RdtCommand::Stop, 0)?;
         self.streaming = Streaming::Idle;
-        std::thread::sleep(Duration::from_millis(5));
+        self.transport.settle();
         self.drain();
         Ok(())
     }
@@ -347,7 +407,16 @@ impl NetFt {
         true
     }
 
-    /// The next record, whatever its status.
+    /// Takes the datagram just received into the buffer.
+    fn take(&mut self, n: usize) {
+        self.len = n;
+        self.next = 0;
+        self.received = self.config.clock.now();
+        self.accept_datagram();
+    }
+
+    /// The next record, whatever its status, waiting up to the timeout for it (starting
+    /// real-time streaming if idle).
     ///
     /// # Errors
     /// [`AtiError::Timeout`] when no valid datagram arrives within the timeout; I/O
@@ -356,42 +425,61 @@ impl NetFt {
         if self.streaming == Streaming::Idle {
             self.start_realtime(0)?;
         }
-        let deadline = Instant::now() + self.config.timeout;
+        let timeout = self.config.timeout;
+        let deadline = self.transport.now() + timeout;
         while self.next >= self.len {
             self.len = 0;
-            match self.socket.recv(&mut self.buf) {
-                Ok(n) => {
-                    self.len = n;
-                    self.accept_datagram();
-                }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) =>
-                {
+            match self.transport.recv(&mut self.buf, timeout) {
+                Ok(n) => self.take(n),
+                Err(e) if is_timeout(&e) => {
                     self.stats.timeouts += 1;
                     return Err(AtiError::Timeout {
                         what: "an RDT datagram",
-                        after: self.config.timeout,
+                        after: timeout,
                     });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(io("receiving RDT datagrams", e)),
             }
-            if Instant::now() > deadline && self.next >= self.len {
+            if self.next >= self.len && self.transport.now() > deadline {
                 self.stats.timeouts += 1;
                 return Err(AtiError::Timeout {
                     what: "a valid RDT datagram",
-                    after: self.config.timeout,
+                    after: timeout,
                 });
             }
         }
+        Ok(self.next_record())
+    }
+
+    /// The next record already received, whatever its status, without waiting: the rest
+    /// of the current datagram, then the next queued datagram; `Ok(None)` when nothing is
+    /// queued or the driver is idle.
+    ///
+    /// # Errors
+    /// I/O errors. Bad datagrams are dropped and counted, not returned.
+    pub fn try_read_raw(&mut self) -> Result<Option<WrenchSample>, AtiError> {
+        if self.streaming == Streaming::Idle && self.next >= self.len {
+            return Ok(None);
+        }
+        while self.next >= self.len {
+            self.len = 0;
+            match self.transport.try_recv(&mut self.buf) {
+                Ok(Some(n)) => self.take(n),
+                Ok(None) => return Ok(None),
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(io("receiving RDT datagrams", e)),
+            }
+        }
+        Ok(Some(self.next_record()))
+    }
+
+    fn next_record(&mut self) -> WrenchSample {
         let mut rec = [0u8; RDT_RECORD_LEN];
         rec.copy_from_slice(&self.buf[self.next..self.next + RDT_RECORD_LEN]);
         self.next += RDT_RECORD_LEN;
         let r = RdtRecord::decode(&rec);
-        Ok(self.sample(&r))
+        self.sample(&r)
     }
 
     fn sample(&mut self, r: &RdtRecord) -> WrenchSample {
@@ -408,7 +496,7 @@ impl NetFt {
             wrench: self.calibration.to_si(&r.counts),
             frame: WrenchFrame::Sensor,
             sequence,
-            timestamp: Instant::now(),
+            timestamp: self.received,
             status: decoded.flags,
             device_status: r.status,
         }
@@ -446,7 +534,7 @@ fn resolve_calibration(config: &NetFtConfig) -> Result<Calibration, AtiError> {
     }
 }
 
-impl Drop for NetFt {
+impl<T: RdtTransport> Drop for NetFt<T> {
     fn drop(&mut self) {
         if self.streaming != Streaming::Idle {
             let _ = self.send(RdtCommand::Stop, 0);
@@ -454,21 +542,30 @@ impl Drop for NetFt {
     }
 }
 
-impl ErrorType for NetFt {
+impl<T: RdtTransport> ErrorType for NetFt<T> {
     type Error = AtiError;
 }
 
-impl ForceTorqueSensor for NetFt {
+fn check_status(s: WrenchSample) -> Result<WrenchSample, AtiError> {
+    if s.status.is_error() {
+        Err(AtiError::Status {
+            sample: Box::new(s),
+        })
+    } else {
+        Ok(s)
+    }
+}
+
+impl<T: RdtTransport> ForceTorqueSensor for NetFt<T> {
     /// The next record (starting real-time streaming if idle); an error status is
     /// [`AtiError::Status`].
     fn read(&mut self) -> Result<WrenchSample, AtiError> {
-        let s = self.read_raw()?;
-        if s.status.is_error() {
-            Err(AtiError::Status {
-                sample: Box::new(s),
-            })
-        } else {
-            Ok(s)
-        }
+        check_status(self.read_raw()?)
+    }
+
+    /// The next queued record ([`NetFt::try_read_raw`]); an error status is
+    /// [`AtiError::Status`].
+    fn try_read(&mut self) -> Result<Option<WrenchSample>, AtiError> {
+        self.try_read_raw()?.map(check_status).transpose()
     }
 }

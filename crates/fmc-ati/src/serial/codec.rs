@@ -486,22 +486,33 @@ impl RecordFramer {
         None
     }
 
+    /// A whole record the framer already holds, without feeding a byte: after binary
+    /// resynchronisation the record that verified the realignment waits in the buffer
+    /// (it is returned by the next [`RecordFramer::push`] otherwise). `None` in ASCII mode
+    /// and whenever no such record waits.
+    pub fn take_ready(&mut self) -> Option<RawRecord> {
+        if !self.ready {
+            return None;
+        }
+        self.ready = false;
+        let n = self.checksum.record_len();
+        // It verified when it was set aside; parsing again cannot fail.
+        let r = parse_binary_record(&self.buf[..n], self.checksum).ok();
+        self.buf.copy_within(n..self.len, 0);
+        self.len -= n;
+        if r.is_some() {
+            self.stats.records += 1;
+        }
+        r
+    }
+
     fn push_binary(&mut self, byte: u8) -> Option<Framed> {
         let n = self.checksum.record_len();
         // A record verified during resynchronisation waits at the front of the buffer.
-        let ready = if self.ready {
-            self.ready = false;
-            let r = parse_binary_record(&self.buf[..n], self.checksum).ok();
-            self.buf.copy_within(n..self.len, 0);
-            self.len -= n;
-            r
-        } else {
-            None
-        };
+        let ready = self.take_ready();
         self.buf[self.len] = byte;
         self.len += 1;
         if let Some(r) = ready {
-            self.stats.records += 1;
             return Some(Framed::Record(r));
         }
         if !self.resyncing {
@@ -690,5 +701,40 @@ mod tests {
             1
         );
         assert_eq!(f.stats().skipped_bytes, 3);
+    }
+
+    #[test]
+    fn a_record_held_after_resynchronisation_is_taken_without_another_byte() {
+        let mut f = RecordFramer::new(RecordMode::Binary, Checksum::Sum8);
+        let a = RawRecord {
+            status: 0,
+            counts: [7, 6, 5, 4, 3, 2],
+        };
+        let b = RawRecord {
+            status: 0,
+            counts: [-7, -6, -5, -4, -3, -2],
+        };
+        let (ea, n) = encode_binary_record(&a, Checksum::Sum8);
+        let (eb, _) = encode_binary_record(&b, Checksum::Sum8);
+        let mut stream = vec![0x55];
+        stream.extend_from_slice(&ea[..n]);
+        stream.extend_from_slice(&eb[..n]);
+        let records: Vec<RawRecord> = stream
+            .iter()
+            .filter_map(|&x| match f.push(x) {
+                Some(Framed::Record(r)) => Some(r),
+                _ => None,
+            })
+            .collect();
+        // The realignment verified `a` against `b`; `b` waits for the next byte ...
+        assert_eq!(records, vec![a]);
+        // ... or for take_ready, which gives it at once, once.
+        assert_eq!(f.take_ready(), Some(b));
+        assert_eq!(f.take_ready(), None);
+        assert_eq!(f.stats().records, 2);
+        // The framer is aligned afterwards: the next record comes whole.
+        let got: Vec<Framed> = ea[..n].iter().filter_map(|&x| f.push(x)).collect();
+        assert_eq!(got, vec![Framed::Record(a)]);
+        assert_eq!(RecordFramer::new(RecordMode::Ascii, Checksum::Off).take_ready(), None);
     }
 }

@@ -3,7 +3,9 @@
 use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 
-use fmc_devices::{ErrorType, ForceTorqueSensor, StatusFlags, WrenchFrame, WrenchSample};
+use fmc_devices::{
+    AnyClock, Clock, ErrorType, ForceTorqueSensor, StatusFlags, WrenchFrame, WrenchSample,
+};
 use serialport::{ClearBuffer, DataBits, FlowControl, Parity, SerialPort, StopBits};
 
 use super::codec::{
@@ -24,7 +26,7 @@ pub enum PollCommand {
 }
 
 /// Settings of the serial driver.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SerialConfig {
     /// Counts per unit (from the transducer's calibration certificate).
     pub calibration: Calibration,
@@ -36,14 +38,20 @@ pub struct SerialConfig {
     pub line_feed: bool,
     /// The controller's own moving average (`SA n`, 0 = off).
     pub device_average: u16,
-    /// Deadline for a reply, a record or a prompt.
+    /// Deadline for a reply, a record or a prompt (an OS timeout: the host's monotonic
+    /// clock).
     pub timeout: Duration,
     /// How polled reads ask for a record.
     pub poll: PollCommand,
+    /// The clock every sample is stamped with ([`WrenchSample::timestamp`]: when its
+    /// record was complete). Default: a wall clock whose origin is the configuration's
+    /// creation.
+    pub clock: AnyClock,
 }
 
 impl SerialConfig {
-    /// ASCII records, CL 1, no device averaging, 500 ms timeout, `QR` polling.
+    /// ASCII records, CL 1, no device averaging, 500 ms timeout, `QR` polling, a wall
+    /// clock.
     pub fn new(calibration: Calibration) -> Self {
         Self {
             calibration,
@@ -53,7 +61,15 @@ impl SerialConfig {
             device_average: 0,
             timeout: Duration::from_millis(500),
             poll: PollCommand::QueryRecord,
+            clock: AnyClock::wall(),
         }
+    }
+
+    /// The same with samples stamped on `clock`.
+    #[must_use]
+    pub fn with_clock(mut self, clock: impl Into<AnyClock>) -> Self {
+        self.clock = clock.into();
+        self
     }
 
     /// The same with binary records.
@@ -160,15 +176,20 @@ impl SerialFt {
         self.write_all(&[CR])?;
         std::thread::sleep(Duration::from_millis(20));
         self.drain_quiet(Duration::from_millis(30))?;
-        let c = self.config;
-        self.command(Command::LineFeed(c.line_feed))?;
-        self.command(Command::OutputMode(c.mode))?;
+        let (line_feed, mode, checksum, average) = (
+            self.config.line_feed,
+            self.config.mode,
+            self.config.checksum,
+            self.config.device_average,
+        );
+        self.command(Command::LineFeed(line_feed))?;
+        self.command(Command::OutputMode(mode))?;
         self.command(Command::Resolved)?;
-        if c.mode == RecordMode::Binary {
-            self.command(Command::ChecksumByte(c.checksum != Checksum::Off))?;
+        if mode == RecordMode::Binary {
+            self.command(Command::ChecksumByte(checksum != Checksum::Off))?;
         }
-        self.command(Command::Average(c.device_average))?;
-        tracing::debug!(mode = ?c.mode, checksum = ?c.checksum, "F/T controller initialised");
+        self.command(Command::Average(average))?;
+        tracing::debug!(?mode, ?checksum, "F/T controller initialised");
         Ok(())
     }
 
@@ -243,6 +264,38 @@ impl SerialFt {
                     ));
                 }
             }
+        }
+    }
+
+    /// Refills the input buffer with what the port has now, without waiting: the number
+    /// of bytes read (0: none there).
+    fn fill_now(&mut self) -> Result<usize, AtiError> {
+        let _ = self.port.set_timeout(Duration::ZERO);
+        match self.port.read(&mut self.buf) {
+            Ok(0) => Err(AtiError::Io {
+                context: "reading from the controller",
+                source: std::io::ErrorKind::UnexpectedEof.into(),
+            }),
+            Ok(n) => {
+                self.len = n;
+                self.pos = 0;
+                Ok(n)
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
+            Err(e) => Err(AtiError::io(
+                "reading from the controller",
+                e,
+                self.config.timeout,
+            )),
         }
     }
 
@@ -375,7 +428,7 @@ impl SerialFt {
             wrench: self.config.calibration.to_si(&rec.counts),
             frame: WrenchFrame::Sensor,
             sequence: self.sequence,
-            timestamp: Instant::now(),
+            timestamp: self.config.clock.now(),
             status,
             device_status: u32::from(rec.status),
         }
@@ -410,8 +463,7 @@ impl SerialFt {
 
     fn query_record(&mut self) -> Result<RawRecord, AtiError> {
         let deadline = Instant::now() + self.config.timeout;
-        let c = self.config;
-        match (c.poll, c.mode) {
+        match (self.config.poll, self.config.mode) {
             (PollCommand::QueryRecord, RecordMode::Ascii) => {
                 self.write_all(b"QR\r")?;
                 let mut reply = Vec::with_capacity(128);
@@ -543,6 +595,11 @@ fn check_status(s: WrenchSample) -> Result<WrenchSample, AtiError> {
 /// [`AtiError::Timeout`] after the configured timeout. Dropping the stream sends CR, which
 /// stops the controller; [`SerialFtStream::stop`] also waits for the prompt and gives the
 /// polled driver back.
+///
+/// [`ForceTorqueSensor::try_read`] returns the whole records already received (buffered
+/// in the driver or readable from the port without waiting), oldest first, and `Ok(None)`
+/// when there is none; a partial record stays in the framer for the next call. Records
+/// carry no sequence number on the wire: the driver numbers them as they arrive.
 pub struct SerialFtStream {
     inner: Option<SerialFt>,
     framer: RecordFramer,
@@ -572,17 +629,41 @@ impl SerialFtStream {
         let d = inner
             .as_mut()
             .ok_or_else(|| AtiError::Config("stream already stopped".into()))?;
+        if let Some(r) = framer.take_ready() {
+            return Ok(d.sample(&r));
+        }
         let deadline = Instant::now() + d.config.timeout;
         loop {
             let b = d.next_byte(deadline, "a streamed record")?;
-            match framer.push(b) {
-                Some(Framed::Record(r)) => return Ok(d.sample(&r)),
-                Some(Framed::Invalid(e)) => {
-                    d.count(&e);
-                    tracing::trace!(error = %e, "dropped a malformed record");
+            if let Some(s) = frame(d, framer, b) {
+                return Ok(s);
+            }
+        }
+    }
+
+    /// The next whole record already received, whatever its status, without waiting:
+    /// `Ok(None)` when no whole record is buffered or readable now.
+    ///
+    /// # Errors
+    /// I/O errors (the port closed).
+    pub fn try_read_raw(&mut self) -> Result<Option<WrenchSample>, AtiError> {
+        let Self { inner, framer } = self;
+        let d = inner
+            .as_mut()
+            .ok_or_else(|| AtiError::Config("stream already stopped".into()))?;
+        if let Some(r) = None::<RawRecord> {
+            return Ok(Some(d.sample(&r)));
+        }
+        loop {
+            while d.pos < d.len {
+                let b = d.buf[d.pos];
+                d.pos += 1;
+                if let Some(s) = frame(d, framer, b) {
+                    return Ok(Some(s));
                 }
-                Some(Framed::Text) => d.stats.text_lines += 1,
-                None => {}
+            }
+            if d.fill_now()? == 0 {
+                return Ok(None);
             }
         }
     }
@@ -604,6 +685,21 @@ impl SerialFtStream {
     }
 }
 
+/// Feeds one byte to the framer: a sample when it completes a record; malformed records
+/// and text lines are counted.
+fn frame(d: &mut SerialFt, framer: &mut RecordFramer, b: u8) -> Option<WrenchSample> {
+    match framer.push(b) {
+        Some(Framed::Record(r)) => return Some(d.sample(&r)),
+        Some(Framed::Invalid(e)) => {
+            d.count(&e);
+            tracing::trace!(error = %e, "dropped a malformed record");
+        }
+        Some(Framed::Text) => d.stats.text_lines += 1,
+        None => {}
+    }
+    None
+}
+
 impl Drop for SerialFtStream {
     fn drop(&mut self) {
         if let Some(d) = self.inner.as_mut() {
@@ -621,6 +717,12 @@ impl ForceTorqueSensor for SerialFtStream {
     fn read(&mut self) -> Result<WrenchSample, AtiError> {
         let s = self.read_raw()?;
         check_status(s)
+    }
+
+    /// The next whole record already received ([`SerialFtStream::try_read_raw`]); an
+    /// error status is [`AtiError::Status`].
+    fn try_read(&mut self) -> Result<Option<WrenchSample>, AtiError> {
+        self.try_read_raw()?.map(check_status).transpose()
     }
 }
 

@@ -1,47 +1,12 @@
-//! Seeded sensor noise: a tiny PRNG (no dependency) and Gaussian noise scaled by the
+//! Seeded sensor noise: Gaussian noise from the workspace's seeded generator, scaled by the
 //! signal-to-noise ratio of the thesis's sensor (75, section 3.1.2.2).
 
 use fmc_devices::SensorCapacity;
 use fmc_math::Wrench;
 use fmc_math::nalgebra::Vector6;
 
-/// SplitMix64 (Steele, Lea, Flood 2014): 64-bit state, passes BigCrush, deterministic for
-/// a seed. Enough for simulation noise; not for cryptography.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// A generator from `seed`.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Standard normal (Box-Muller).
-    pub fn next_gaussian(&mut self) -> f64 {
-        let u1 = 1.0 - self.next_f64(); // (0, 1]
-        let u2 = self.next_f64();
-        (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
-    }
-
-    /// Uniform integer in `0..n` (`n > 0`).
-    pub fn below(&mut self, n: u64) -> u64 {
-        if n == 0 { 0 } else { self.next_u64() % n }
-    }
-}
+/// The workspace's seeded generator (SplitMix64), re-exported for fault randomisation.
+pub use fmc_signal::SplitMix64;
 
 /// Additive white Gaussian noise per axis with standard deviation = rated capacity /
 /// signal-to-noise ratio (the thesis's sensor: SNR 75, "noise level approximately 1.33 %").
@@ -91,7 +56,7 @@ impl NoiseModel {
         let mut v = w.to_vector();
         for i in 0..6 {
             if self.sigma[i] > 0.0 {
-                v[i] += self.sigma[i] * self.rng.next_gaussian();
+                v[i] += self.sigma[i] * self.rng.gaussian();
             }
         }
         Wrench::from_vector(&v)
@@ -112,7 +77,7 @@ mod tests {
     fn gaussian_has_unit_variance_and_is_seeded() {
         let mut r = SplitMix64::new(42);
         let n = 20_000;
-        let xs: Vec<f64> = (0..n).map(|_| r.next_gaussian()).collect();
+        let xs: Vec<f64> = (0..n).map(|_| r.gaussian()).collect();
         let mean = xs.iter().sum::<f64>() / n as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
         assert!(mean.abs() < 0.03, "{mean}");

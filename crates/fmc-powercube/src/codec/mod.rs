@@ -28,6 +28,7 @@ mod state;
 
 use core::fmt;
 
+use fmc_can::BitRate;
 use fmc_devices::{CanFrame, CanId, Error, ErrorKind};
 use thiserror::Error;
 
@@ -230,12 +231,46 @@ impl BaudCode {
     }
     /// Bits per second.
     pub const fn bits_per_second(self) -> u32 {
+        self.rate().bits_per_second()
+    }
+
+    /// The bus bit rate of this code.
+    pub const fn rate(self) -> BitRate {
         match self {
-            BaudCode::K125 => 125_000,
-            BaudCode::K250 => 250_000,
-            BaudCode::K500 => 500_000,
-            BaudCode::M1 => 1_000_000,
+            BaudCode::K125 => BitRate::K125,
+            BaudCode::K250 => BitRate::K250,
+            BaudCode::K500 => BitRate::K500,
+            BaudCode::M1 => BitRate::M1,
         }
+    }
+
+    /// The code of a bus bit rate (parameter `0x22`, broadcast SET BAUD RATE).
+    ///
+    /// ```
+    /// use fmc_powercube::bus::BitRate;
+    /// use fmc_powercube::codec::BaudCode;
+    /// assert_eq!(BaudCode::of(BitRate::M1).code(), 3);
+    /// assert_eq!(BaudCode::of(BitRate::K250).rate(), BitRate::K250);
+    /// ```
+    pub const fn of(rate: BitRate) -> BaudCode {
+        match rate {
+            BitRate::K125 => BaudCode::K125,
+            BitRate::K250 => BaudCode::K250,
+            BitRate::K500 => BaudCode::K500,
+            BitRate::M1 => BaudCode::M1,
+        }
+    }
+}
+
+impl From<BitRate> for BaudCode {
+    fn from(rate: BitRate) -> Self {
+        BaudCode::of(rate)
+    }
+}
+
+impl From<BaudCode> for BitRate {
+    fn from(code: BaudCode) -> Self {
+        code.rate()
     }
 }
 
@@ -1110,6 +1145,19 @@ mod tests {
 
     fn id(n: u8) -> ModuleId {
         ModuleId::new(n).unwrap()
+    }
+
+    #[test]
+    fn baud_codes_map_to_bus_rates_both_ways() {
+        for (k, r) in BitRate::ALL.into_iter().enumerate() {
+            let c = BaudCode::of(r);
+            assert_eq!(usize::from(c.code()), k, "{r}");
+            assert_eq!(BaudCode::from_code(c.code()), Some(c));
+            assert_eq!(BitRate::from(c), r);
+            assert_eq!(BaudCode::from(r), c);
+            assert_eq!(c.bits_per_second(), r.bits_per_second());
+        }
+        assert_eq!(BaudCode::from_code(4), None);
     }
 
     fn round_trip_host(m: HostMessage) {

@@ -25,9 +25,8 @@
 //! ERROR | HALTED | COMM_ERROR; DISABLE_ACK suppresses acknowledges of PUT frames.
 
 use std::f64::consts::TAU;
-use std::time::Duration;
 
-use fmc_devices::CanFrame;
+use fmc_devices::{CanFrame, Timestamp};
 use fmc_dynamics::{DcMotor, DynamicsError, Friction, MechanicalSystem, SemiImplicitEuler};
 
 use super::spec::{ModuleKind, ModuleSpec, SpecError};
@@ -161,14 +160,14 @@ struct Params {
 /// A simulated PowerCube module (module documentation).
 ///
 /// ```
-/// use std::time::Duration;
+/// use fmc_devices::Timestamp;
 /// use fmc_powercube::codec::{HostMessage, ModuleId, ModuleMessage, ParamId, ParamValue, Reply, Request};
 /// use fmc_powercube::sim::{ModuleSpec, SimModule};
 ///
 /// let id = ModuleId::new(1)?;
 /// let mut m = SimModule::new(id, ModuleSpec::pr110()?)?;
 /// let get = HostMessage::To(id, Request::Get(ParamId::DefVersion)).encode()?;
-/// let reply = m.handle(Duration::ZERO, &get).expect("a reply");
+/// let reply = m.handle(Timestamp::ZERO, &get).expect("a reply");
 /// assert_eq!(reply.data(), &[0x0a, 0x1d, 0x38, 0x46]); // version 0x4638
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
@@ -611,7 +610,7 @@ impl SimModule {
 
     /// Advances the plant and loops to bus time `now` (nothing happens if `now` is not
     /// later than the module's time).
-    pub fn advance_to(&mut self, now: Duration) {
+    pub fn advance_to(&mut self, now: Timestamp) {
         let target = now.as_secs_f64();
         while self.t + SIM_STEP <= target + 1e-12 {
             if self.mode == Mode::Idle && (self.spec.brake || self.omega == 0.0) {
@@ -1031,8 +1030,10 @@ impl SimModule {
 
     /// Handles one frame received at bus time `now` (the plant is advanced to `now`
     /// first) and returns the reply to send, if any. Frames that are not for this module
-    /// or do not decode are ignored (logged).
-    pub fn handle(&mut self, now: Duration, frame: &CanFrame) -> Option<CanFrame> {
+    /// or do not decode are ignored (logged). The reply is ready at once: the model has
+    /// no processing latency, so on a simulated bus it is queued at the instant the
+    /// request's last bit arrives.
+    pub fn handle(&mut self, now: Timestamp, frame: &CanFrame) -> Option<CanFrame> {
         self.advance_to(now);
         let msg = match HostMessage::decode(frame) {
             Ok(m) => m,
@@ -1152,13 +1153,18 @@ mod tests {
     use super::*;
     use crate::codec::RawCurrent;
 
+    /// Bus time `t` seconds.
+    fn at(t: f64) -> Timestamp {
+        Timestamp::from_secs_f64(t).unwrap()
+    }
+
     fn module() -> SimModule {
         SimModule::new(ModuleId::new(1).unwrap(), ModuleSpec::pr110().unwrap()).unwrap()
     }
 
     fn send(m: &mut SimModule, t: f64, req: Request) -> Option<Reply> {
         let f = HostMessage::To(m.id(), req).encode().unwrap();
-        let r = m.handle(Duration::from_secs_f64(t), &f)?;
+        let r = m.handle(at(t), &f)?;
         match ModuleMessage::decode(&r).unwrap() {
             ModuleMessage::Reply(_, r) => Some(r),
             ModuleMessage::State(..) => None,
@@ -1171,7 +1177,7 @@ mod tests {
         let mut t = 0.0;
         while !m.state().contains(CubeState::HOME_OK) {
             t += 0.01;
-            m.advance_to(Duration::from_secs_f64(t));
+            m.advance_to(at(t));
             assert!(t < 10.0, "homing did not finish: {:?}", m.state());
         }
         (m, t)
@@ -1200,7 +1206,7 @@ mod tests {
             panic!("{r:?}")
         };
         assert!(state.contains(crate::codec::ShortState::NOT_OK));
-        m.advance_to(Duration::from_secs(1));
+        m.advance_to(Timestamp::from_millis(1000));
         assert_eq!(m.velocity(), 0.0);
         assert!(m.state().contains(CubeState::BRAKEACTIVE));
     }
@@ -1233,7 +1239,7 @@ mod tests {
         let mut vmax: f64 = 0.0;
         for _ in 0..400 {
             t += 0.01;
-            m.advance_to(Duration::from_secs_f64(t));
+            m.advance_to(at(t));
             seen = seen | m.state();
             vmax = vmax.max(m.velocity());
         }
@@ -1257,7 +1263,7 @@ mod tests {
             t,
             Request::Motion(Motion::plain(MotionValue::FCur(0.7))),
         );
-        m.advance_to(Duration::from_secs_f64(t + 0.5));
+        m.advance_to(at(t + 0.5));
         assert!((m.current() - 0.7).abs() < 1e-3);
         assert_eq!(m.motor_torque(), 0.0);
         assert_eq!(m.velocity(), 0.0);
@@ -1267,7 +1273,7 @@ mod tests {
             t + 0.5,
             Request::Motion(Motion::plain(MotionValue::ICur(RawCurrent::I32(100)))),
         );
-        m.advance_to(Duration::from_secs_f64(t + 0.6));
+        m.advance_to(at(t + 0.6));
         assert!(
             (m.motor_torque() - 1.2 * 9.6).abs() < 0.1,
             "{}",
@@ -1293,17 +1299,17 @@ mod tests {
             t,
             Request::Motion(Motion::plain(MotionValue::FVel(0.3))),
         );
-        m.advance_to(Duration::from_secs_f64(t + 0.5));
+        m.advance_to(at(t + 0.5));
         assert!(m.velocity().abs() < 1e-6);
         let start = HostMessage::Broadcast {
             command: BroadcastCommand::StartMotion,
             padded: false,
         };
         assert!(
-            m.handle(Duration::from_secs_f64(t + 0.5), &start.encode().unwrap())
+            m.handle(at(t + 0.5), &start.encode().unwrap())
                 .is_none()
         );
-        m.advance_to(Duration::from_secs_f64(t + 1.5));
+        m.advance_to(at(t + 1.5));
         assert!((m.velocity() - 0.3).abs() < 0.01, "{}", m.velocity());
     }
 
@@ -1322,7 +1328,7 @@ mod tests {
             t,
             Request::Motion(Motion::plain(MotionValue::FVel(1.0))),
         );
-        m.advance_to(Duration::from_secs_f64(t + 1.0));
+        m.advance_to(at(t + 1.0));
         assert!(m.state().contains(CubeState::TOW_ERROR));
         // Watchdog: enabled and not refreshed.
         m.inject(Injection::Jam(false));
@@ -1336,9 +1342,9 @@ mod tests {
                 value: ParamValue::U32(cfg),
             },
         );
-        m.advance_to(Duration::from_secs_f64(t + 1.05));
+        m.advance_to(at(t + 1.05));
         assert!(!m.state().contains(CubeState::COMM_ERROR));
-        m.advance_to(Duration::from_secs_f64(t + 1.2));
+        m.advance_to(at(t + 1.2));
         assert!(
             m.state()
                 .contains(CubeState::COMM_ERROR | CubeState::HALTED)

@@ -1,18 +1,19 @@
 //! Running simulated modules on a bus: [`SimRunner`] serves modules on any
-//! [`CanBus`] + [`BusClock`] (a virtual-bus node, a socketcand client, a SocketCAN
-//! socket) in a thread; [`SimArm`] puts one module per node on a [`VirtualBus`].
+//! [`CanBus`] + [`Clock`] (a virtual-bus node, a socketcand client, a SocketCAN
+//! socket) in a thread; [`SimArm`] puts one module per node on a [`VirtualBus`];
+//! [`open_bus`] opens a [`BusSpec`] with the simulated arm a `sim[:N]` spec asks for.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use fmc_devices::{CanBus, Error, ErrorKind};
+use fmc_devices::{CanBus, Clock, Error, ErrorKind};
 use thiserror::Error;
 
 use super::module::{Injection, SimModule};
 use super::spec::{ModuleSpec, SpecError};
-use crate::bus::{BusClock, VirtualBus};
+use crate::bus::{AnyBus, BusSpec, OpenError, VirtualBus};
 use crate::codec::ModuleId;
 
 /// How long a runner waits for a frame before it advances its modules anyway (bus time).
@@ -35,12 +36,62 @@ pub enum SimError {
     /// Two modules with one address.
     #[error("{0} appears twice")]
     DuplicateId(ModuleId),
+    /// More simulated modules than the M5 protocol has addresses.
+    #[error("{0} simulated modules asked for; the bus has addresses 1..=31")]
+    TooManyModules(usize),
+    /// The bus of a spec could not be opened.
+    #[error(transparent)]
+    Open(#[from] OpenError),
 }
 
 impl Error for SimError {
     fn kind(&self) -> ErrorKind {
-        ErrorKind::Configuration
+        match self {
+            SimError::Open(e) => e.kind(),
+            _ => ErrorKind::Configuration,
+        }
     }
+}
+
+/// Simulated modules a plain `sim` spec puts on the bus: the thesis's six-module arm.
+pub const DEFAULT_SIM_MODULES: usize = 6;
+
+/// Opens the bus a spec names ([`BusSpec::open`]) and, for `sim[:N]`, starts `N`
+/// simulated modules on it ([`SimArm::first_n`]: the thesis's arm for the first six;
+/// [`DEFAULT_SIM_MODULES`] for plain `sim`). Keep the returned arm alive while the bus is
+/// used: its modules answer only while it exists.
+///
+/// ```
+/// use fmc_powercube::bus::BusSpec;
+/// use fmc_powercube::link::{M5Link, SCAN_TIMEOUT};
+/// use fmc_powercube::sim::open_bus;
+///
+/// let (bus, arm) = open_bus(&"sim:3".parse::<BusSpec>()?)?;
+/// assert_eq!(arm.map(|a| a.ids().len()), Some(3));
+/// let found = M5Link::new(bus).scan(SCAN_TIMEOUT)?;
+/// assert_eq!(found.len(), 3);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Errors
+/// [`SimError::Open`] if the bus cannot be opened, [`SimError::TooManyModules`] for
+/// `sim:N` with `N > 31`, or the modules' start-up errors.
+pub fn open_bus(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>), SimError> {
+    let n = match spec {
+        BusSpec::Sim { devices } => Some(devices.unwrap_or(DEFAULT_SIM_MODULES)),
+        _ => None,
+    };
+    if let Some(n) = n
+        && n > 31
+    {
+        return Err(SimError::TooManyModules(n));
+    }
+    let bus = spec.open()?;
+    let arm = match (n, bus.virtual_bus()) {
+        (Some(n), Some(vb)) => Some(SimArm::first_n(&vb, n)?),
+        _ => None,
+    };
+    Ok((bus, arm))
 }
 
 fn lock(m: &SharedModule) -> MutexGuard<'_, SimModule> {
@@ -76,7 +127,7 @@ impl SimRunner {
         closer: Option<Box<dyn Fn() + Send>>,
     ) -> Result<SimRunner, SimError>
     where
-        B: CanBus + BusClock + Send + 'static,
+        B: CanBus + Clock + Send + 'static,
     {
         let modules: Vec<SharedModule> = modules
             .into_iter()
@@ -109,7 +160,7 @@ impl SimRunner {
     }
 }
 
-fn serve<B: CanBus + BusClock>(bus: &mut B, modules: &[SharedModule], stop: &AtomicBool) {
+fn serve<B: CanBus + Clock>(bus: &mut B, modules: &[SharedModule], stop: &AtomicBool) {
     let mut replies = Vec::with_capacity(modules.len());
     while !stop.load(Ordering::SeqCst) {
         match bus.recv(IDLE_TICK) {

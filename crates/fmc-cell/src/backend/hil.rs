@@ -1,0 +1,248 @@
+//! The `hil` backend and the simulated world that moves with simulated PowerCube
+//! modules.
+//!
+//! * **`hil` (simulated time).** The six simulated PowerCube modules of fmc-powercube on a
+//!   virtual 1 Mbit/s CAN bus whose time is the cell's [`SimClock`], driven by the real
+//!   [`PowerCubeChain`] over M5 frames; the Net F/T simulator of fmc-ati on the same
+//!   clock, streaming RDT records to the real [`fmc_ati::NetFt`] driver through its
+//!   in-process datagram link. The contact world (fmc-sim's [`World`]: planes with the
+//!   series stiffness of eq. 3-9, tool weight, bias, seeded noise) follows the modules:
+//!   the pacer advances the bus in steps of the sensor's stream period and, at each, puts
+//!   the world at the modules' true joint angles and takes one sensor reading, which the
+//!   Net F/T simulator sends in the record due at that time. Nothing waits on the wall
+//!   clock: a run is as fast as the CPU allows and the same on a loaded machine.
+//! * **[`ModuleWorld`]** is that world, shared with the wall-clock server of
+//!   [`crate::serve`] (`fmc sim cell`), where the Net F/T simulator asks for the wrench
+//!   at the modules' positions of the moment.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+use fmc_ati::{NetFtSimConfig, SimTimeNetFtSimulator};
+use fmc_can::{BitRate, VirtualBus, VirtualNode};
+use fmc_devices::{AnyClock, Clock, ErrorType, Pacer, SimClock, Timestamp};
+use fmc_kinematics::Chain;
+use fmc_math::Wrench;
+use fmc_math::nalgebra::Vector3;
+use fmc_model::RobotModel;
+use fmc_powercube::sim::{SharedModule, SimArm};
+use fmc_powercube::{ChainConfig, PowerCubeChain};
+use fmc_sim::{World, WorldConfig};
+
+use super::Parts;
+use super::sim::{planes, sensor_model, servo};
+use crate::cell::{Backend, GroundTruth, SimWorld};
+use crate::erased::{DeviceError, Erased};
+use crate::error::CellError;
+
+/// The contact world of a simulated cell whose joints are simulated PowerCube modules: it
+/// follows the modules' true angles ([`World::follow`]) and reads the simulated sensor
+/// there.
+#[derive(Clone)]
+pub struct ModuleWorld {
+    world: Arc<Mutex<World>>,
+    modules: Vec<SharedModule>,
+    q: Arc<Mutex<Vec<f64>>>,
+}
+
+impl core::fmt::Debug for ModuleWorld {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ModuleWorld").finish_non_exhaustive()
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl ModuleWorld {
+    /// A world for `model` with the modules of `modules` as its joints (module `i + 1` is
+    /// joint `i + 1`), starting at `q0`.
+    ///
+    /// # Errors
+    /// [`CellError`] for an environment that does not load or a module count that does not
+    /// match the robot.
+    pub fn new(
+        model: &RobotModel,
+        chain: &Chain,
+        arm: &SimArm,
+        q0: &[f64],
+        world: &SimWorld,
+    ) -> Result<ModuleWorld, CellError> {
+        let mut ids = arm.ids();
+        ids.sort();
+        let modules: Vec<SharedModule> =
+            ids.iter().filter_map(|id| arm.module(*id).cloned()).collect();
+        if modules.len() != chain.dof() {
+            return Err(CellError::Invalid(format!(
+                "{} simulated modules for a robot of {} joints",
+                modules.len(),
+                chain.dof()
+            )));
+        }
+        let w = World::new(
+            Arc::new(chain.clone()),
+            WorldConfig {
+                q0: q0.to_vec(),
+                fidelity: servo(),
+                substep: 1e-3,
+                contacts: planes(model, world)?,
+                sensor: sensor_model(model, world.seed),
+                faults: Default::default(),
+            },
+        )?;
+        Ok(ModuleWorld {
+            world: Arc::new(Mutex::new(w)),
+            modules,
+            q: Arc::new(Mutex::new(q0.to_vec())),
+        })
+    }
+
+    /// Moves the world to the modules' angles at bus time `t` and takes one sensor
+    /// reading (sensor frame; a zero wrench if a sensor fault was scheduled, which this
+    /// world never schedules).
+    pub fn sample(&self, t: Timestamp) -> Wrench {
+        let mut q = lock(&self.q);
+        for (i, m) in self.modules.iter().enumerate() {
+            let mut m = lock(m);
+            m.advance_to(t);
+            q[i] = m.position();
+        }
+        let mut w = lock(&self.world);
+        if let Err(e) = w.follow(&q, t.as_secs_f64()) {
+            tracing::warn!(error = %e, "the world cannot follow the modules");
+        }
+        w.sensor_reading().map(|s| s.wrench).unwrap_or(Wrench::ZERO)
+    }
+}
+
+impl GroundTruth for ModuleWorld {
+    fn contact_force(&self) -> Vector3<f64> {
+        lock(&self.world).contact_force()
+    }
+    fn tool_position(&self) -> Vector3<f64> {
+        lock(&self.world).tool_pose().translation
+    }
+}
+
+/// Readings of the world at the pacer's stream times, for the Net F/T simulator: the
+/// record due at time t carries the reading nearest to t.
+#[derive(Debug, Default)]
+struct Readings {
+    queue: VecDeque<(Timestamp, Wrench)>,
+}
+
+impl Readings {
+    const LEN: usize = 64;
+
+    fn push(&mut self, t: Timestamp, w: Wrench) {
+        if self.queue.len() == Self::LEN {
+            self.queue.pop_front();
+        }
+        self.queue.push_back((t, w));
+    }
+
+    fn at(&self, t: Timestamp) -> Wrench {
+        self.queue
+            .iter()
+            .min_by_key(|(ts, _)| ts.as_nanos().abs_diff(t.as_nanos()))
+            .map_or(Wrench::ZERO, |(_, w)| *w)
+    }
+}
+
+/// The `hil` pacer: waits on a bus node in bus time, in steps of the stream period, and
+/// samples the world at each step.
+struct HilPacer {
+    node: VirtualNode,
+    world: ModuleWorld,
+    readings: Arc<Mutex<Readings>>,
+    period_ns: f64,
+    origin: Timestamp,
+    next: u64,
+}
+
+impl Clock for HilPacer {
+    fn now(&self) -> Timestamp {
+        self.node.now()
+    }
+}
+
+impl ErrorType for HilPacer {
+    type Error = DeviceError;
+}
+
+impl Pacer for HilPacer {
+    fn wait_until(&mut self, deadline: Timestamp) -> Result<(), DeviceError> {
+        loop {
+            let ts = self.origin + Duration::from_nanos((self.next as f64 * self.period_ns) as u64);
+            if ts > deadline {
+                break;
+            }
+            self.node.wait_until(ts).map_err(DeviceError::new)?;
+            let w = self.world.sample(ts);
+            lock(&self.readings).push(ts, w);
+            self.next += 1;
+        }
+        self.node.wait_until(deadline).map_err(DeviceError::new)
+    }
+}
+
+/// Builds the `hil` backend.
+pub(crate) fn build(
+    model: &RobotModel,
+    chain: &Chain,
+    start_q: &[f64],
+    rate_hz: f64,
+    world: &SimWorld,
+) -> Result<Parts, CellError> {
+    let clock = SimClock::new();
+    let bus = VirtualBus::simulated(BitRate::M1, clock.clone());
+    let modules =
+        SimArm::thesis(&bus).map_err(|e| CellError::device("starting the simulated modules", e))?;
+    let mut arm = PowerCubeChain::discover(bus.node(), ChainConfig::default())
+        .map_err(|e| CellError::device("PowerCube chain", e))?;
+    arm.home_all(Duration::from_secs(60))
+        .map_err(|e| CellError::device("homing", e))?;
+    let mw = ModuleWorld::new(model, chain, &modules, start_q, world)?;
+    let readings = Arc::new(Mutex::new(Readings::default()));
+    let mut cfg = NetFtSimConfig::default();
+    cfg.rate_hz = rate_hz.round().clamp(1.0, 7000.0) as u32;
+    // The world's sensor model adds the noise and the bias.
+    cfg.snr = f64::INFINITY;
+    let source = {
+        let readings = readings.clone();
+        move |t: f64| {
+            let t = Timestamp::from_secs_f64(t).unwrap_or(Timestamp::ZERO);
+            lock(&readings).at(t)
+        }
+    };
+    let box_ = SimTimeNetFtSimulator::new(cfg, clock.clone(), source)
+        .map_err(|e| CellError::device("the Net F/T simulator", e))?;
+    let driver = box_
+        .connect(box_.driver_config())
+        .map_err(|e| CellError::device("the Net F/T driver", e))?;
+    let origin = bus.now();
+    let pacer = HilPacer {
+        node: bus.pacer(),
+        world: mw.clone(),
+        readings,
+        period_ns: 1e9 / f64::from(cfg.rate_hz),
+        origin,
+        next: 1,
+    };
+    // The world starts where the modules are.
+    let w0 = mw.sample(origin);
+    lock(&pacer.readings).push(origin, w0);
+    Ok(Parts {
+        backend: Backend::Hil,
+        sensor: Box::new(Erased(driver)),
+        arm: Box::new(Erased(arm)),
+        pacer: Box::new(pacer),
+        clock: AnyClock::Sim(clock),
+        truth: Some(Box::new(mw)),
+        // Dropped after the arm and the sensor (fields drop in order): the driver says
+        // goodbye to modules that still run.
+        keep: vec![Box::new(box_), Box::new(modules), Box::new(bus)],
+    })
+}

@@ -1,0 +1,63 @@
+//! The backends a cell is built on: what each gives the cell (sensor, arm, pacer,
+//! clock, ground truth) and what it keeps alive.
+
+use std::any::Any;
+
+use fmc_devices::AnyClock;
+use fmc_kinematics::Chain;
+use fmc_model::RobotModel;
+
+use crate::cell::{Backend, GroundTruth, SimWorld};
+use crate::erased::{DynArm, DynPacer, DynSensor};
+use crate::error::CellError;
+use crate::file::{ArmSpec, CellSpec, SensorSpec};
+
+pub mod hardware;
+pub mod hil;
+pub mod sim;
+
+/// The parts of a built backend.
+pub(crate) struct Parts {
+    pub backend: Backend,
+    pub sensor: DynSensor,
+    pub arm: DynArm,
+    pub pacer: DynPacer,
+    pub clock: AnyClock,
+    pub truth: Option<Box<dyn GroundTruth>>,
+    pub keep: Vec<Box<dyn Any>>,
+}
+
+/// Builds the backend of `spec`.
+pub(crate) fn build(
+    spec: &CellSpec,
+    model: &RobotModel,
+    chain: &Chain,
+    start_q: &[f64],
+    world: &SimWorld,
+) -> Result<Parts, CellError> {
+    match (&spec.arm, &spec.sensor) {
+        (ArmSpec::ServoPlant, SensorSpec::Simulated { rate_hz }) => {
+            sim::build(model, chain, start_q, sim::servo(), *rate_hz, world)
+        }
+        (ArmSpec::RigidPlant { omega_rad_per_s }, SensorSpec::Simulated { rate_hz }) => sim::build(
+            model,
+            chain,
+            start_q,
+            fmc_sim::Fidelity::RigidBody {
+                omega: *omega_rad_per_s,
+            },
+            *rate_hz,
+            world,
+        ),
+        (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { rate_hz }) => {
+            hil::build(model, chain, start_q, *rate_hz, world)
+        }
+        (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
+            hardware::build(&spec.arm, &spec.sensor)
+        }
+        _ => Err(CellError::Invalid(format!(
+            "cell `{}`: this arm and sensor do not make a cell",
+            spec.name
+        ))),
+    }
+}

@@ -1,0 +1,343 @@
+//! [`Cell`]: a built, running cell — the robot model and chain, the sensor pipeline over
+//! the cell's sensor, the arm, the pacer and clock, and (for simulated cells) the ground
+//! truth of the simulated world.
+
+use std::any::Any;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use fmc_devices::{
+    AnyClock, Arm, Clock, FtPipeline, JointCommands, JointStates, Pacer,
+    Smoothing, WrenchFrame, WrenchProcessor,
+};
+use fmc_kinematics::{Chain, ChainData, forward_kinematics};
+use fmc_math::Pose;
+use fmc_math::nalgebra::Vector3;
+use fmc_model::RobotModel;
+use fmc_signal::{BiasEstimator6, BiasProgress};
+
+use crate::erased::{DynArm, DynPacer, DynSensor};
+use crate::error::CellError;
+use crate::file::CellSpec;
+
+/// What a simulated cell knows that a controller does not: the true contact force and
+/// tool position of the simulated world, for a run's metrics.
+pub trait GroundTruth {
+    /// The true contact force on the tool, N, base frame.
+    fn contact_force(&self) -> Vector3<f64>;
+    /// The true tool position, m, base frame.
+    fn tool_position(&self) -> Vector3<f64>;
+}
+
+/// The backend a cell runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// Simulated plant and sensor (fmc-sim), simulated time.
+    Sim,
+    /// Simulated devices over their wire protocols, simulated time.
+    Hil,
+    /// Devices on real channels (hardware, or simulators served as hardware), wall clock.
+    Hardware,
+}
+
+impl Backend {
+    /// The name printed in reports (`sim`, `hil`, `hardware`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Sim => "sim",
+            Backend::Hil => "hil",
+            Backend::Hardware => "hardware",
+        }
+    }
+}
+
+/// The simulated world of a simulated cell: what the contact environment is and the seed
+/// of the sensor's noise. Hardware cells ignore it (their world is physical).
+#[derive(Debug, Clone, Default)]
+pub struct SimWorld {
+    /// The contact environment (`None`: free space).
+    pub environment: Option<fmc_sim::EnvironmentFile>,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+/// A running cell. Build one with [`Cell::build`]; run a task on it with
+/// [`Cell::run`].
+pub struct Cell {
+    pub(crate) spec: CellSpec,
+    pub(crate) backend: Backend,
+    pub(crate) robot: PathBuf,
+    pub(crate) model: RobotModel,
+    pub(crate) chain: Chain,
+    pub(crate) ft: FtPipeline<DynSensor>,
+    pub(crate) arm: DynArm,
+    pub(crate) pacer: DynPacer,
+    pub(crate) clock: AnyClock,
+    pub(crate) truth: Option<Box<dyn GroundTruth>>,
+    pub(crate) start_q: Vec<f64>,
+    /// Simulators and servers that must live as long as the cell.
+    pub(crate) _keep: Vec<Box<dyn Any>>,
+}
+
+impl core::fmt::Debug for Cell {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Cell")
+            .field("name", &self.spec.name)
+            .field("backend", &self.backend)
+            .field("robot", &self.robot)
+            .field("dof", &self.chain.dof())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Cell {
+    /// Builds the cell `spec` describes: loads the robot (the cell's, else `robot`),
+    /// starts the simulators of a simulated cell, connects the devices of a hardware cell
+    /// (scan, home), and sets up the sensor pipeline (appendix-E mount, base-aligned
+    /// output, the cell's smoothing and staleness). The arm is not moved and the sensor
+    /// not biased until a run starts ([`Cell::prepare`]).
+    ///
+    /// # Errors
+    /// [`CellError`] naming what failed: the robot file, a device that does not answer,
+    /// an environment file.
+    pub fn build(spec: &CellSpec, robot: &Path, world: &SimWorld) -> Result<Cell, CellError> {
+        let robot = spec.robot.clone().unwrap_or_else(|| robot.to_path_buf());
+        let model = fmc_model::load(&robot).map_err(|e| CellError::Model(e.to_string()))?;
+        let chain = Chain::from_model(&model);
+        let start_q = match &spec.start_q {
+            Some(q) if q.len() == chain.dof() => q.clone(),
+            Some(q) => {
+                return Err(CellError::Invalid(format!(
+                    "start_deg has {} values; the robot has {} joints",
+                    q.len(),
+                    chain.dof()
+                )));
+            }
+            None if chain.dof() == 6 => fmc_sim::nominal_q().to_vec(),
+            None => {
+                return Err(CellError::Invalid(format!(
+                    "the robot has {} joints: give the start pose (`[arm] start_deg`)",
+                    chain.dof()
+                )));
+            }
+        };
+        for (i, q) in start_q.iter().enumerate() {
+            let (lo, hi) = chain.limits_of(i);
+            if !(lo..=hi).contains(q) {
+                return Err(CellError::Invalid(format!(
+                    "start pose: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
+                    i + 1,
+                    q.to_degrees(),
+                    lo.to_degrees(),
+                    hi.to_degrees()
+                )));
+            }
+        }
+        let parts = crate::backend::build(spec, &model, &chain, &start_q, world)?;
+        let mut ft = FtPipeline::with_clock(parts.sensor, WrenchProcessor::new(), parts.clock.clone());
+        let mount = model
+            .ft_sensor
+            .as_ref()
+            .map_or(Pose::IDENTITY, |s| s.tool_from_sensor);
+        let cfg = |e: fmc_devices::ConfigError| CellError::Invalid(e.to_string());
+        ft.processor_mut().set_spatial_transform(mount).map_err(cfg)?;
+        ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
+        ft.set_stale_after(spec.processing.stale_after);
+        Ok(Cell {
+            spec: spec.clone(),
+            backend: parts.backend,
+            robot,
+            model,
+            chain,
+            ft,
+            arm: parts.arm,
+            pacer: parts.pacer,
+            clock: parts.clock,
+            truth: parts.truth,
+            start_q,
+            _keep: parts.keep,
+        })
+    }
+
+    /// The cell's description.
+    pub fn spec(&self) -> &CellSpec {
+        &self.spec
+    }
+
+    /// The backend.
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// The robot file.
+    pub fn robot(&self) -> &Path {
+        &self.robot
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The kinematic chain.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The cell's clock (simulated time for simulated cells).
+    pub fn clock(&self) -> &AnyClock {
+        &self.clock
+    }
+
+    /// The start pose, rad.
+    pub fn start_q(&self) -> &[f64] {
+        &self.start_q
+    }
+
+    /// The sensor pipeline.
+    pub fn sensor(&mut self) -> &mut FtPipeline<DynSensor> {
+        &mut self.ft
+    }
+
+    /// The arm.
+    pub fn arm(&mut self) -> &mut DynArm {
+        &mut self.arm
+    }
+
+    /// The ground truth of a simulated world (`None` on hardware).
+    pub fn truth(&self) -> Option<&dyn GroundTruth> {
+        self.truth.as_deref()
+    }
+
+    /// Waits on the cell's pacer until `d` from now (simulated cells: advances the
+    /// simulation).
+    ///
+    /// # Errors
+    /// The pacer's error.
+    pub fn wait(&mut self, d: Duration) -> Result<(), CellError> {
+        let t = self.pacer.now() + d;
+        self.pacer
+            .wait_until(t)
+            .map_err(|e| CellError::Device { what: "waiting".into(), source: e })
+    }
+
+    /// Brings the cell to the start of a run (thesis section 3.1.2.2): moves the arm to
+    /// the start pose and waits until it is there and still, sets the tool orientation,
+    /// biases the sensor over the cell's number of readings (mean minus the tool's
+    /// gravity wrench) and switches the smoothing on.
+    ///
+    /// # Errors
+    /// [`CellError::Device`] if the arm does not reach the start pose within
+    /// `timeout` (on the cell's clock), or the sensor fails during the bias.
+    pub fn prepare(&mut self, timeout: Duration) -> Result<(), CellError> {
+        self.move_to_start(timeout)?;
+        let mut kin = ChainData::new(&self.chain);
+        let tool = *forward_kinematics(&self.chain, &mut kin, &self.start_q);
+        self.ft
+            .set_tool_orientation(tool.rotation)
+            .map_err(|e| CellError::Invalid(e.to_string()))?;
+        self.ft
+            .processor_mut()
+            .set_smoothing(Smoothing::None)
+            .map_err(|e| CellError::Invalid(e.to_string()))?;
+        self.bias(self.spec.processing.bias_samples)?;
+        let n = self.spec.processing.moving_average;
+        if n > 1 {
+            self.ft
+                .processor_mut()
+                .set_smoothing(Smoothing::MovingAverage { points: n })
+                .map_err(|e| CellError::Invalid(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    fn move_to_start(&mut self, timeout: Duration) -> Result<(), CellError> {
+        let n = self.chain.dof();
+        let mut states = JointStates::new(n);
+        let dev = |what: &str| {
+            let what = what.to_string();
+            move |e: crate::erased::DeviceError| CellError::Device { what, source: e }
+        };
+        self.arm.read(&mut states).map_err(dev("reading the arm"))?;
+        let mut cmd = JointCommands::new(n);
+        cmd.set_positions(&self.start_q)
+            .map_err(|e| CellError::Invalid(e.to_string()))?;
+        self.arm.write(&cmd).map_err(dev("moving to the start pose"))?;
+        let t_end = self.pacer.now() + timeout;
+        let tol = 0.2f64.to_radians();
+        loop {
+            let t = self.pacer.now() + Duration::from_millis(20);
+            self.pacer.wait_until(t).map_err(dev("waiting for the start pose"))?;
+            self.arm.read(&mut states).map_err(dev("reading the arm"))?;
+            let there = states
+                .as_slice()
+                .iter()
+                .zip(&self.start_q)
+                .all(|(s, q)| (s.position - q).abs() < tol && s.velocity.abs() < 1e-3);
+            if there {
+                return Ok(());
+            }
+            if self.pacer.now() > t_end {
+                let worst = states
+                    .as_slice()
+                    .iter()
+                    .zip(&self.start_q)
+                    .map(|(s, q)| (s.position - q).abs())
+                    .fold(0.0, f64::max);
+                return Err(CellError::Invalid(format!(
+                    "the arm did not reach the start pose within {timeout:?} (worst joint {:.2}° away)",
+                    worst.to_degrees()
+                )));
+            }
+        }
+    }
+
+    /// Sets the sensor bias from `samples` raw readings at rest (the thesis averages about
+    /// 100), pacing the cell while a streaming sensor has none queued.
+    fn bias(&mut self, samples: usize) -> Result<(), CellError> {
+        let mut est =
+            BiasEstimator6::new(samples).map_err(|e| CellError::Invalid(e.to_string()))?;
+        let dev = |e: crate::erased::DeviceError| CellError::Device {
+            what: "biasing the sensor".into(),
+            source: e,
+        };
+        let poll = Duration::from_millis(1);
+        let deadline = self.pacer.now() + Duration::from_secs(10);
+        loop {
+            let s = match self.ft.sensor_mut().try_read().map_err(dev)? {
+                Some(s) => s,
+                None => {
+                    let t = self.pacer.now() + poll;
+                    self.pacer.wait_until(t).map_err(dev)?;
+                    match self.ft.sensor_mut().try_read().map_err(dev)? {
+                        Some(s) => s,
+                        // A sensor that makes samples on demand.
+                        None => self.ft.sensor_mut().read().map_err(dev)?,
+                    }
+                }
+            };
+            if self.pacer.now() > deadline {
+                return Err(CellError::Invalid("no bias within 10 s of readings".into()));
+            }
+            let v = s.wrench.to_vector();
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(CellError::Invalid(
+                    "a sensor reading during the bias is not finite".into(),
+                ));
+            }
+            match est.push(v).map_err(|e| CellError::Invalid(e.to_string()))? {
+                BiasProgress::Complete(e) => {
+                    let bias = fmc_math::Wrench::from_vector(&e.mean)
+                        - self.ft.processor().tool_gravity_wrench();
+                    self.ft
+                        .processor_mut()
+                        .set_bias(bias)
+                        .map_err(|e| CellError::Invalid(e.to_string()))?;
+                    tracing::info!(samples, ?bias, "sensor biased");
+                    return Ok(());
+                }
+                BiasProgress::Collecting { .. } => {}
+            }
+        }
+    }
+}

@@ -1,0 +1,650 @@
+//! Cell files (`docs/cell-format.md`, `fixtures/cells/*.toml`) and the built-in presets:
+//! what a cell is made of, in SI, checked.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use fmc_control::{JointLimitPolicy, SafetyLimits};
+use fmc_math::nalgebra::{Vector3, Vector6};
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::error::CellError;
+
+/// Where the F/T sensor's calibration comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CalibrationSource {
+    /// Read from the device (Net F/T: `netftapi2.xml` over HTTP on this port).
+    Device {
+        /// The HTTP port of the side channel (80 on a real Net F/T).
+        http_port: u16,
+    },
+    /// A sensor configuration file (`[calibration]`, optional `[capacity]`; the format of
+    /// `fmc ft --config`).
+    File(PathBuf),
+}
+
+/// The force/torque sensor of a cell.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SensorSpec {
+    /// The simulated sensor of a simulated plant: readings from the simulated world
+    /// (appendix-E mount, tool weight, bias, seeded noise) streamed at `rate_hz`.
+    Simulated {
+        /// Stream rate, Hz.
+        rate_hz: f64,
+    },
+    /// The Net F/T simulator on the cell's simulated clock, speaking RDT to the real
+    /// driver (the `hil` preset).
+    SimulatedNetFt {
+        /// RDT stream rate, Hz.
+        rate_hz: f64,
+    },
+    /// An ATI Net F/T (RDT over UDP).
+    NetFt {
+        /// The box's RDT address (port 49152).
+        address: SocketAddr,
+        /// The calibration.
+        calibration: CalibrationSource,
+        /// How long a read waits for a datagram.
+        timeout: Duration,
+    },
+    /// An ATI serial F/T controller, streaming.
+    Serial {
+        /// The serial port (`/dev/ttyUSB0`).
+        port: String,
+        /// Baud rate.
+        baud: u32,
+        /// The sensor configuration file (serial controllers do not report their
+        /// calibration).
+        config: PathBuf,
+    },
+}
+
+/// The arm of a cell.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArmSpec {
+    /// The modules' position servo as a plant (fmc-sim), simulated time.
+    ServoPlant,
+    /// Rigid-body dynamics driven by an inner computed-torque loop (fmc-sim), simulated
+    /// time.
+    RigidPlant {
+        /// The inner loop's natural frequency, rad/s.
+        omega_rad_per_s: f64,
+    },
+    /// Simulated PowerCube modules (the thesis's six) on a virtual CAN bus on the cell's
+    /// simulated clock, driven over M5 frames by the real chain driver.
+    SimulatedPowerCube,
+    /// PowerCube modules on a CAN bus (`socketcan:can0`, `socketcand:HOST:PORT/BUS`).
+    PowerCube {
+        /// The bus spec.
+        bus: String,
+        /// Home every module before the run.
+        home: bool,
+        /// How long one cycle's exchange may take before it is a fault.
+        cycle_deadline: Duration,
+    },
+}
+
+/// Sensor processing (thesis section 3.1.2): bias, smoothing, staleness.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Processing {
+    /// Readings averaged for the bias at the start pose (the thesis: about 100).
+    pub bias_samples: usize,
+    /// Moving-average length over the sensor's stream (the thesis: 16; 0 or 1: none).
+    pub moving_average: usize,
+    /// No new sample for this long is a stale sensor (`None`: the supervisor's
+    /// stale-cycle count only).
+    pub stale_after: Option<Duration>,
+}
+
+impl Default for Processing {
+    fn default() -> Self {
+        Processing {
+            bias_samples: 100,
+            moving_average: 16,
+            stale_after: None,
+        }
+    }
+}
+
+/// The safety limits of a cell file (SI); unset keys keep
+/// [`SafetyLimits::thesis_defaults`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SafetySpec {
+    /// Per-axis force limit, N.
+    pub max_force_n: Option<[f64; 3]>,
+    /// Per-axis moment limit, N·m.
+    pub max_torque_nm: Option<[f64; 3]>,
+    /// Largest tool speed, m/s.
+    pub max_speed_m_per_s: Option<f64>,
+    /// Largest tool angular speed, rad/s.
+    pub max_angular_speed_rad_per_s: Option<f64>,
+    /// Largest joint speed, rad/s.
+    pub max_joint_speed_rad_per_s: Option<f64>,
+    /// Consecutive stale cycles that stop the arm.
+    pub stale_cycles: Option<u32>,
+    /// Largest following error, rad.
+    pub following_error_rad: Option<f64>,
+    /// Margin inside the joint limits, rad.
+    pub joint_margin_rad: Option<f64>,
+    /// Refuse (stop) rather than clamp at a joint limit.
+    pub refuse_joint_limits: bool,
+    /// Workspace box (min, max), m, base frame.
+    pub workspace_m: Option<([f64; 3], [f64; 3])>,
+}
+
+impl SafetySpec {
+    /// The supervisor's limits for a chain with these joint limits.
+    pub fn limits(&self, joint_limits: Vec<(f64, f64)>) -> SafetyLimits {
+        let mut l = SafetyLimits::thesis_defaults(joint_limits);
+        if let Some(f) = self.max_force_n {
+            l.wrench.fixed_rows_mut::<3>(0).copy_from(&Vector3::from(f));
+        }
+        if let Some(t) = self.max_torque_nm {
+            l.wrench.fixed_rows_mut::<3>(3).copy_from(&Vector3::from(t));
+        }
+        if let Some(v) = self.max_speed_m_per_s {
+            l.max_linear_speed = v;
+        }
+        if let Some(v) = self.max_angular_speed_rad_per_s {
+            l.max_angular_speed = v;
+        }
+        if let Some(v) = self.max_joint_speed_rad_per_s {
+            l.max_joint_speed = v;
+        }
+        if let Some(n) = self.stale_cycles {
+            l.stale_cycles = n;
+        }
+        if let Some(e) = self.following_error_rad {
+            l.following_error = Some(e);
+        }
+        if let Some(m) = self.joint_margin_rad {
+            l.joint_margin = m;
+        }
+        if self.refuse_joint_limits {
+            l.joint_policy = JointLimitPolicy::Refuse;
+        }
+        if let Some((lo, hi)) = self.workspace_m {
+            l.workspace = Some((Vector3::from(lo), Vector3::from(hi)));
+        }
+        let _: Vector6<f64> = l.wrench;
+        l
+    }
+}
+
+/// A cell: what it is made of (SI, checked). Build it with [`crate::Cell::build`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellSpec {
+    /// Name.
+    pub name: String,
+    /// The robot file (`None`: the task's).
+    pub robot: Option<PathBuf>,
+    /// The sensor.
+    pub sensor: SensorSpec,
+    /// Sensor processing.
+    pub processing: Processing,
+    /// The arm.
+    pub arm: ArmSpec,
+    /// Where the run starts, rad (`None`: the PowerCube's nominal pose for a six-joint arm).
+    pub start_q: Option<Vec<f64>>,
+    /// For simulated cells: the contact environment (`None`: the task's).
+    pub environment: Option<PathBuf>,
+    /// The safety limits.
+    pub safety: SafetySpec,
+    /// The highest loop rate this cell runs, Hz (a task asking more is refused).
+    pub max_rate_hz: f64,
+}
+
+/// The names of the built-in presets.
+pub const PRESETS: [&str; 2] = ["sim", "hil"];
+
+impl CellSpec {
+    /// A built-in preset:
+    ///
+    /// * `sim` — the simulated testbed: the position-servo plant and the simulated sensor
+    ///   streaming at 240 Hz into the thesis's pipeline (bias over 100 readings, 16-point
+    ///   moving average), simulated time.
+    /// * `hil` — the same task through the wire protocols on simulated time: the six
+    ///   simulated PowerCube modules on a virtual 1 Mbit/s CAN bus driven by the real
+    ///   chain driver (M5 frames), and the Net F/T simulator streaming RDT records at
+    ///   240 Hz to the real Net F/T driver, all on one simulated clock.
+    ///
+    /// # Errors
+    /// [`CellError::Invalid`] for another name.
+    pub fn preset(name: &str) -> Result<CellSpec, CellError> {
+        let (sensor, arm) = match name {
+            "sim" => (SensorSpec::Simulated { rate_hz: 240.0 }, ArmSpec::ServoPlant),
+            "hil" => (
+                SensorSpec::SimulatedNetFt { rate_hz: 240.0 },
+                ArmSpec::SimulatedPowerCube,
+            ),
+            other => {
+                return Err(CellError::Invalid(format!(
+                    "no preset `{other}` (presets: {})",
+                    PRESETS.join(", ")
+                )));
+            }
+        };
+        Ok(CellSpec {
+            name: name.to_string(),
+            robot: None,
+            sensor,
+            processing: Processing::default(),
+            arm,
+            start_q: None,
+            environment: None,
+            safety: SafetySpec::default(),
+            max_rate_hz: 1000.0,
+        })
+    }
+
+    /// Whether the cell runs on simulated time (every backend but hardware).
+    pub fn is_simulated(&self) -> bool {
+        !matches!(self.arm, ArmSpec::PowerCube { .. })
+    }
+
+    /// Loads and checks a cell file.
+    ///
+    /// # Errors
+    /// [`CellError::Io`] if it cannot be read; [`CellError::File`] naming the file, line
+    /// and key of a malformed or invalid value.
+    pub fn load(path: &Path) -> Result<CellSpec, CellError> {
+        let text = std::fs::read_to_string(path).map_err(|e| CellError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        CellSpec::parse(&text, path)
+    }
+
+    /// Parses a cell file's text; `path` names it in errors and anchors relative paths.
+    ///
+    /// # Errors
+    /// As [`CellSpec::load`].
+    pub fn parse(text: &str, path: &Path) -> Result<CellSpec, CellError> {
+        let raw: RawCell = toml::from_str(text).map_err(|e| {
+            let key = e.message().split('`').nth(1).unwrap_or("").to_string();
+            CellError::in_file(path, text, e.span(), &key, e.message().trim())
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let resolve = |p: &str| base.join(p);
+        let bad = |span: core::ops::Range<usize>, key: &str, msg: String| {
+            CellError::in_file(path, text, Some(span), key, msg)
+        };
+        let sensor_span = raw.sensor.span();
+        let rs = raw.sensor.into_inner();
+        let sensor = match rs.kind.get_ref().as_str() {
+            "sim" => SensorSpec::Simulated {
+                rate_hz: positive(rs.rate_hz, 240.0, "sensor.rate_hz", &bad)?,
+            },
+            "sim-netft" => SensorSpec::SimulatedNetFt {
+                rate_hz: positive(rs.rate_hz, 240.0, "sensor.rate_hz", &bad)?,
+            },
+            "netft" => {
+                let a = rs.address.ok_or_else(|| {
+                    bad(sensor_span.clone(), "sensor.address", "a Net F/T needs `address = \"HOST:PORT\"`".into())
+                })?;
+                let address: SocketAddr = a.get_ref().parse().map_err(|e| {
+                    bad(a.span(), "sensor.address", format!("`{}` is not HOST:PORT ({e})", a.get_ref()))
+                })?;
+                let calibration = match &rs.calibration {
+                    None => CalibrationSource::Device { http_port: 80 },
+                    Some(c) if c.get_ref() == "device" => CalibrationSource::Device {
+                        http_port: rs.http_port.map_or(80, |p| *p.get_ref()),
+                    },
+                    Some(c) => CalibrationSource::File(resolve(c.get_ref())),
+                };
+                let timeout_ms = positive(rs.timeout_ms, 100.0, "sensor.timeout_ms", &bad)?;
+                SensorSpec::NetFt {
+                    address,
+                    calibration,
+                    timeout: Duration::from_secs_f64(timeout_ms * 1e-3),
+                }
+            }
+            "serial" => {
+                let port = rs.port.ok_or_else(|| {
+                    bad(sensor_span.clone(), "sensor.port", "a serial controller needs `port`".into())
+                })?;
+                let config = rs.calibration.ok_or_else(|| {
+                    bad(
+                        sensor_span.clone(),
+                        "sensor.calibration",
+                        "a serial controller needs `calibration = \"FILE\"` (it cannot report its own)".into(),
+                    )
+                })?;
+                if config.get_ref() == "device" {
+                    return Err(bad(
+                        config.span(),
+                        "sensor.calibration",
+                        "a serial controller cannot report its calibration: give a file".into(),
+                    ));
+                }
+                SensorSpec::Serial {
+                    port: port.into_inner(),
+                    baud: rs.baud.map_or(38_400, |b| *b.get_ref()),
+                    config: resolve(config.get_ref()),
+                }
+            }
+            other => {
+                return Err(bad(
+                    rs.kind.span(),
+                    "sensor.kind",
+                    format!("unknown sensor kind `{other}` (sim, sim-netft, netft, serial)"),
+                ));
+            }
+        };
+        let processing = Processing {
+            bias_samples: match rs.bias_samples {
+                Some(n) if *n.get_ref() < 2 => {
+                    return Err(bad(n.span(), "sensor.bias_samples", "must be at least 2".into()));
+                }
+                Some(n) => *n.get_ref(),
+                None => 100,
+            },
+            moving_average: rs.moving_average.map_or(16, |n| *n.get_ref()),
+            stale_after: match rs.stale_after_ms {
+                Some(ms) if !(ms.get_ref().is_finite() && *ms.get_ref() > 0.0) => {
+                    return Err(bad(ms.span(), "sensor.stale_after_ms", "must be > 0".into()));
+                }
+                Some(ms) => Some(Duration::from_secs_f64(ms.get_ref() * 1e-3)),
+                None => None,
+            },
+        };
+        let arm_span = raw.arm.span();
+        let ra = raw.arm.into_inner();
+        let arm = match ra.kind.get_ref().as_str() {
+            "servo-plant" => ArmSpec::ServoPlant,
+            "rigid-plant" => ArmSpec::RigidPlant {
+                omega_rad_per_s: positive(ra.omega_rad_per_s, 60.0, "arm.omega_rad_per_s", &bad)?,
+            },
+            "sim-powercube" => ArmSpec::SimulatedPowerCube,
+            "powercube" => {
+                let bus = ra.bus.ok_or_else(|| {
+                    bad(arm_span.clone(), "arm.bus", "a PowerCube arm needs `bus` (socketcan:IF or socketcand:HOST:PORT/BUS)".into())
+                })?;
+                if !(bus.get_ref().starts_with("socketcan:") || bus.get_ref().starts_with("socketcand:")) {
+                    return Err(bad(
+                        bus.span(),
+                        "arm.bus",
+                        format!("`{}`: a hardware bus is socketcan:IF or socketcand:HOST:PORT/BUS", bus.get_ref()),
+                    ));
+                }
+                ArmSpec::PowerCube {
+                    bus: bus.into_inner(),
+                    home: ra.home.map_or(true, |h| *h.get_ref()),
+                    cycle_deadline: Duration::from_secs_f64(
+                        positive(ra.cycle_deadline_ms, 20.0, "arm.cycle_deadline_ms", &bad)? * 1e-3,
+                    ),
+                }
+            }
+            other => {
+                return Err(bad(
+                    ra.kind.span(),
+                    "arm.kind",
+                    format!("unknown arm kind `{other}` (servo-plant, rigid-plant, sim-powercube, powercube)"),
+                ));
+            }
+        };
+        let start_q = match ra.start_deg {
+            Some(q) if !q.get_ref().iter().all(|x| x.is_finite()) => {
+                return Err(bad(q.span(), "arm.start_deg", "every value must be finite".into()));
+            }
+            Some(q) => Some(q.get_ref().iter().map(|d| d.to_radians()).collect()),
+            None => None,
+        };
+        let s = raw.safety.unwrap_or_default();
+        let safety = SafetySpec {
+            max_force_n: finite3(s.max_force_n, "safety.max_force_n", &bad)?,
+            max_torque_nm: finite3(s.max_torque_nm, "safety.max_torque_nm", &bad)?,
+            max_speed_m_per_s: opt_positive(s.max_speed_m_per_s, "safety.max_speed_m_per_s", &bad)?,
+            max_angular_speed_rad_per_s: opt_positive(
+                s.max_angular_speed_rad_per_s,
+                "safety.max_angular_speed_rad_per_s",
+                &bad,
+            )?,
+            max_joint_speed_rad_per_s: opt_positive(
+                s.max_joint_speed_rad_per_s,
+                "safety.max_joint_speed_rad_per_s",
+                &bad,
+            )?,
+            stale_cycles: match s.stale_cycles {
+                Some(n) if *n.get_ref() == 0 => {
+                    return Err(bad(n.span(), "safety.stale_cycles", "must be at least 1".into()));
+                }
+                Some(n) => Some(*n.get_ref()),
+                None => None,
+            },
+            following_error_rad: opt_positive(s.following_error_deg, "safety.following_error_deg", &bad)?
+                .map(f64::to_radians),
+            joint_margin_rad: opt_positive(s.joint_margin_deg, "safety.joint_margin_deg", &bad)?
+                .map(f64::to_radians),
+            refuse_joint_limits: match s.joint_limit {
+                None => false,
+                Some(p) => match p.get_ref().as_str() {
+                    "clamp" => false,
+                    "refuse" => true,
+                    other => {
+                        return Err(bad(
+                            p.span(),
+                            "safety.joint_limit",
+                            format!("`{other}`: clamp or refuse"),
+                        ));
+                    }
+                },
+            },
+            workspace_m: match (s.workspace_min_m, s.workspace_max_m) {
+                (None, None) => None,
+                (Some(lo), Some(hi)) => {
+                    let ok = (0..3).all(|i| {
+                        lo.get_ref()[i].is_finite() && hi.get_ref()[i].is_finite() && lo.get_ref()[i] < hi.get_ref()[i]
+                    });
+                    if !ok {
+                        return Err(bad(
+                            lo.span(),
+                            "safety.workspace_min_m",
+                            "the workspace box needs finite corners with min < max on every axis".into(),
+                        ));
+                    }
+                    Some((*lo.get_ref(), *hi.get_ref()))
+                }
+                (Some(x), None) | (None, Some(x)) => {
+                    return Err(bad(
+                        x.span(),
+                        "safety.workspace_min_m",
+                        "give both workspace_min_m and workspace_max_m".into(),
+                    ));
+                }
+            },
+        };
+        let spec = CellSpec {
+            name: raw.name.unwrap_or_else(|| {
+                path.file_stem()
+                    .map_or_else(|| "cell".to_string(), |s| s.to_string_lossy().into_owned())
+            }),
+            robot: raw.robot.map(|r| resolve(r.get_ref())),
+            sensor,
+            processing,
+            arm,
+            start_q,
+            environment: raw.environment.map(|e| resolve(e.get_ref())),
+            safety,
+            max_rate_hz: positive(raw.max_rate_hz, 1000.0, "max_rate_hz", &bad)?,
+        };
+        spec.check_pairing()
+            .map_err(|m| CellError::in_file(path, text, Some(arm_span), "arm.kind", m))?;
+        Ok(spec)
+    }
+
+    /// Which sensors go with which arms: a simulated plant has the simulated sensor, the
+    /// simulated PowerCube the simulated Net F/T, hardware a hardware sensor.
+    fn check_pairing(&self) -> Result<(), String> {
+        let ok = matches!(
+            (&self.arm, &self.sensor),
+            (ArmSpec::ServoPlant | ArmSpec::RigidPlant { .. }, SensorSpec::Simulated { .. })
+                | (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { .. })
+                | (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. })
+        );
+        if ok {
+            Ok(())
+        } else {
+            Err("this arm and sensor do not make a cell: servo-plant and rigid-plant take \
+                 sensor kind `sim`, sim-powercube takes `sim-netft`, powercube takes `netft` \
+                 or `serial` (to run hardware devices against simulators, serve them with \
+                 `fmc sim cell`)"
+                .into())
+        }
+    }
+}
+
+type Bad<'a> = dyn Fn(core::ops::Range<usize>, &str, String) -> CellError + 'a;
+
+fn positive(v: Option<Spanned<f64>>, default: f64, key: &str, bad: &Bad<'_>) -> Result<f64, CellError> {
+    match v {
+        None => Ok(default),
+        Some(x) if x.get_ref().is_finite() && *x.get_ref() > 0.0 => Ok(*x.get_ref()),
+        Some(x) => Err(bad(x.span(), key, format!("{} must be finite and > 0", x.get_ref()))),
+    }
+}
+
+fn opt_positive(v: Option<Spanned<f64>>, key: &str, bad: &Bad<'_>) -> Result<Option<f64>, CellError> {
+    match v {
+        None => Ok(None),
+        Some(x) => positive(Some(x), 0.0, key, bad).map(Some),
+    }
+}
+
+fn finite3(v: Option<Spanned<[f64; 3]>>, key: &str, bad: &Bad<'_>) -> Result<Option<[f64; 3]>, CellError> {
+    match v {
+        None => Ok(None),
+        Some(x) if x.get_ref().iter().all(|a| a.is_finite() && *a > 0.0) => Ok(Some(*x.get_ref())),
+        Some(x) => Err(bad(x.span(), key, "every limit must be finite and > 0".into())),
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCell {
+    name: Option<String>,
+    #[serde(default)]
+    #[allow(dead_code)] // documentation for the reader of the file
+    description: Option<String>,
+    robot: Option<Spanned<String>>,
+    environment: Option<Spanned<String>>,
+    max_rate_hz: Option<Spanned<f64>>,
+    sensor: Spanned<RawSensor>,
+    arm: Spanned<RawArm>,
+    safety: Option<RawSafety>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSensor {
+    kind: Spanned<String>,
+    rate_hz: Option<Spanned<f64>>,
+    address: Option<Spanned<String>>,
+    calibration: Option<Spanned<String>>,
+    http_port: Option<Spanned<u16>>,
+    timeout_ms: Option<Spanned<f64>>,
+    port: Option<Spanned<String>>,
+    baud: Option<Spanned<u32>>,
+    bias_samples: Option<Spanned<usize>>,
+    moving_average: Option<Spanned<usize>>,
+    stale_after_ms: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawArm {
+    kind: Spanned<String>,
+    bus: Option<Spanned<String>>,
+    home: Option<Spanned<bool>>,
+    cycle_deadline_ms: Option<Spanned<f64>>,
+    omega_rad_per_s: Option<Spanned<f64>>,
+    start_deg: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSafety {
+    max_force_n: Option<Spanned<[f64; 3]>>,
+    max_torque_nm: Option<Spanned<[f64; 3]>>,
+    max_speed_m_per_s: Option<Spanned<f64>>,
+    max_angular_speed_rad_per_s: Option<Spanned<f64>>,
+    max_joint_speed_rad_per_s: Option<Spanned<f64>>,
+    stale_cycles: Option<Spanned<u32>>,
+    following_error_deg: Option<Spanned<f64>>,
+    joint_margin_deg: Option<Spanned<f64>>,
+    joint_limit: Option<Spanned<String>>,
+    workspace_min_m: Option<Spanned<[f64; 3]>>,
+    workspace_max_m: Option<Spanned<[f64; 3]>>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NETFT: &str = r#"
+name = "bench"
+robot = "../robots/powercube.toml"
+
+[sensor]
+kind = "netft"
+address = "127.0.0.1:49152"
+calibration = "device"
+http_port = 8080
+
+[arm]
+kind = "powercube"
+bus = "socketcand:127.0.0.1:29536/can0"
+
+[safety]
+max_force_n = [100.0, 100.0, 200.0]
+following_error_deg = 5.0
+"#;
+
+    #[test]
+    fn a_hardware_cell_parses_into_si() {
+        let c = CellSpec::parse(NETFT, Path::new("fixtures/cells/x.toml")).unwrap();
+        assert_eq!(c.name, "bench");
+        assert_eq!(c.robot, Some(PathBuf::from("fixtures/cells/../robots/powercube.toml")));
+        assert!(matches!(
+            c.sensor,
+            SensorSpec::NetFt { calibration: CalibrationSource::Device { http_port: 8080 }, .. }
+        ));
+        assert!(!c.is_simulated());
+        let l = c.safety.limits(vec![(-1.0, 1.0)]);
+        assert_eq!(l.wrench[2], 200.0);
+        assert!((l.following_error.unwrap() - 5f64.to_radians()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn errors_name_file_line_and_key() {
+        let text = NETFT.replace("127.0.0.1:49152", "not-an-address");
+        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.starts_with("c.toml:7: sensor.address:"), "{e}");
+
+        let text = NETFT.replace("http_port = 8080", "http_prot = 8080");
+        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.starts_with("c.toml:9:"), "{e}");
+        assert!(e.contains("http_prot"), "{e}");
+
+        let text = NETFT.replace("following_error_deg = 5.0", "following_error_deg = -5.0");
+        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.starts_with("c.toml:18: safety.following_error_deg:"), "{e}");
+
+        let text = NETFT.replace("kind = \"netft\"", "kind = \"sim\"");
+        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.contains("arm.kind") && e.contains("do not make a cell"), "{e}");
+
+        let text = NETFT.replace("socketcand:127.0.0.1:29536/can0", "virtual");
+        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.starts_with("c.toml:14: arm.bus:"), "{e}");
+    }
+
+    #[test]
+    fn presets_exist_and_others_are_refused() {
+        assert!(CellSpec::preset("sim").unwrap().is_simulated());
+        assert!(CellSpec::preset("hil").unwrap().is_simulated());
+        assert!(CellSpec::preset("lab").is_err());
+    }
+}

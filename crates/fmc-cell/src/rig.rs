@@ -1,0 +1,257 @@
+//! The experiment rig: the PowerCube fixture, an environment, the sensor pipeline as the
+//! thesis set it up (auto-bias over 100 readings, 16-point moving average, eq. 4-1
+//! transform to the base-aligned frame), and a loop that runs any position-based controller
+//! on simulated time and records what happened.
+
+use std::ops::ControlFlow;
+use std::path::Path;
+use std::sync::Arc;
+
+use fmc_control::{CartesianLaw, CycleStats, LoopRunner, PositionForceController, StopReason};
+use fmc_devices::{
+    AnyClock, ForceTorqueSensor, FtPipeline, Smoothing, WrenchFrame, WrenchProcessor,
+};
+use fmc_kinematics::Chain;
+use fmc_math::Pose;
+use fmc_math::nalgebra::{Vector3, Vector6};
+use fmc_model::RobotModel;
+
+use fmc_sim::{
+    EnvironmentFile, Faults, Fidelity, SensorModel, SimArm, SimError, SimFtSensor, Testbed, World,
+    WorldConfig,
+};
+
+/// How to build a rig.
+#[derive(Debug, Clone)]
+pub struct RigConfig {
+    /// Initial joints, rad.
+    pub q0: Vec<f64>,
+    /// Contact environment (none: free space).
+    pub environment: Option<EnvironmentFile>,
+    /// Plant fidelity.
+    pub fidelity: Fidelity,
+    /// Noise seed; `None` for the ideal (noiseless, bias-free, weightless) sensor.
+    pub seed: Option<u64>,
+    /// Scheduled faults.
+    pub faults: Faults,
+    /// Moving-average length of the pipeline (the thesis's 16; 0 or 1 = none).
+    pub moving_average: usize,
+    /// Rate at which the sensor streams samples into the pipeline, Hz (0: one sample per
+    /// control cycle). fmc reads the thesis's "16-point moving average" as running over the
+    /// F/T controller's stream, not over control cycles: at 240 Hz the 16 points span one
+    /// 15 Hz control period. Between two control cycles the rig advances the world in
+    /// `round(rate · T)` pieces and pushes one reading through the pipeline after each.
+    pub sensor_rate_hz: f64,
+}
+
+/// One recorded control cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record {
+    /// Time at the start of the cycle, s.
+    pub t: f64,
+    /// The processed wrench the controller saw (base-aligned, N / N·m).
+    pub measured: Vector6<f64>,
+    /// The true contact force (base frame), N.
+    pub contact: Vector3<f64>,
+    /// The true hand wrench.
+    pub hand: Vector6<f64>,
+    /// The true tool position, m.
+    pub position: Vector3<f64>,
+    /// The true tool velocity averaged over the previous control period, m/s (the
+    /// instantaneous velocity of a position servo fed a staircase varies within a period).
+    pub velocity: Vector3<f64>,
+    /// The displacement commanded this cycle.
+    pub du: Vector6<f64>,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone)]
+pub struct RunRecord {
+    /// One record per completed cycle.
+    pub records: Vec<Record>,
+    /// Why it stopped early, if it did.
+    pub stop: Option<StopReason>,
+    /// The cycle (0-based) at which it stopped.
+    pub stop_cycle: Option<u64>,
+    /// Loop statistics.
+    pub stats: CycleStats,
+}
+
+/// The rig.
+#[derive(Debug)]
+pub struct Rig {
+    /// The world and its device handles.
+    pub bed: Testbed,
+    /// The sensor pipeline over the simulated sensor.
+    pub ft: FtPipeline<SimFtSensor>,
+    /// The simulated arm.
+    pub arm: SimArm,
+    /// The chain.
+    pub chain: Arc<Chain>,
+    /// The robot model (for its `[ft_sensor]`).
+    pub model: RobotModel,
+    /// See [`RigConfig::sensor_rate_hz`].
+    pub sensor_rate_hz: f64,
+}
+
+impl Rig {
+    /// Loads the robot file and builds the rig.
+    ///
+    /// # Errors
+    /// [`SimError`] for unreadable files or invalid settings.
+    pub fn new(robot: &Path, config: RigConfig) -> Result<Self, SimError> {
+        let model = fmc_model::load(robot).map_err(|e| SimError::Io(e.to_string()))?;
+        let chain = Arc::new(Chain::from_model(&model));
+        let mount = model
+            .ft_sensor
+            .as_ref()
+            .map_or(Pose::IDENTITY, |s| s.tool_from_sensor);
+        let k_sensor = model
+            .ft_sensor
+            .as_ref()
+            .and_then(|s| s.stiffness)
+            .map_or(f64::INFINITY, |k| k[2]);
+        let contacts = match &config.environment {
+            Some(e) => e.planes(k_sensor)?,
+            None => Vec::new(),
+        };
+        let sensor = match config.seed {
+            Some(seed) => SensorModel::thesis(mount, seed),
+            None => SensorModel::ideal(mount),
+        };
+        let world = World::new(
+            chain.clone(),
+            WorldConfig {
+                q0: config.q0.clone(),
+                fidelity: config.fidelity,
+                substep: 1e-3,
+                contacts,
+                sensor,
+                faults: config.faults,
+            },
+        )?;
+        let tool = world.tool_pose();
+        let bed = Testbed::new(world);
+        let mut ft = FtPipeline::with_clock(
+            bed.sensor(),
+            WrenchProcessor::new(),
+            AnyClock::Sim(bed.clock()),
+        );
+        let cfg = |e: fmc_devices::ConfigError| SimError::Invalid(e.to_string());
+        ft.processor_mut()
+            .set_spatial_transform(mount)
+            .map_err(cfg)?;
+        ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
+        ft.processor_mut()
+            .set_tool_orientation(tool.rotation)
+            .map_err(cfg)?;
+        // Section 3.1.2.2: the bias is the mean of about 100 readings at rest (it absorbs
+        // the tool weight at this orientation).
+        if config.faults == Faults::default() {
+            ft.auto_bias(100)
+                .map_err(|e| SimError::Invalid(format!("auto-bias: {e}")))?;
+        }
+        if config.moving_average > 1 {
+            ft.processor_mut()
+                .set_smoothing(Smoothing::MovingAverage {
+                    points: config.moving_average,
+                })
+                .map_err(cfg)?;
+        }
+        let arm = bed.arm();
+        Ok(Self {
+            bed,
+            ft,
+            arm,
+            chain,
+            model,
+            sensor_rate_hz: config.sensor_rate_hz,
+        })
+    }
+
+    /// The joint limits of the chain.
+    pub fn joint_limits(&self) -> Vec<(f64, f64)> {
+        (0..self.chain.dof())
+            .map(|i| self.chain.limits_of(i))
+            .collect()
+    }
+
+    /// The true tool pose now.
+    pub fn tool_pose(&self) -> Pose {
+        self.bed.world.borrow().tool_pose()
+    }
+
+    /// Runs `ctl` for at most `cycles` cycles on simulated time at its period; before each
+    /// cycle `before(ctl, k, t)` may change references. Stops early at a safe stop.
+    ///
+    /// # Errors
+    /// [`SimError`] if the world fails to advance.
+    pub fn run<L: CartesianLaw>(
+        &mut self,
+        ctl: &mut PositionForceController<L>,
+        cycles: u64,
+        mut before: impl FnMut(&mut PositionForceController<L>, u64, f64),
+    ) -> Result<RunRecord, SimError> {
+        let dt = ctl.dt();
+        let sensor_rate = self.sensor_rate_hz;
+        let mut runner = LoopRunner::new(1.0 / dt).map_err(|e| SimError::Invalid(e.to_string()))?;
+        // The world advances inside the cycle (in sensor-rate pieces); the runner's pacer
+        // is the world itself, already at each deadline when it is asked.
+        let mut pacer = self.bed.clone();
+        let mut records = Vec::with_capacity(cycles as usize);
+        let mut stop = None;
+        let mut stop_cycle = None;
+        let mut err = None;
+        let mut prev = self.tool_pose().translation;
+        runner.run(&mut pacer, cycles, |k, t| {
+            before(ctl, k, t);
+            match ctl.step(&mut self.ft, &mut self.arm) {
+                Ok(rep) => {
+                    let w = self.bed.world.borrow();
+                    let pos = w.tool_pose().translation;
+                    let velocity = (pos - prev) / dt;
+                    prev = pos;
+                    records.push(Record {
+                        t,
+                        measured: rep.wrench,
+                        contact: w.contact_force(),
+                        hand: w.hand_wrench(),
+                        position: pos,
+                        velocity,
+                        du: rep.du,
+                    });
+                }
+                Err(r) => {
+                    stop = Some(r);
+                    stop_cycle = Some(k);
+                }
+            }
+            let pieces = (sensor_rate * dt).round().max(1.0) as usize;
+            for i in 0..pieces {
+                if let Err(e) = self.bed.advance(dt / pieces as f64) {
+                    err = Some(e);
+                    return ControlFlow::Break(());
+                }
+                if sensor_rate > 0.0 && i + 1 < pieces {
+                    // Intermediate stream samples feed the filter; errors surface at the
+                    // controller's own read.
+                    let _ = self.ft.read();
+                }
+            }
+            if stop.is_some() {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })?;
+        if let Some(e) = err {
+            return Err(e);
+        }
+        Ok(RunRecord {
+            records,
+            stop,
+            stop_cycle,
+            stats: runner.stats(),
+        })
+    }
+}

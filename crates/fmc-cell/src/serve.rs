@@ -1,0 +1,123 @@
+//! A simulated cell served as hardware (`fmc sim cell`): simulated PowerCube modules on a
+//! paced virtual CAN bus served over socketcand, and the Net F/T simulator on UDP (with its
+//! HTTP side channel), sharing one contact world that follows the modules — the sensor
+//! sees the contact at the pose the modules actually reach. Everything runs on the wall
+//! clock; to a client it is a PowerCube arm and a Net F/T box on the network.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use fmc_ati::{NetFtSimConfig, NetFtSimulator};
+use fmc_can::{BitRate, ClockMode, SocketcandServer, VirtualBus};
+use fmc_kinematics::Chain;
+use fmc_powercube::sim::SimArm;
+
+use crate::backend::hil::ModuleWorld;
+use crate::cell::{GroundTruth, SimWorld};
+use crate::error::CellError;
+
+/// How to serve a simulated cell.
+#[derive(Debug, Clone)]
+pub struct ServeConfig {
+    /// The robot file (the thesis's PowerCube: six modules, ids 1..=6).
+    pub robot: PathBuf,
+    /// The contact environment and the sensor noise seed.
+    pub world: SimWorld,
+    /// The socketcand server's address.
+    pub can: SocketAddr,
+    /// The bus name clients `open` (`can0`).
+    pub bus_name: String,
+    /// The Net F/T simulator's RDT address.
+    pub netft: SocketAddr,
+    /// Its HTTP side channel (`netftapi2.xml`); `None`: the RDT port + 1.
+    pub http: Option<SocketAddr>,
+    /// RDT stream rate, Hz (a real box: up to 7000).
+    pub rdt_rate_hz: u32,
+}
+
+/// A running simulated cell; serves until dropped.
+pub struct SimulatedCell {
+    server: SocketcandServer,
+    netft: NetFtSimulator,
+    modules: SimArm,
+    world: ModuleWorld,
+    _bus: VirtualBus,
+}
+
+impl core::fmt::Debug for SimulatedCell {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SimulatedCell")
+            .field("can", &self.server.addr())
+            .field("netft", &self.netft.addr())
+            .finish_non_exhaustive()
+    }
+}
+
+impl SimulatedCell {
+    /// Starts the modules, the socketcand server and the Net F/T simulator.
+    ///
+    /// # Errors
+    /// [`CellError`] for a robot or environment that does not load, or an address that
+    /// cannot be bound.
+    pub fn serve(config: &ServeConfig) -> Result<SimulatedCell, CellError> {
+        let model =
+            fmc_model::load(&config.robot).map_err(|e| CellError::Model(e.to_string()))?;
+        let chain = Chain::from_model(&model);
+        let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
+        let modules = SimArm::thesis(&bus)
+            .map_err(|e| CellError::device("starting the simulated modules", e))?;
+        let q0 = vec![0.0; chain.dof()];
+        let world = ModuleWorld::new(&model, &chain, &modules, &q0, &config.world)?;
+        let server = SocketcandServer::spawn(config.can, bus.clone(), &config.bus_name).map_err(
+            |e| CellError::Invalid(format!("socketcand server on {}: {e}", config.can)),
+        )?;
+        let mut cfg = NetFtSimConfig::new(config.netft);
+        cfg.http_bind = Some(config.http.unwrap_or_else(|| {
+            let mut a = config.netft;
+            a.set_port(config.netft.port().wrapping_add(1));
+            a
+        }));
+        cfg.rate_hz = config.rdt_rate_hz;
+        // The world's sensor model adds the noise and the bias.
+        cfg.snr = f64::INFINITY;
+        let source = {
+            let world = world.clone();
+            let bus = bus.clone();
+            move |_t: f64| world.sample(bus.now())
+        };
+        let netft = NetFtSimulator::spawn(cfg, source)
+            .map_err(|e| CellError::device(format!("Net F/T simulator on {}", config.netft), e))?;
+        Ok(SimulatedCell {
+            server,
+            netft,
+            modules,
+            world,
+            _bus: bus,
+        })
+    }
+
+    /// The socketcand address.
+    pub fn can_addr(&self) -> SocketAddr {
+        self.server.addr()
+    }
+
+    /// The RDT address.
+    pub fn netft_addr(&self) -> SocketAddr {
+        self.netft.addr()
+    }
+
+    /// The HTTP side channel's address.
+    pub fn http_addr(&self) -> Option<SocketAddr> {
+        self.netft.http_addr()
+    }
+
+    /// Whether every simulated module still runs.
+    pub fn is_running(&self) -> bool {
+        self.modules.is_running()
+    }
+
+    /// The true contact force now, N, base frame (as of the last sensor record).
+    pub fn contact_force(&self) -> fmc_math::nalgebra::Vector3<f64> {
+        self.world.contact_force()
+    }
+}

@@ -1,0 +1,71 @@
+//! The fixture task files and the chapter-4 experiments run end to end on the simulated
+//! testbed.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use fmc_math::units::lbf_to_n;
+use fmc_cell::run_task;
+use fmc_task::Task;
+
+#[test]
+fn the_four_phase_task_approaches_holds_and_retracts() {
+    let task = Task::load(&fmc_testkit::fixture("tasks/compliant-retract.toml")).unwrap();
+    let run = run_task(&task).unwrap();
+    let m = &run.metrics;
+    assert_eq!(m.stopped, "completed");
+    let tc = m.contact_time_s.unwrap();
+    assert!((3.0..4.5).contains(&tc), "contact at {tc}");
+    // Held ~5 lbf during contact, then retracted off the surface.
+    let during: Vec<f64> = run
+        .series
+        .iter()
+        .filter(|s| s.0 > tc + 8.0 && s.0 < tc + 10.0)
+        .map(|s| s.1)
+        .collect();
+    let mean = during.iter().sum::<f64>() / during.len() as f64;
+    assert!((mean - lbf_to_n(5.0)).abs() < 0.1 * lbf_to_n(5.0), "{mean}");
+    assert!(m.final_force_n.abs() < 1e-9, "still touching after retract");
+}
+
+#[test]
+fn force_regulation_task_metrics() {
+    let task = Task::load(&fmc_testkit::fixture("tasks/force-regulation.toml")).unwrap();
+    let run = run_task(&task).unwrap();
+    let m = &run.metrics;
+    assert_eq!(m.stopped, "completed");
+    assert!((m.final_force_n - lbf_to_n(5.0)).abs() < 0.02 * lbf_to_n(5.0));
+    assert!(m.settling_time_s.is_some());
+    assert!(m.peak_force_n > m.final_force_n);
+}
+
+#[test]
+fn the_ten_force_control_experiments_run_to_completion() {
+    let exps = fmc_repro::experiments::force_control(
+        &fmc_testkit::fixture("robots/powercube.toml"),
+        &fmc_testkit::fixture("environments"),
+    )
+    .unwrap();
+    let names: Vec<&str> = exps.iter().map(|e| e.name).collect();
+    assert_eq!(
+        names,
+        [
+            "accommodation",
+            "virtual-spring",
+            "virtual-fixture",
+            "force-regulation-compliant",
+            "force-regulation-stiff",
+            "compliant-kp-0.003",
+            "compliant-kp-0.01",
+            "compliant-kp-0.03",
+            "force-tracking-pure",
+            "force-tracking-compliant",
+        ]
+    );
+    for e in &exps {
+        assert_eq!(e.stopped, "completed", "{}", e.name);
+        assert!(
+            e.metrics.iter().all(|(_, v)| v.is_none_or(f64::is_finite)),
+            "{}",
+            e.name
+        );
+    }
+}
