@@ -4,9 +4,7 @@
 //! frame to a simulated module, which must not panic either.
 #![no_main]
 
-use std::time::Duration;
-
-use fmc_devices::{CanFrame, CanId};
+use fmc_devices::{CanFrame, CanId, Timestamp};
 use fmc_powercube::codec::{HostMessage, ModuleId, ModuleMessage};
 use fmc_powercube::sim::{ModuleSpec, SimModule};
 use libfuzzer_sys::fuzz_target;
@@ -28,8 +26,8 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(back, frame, "host message {m:?}");
         if let (Ok(mid), Ok(spec)) = (ModuleId::new(1), ModuleSpec::pr090()) {
             if let Ok(mut sim) = SimModule::new(mid, spec) {
-                let _ = sim.handle(Duration::from_millis(1), &frame);
-                let _ = sim.handle(Duration::from_millis(50), &frame);
+                let _ = sim.handle(Timestamp::from_millis(1), &frame);
+                let _ = sim.handle(Timestamp::from_millis(50), &frame);
             }
         }
     }

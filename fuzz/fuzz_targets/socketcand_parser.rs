@@ -2,7 +2,7 @@
 //! `< frame >` and `< send >` that parses must format and parse back to the same value.
 #![no_main]
 
-use fmc_powercube::bus::socketcand::proto::{Framer, Message, format_frame, format_send, parse};
+use fmc_can::socketcand::proto::{Framer, Message, format_frame, format_send, parse};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

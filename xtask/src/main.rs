@@ -11,8 +11,9 @@
 //!   (the `pin` wheel from PyPI, in a virtual environment under `target/`), checks that
 //!   both libraries give the same kinematics and dynamics, then times both and writes
 //!   `target/pinocchio-comparison.json` (see `docs/performance.md`). Not part of `ci`.
-//! * `hil [TASK]`: one contact task on the simulated and the wire-level backends, metrics
-//!   compared within tolerance (`hil.rs`). Not part of `ci` (about a minute).
+//! * `hil [TASK]`: one contact task on the `sim` and `hil` cells (metrics compared, the
+//!   wire-level run on simulated time ≥ 20× faster than real time) and over the hardware
+//!   path against a served simulated cell (`hil.rs`). Part of `ci`.
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
@@ -53,8 +54,9 @@ fn usage() -> &'static str {
      commands:\n\
      \x20 ci                     fmt check, clippy -D warnings, all tests, doc tests, docs -D warnings\n\
      \x20 bench [--quick] [F]    criterion benchmarks (filter F) -> target/bench-summary.json\n\
-     \x20 hil [TASK]             a task on the sim and the wire-level (CAN + UDP) backends;\n\
-     \x20                        metrics must agree within tolerance\n\
+     \x20 hil [TASK]             a task on the sim and hil cells (metrics must agree, hil on\n\
+     \x20                        simulated time >= 20x real time) and over the hardware path\n\
+     \x20                        against `fmc sim cell` (final force within 5 %)\n\
      \x20 bench --vs pinocchio [--quick] [F]\n\
      \x20                        the same PowerCube in Pinocchio 4.1.0 (pip wheel in\n\
      \x20                        target/pinocchio-venv, needs python3 and g++): checks both\n\
@@ -148,6 +150,7 @@ fn ci() -> Result<()> {
         &["doc", "--workspace", "--no-deps", "--locked"],
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
+    hil::run(&[])?;
     eprintln!("xtask: ci passed");
     Ok(())
 }

@@ -2,7 +2,7 @@
 
 #[cfg(test)]
 mod tests {
-    use std::collections::BTreeSet;
+    use std::collections::{BTreeMap, BTreeSet};
 
     use crate::root;
 
@@ -102,6 +102,197 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// One row of the table of allowed dependency edges in docs/architecture.md.
+    struct Allowed {
+        /// Index of the crate's layer, from the bottom.
+        layer: usize,
+        /// The crates it may name in `[dependencies]`.
+        deps: BTreeSet<String>,
+    }
+
+    /// Reads the section "Allowed dependencies" of docs/architecture.md: a markdown table
+    /// `| crate | layer | may depend on |`, layers in the order they first appear (from
+    /// the bottom), `*` for every crate of a lower layer except fmc-testkit.
+    fn allowed_edges() -> BTreeMap<String, Allowed> {
+        let text = std::fs::read_to_string(root().join("docs/architecture.md"))
+            .expect("docs/architecture.md");
+        let section = text
+            .split("\n## ")
+            .find(|s| s.starts_with("Allowed dependencies"))
+            .expect("docs/architecture.md has no section `## Allowed dependencies`");
+        let cells = |line: &str| -> Vec<String> {
+            line.trim()
+                .trim_matches('|')
+                .split('|')
+                .map(|c| c.trim().to_string())
+                .collect()
+        };
+        let name = |c: &str| c.trim().trim_matches('`').to_string();
+        let mut layers: Vec<String> = Vec::new();
+        let mut rows: Vec<(String, usize, Vec<String>)> = Vec::new();
+        for line in section.lines().filter(|l| l.trim_start().starts_with('|')) {
+            let c = cells(line);
+            if c.len() != 3 || c[0] == "crate" || c[0].starts_with("---") {
+                continue;
+            }
+            let layer = match layers.iter().position(|l| *l == c[1]) {
+                Some(i) => i,
+                None => {
+                    layers.push(c[1].clone());
+                    layers.len() - 1
+                }
+            };
+            let deps = c[2]
+                .split(',')
+                .map(name)
+                .filter(|d| !d.is_empty() && d != "—")
+                .collect();
+            rows.push((name(&c[0]), layer, deps));
+        }
+        assert!(
+            !rows.is_empty(),
+            "the table of allowed dependencies is empty"
+        );
+        let mut out = BTreeMap::new();
+        for (krate, layer, deps) in &rows {
+            let mut set = BTreeSet::new();
+            for d in deps {
+                if d == "*" {
+                    set.extend(
+                        rows.iter()
+                            .filter(|(k, l, _)| *l < *layer && k != "fmc-testkit")
+                            .map(|(k, _, _)| k.clone()),
+                    );
+                } else {
+                    set.insert(d.clone());
+                }
+            }
+            out.insert(
+                krate.clone(),
+                Allowed {
+                    layer: *layer,
+                    deps: set,
+                },
+            );
+        }
+        out
+    }
+
+    /// The fmc crates a manifest names, per kind (`dependencies`, `dev-dependencies`,
+    /// `build-dependencies`, each also under `[target.*]`), by package name.
+    fn fmc_dependencies(manifest: &toml::Table) -> Vec<(&'static str, String)> {
+        const KINDS: [&str; 3] = ["dependencies", "dev-dependencies", "build-dependencies"];
+        let mut scopes = vec![manifest];
+        if let Some(targets) = manifest.get("target").and_then(toml::Value::as_table) {
+            scopes.extend(targets.values().filter_map(toml::Value::as_table));
+        }
+        let tables = scopes.into_iter().flat_map(|t| {
+            KINDS
+                .iter()
+                .filter_map(move |k| Some((*k, t.get(*k).and_then(toml::Value::as_table)?)))
+        });
+        let mut out = Vec::new();
+        for (kind, deps) in tables {
+            for (key, value) in deps {
+                let package = value
+                    .get("package")
+                    .and_then(toml::Value::as_str)
+                    .unwrap_or(key);
+                if package.starts_with("fmc-") || package == "xtask" {
+                    out.push((kind, package.to_string()));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn dependencies_follow_the_table_of_allowed_edges() {
+        let allowed = allowed_edges();
+        let mut manifests: Vec<(String, std::path::PathBuf)> = crates_on_disk()
+            .into_iter()
+            .map(|c| {
+                let p = root().join("crates").join(&c).join("Cargo.toml");
+                (c, p)
+            })
+            .collect();
+        manifests.push(("xtask".into(), root().join("xtask/Cargo.toml")));
+        let mut failures = Vec::new();
+        for (krate, path) in &manifests {
+            let Some(row) = allowed.get(krate) else {
+                failures.push(format!(
+                    "{krate}: no row in the table of allowed dependencies"
+                ));
+                continue;
+            };
+            let text = std::fs::read_to_string(path).expect("Cargo.toml");
+            let manifest: toml::Table = text
+                .parse()
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            for (kind, dep) in fmc_dependencies(&manifest) {
+                let lower = allowed.get(&dep).is_some_and(|d| d.layer < row.layer);
+                let ok = match kind {
+                    "dev-dependencies" => row.deps.contains(&dep) || dep == "fmc-testkit" || lower,
+                    _ => row.deps.contains(&dep),
+                };
+                if !ok {
+                    failures.push(format!("{krate}: [{kind}] {krate} -> {dep} is not allowed"));
+                }
+            }
+        }
+        for krate in allowed.keys() {
+            if !manifests.iter().any(|(k, _)| k == krate) {
+                failures.push(format!("{krate}: in the table but not a crate"));
+            }
+        }
+        assert!(
+            failures.is_empty(),
+            "dependency edges that docs/architecture.md (Allowed dependencies) does not allow:\n  {}",
+            failures.join("\n  ")
+        );
+    }
+
+    #[test]
+    fn the_table_of_allowed_edges_reads_layers_and_wildcards() {
+        let allowed = allowed_edges();
+        let sim = &allowed["fmc-sim"];
+        assert!(!sim.deps.contains("fmc-control") && !sim.deps.contains("fmc-task"));
+        let cli = &allowed["fmc-cli"];
+        assert!(cli.deps.contains("fmc-repro") && cli.deps.contains("fmc-math"));
+        assert!(!cli.deps.contains("fmc-testkit"));
+        assert!(allowed["fmc-math"].deps.is_empty());
+        assert!(allowed["fmc-math"].layer < allowed["fmc-sim"].layer);
+        assert!(allowed["fmc-repro"].deps.contains("fmc-cell"));
+        assert!(!allowed["fmc-cell"].deps.contains("fmc-repro"));
+    }
+
+    #[test]
+    fn manifests_name_their_fmc_dependencies_in_every_section() {
+        let manifest: toml::Table = r#"
+            [dependencies]
+            fmc-math.workspace = true
+            serde = "1"
+            bus = { package = "fmc-can", path = "../fmc-can" }
+            [dev-dependencies]
+            fmc-testkit.workspace = true
+            [target.'cfg(target_os = "linux")'.dependencies]
+            fmc-devices = { workspace = true }
+        "#
+        .parse()
+        .unwrap();
+        let mut deps = fmc_dependencies(&manifest);
+        deps.sort();
+        assert_eq!(
+            deps,
+            [
+                ("dependencies", "fmc-can".to_string()),
+                ("dependencies", "fmc-devices".to_string()),
+                ("dependencies", "fmc-math".to_string()),
+                ("dev-dependencies", "fmc-testkit".to_string()),
+            ]
+        );
     }
 
     fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {

@@ -109,7 +109,7 @@ fn calibration_from_readcalinfo_and_fallback_to_configuration() {
     let mut bad = NetFtConfig::new(sim.addr());
     bad.side_channel = SideChannel::Http { port: 9 };
     assert_eq!(
-        NetFt::connect(bad).unwrap_err().kind(),
+        NetFt::connect(bad.clone()).unwrap_err().kind(),
         ErrorKind::Configuration
     );
     bad.calibration = Some(Calibration::netft_default());

@@ -63,7 +63,7 @@ fn binary_query_with_checksum_and_ctrl_t() {
     let mut sim = SerialSimulator::spawn(sim_config(), ConstantWrench(load())).unwrap();
     let port = sim.take_port().unwrap();
     let mut cfg = driver_config().binary(Checksum::Sum8);
-    let mut ft = SerialFt::from_port(Box::new(port), cfg).unwrap();
+    let mut ft = SerialFt::from_port(Box::new(port), cfg.clone()).unwrap();
     for _ in 0..5 {
         assert!(close(&ft.read().unwrap().wrench, &load()));
     }

@@ -19,7 +19,11 @@ use fmc_math::nalgebra::Vector3;
 /// A wrench that changes every record, so a record taken at the wrong time shows.
 fn source(t: f64) -> Wrench {
     Wrench::new(
-        Vector3::new(10.0 * (TAU * t).sin(), 5.0 * (TAU * 0.5 * t).cos(), 20.0 + t),
+        Vector3::new(
+            10.0 * (TAU * t).sin(),
+            5.0 * (TAU * 0.5 * t).cos(),
+            20.0 + t,
+        ),
         Vector3::new(0.1 * t, -0.2, 0.01 * (3.0 * t).sin()),
     )
 }
@@ -71,7 +75,10 @@ fn ten_seconds_at_1khz() -> (Trace, Duration) {
     let wall = wall.elapsed();
     assert_eq!(clock.now(), Timestamp::from_secs_f64(10.0).unwrap());
     let st = ft.stats();
-    assert_eq!(st.lost_packets + st.out_of_order + st.bad_length + st.timeouts, 0);
+    assert_eq!(
+        st.lost_packets + st.out_of_order + st.bad_length + st.timeouts,
+        0
+    );
     assert_eq!(out.len(), 10_000);
     for (i, s) in out.iter().enumerate() {
         let k = i as u64 + 1;
@@ -101,7 +108,12 @@ fn a_1khz_stream_over_10_s_gives_exactly_10000_records_at_their_times_twice_iden
 
 /// A 15 Hz loop (the thesis's force-control rate) reading a noisy 7 kHz buffered stream
 /// through a 16-point moving average, with every fault armed at fixed cycles.
-fn faulty_run() -> (Trace, fmc_ati::NetFtStats, fmc_ati::netft::SimTimeStats, u64) {
+fn faulty_run() -> (
+    Trace,
+    fmc_ati::NetFtStats,
+    fmc_ati::netft::SimTimeStats,
+    u64,
+) {
     let mut cfg = config(7000, 75.0);
     cfg.buffer_records = 10;
     let (clock, sim, ft) = pair(cfg);
@@ -321,8 +333,5 @@ fn saturation_and_errors_are_typed_as_on_the_wire() {
         Err(AtiError::Status { sample }) => assert_eq!(sample.sequence, 1000),
         other => panic!("{other:?}"),
     }
-    assert_eq!(
-        ft.read().unwrap_err().kind(),
-        ErrorKind::Saturated
-    );
+    assert_eq!(ft.read().unwrap_err().kind(), ErrorKind::Saturated);
 }

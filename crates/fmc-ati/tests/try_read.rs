@@ -10,9 +10,7 @@ use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
 use fmc_ati::netft::codec::RdtRecord;
-use fmc_ati::serial::codec::{
-    Checksum, RawRecord, encode_ascii_record, encode_binary_record,
-};
+use fmc_ati::serial::codec::{Checksum, RawRecord, encode_ascii_record, encode_binary_record};
 use fmc_ati::{Calibration, NetFt, NetFtConfig, SerialConfig, SerialFt, SerialFtStream};
 use fmc_devices::{ForceTorqueSensor, FtPipeline, WrenchSample};
 use serialport::{SerialPort, TTYPort};
@@ -77,14 +75,21 @@ fn netft() -> (NetFt, FakeBox) {
 }
 
 /// `try_read` until `n` samples came (the datagrams may still be on their way), within 5 s.
-fn gather(ft: &mut impl ForceTorqueSensor<Error = fmc_ati::AtiError>, n: usize) -> Vec<WrenchSample> {
+fn gather(
+    ft: &mut impl ForceTorqueSensor<Error = fmc_ati::AtiError>,
+    n: usize,
+) -> Vec<WrenchSample> {
     let t0 = Instant::now();
     let mut out = Vec::new();
     while out.len() < n {
         match ft.try_read().unwrap() {
             Some(s) => out.push(s),
             None => {
-                assert!(t0.elapsed() < Duration::from_secs(5), "only {} of {n}", out.len());
+                assert!(
+                    t0.elapsed() < Duration::from_secs(5),
+                    "only {} of {n}",
+                    out.len()
+                );
                 std::thread::sleep(Duration::from_millis(1));
             }
         }
@@ -100,7 +105,11 @@ fn netft_try_read_gives_a_buffered_burst_exactly_then_none() {
     assert!(ft.try_read().unwrap().is_none());
     // One datagram of 40 records: once it is in the socket, all 40 are there.
     fake.send(40);
-    assert!(ft.transport_mut().wait_readable(Duration::from_secs(5)).unwrap());
+    assert!(
+        ft.transport_mut()
+            .wait_readable(Duration::from_secs(5))
+            .unwrap()
+    );
     let got: Vec<u64> = std::iter::from_fn(|| ft.try_read().unwrap())
         .map(|s| {
             assert_eq!(s.wrench.force.x, s.sequence as f64 * 1e-6);
@@ -279,5 +288,8 @@ fn serial_binary_stream_try_read_resynchronises_and_loses_no_whole_record() {
     assert_eq!(fx, (1..=7).collect::<Vec<_>>());
     std::thread::sleep(Duration::from_millis(50));
     assert!(stream.try_read().unwrap().is_none());
-    assert_eq!(stream.stats().checksum_errors + stream.stats().invalid_records, 1);
+    assert_eq!(
+        stream.stats().checksum_errors + stream.stats().invalid_records,
+        1
+    );
 }

@@ -75,10 +75,9 @@ impl AnyBus {
     ) -> Result<Option<Timestamped>, AnyBusError> {
         Ok(match self {
             #[cfg(all(target_os = "linux", feature = "socketcan"))]
-            AnyBus::SocketCan(b) => b.recv(timeout)?.map(|frame| Timestamped {
-                frame,
-                at: b.now(),
-            }),
+            AnyBus::SocketCan(b) => b
+                .recv(timeout)?
+                .map(|frame| Timestamped { frame, at: b.now() }),
             AnyBus::Socketcand(b) => b.recv_timestamped(timeout)?,
             AnyBus::Virtual(b) => b.recv_timestamped(timeout)?,
         })

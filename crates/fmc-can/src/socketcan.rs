@@ -6,7 +6,9 @@
 use std::io;
 use std::time::{Duration, Instant};
 
-use fmc_devices::{CanBus, CanFrame, CanId, Clock, Error, ErrorKind, ErrorType, Timestamp, WallClock};
+use fmc_devices::{
+    CanBus, CanFrame, CanId, Clock, Error, ErrorKind, ErrorType, Timestamp, WallClock,
+};
 use socketcan::{EmbeddedFrame, Socket, SocketOptions, StandardId};
 use thiserror::Error;
 

@@ -219,12 +219,14 @@ impl BusSpec {
     pub fn open_with_clock(&self, clock: SimClock) -> Result<AnyBus, OpenError> {
         Ok(match self {
             #[cfg(all(target_os = "linux", feature = "socketcan"))]
-            BusSpec::SocketCan { interface } => AnyBus::SocketCan(
-                SocketCanBus::open(interface).map_err(|source| OpenError::SocketCan {
-                    interface: interface.clone(),
-                    source,
-                })?,
-            ),
+            BusSpec::SocketCan { interface } => {
+                AnyBus::SocketCan(SocketCanBus::open(interface).map_err(|source| {
+                    OpenError::SocketCan {
+                        interface: interface.clone(),
+                        source,
+                    }
+                })?)
+            }
             #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
             BusSpec::SocketCan { interface } => {
                 return Err(OpenError::SocketCanUnavailable {
@@ -232,12 +234,13 @@ impl BusSpec {
                 });
             }
             BusSpec::Socketcand { addr, bus } => AnyBus::Socketcand(
-                SocketcandClient::connect(addr.as_str(), bus, SOCKETCAND_CONNECT_TIMEOUT)
-                    .map_err(|source| OpenError::Socketcand {
+                SocketcandClient::connect(addr.as_str(), bus, SOCKETCAND_CONNECT_TIMEOUT).map_err(
+                    |source| OpenError::Socketcand {
                         addr: addr.clone(),
                         bus: bus.clone(),
                         source,
-                    })?,
+                    },
+                )?,
             ),
             BusSpec::Virtual | BusSpec::Sim { .. } => {
                 AnyBus::Virtual(VirtualBus::simulated(BitRate::M1, clock).node())
@@ -274,7 +277,12 @@ mod tests {
         );
         assert_eq!("sim".parse(), Ok(BusSpec::Sim { devices: None }));
         assert!(BusSpec::Virtual.is_virtual());
-        assert!(!BusSpec::SocketCan { interface: "can0".into() }.is_virtual());
+        assert!(
+            !BusSpec::SocketCan {
+                interface: "can0".into()
+            }
+            .is_virtual()
+        );
     }
 
     #[test]
@@ -293,7 +301,10 @@ mod tests {
             err("socketcand:localhost:http/can0"),
             BusSpecError::BadAddress("localhost:http".into())
         );
-        assert_eq!(err("socketcand::29536/can0"), BusSpecError::BadAddress(":29536".into()));
+        assert_eq!(
+            err("socketcand::29536/can0"),
+            BusSpecError::BadAddress(":29536".into())
+        );
         assert_eq!(err("sim:0"), BusSpecError::BadCount("0".into()));
         assert_eq!(err("sim:x"), BusSpecError::BadCount("x".into()));
         assert_eq!(err("sim:"), BusSpecError::BadCount(String::new()));

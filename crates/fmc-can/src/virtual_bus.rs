@@ -17,8 +17,8 @@
 //! deterministic and independent of machine load, and rates measured in bus time are
 //! exact. A clocked node that is neither in `recv` nor dropped holds time still (that is
 //! the point: nothing happens while a participant computes) — except a node last used by
-//! the thread that is now blocked in `recv` on another node, which cannot act, so one
-//! thread may drive several clocked nodes. Simulated bus time is kept in a
+//! a thread that is now blocked in `recv` on another clocked node, which cannot act, so
+//! one thread may drive several clocked nodes. Simulated bus time is kept in a
 //! [`SimClock`] ([`VirtualBus::simulated`] takes one, [`VirtualBus::new`] makes one):
 //! the bus moves the clock forward to every event time, so a plant, a force/torque
 //! simulator or a control loop reading the same clock sees bus time; if something else
@@ -170,9 +170,7 @@ impl CycleUsage {
 
     /// The bit time of one cycle's frames back to back: the least time a cycle can take.
     pub fn bus_limited_time_per_cycle(&self) -> Duration {
-        Duration::from_secs_f64(
-            self.bits_per_cycle() / f64::from(self.rate.bits_per_second()),
-        )
+        Duration::from_secs_f64(self.bits_per_cycle() / f64::from(self.rate.bits_per_second()))
     }
 
     /// Cycles per second the run sustained, Hz (1 / [`CycleUsage::time_per_cycle`]).
@@ -342,12 +340,19 @@ impl Shared {
         self.set_now(st, t);
     }
 
-    /// Whether every node that holds simulated time waits. A node last used by the
-    /// thread `me` that is now blocked counts as waiting: that thread cannot act on it
-    /// (so one thread may drive several clocked nodes).
-    fn all_clocked_waiting(st: &State, me: ThreadId) -> bool {
+    /// Whether every node that holds simulated time waits. A node last used by a thread
+    /// that is now blocked in `recv` on another clocked node counts as waiting: that
+    /// thread cannot act on it (so one thread may drive several clocked nodes, e.g. a
+    /// driver's node and a pacer).
+    fn all_clocked_waiting(st: &State) -> bool {
+        let blocked = |thread: ThreadId| {
+            st.slots
+                .iter()
+                .flatten()
+                .any(|t| t.clocked && t.waiting.is_some() && t.user == Some(thread))
+        };
         st.slots.iter().flatten().all(|s| {
-            !s.clocked || !s.holds || s.closed || s.waiting.is_some() || s.user == Some(me)
+            !s.clocked || !s.holds || s.closed || s.waiting.is_some() || s.user.is_some_and(blocked)
         })
     }
 
@@ -722,7 +727,7 @@ impl VirtualNode {
                     return Ok(None);
                 }
                 slot.waiting = Some(sim_deadline);
-                if Shared::all_clocked_waiting(&st, me) {
+                if Shared::all_clocked_waiting(&st) {
                     sh.sim_step(&mut st);
                     continue;
                 }
@@ -1006,6 +1011,12 @@ mod tests {
     #[test]
     fn a_pacer_node_paces_a_loop_in_bus_time_without_stalling_the_bus() {
         let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+        // Every clocked node exists before the echo thread may wait alone (which would
+        // let time run to its deadline).
+        let mut host = bus.node();
+        // Made before the host first uses its node, never used until it waits: it must
+        // not hold time while the host exchanges frames.
+        let mut pacer = bus.pacer();
         // An echo node in its own thread: it holds time while it works.
         let mut echo = bus.node();
         let t = std::thread::spawn(move || {
@@ -1017,10 +1028,16 @@ mod tests {
                 }
             }
         });
-        let mut host = bus.node();
-        // Made before the host first uses its node, never used until it waits: it must
-        // not hold time while the host exchanges frames.
-        let mut pacer = bus.pacer();
+        // An observer that sees every frame and then works a while (wall-clock time):
+        // woken with the host by each reply, it is still busy when the host blocks on
+        // the pacer, so when it comes back to `recv` it must see the host's node as
+        // waiting (its thread is blocked on the pacer) and move time on.
+        let mut observer = bus.node();
+        let o = std::thread::spawn(move || {
+            while let Ok(Some(_)) = observer.recv(Duration::from_secs(10)) {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
         let period = Duration::from_millis(1);
         let mut next = bus.now();
         for _ in 0..50 {
@@ -1040,6 +1057,7 @@ mod tests {
         drop(host);
         drop(pacer);
         t.join().unwrap();
+        o.join().unwrap();
     }
 
     #[test]

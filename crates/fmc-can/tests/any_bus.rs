@@ -6,10 +6,12 @@
 use std::time::Duration;
 
 use fmc_can::{
-    AcceptanceFilter, AnyBus, BitRate, BusSpec, CanFilter, ClockMode, OpenError,
-    SocketcandServer, VirtualBus,
+    AcceptanceFilter, AnyBus, BitRate, BusSpec, CanFilter, ClockMode, OpenError, SocketcandServer,
+    VirtualBus,
 };
-use fmc_devices::{AnyClock, CanBus, CanFrame, CanId, Clock, Error, ErrorKind, Pacer, SimClock, Timestamp};
+use fmc_devices::{
+    AnyClock, CanBus, CanFrame, CanId, Clock, Error, ErrorKind, Pacer, SimClock, Timestamp,
+};
 
 fn frame(id: u16, data: &[u8]) -> CanFrame {
     CanFrame::new(CanId::new(id).unwrap(), data).unwrap()
@@ -38,8 +40,13 @@ fn a_virtual_spec_opens_a_node_on_a_simulated_bus() {
     round_trip(&mut any, &mut peer);
     // Bus time, exactly: two frames (65 + 75 bits), then the 3 ms wait.
     assert_eq!(any.now(), Timestamp::from_micros(140 + 3000));
-    let got = peer.recv(Duration::from_secs(1)).unwrap().unwrap();
-    assert_eq!(got.data(), &[3]);
+    // The frame just sent goes out once the clocked node waits (65 bits).
+    assert!(peer.recv(Duration::ZERO).unwrap().is_none());
+    any.wait_until(any.now() + Duration::from_millis(1))
+        .unwrap();
+    let got = peer.recv_timestamped(Duration::ZERO).unwrap().unwrap();
+    assert_eq!(got.frame.data(), &[3]);
+    assert_eq!(got.at, Timestamp::from_micros(3140 + 65));
     assert_eq!(vb.stats().frames, 3);
 }
 
@@ -55,10 +62,15 @@ fn a_sim_spec_can_share_the_cells_clock() {
     round_trip(&mut any, &mut peer);
     assert_eq!(clock.now(), any.now());
     assert_eq!(clock.now(), Timestamp::from_micros(3140));
-    // Through a timestamped receive as well.
+    // Through a timestamped receive as well: the reply arbitrates ahead of the 0x0C1
+    // frame still queued, and the shared clock follows.
     peer.send(&frame(0x0a1, &[7])).unwrap();
-    let t = any.recv_timestamped(Duration::from_secs(1)).unwrap().unwrap();
-    assert_eq!(t.at, Timestamp::from_micros(3140 + 65 + 65));
+    let t = any
+        .recv_timestamped(Duration::from_secs(1))
+        .unwrap()
+        .unwrap();
+    assert_eq!(t.at, Timestamp::from_micros(3140 + 65));
+    assert_eq!(clock.now(), t.at);
 }
 
 #[test]
@@ -101,7 +113,11 @@ fn a_socketcand_spec_connects_to_a_server() {
 #[cfg(not(all(target_os = "linux", feature = "socketcan")))]
 #[test]
 fn a_build_without_socketcan_says_so() {
-    let e = "socketcan:can0".parse::<BusSpec>().unwrap().open().unwrap_err();
+    let e = "socketcan:can0"
+        .parse::<BusSpec>()
+        .unwrap()
+        .open()
+        .unwrap_err();
     assert!(matches!(e, OpenError::SocketCanUnavailable { .. }), "{e}");
     assert_eq!(e.kind(), ErrorKind::Configuration);
 }

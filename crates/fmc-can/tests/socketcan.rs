@@ -66,17 +66,27 @@ fn frames_filters_and_clock_over_vcan() {
     // No filters: everything.
     b.set_filters(&[]).unwrap();
     a.send(&frame(0x0e1, &[3])).unwrap();
-    assert_eq!(b.recv(Duration::from_secs(2)).unwrap().unwrap().data(), &[3]);
+    assert_eq!(
+        b.recv(Duration::from_secs(2)).unwrap().unwrap().data(),
+        &[3]
+    );
 
     // The same through a bus spec.
     let spec: BusSpec = format!("socketcan:{IFACE}").parse().unwrap();
     let mut any = spec.open().unwrap();
     assert!(matches!(any, AnyBus::SocketCan(_)));
     a.send(&frame(0x123, &[4, 5])).unwrap();
-    let t = any.recv_timestamped(Duration::from_secs(2)).unwrap().unwrap();
+    let t = any
+        .recv_timestamped(Duration::from_secs(2))
+        .unwrap()
+        .unwrap();
     assert_eq!(t.frame.data(), &[4, 5]);
     assert!(t.at <= any.now());
     // A missing interface names itself.
-    let e = "socketcan:nosuchcan9".parse::<BusSpec>().unwrap().open().unwrap_err();
+    let e = "socketcan:nosuchcan9"
+        .parse::<BusSpec>()
+        .unwrap()
+        .open()
+        .unwrap_err();
     assert!(e.to_string().contains("nosuchcan9"), "{e}");
 }

@@ -171,7 +171,10 @@ fn the_server_speaks_socketcand_to_raw_clients() {
     let mut c = SocketcandClient::connect(srv.addr(), "can0", TCP).unwrap();
     c.send(&frame(0x0c1, &[0x0a, 0x1d])).unwrap();
     let got = c.recv(TCP).unwrap().unwrap();
-    assert_eq!((got.id().raw(), got.data()), (0x0a1, &[0x0a, 0x1d, 0x38, 0x46][..]));
+    assert_eq!(
+        (got.id().raw(), got.data()),
+        (0x0a1, &[0x0a, 0x1d, 0x38, 0x46][..])
+    );
     assert!(srv.sessions() >= 3);
 }
 

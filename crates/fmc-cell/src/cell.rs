@@ -304,17 +304,21 @@ impl Cell {
         let poll = Duration::from_millis(1);
         let deadline = self.pacer.now() + Duration::from_secs(10);
         loop {
-            let s = match self.ft.sensor_mut().try_read().map_err(dev)? {
-                Some(s) => s,
-                None => {
-                    let t = self.pacer.now() + poll;
-                    self.pacer.wait_until(t).map_err(dev)?;
-                    match self.ft.sensor_mut().try_read().map_err(dev)? {
-                        Some(s) => s,
-                        // A sensor that makes samples on demand.
-                        None => self.ft.sensor_mut().read().map_err(dev)?,
-                    }
+            // A streaming sensor's queued samples first; while none is queued, the cell
+            // paces (1 ms steps) so the stream runs on. A sensor that has queued nothing
+            // for 20 ms makes samples on demand, or has not started streaming: its
+            // blocking read gives (or starts) them.
+            let mut idle = 0;
+            let s = loop {
+                if let Some(s) = self.ft.sensor_mut().try_read().map_err(dev)? {
+                    break s;
                 }
+                if idle == 20 {
+                    break self.ft.sensor_mut().read().map_err(dev)?;
+                }
+                idle += 1;
+                let t = self.pacer.now() + poll;
+                self.pacer.wait_until(t).map_err(dev)?;
             };
             if self.pacer.now() > deadline {
                 return Err(CellError::Invalid("no bias within 10 s of readings".into()));

@@ -630,7 +630,7 @@ following_error_deg = 5.0
 
         let text = NETFT.replace("following_error_deg = 5.0", "following_error_deg = -5.0");
         let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
-        assert!(e.starts_with("c.toml:18: safety.following_error_deg:"), "{e}");
+        assert!(e.starts_with("c.toml:17: safety.following_error_deg:"), "{e}");
 
         let text = NETFT.replace("kind = \"netft\"", "kind = \"sim\"");
         let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
@@ -638,7 +638,7 @@ following_error_deg = 5.0
 
         let text = NETFT.replace("socketcand:127.0.0.1:29536/can0", "virtual");
         let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
-        assert!(e.starts_with("c.toml:14: arm.bus:"), "{e}");
+        assert!(e.starts_with("c.toml:13: arm.bus:"), "{e}");
     }
 
     #[test]

@@ -8,73 +8,30 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use fmc_devices::{CanBus, CanFrame, Error, ErrorKind, ErrorType};
-use fmc_powercube::bus::{
-    BitRate, BusClock, ClockMode, SocketcandClient, SocketcandServer, VirtualBus, VirtualNode,
-};
+use fmc_powercube::bus::{AnyBus, BitRate, BusSpec, ClockMode, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
-use fmc_powercube::link::{M5Link, SCAN_TIMEOUT};
-use fmc_powercube::sim::SimArm;
+use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, install_ack_filter};
+use fmc_powercube::sim::{SimArm, SimError};
 use fmc_powercube::{ModuleConfig, ModuleStatus, PowerCube};
 
-/// Where the modules are: `socketcan:IFACE`, `socketcand:HOST:PORT/BUS`, `sim[:N]`.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum BusSpec {
-    /// A SocketCAN interface (Linux).
-    SocketCan(String),
-    /// A socketcand server and bus name.
-    Socketcand {
-        /// `HOST:PORT`.
-        addr: String,
-        /// Bus name (`can0`).
-        bus: String,
-    },
-    /// N simulated modules on an in-process bus in simulated time (a fresh arm per call).
-    Sim(usize),
-}
-
-/// Parses a `--bus` value.
+/// Parses a `--bus` value: `socketcan:IFACE`, `socketcand:HOST:PORT/BUS`, `virtual`, or
+/// `sim[:N]` (N simulated modules, 1..=31).
 pub fn parse_bus(s: &str) -> Result<BusSpec, String> {
-    if s == "sim" {
-        return Ok(BusSpec::Sim(6));
+    let spec: BusSpec = s.parse().map_err(|e| format!("{e}"))?;
+    if let BusSpec::Sim { devices: Some(n) } = spec
+        && n > 31
+    {
+        return Err("sim:N needs 1 <= N <= 31".into());
     }
-    if let Some(n) = s.strip_prefix("sim:") {
-        let n: usize = n
-            .parse()
-            .map_err(|_| format!("`{n}` is not a module count"))?;
-        if !(1..=31).contains(&n) {
-            return Err("sim:N needs 1 <= N <= 31".into());
-        }
-        return Ok(BusSpec::Sim(n));
-    }
-    if let Some(i) = s.strip_prefix("socketcan:") {
-        if i.is_empty() {
-            return Err("socketcan:IFACE needs an interface name".into());
-        }
-        return Ok(BusSpec::SocketCan(i.to_string()));
-    }
-    if let Some(rest) = s.strip_prefix("socketcand:") {
-        let (addr, bus) = rest
-            .rsplit_once('/')
-            .ok_or("socketcand:HOST:PORT/BUS needs a bus name after `/`")?;
-        if !addr.contains(':') || bus.is_empty() {
-            return Err("socketcand:HOST:PORT/BUS".into());
-        }
-        return Ok(BusSpec::Socketcand {
-            addr: addr.to_string(),
-            bus: bus.to_string(),
-        });
-    }
-    Err(format!(
-        "`{s}`: expected socketcan:IFACE, socketcand:HOST:PORT/BUS or sim[:N]"
-    ))
+    Ok(spec)
 }
 
 /// The bus and module selection every command takes.
 #[derive(Debug, Args)]
 pub struct BusArgs {
     /// `socketcan:can0`, `socketcand:HOST:PORT/can0`, or `sim[:N]` (N simulated modules,
-    /// default 6, in simulated time; a fresh arm for each command).
+    /// default 6, in simulated time; a fresh arm for each command; `virtual`: an empty
+    /// simulated bus).
     #[arg(long, value_parser = parse_bus, default_value = "sim")]
     bus: BusSpec,
     /// Module address 1..31 (default: every module found by a scan).
@@ -189,106 +146,27 @@ pub enum PowercubeCommand {
     Reset(BusArgs),
 }
 
-/// The error of [`AnyBus`].
-#[derive(Debug)]
-pub struct AnyBusError {
-    kind: ErrorKind,
-    message: String,
+/// A bus opened from `--bus`, with the simulated arm a `sim[:N]` spec starts (held so its
+/// modules keep answering while the bus is used).
+pub struct OpenBus {
+    bus: AnyBus,
+    _sim: Option<SimArm>,
 }
 
-impl std::fmt::Display for AnyBusError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.message)
-    }
+/// Opens the bus of a `--bus` spec (the library's `fmc_powercube::sim::open_bus`) and
+/// installs the filter that passes module replies only.
+pub fn open_bus(spec: &BusSpec) -> Result<OpenBus> {
+    let (mut bus, sim) = fmc_powercube::sim::open_bus(spec).map_err(|e| match e {
+        // Names the interface or server already.
+        SimError::Open(e) => anyhow::Error::new(e),
+        e => anyhow::Error::new(e).context("starting the simulated modules"),
+    })?;
+    install_ack_filter(&mut bus).context("setting CAN filters")?;
+    Ok(OpenBus { bus, _sim: sim })
 }
 
-impl std::error::Error for AnyBusError {}
-
-impl Error for AnyBusError {
-    fn kind(&self) -> ErrorKind {
-        self.kind
-    }
-}
-
-fn wrap<E: Error>(e: E) -> AnyBusError {
-    AnyBusError {
-        kind: e.kind(),
-        message: e.to_string(),
-    }
-}
-
-/// Any of the backends, so one driver type serves every `--bus`.
-pub enum AnyBus {
-    /// SocketCAN.
-    #[cfg(target_os = "linux")]
-    SocketCan(fmc_powercube::bus::SocketCanBus),
-    /// socketcand.
-    Socketcand(SocketcandClient),
-    /// A simulated arm on an in-process bus (the arm is held so its modules keep
-    /// answering while the node is used).
-    Sim(VirtualNode, #[allow(dead_code)] SimArm),
-}
-
-impl ErrorType for AnyBus {
-    type Error = AnyBusError;
-}
-
-impl CanBus for AnyBus {
-    fn send(&mut self, f: &CanFrame) -> Result<(), AnyBusError> {
-        match self {
-            #[cfg(target_os = "linux")]
-            AnyBus::SocketCan(b) => b.send(f).map_err(wrap),
-            AnyBus::Socketcand(b) => b.send(f).map_err(wrap),
-            AnyBus::Sim(b, _) => b.send(f).map_err(wrap),
-        }
-    }
-    fn recv(&mut self, t: Duration) -> Result<Option<CanFrame>, AnyBusError> {
-        match self {
-            #[cfg(target_os = "linux")]
-            AnyBus::SocketCan(b) => b.recv(t).map_err(wrap),
-            AnyBus::Socketcand(b) => b.recv(t).map_err(wrap),
-            AnyBus::Sim(b, _) => b.recv(t).map_err(wrap),
-        }
-    }
-}
-
-impl BusClock for AnyBus {
-    fn now(&self) -> Duration {
-        match self {
-            #[cfg(target_os = "linux")]
-            AnyBus::SocketCan(b) => b.now(),
-            AnyBus::Socketcand(b) => b.now(),
-            AnyBus::Sim(b, _) => b.now(),
-        }
-    }
-}
-
-/// Opens the bus of a `--bus` spec.
-pub fn open_bus(spec: &BusSpec) -> Result<AnyBus> {
-    Ok(match spec {
-        #[cfg(target_os = "linux")]
-        BusSpec::SocketCan(i) => {
-            let mut b = fmc_powercube::bus::SocketCanBus::open(i)
-                .with_context(|| format!("opening SocketCAN interface {i}"))?;
-            fmc_powercube::link::install_ack_filter(&mut b).context("setting CAN filters")?;
-            AnyBus::SocketCan(b)
-        }
-        #[cfg(not(target_os = "linux"))]
-        BusSpec::SocketCan(_) => bail!("SocketCAN is available on Linux only"),
-        BusSpec::Socketcand { addr, bus } => AnyBus::Socketcand(
-            SocketcandClient::connect(addr.as_str(), bus, Duration::from_secs(5))
-                .with_context(|| format!("connecting to socketcand at {addr}, bus {bus}"))?,
-        ),
-        BusSpec::Sim(n) => {
-            let vb = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
-            let arm = SimArm::first_n(&vb, *n).context("starting the simulated modules")?;
-            AnyBus::Sim(vb.node(), arm)
-        }
-    })
-}
-
-fn targets(bus: &mut AnyBus, args: &BusArgs) -> Result<Vec<(ModuleId, u16)>> {
-    let mut link = M5Link::new(&mut *bus);
+fn targets(bus: &mut OpenBus, args: &BusArgs) -> Result<Vec<(ModuleId, u16)>> {
+    let mut link = M5Link::new(&mut bus.bus);
     let timeout = Duration::from_millis(args.timeout_ms).max(SCAN_TIMEOUT);
     if let Some(id) = args.id {
         let id = ModuleId::new(id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
@@ -302,7 +180,7 @@ fn targets(bus: &mut AnyBus, args: &BusArgs) -> Result<Vec<(ModuleId, u16)>> {
 }
 
 fn open_module<'a>(
-    bus: &'a mut AnyBus,
+    bus: &'a mut OpenBus,
     id: ModuleId,
     args: &BusArgs,
 ) -> Result<PowerCube<&'a mut AnyBus>> {
@@ -310,7 +188,7 @@ fn open_module<'a>(
         reply_timeout: Duration::from_millis(args.timeout_ms),
         ..ModuleConfig::default()
     };
-    PowerCube::open(bus, id, cfg).with_context(|| format!("opening {id}"))
+    PowerCube::open(&mut bus.bus, id, cfg).with_context(|| format!("opening {id}"))
 }
 
 fn status_line(id: ModuleId, s: &ModuleStatus) -> String {

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use fmc_repro::fma::DocsCopy;
+use fmc_repro::fma::{DocsCopy, ReproduceOptions};
 use fmc_repro::force_control;
 
 /// Default report directory.
@@ -99,9 +99,13 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
         ReproduceCommand::Fma(a) => {
             let docs = (a.docs != "-").then(|| PathBuf::from(&a.docs));
             let say = progress("fma");
+            let options = ReproduceOptions {
+                seed: a.seed,
+                ..ReproduceOptions::default()
+            };
             let written = fmc_repro::fma::write_into(
                 &a.out.join("fma"),
-                a.seed,
+                &options,
                 docs.as_deref(),
                 Some(&say),
             )?;

@@ -178,7 +178,8 @@ impl Resolver {
                 dq.copy_from_slice(x.as_slice());
             }
             Resolution::Dls { lambda_max, w0 } => {
-                let lambda = if w < *w0 && *w0 > 0.0 {
+                let (lambda_max, w0) = (*lambda_max, *w0);
+                let lambda = if w < w0 && w0 > 0.0 {
                     lambda_max * (1.0 - w / w0)
                 } else {
                     0.0

@@ -24,3 +24,46 @@ fn one_control_cycle_allocates_nothing() {
     });
     assert_eq!(n, 0, "a control cycle allocated");
 }
+
+#[test]
+fn redundancy_resolution_with_table_5_5_criteria_allocates_nothing() {
+    use fmc_control::{JointCriterion, Manipulability, Resolution, Resolver};
+    use fmc_kinematics::{Chain, ChainData, compute_jacobian};
+    use fmc_math::nalgebra::Vector6;
+    use std::sync::Arc;
+
+    fmc_testkit::assert_counting();
+    let model = fmc_model::load(&fmc_testkit::fixture("robots/redundant7.urdf")).unwrap();
+    let chain = Arc::new(Chain::from_model(&model));
+    let limits: Vec<(f64, f64)> = (0..7).map(|i| chain.limits_of(i)).collect();
+    let range = JointCriterion::<_, 7>::joint_range(&limits).unwrap();
+    let mut data = ChainData::new(&chain);
+    let mut q = [0.1, 0.2, 0.3, -1.2, 0.4, 0.5, 0.6];
+    let mut dq = [0.0; 7];
+    let du = Vector6::new(1e-4, 0.0, -1e-4, 0.0, 0.0, 0.0);
+    for criterion in [
+        Box::new(Manipulability::new(chain.clone())) as Box<dyn fmc_control::ArmCriterion>,
+        Box::new(range),
+    ] {
+        let mut r = Resolver::new(
+            Resolution::WeightedPinv {
+                w_inv: vec![1.0; 7],
+                lambda: 1e-6,
+                gain: 0.01,
+                criterion: Some(criterion),
+            },
+            7,
+        )
+        .unwrap();
+        let n = fmc_testkit::allocations_in(|| {
+            for _ in 0..50 {
+                let j = compute_jacobian(&chain, &mut data, &q);
+                r.resolve(j, &du, &q, &mut dq).unwrap();
+                for (qi, d) in q.iter_mut().zip(&dq) {
+                    *qi += d;
+                }
+            }
+        });
+        assert_eq!(n, 0, "a resolver cycle allocated");
+    }
+}

@@ -16,7 +16,18 @@ use crate::error::DynamicsError;
 pub const DEFAULT_REGULARISATION: f64 = 1e-3;
 
 /// A friction law.
+///
+/// With the `serde` feature it (de)serialises as a table tagged by `law` in snake case,
+/// unknown keys refused — the `[friction]` table of the PowerCube module files:
+/// `law = "none"`, `law = "coulomb_viscous"` (`coulomb`, `viscous`) or `law = "stribeck"`
+/// (`coulomb`, `breakaway`, `stribeck_velocity`, `exponent`, `viscous`).
+/// [`FrictionLaw::ExponentialDrop`] is not part of that format.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum FrictionLaw {
     /// No friction.
     None,
@@ -44,6 +55,7 @@ pub enum FrictionLaw {
     /// The form of the thesis's harmonic-drive model (eq. 5-29, after Kennedy and Desai
     /// 2003): `F = sgn(v) [f₀ + b|v| − a (1 − e^{−c|v|})]`. Eq. 5-29 is
     /// `f₀ = 0.20`, `b = 1.506`, `a = 0.9602`, `c = 0.0047` ([`Friction::thesis_eq_5_29`]).
+    #[cfg_attr(feature = "serde", serde(skip))]
     ExponentialDrop {
         /// Breakaway level `f₀`, N·m.
         breakaway: f64,

@@ -1,5 +1,7 @@
 //! A rigid-body arm as a simulated plant.
 
+use core::borrow::Borrow;
+
 use fmc_kinematics::Chain;
 
 use crate::data::DynamicsData;
@@ -12,22 +14,27 @@ use crate::integrate::MechanicalSystem;
 /// [`MechanicalSystem`] whose acceleration is the forward dynamics of
 /// `τ_applied − F(q̇)`. The applied torques are held constant between calls to
 /// [`ArmPlant::set_torques`] (a zero-order hold, as a controller's output).
+///
+/// The plant holds its chain as any `C: Borrow<Chain>`: borrowed (`ArmPlant<&Chain>`, for
+/// a simulation in one scope) or shared (`ArmPlant<Arc<Chain>>`, for a plant that lives in
+/// a longer-lived simulator).
 #[derive(Debug, Clone)]
-pub struct ArmPlant<'a> {
-    chain: &'a Chain,
+pub struct ArmPlant<C: Borrow<Chain>> {
+    chain: C,
     data: DynamicsData,
     torques: Vec<f64>,
     friction: Vec<Friction>,
     net: Vec<f64>,
 }
 
-impl<'a> ArmPlant<'a> {
+impl<C: Borrow<Chain>> ArmPlant<C> {
     /// A frictionless plant with zero applied torques.
-    pub fn new(chain: &'a Chain) -> ArmPlant<'a> {
-        let n = chain.dof();
+    pub fn new(chain: C) -> ArmPlant<C> {
+        let n = chain.borrow().dof();
+        let data = DynamicsData::new(chain.borrow());
         ArmPlant {
             chain,
-            data: DynamicsData::new(chain),
+            data,
             torques: vec![0.0; n],
             friction: vec![Friction::none(); n],
             net: vec![0.0; n],
@@ -41,15 +48,22 @@ impl<'a> ArmPlant<'a> {
     pub fn set_friction(&mut self, friction: &[Friction]) {
         assert_eq!(
             friction.len(),
-            self.chain.dof(),
+            self.chain().dof(),
             "one friction model per joint"
         );
         self.friction.copy_from_slice(friction);
     }
 
     /// Sets the applied joint torques (N·m or N), refusing non-finite values.
+    ///
+    /// # Errors
+    /// [`DynamicsError::NotFinite`] naming the first non-finite torque (the held torques
+    /// are then unchanged).
+    ///
+    /// # Panics
+    /// If `tau.len()` differs from the DOF.
     pub fn set_torques(&mut self, tau: &[f64]) -> Result<(), DynamicsError> {
-        assert_eq!(tau.len(), self.chain.dof(), "one torque per joint");
+        assert_eq!(tau.len(), self.chain().dof(), "one torque per joint");
         if let Some(i) = tau.iter().position(|x| !x.is_finite()) {
             return Err(DynamicsError::NotFinite {
                 what: "tau",
@@ -66,14 +80,14 @@ impl<'a> ArmPlant<'a> {
     }
 
     /// The chain.
-    pub fn chain(&self) -> &'a Chain {
-        self.chain
+    pub fn chain(&self) -> &Chain {
+        self.chain.borrow()
     }
 }
 
-impl MechanicalSystem for ArmPlant<'_> {
+impl<C: Borrow<Chain>> MechanicalSystem for ArmPlant<C> {
     fn dof(&self) -> usize {
-        self.chain.dof()
+        self.chain().dof()
     }
 
     fn acceleration(
@@ -86,7 +100,7 @@ impl MechanicalSystem for ArmPlant<'_> {
         for i in 0..self.net.len() {
             self.net[i] = self.torques[i] - self.friction[i].torque(qd[i]);
         }
-        let a = forward_dynamics(self.chain, &mut self.data, q, qd, &self.net)?;
+        let a = forward_dynamics(self.chain.borrow(), &mut self.data, q, qd, &self.net)?;
         qdd.copy_from_slice(a.as_slice());
         Ok(())
     }

@@ -16,7 +16,7 @@ fn drift(chain: &Chain, q0: &[f64], qd0: &[f64], seconds: f64, dt: f64, rk4: boo
     let mut plant = ArmPlant::new(chain);
     plant.set_torques(&vec![0.0; n]).unwrap();
     let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
-    let energy = |plant: &mut ArmPlant, q: &[f64], qd: &[f64]| {
+    let energy = |plant: &mut ArmPlant<&Chain>, q: &[f64], qd: &[f64]| {
         let d = plant.data_mut();
         kinetic_energy(chain, d, q, qd) + potential_energy(chain, d, q)
     };

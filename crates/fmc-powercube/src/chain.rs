@@ -9,10 +9,6 @@
 
 use std::time::Duration;
 
-use fmc_devices::{
-    Arm, CanBus, Clock, ErrorType, JointCommand, JointCommands, JointSetpoint, JointState,
-    JointStates, Timestamp,
-};
 use crate::codec::{
     AckPosition, BroadcastCommand, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue,
     ParamId, ParamValue, Reply, Request, ShortState,
@@ -20,6 +16,10 @@ use crate::codec::{
 use crate::error::PowerCubeError;
 use crate::link::{M5Link, SCAN_TIMEOUT};
 use crate::module::{CurrentTorqueMap, ModuleInfo, ModuleStatus, state_error};
+use fmc_devices::{
+    Arm, CanBus, Clock, ErrorType, JointCommand, JointCommands, JointSetpoint, JointState,
+    JointStates, Timestamp,
+};
 
 /// How position commands are sent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,6 +102,8 @@ struct Last {
 /// A chain of PowerCube modules on one bus as an [`Arm`] (joint i is `ids[i - 1]`).
 ///
 /// ```
+/// # #[cfg(feature = "sim")]
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// use std::time::Duration;
 /// use fmc_devices::{Arm, JointCommand, JointCommands, JointStates};
 /// use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
@@ -120,7 +122,10 @@ struct Last {
 ///     chain.cycle(&cmd, &mut states)?; // one command + one reply per module
 /// }
 /// assert!(states.as_slice()[0].velocity > 0.15);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// # Ok(())
+/// # }
+/// # #[cfg(not(feature = "sim"))]
+/// # fn main() {}
 /// ```
 #[derive(Debug)]
 pub struct PowerCubeChain<B> {

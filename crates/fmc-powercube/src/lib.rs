@@ -31,6 +31,8 @@
 //! measured rates are in `docs/devices/powercube.md`.
 //!
 //! ```
+//! # #[cfg(feature = "sim")]
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use std::time::Duration;
 //! use fmc_devices::{Arm, JointCommand, JointCommands, JointStates};
 //! use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
@@ -49,7 +51,10 @@
 //! let mut q = JointStates::new(arm.dof());
 //! arm.read(&mut q)?;
 //! assert!((q.as_slice()[2].position - 0.3).abs() < 3e-3);
-//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! # Ok(())
+//! # }
+//! # #[cfg(not(feature = "sim"))]
+//! # fn main() {}
 //! ```
 #![warn(missing_docs)]
 

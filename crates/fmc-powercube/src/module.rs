@@ -5,15 +5,13 @@
 
 use std::time::Duration;
 
-use fmc_devices::{
-    CanBus, Clock, ErrorType, JointCommand, JointModule, JointSetpoint, JointState,
-};
 use crate::codec::{
     AckPosition, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue, ParamId,
     ParamValue, Reply, Request, ShortState,
 };
 use crate::error::PowerCubeError;
 use crate::link::M5Link;
+use fmc_devices::{CanBus, Clock, ErrorType, JointCommand, JointModule, JointSetpoint, JointState};
 
 /// The current–torque map of a module: linear above a dead band, as the thesis measured
 /// (section 3.1.1.1: `τ = k (|i| − i₀) sgn i` for `|i| > i₀`, no torque below; `i₀` about
@@ -224,6 +222,8 @@ pub fn state_error(id: ModuleId, state: CubeState, for_motion: bool) -> Option<P
 /// One PowerCube module over a CAN bus.
 ///
 /// ```
+/// # #[cfg(feature = "sim")]
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// use std::time::Duration;
 /// use fmc_devices::{JointCommand, JointModule};
 /// use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
@@ -238,7 +238,10 @@ pub fn state_error(id: ModuleId, state: CubeState, for_motion: bool) -> Option<P
 /// m.command(JointCommand::position_with_speed(0.5, 0.4)?)?;
 /// let s = m.wait_motion(Duration::from_secs(20))?;
 /// assert!((s.position - 0.5).abs() < 1e-3);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// # Ok(())
+/// # }
+/// # #[cfg(not(feature = "sim"))]
+/// # fn main() {}
 /// ```
 #[derive(Debug)]
 pub struct PowerCube<B> {

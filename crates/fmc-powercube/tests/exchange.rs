@@ -1,1 +1,168 @@
+//! `Arm::exchange` on the PowerCube chain, on the virtual bus in simulated time: one
+//! pipelined round per call (a command and an extended acknowledge per module), the same
+//! positions as `write` then `read` at a third of the frames, and a closed loop through it
+//! at the bus-limited rate (`examples/exchange_rate.rs` prints the same figures).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // helpers outside #[test] fns
 
+use std::time::Duration;
+
+use fmc_devices::{Arm, Clock, JointCommand, JointCommands, JointStates, Pacer};
+use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus, VirtualNode};
+use fmc_powercube::sim::SimArm;
+use fmc_powercube::{ChainConfig, PowerCubeChain};
+
+const LONG: Duration = Duration::from_secs(60);
+
+fn thesis_arm() -> (VirtualBus, SimArm, PowerCubeChain<VirtualNode>) {
+    let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+    let sim = SimArm::thesis(&bus).unwrap();
+    let mut chain = PowerCubeChain::discover(bus.node(), ChainConfig::default()).unwrap();
+    chain.home_all(LONG).unwrap();
+    (bus, sim, chain)
+}
+
+/// Through the trait, as a controller calls it.
+fn exchange<A: Arm>(
+    arm: &mut A,
+    cmd: &JointCommands,
+    st: &mut JointStates,
+) -> Result<(), A::Error> {
+    arm.exchange(cmd, st)
+}
+
+fn velocities(v: f64) -> JointCommands {
+    let mut cmd = JointCommands::new(6);
+    for k in 0..6 {
+        cmd.set(k, JointCommand::velocity(v).unwrap()).unwrap();
+    }
+    cmd
+}
+
+#[test]
+fn exchange_is_one_round_with_the_positions_of_write_then_read() {
+    let (bus, _sim, mut chain) = thesis_arm();
+    let q0 = [0.2, -0.1, 0.3, -0.2, 0.1, -0.3];
+    let mut hold = JointCommands::new(6);
+    hold.set_positions(&q0).unwrap();
+    chain.write(&hold).unwrap();
+    chain.wait_all_motion(LONG).unwrap();
+
+    // At rest, holding the pose: exchange and write + read see the same positions; the
+    // exchange costs 12 frames, write + read 36 (write: command + ack per module; read:
+    // PosStateDio and current requests and replies).
+    let mut sx = JointStates::new(6);
+    let mut sr = JointStates::new(6);
+    let s0 = bus.stats();
+    exchange(&mut chain, &hold, &mut sx).unwrap();
+    let s1 = bus.stats();
+    chain.write(&hold).unwrap();
+    chain.read(&mut sr).unwrap();
+    let s2 = bus.stats();
+    assert_eq!(s1.frames - s0.frames, 12);
+    assert_eq!(s2.frames - s1.frames, 36);
+    for k in 0..6 {
+        let (x, r) = (sx.as_slice()[k].position, sr.as_slice()[k].position);
+        assert!((x - q0[k]).abs() < 3e-3, "joint {k}: {x} for {}", q0[k]);
+        assert!((x - r).abs() < 1e-6, "joint {k}: exchange {x}, read {r}");
+    }
+
+    // Moving at 0.2 rad/s: the exchange's positions are those of the moment its commands
+    // arrived; a read after it sees them advanced by the velocity times the bus time in
+    // between, never by more or less.
+    let v = 0.2;
+    let run = velocities(v);
+    for _ in 0..200 {
+        exchange(&mut chain, &run, &mut sx).unwrap();
+    }
+    // Exchange positions are sampled in [ta, tb], read positions in [tb, tc].
+    let ta = chain.link_mut().now();
+    exchange(&mut chain, &run, &mut sx).unwrap();
+    chain.read(&mut sr).unwrap();
+    let tc = chain.link_mut().now();
+    let (lo, hi) = (0.0, v * (tc - ta).as_secs_f64());
+    for k in 0..6 {
+        let x = sx.as_slice()[k];
+        let r = sr.as_slice()[k];
+        let d = r.position - x.position;
+        assert!(
+            d >= lo - 1e-4 && d <= hi * 1.1 + 1e-4,
+            "joint {k}: read − exchange = {d} rad, expected within [{lo}, {hi}]"
+        );
+        // Velocity by differencing acknowledged positions over bus time.
+        assert!((x.velocity - v).abs() < 0.02, "joint {k}: {x:?}");
+    }
+    assert_eq!(chain.stats().missed, 0);
+}
+
+#[test]
+fn the_closed_loop_through_exchange_runs_at_the_bus_limited_rate() {
+    let (bus, sim, mut chain) = thesis_arm();
+    let mut st = JointStates::new(6);
+    let mut cmd = velocities(0.0);
+    exchange(&mut chain, &cmd, &mut st).unwrap();
+    // A proportional velocity loop holding every joint at 0.1 rad, closed through the
+    // states each exchange returns.
+    let target = 0.1;
+    let usage = bus
+        .measure(2000, |_| {
+            for k in 0..6 {
+                let e = target - st.as_slice()[k].position;
+                cmd.set(k, JointCommand::velocity((4.0 * e).clamp(-0.5, 0.5))?)?;
+            }
+            exchange(&mut chain, &cmd, &mut st).map_err(Into::into)
+        })
+        .map_err(|e: Box<dyn std::error::Error>| e.to_string())
+        .unwrap();
+    // FVEL_EXT (6 bytes, 115 bits) and its extended ack (8 bytes, 135 bits) per module.
+    assert_eq!(usage.frames_per_cycle(), 12.0);
+    assert_eq!(usage.bits_per_cycle(), 1500.0);
+    assert_eq!(
+        usage.bus_limited_time_per_cycle(),
+        Duration::from_micros(1500)
+    );
+    let fraction = usage.fraction_of_bus_limit();
+    assert!(
+        fraction >= 0.9,
+        "{:.1} Hz of the {:.1} Hz bus limit ({fraction:.3})",
+        usage.cycle_rate(),
+        usage.bus_limited_rate()
+    );
+    assert!(fraction <= 1.0 + 1e-9, "faster than the bus: {fraction}");
+    // The loop did its job: every joint is at the target.
+    for k in 0..6 {
+        assert!((st.as_slice()[k].position - target).abs() < 2e-3, "{st:?}");
+        let truth = sim
+            .with_module(fmc_powercube::ModuleId::new(k as u8 + 1).unwrap(), |m| {
+                m.position()
+            })
+            .unwrap();
+        assert!((truth - target).abs() < 2e-3, "joint {k}: {truth}");
+    }
+    assert_eq!(chain.stats().missed, 0);
+}
+
+#[test]
+fn a_loop_paced_by_the_simulated_bus_keeps_its_period() {
+    let (bus, _sim, mut chain) = thesis_arm();
+    let mut pacer = bus.pacer();
+    let mut st = JointStates::new(6);
+    let cmd = velocities(0.05);
+    // 600 Hz: above 90 % of the 666.7 Hz the exchange allows.
+    let period = Duration::from_nanos(1_666_667);
+    let mut next = pacer.now();
+    let mut late = 0;
+    let t0 = next;
+    for _ in 0..600 {
+        exchange(&mut chain, &cmd, &mut st).unwrap();
+        next += period;
+        if pacer.now() > next {
+            late += 1;
+        }
+        pacer.wait_until(next).unwrap();
+    }
+    assert_eq!(late, 0);
+    // 600 periods of bus time, exactly: the pacer sets the rate, not the machine.
+    assert_eq!(pacer.now() - t0, period * 600);
+    assert_eq!(bus.clock().now(), pacer.now());
+    assert!((st.as_slice()[0].velocity - 0.05).abs() < 0.01, "{st:?}");
+}

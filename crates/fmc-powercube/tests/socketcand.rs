@@ -139,7 +139,9 @@ fn a_driver_borrowing_a_client_reaches_a_module_on_the_served_bus() {
     };
     let mut m = PowerCube::open(&mut c, id(1), cfg).unwrap();
     assert_eq!(m.get_param(ParamId::DefAddress).unwrap(), ParamValue::U8(1));
-    assert_eq!(m.get_param(ParamId::DefVersion).unwrap(), ParamValue::U16(0x4638));
-    drop(m);
+    assert_eq!(
+        m.get_param(ParamId::DefVersion).unwrap(),
+        ParamValue::U16(0x4638)
+    );
     assert_eq!(srv.sessions(), 1);
 }

@@ -676,3 +676,26 @@ fn the_chain_reaches_the_bus_limited_rate() {
     assert!(rate >= 0.9 * bound, "{rate} Hz of {bound} Hz");
     assert!(rate <= bound * 1.0001, "faster than the bus: {rate}");
 }
+
+#[test]
+fn bus_specs_open_with_the_simulated_arm_they_ask_for() {
+    use fmc_powercube::bus::BusSpec;
+    use fmc_powercube::sim::{DEFAULT_SIM_MODULES, SimError, open_bus};
+    let spec = |s: &str| s.parse::<BusSpec>().unwrap();
+    let (bus, arm) = open_bus(&spec("sim")).unwrap();
+    let arm = arm.expect("a simulated arm");
+    assert_eq!(arm.ids().len(), DEFAULT_SIM_MODULES);
+    let mut chain = PowerCubeChain::discover(bus, ChainConfig::default()).unwrap();
+    assert_eq!(chain.dof(), 6);
+    chain.home_all(LONG).unwrap();
+    // `virtual`: the bus alone.
+    let (bus, arm) = open_bus(&spec("virtual")).unwrap();
+    assert!(arm.is_none());
+    assert!(bus.virtual_bus().is_some());
+    let e = PowerCubeChain::discover(bus, ChainConfig::default()).unwrap_err();
+    assert!(matches!(e, PowerCubeError::Config(_)), "{e}");
+    // More modules than addresses.
+    let e = open_bus(&spec("sim:32")).unwrap_err();
+    assert!(matches!(e, SimError::TooManyModules(32)), "{e}");
+    assert_eq!(e.kind(), ErrorKind::Configuration);
+}

@@ -843,7 +843,7 @@ pub struct Written {
     pub docs: DocsCopy,
 }
 
-/// Runs the reproduction ([`reproduce`] with noise seed `seed`) and writes into `dir`
+/// Runs the reproduction ([`reproduce`] with `options`) and writes into `dir`
 /// (made if missing) `report.md`, its figures ([`plot::reproduction_figures`]) and the
 /// reduced and coupled runs as `reduced.csv` and `coupled.csv`. If `docs` is given, the
 /// report is written there too, with its figures in a folder `fma/` beside it, when the
@@ -854,16 +854,12 @@ pub struct Written {
 /// [`ReproError::Plot`] when something cannot be written.
 pub fn write_into(
     dir: &Path,
-    seed: u64,
+    options: &ReproduceOptions,
     docs: Option<&Path>,
     progress: Progress<'_>,
 ) -> Result<Written, ReproError> {
     crate::create_dir(dir)?;
-    let opts = ReproduceOptions {
-        seed,
-        ..Default::default()
-    };
-    let r = reproduce(&opts, progress)?;
+    let r = reproduce(options, progress)?;
     let names = plot::reproduction_figures(dir, &r)?;
     write_file(&dir.join("report.md"), &r.markdown(&names, "."))?;
     for (file, run) in [

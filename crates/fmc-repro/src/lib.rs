@@ -86,7 +86,10 @@ pub const ALL: &[Entry] = &[
     Entry {
         name: "fma",
         about: "force/motion actuator, chapter 5 and table 6-2",
-        run: |dir, progress| Ok(fma::write_into(dir, 1, None, progress)?.summary),
+        run: |dir, progress| {
+            let options = fma::ReproduceOptions::default();
+            Ok(fma::write_into(dir, &options, None, progress)?.summary)
+        },
     },
 ];
 

@@ -7,9 +7,9 @@ mod common;
 use fmc_control::{
     Accommodation, CompliantControl, ForcePid, GuardedApproach, VirtualFixture, gains_mm_per_lbf,
 };
+use fmc_criteria::response::{overshoot_pct, settling_time, slope_through_origin};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{lbf_to_n, mm_per_lbf_to_m_per_n};
-use fmc_criteria::response::{overshoot_pct, settling_time, slope_through_origin};
 use fmc_sim::{Faults, Rng};
 
 fn fz_ref() -> Vector6<f64> {

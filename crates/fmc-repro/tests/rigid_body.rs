@@ -4,10 +4,10 @@
 
 mod common;
 
+use fmc_cell::{Rig, RigConfig};
 use fmc_control::{CompliantControl, GuardedApproach, gains_mm_per_lbf};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::lbf_to_n;
-use fmc_cell::{Rig, RigConfig};
 use fmc_sim::{Faults, Fidelity, nominal_q};
 
 #[test]

@@ -4,11 +4,11 @@
 
 mod common;
 
+use fmc_cell::Rig;
 use fmc_control::{Accommodation, JointLimitPolicy, SafetyLimits, StopReason};
 use fmc_devices::ErrorKind;
 use fmc_math::nalgebra::Vector6;
 use fmc_math::units::lbf_to_n;
-use fmc_cell::Rig;
 use fmc_sim::Faults;
 
 fn push(rig: &Rig, f: Vector6<f64>) {

@@ -2,8 +2,8 @@
 //! testbed.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use fmc_math::units::lbf_to_n;
 use fmc_cell::run_task;
+use fmc_math::units::lbf_to_n;
 use fmc_task::Task;
 
 #[test]

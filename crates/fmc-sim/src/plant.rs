@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use fmc_dynamics::{DynamicsData, DynamicsError, MechanicalSystem, Rk4, forward_dynamics, rnea};
+use fmc_dynamics::{ArmPlant, DynamicsData, Rk4, rnea};
 use fmc_kinematics::Chain;
 
 use crate::error::SimError;
@@ -100,29 +100,6 @@ impl ServoPlant {
     }
 }
 
-struct Rigid {
-    chain: Arc<Chain>,
-    data: DynamicsData,
-    tau: Vec<f64>,
-}
-
-impl MechanicalSystem for Rigid {
-    fn dof(&self) -> usize {
-        self.chain.dof()
-    }
-    fn acceleration(
-        &mut self,
-        _t: f64,
-        q: &[f64],
-        qd: &[f64],
-        qdd: &mut [f64],
-    ) -> Result<(), DynamicsError> {
-        let a = forward_dynamics(&self.chain, &mut self.data, q, qd, &self.tau)?;
-        qdd.copy_from_slice(a.as_slice());
-        Ok(())
-    }
-}
-
 /// The modules' inner loop of fidelity (b), run at the simulation step: computed-torque PD
 /// (figure 3-13) with critically damped gains at `omega` on every joint,
 /// `τ = M(q) a + C(q, q̇) q̇ + g(q)` with `a = q̈_d + K_d (q̇_d − q̇) + K_p (q_d − q)`,
@@ -176,12 +153,13 @@ impl InnerLoop {
     }
 }
 
-/// Fidelity (b): full rigid-body dynamics (fmc-dynamics' forward dynamics, RK4) driven by
-/// joint torques. Position and velocity targets are turned into torques by an inner
+/// Fidelity (b): full rigid-body dynamics (fmc-dynamics' [`ArmPlant`]: forward dynamics,
+/// RK4) driven by joint torques. Position and velocity targets are turned into torques by an inner
 /// computed-torque PD loop (figure 3-13) at the simulation step; effort targets are applied
 /// directly. External (contact) torques `Jᵀ W` are added by the world.
 pub struct RigidPlant {
-    rigid: Rigid,
+    rigid: ArmPlant<Arc<Chain>>,
+    tau: Vec<f64>,
     rk4: Rk4,
     ct: InnerLoop,
     /// Joint positions, rad.
@@ -213,11 +191,8 @@ impl RigidPlant {
         let n = chain.dof();
         let ct = InnerLoop::new(&chain, omega)?;
         Ok(Self {
-            rigid: Rigid {
-                data: DynamicsData::new(&chain),
-                chain,
-                tau: vec![0.0; n],
-            },
+            rigid: ArmPlant::new(chain),
+            tau: vec![0.0; n],
             rk4: Rk4::new(2 * n),
             ct,
             q: q0.to_vec(),
@@ -263,7 +238,7 @@ impl RigidPlant {
             }
         }
         let tau = self.ct.torques(
-            &self.rigid.chain,
+            self.rigid.chain(),
             &self.q,
             &self.qd,
             &self.qdes,
@@ -278,8 +253,11 @@ impl RigidPlant {
             } else {
                 tau[i]
             };
-            self.rigid.tau[i] = t + self.external[i];
+            self.tau[i] = t + self.external[i];
         }
+        self.rigid
+            .set_torques(&self.tau)
+            .map_err(|e| SimError::Dynamics(e.to_string()))?;
         self.rk4
             .step_mechanical(&mut self.rigid, self.t, &mut self.q, &mut self.qd, dt)
             .map_err(|e| SimError::Dynamics(e.to_string()))?;

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use fmc_devices::{
     Arm, Clock, ErrorKind, ErrorType, ForceTorqueSensor, JointCommands, JointSetpoint, JointStates,
-    Pacer, SimClock, Timestamp, WrenchSample,
+    Pacer, SimClock, Timestamp, ToolLoad, WrenchSample,
 };
 use fmc_kinematics::{Chain, ChainData, compute_jacobian, forward_kinematics};
 use fmc_math::nalgebra::{Vector3, Vector6};
@@ -65,6 +65,17 @@ impl SensorModel {
             snr: 75.0,
             noise_floor: fmc_math::units::lbf_to_n(0.05),
             seed,
+        }
+    }
+
+    /// The tool's load on the sensor (mass and centre of mass, sensor frame) as the
+    /// pipeline's gravity compensation models it: the simulated sensor reads
+    /// [`ToolLoad::gravity_wrench`] of it, the same wrench a [`fmc_devices::WrenchProcessor`]
+    /// subtracts.
+    pub fn tool_load(&self) -> ToolLoad {
+        ToolLoad {
+            mass: self.tool_mass,
+            com: self.tool_com,
         }
     }
 
@@ -405,8 +416,11 @@ impl World {
         let w = self.external_wrench();
         let f = rt * Vector3::new(w[0], w[1], w[2]);
         let t = rt * Vector3::new(w[3], w[4], w[5]);
-        let g = rt * (self.chain.gravity() * self.sensor.tool_mass);
-        let tg = self.sensor.tool_com.cross(&g);
+        let weight = self
+            .sensor
+            .tool_load()
+            .gravity_wrench(&r_sb, self.chain.gravity());
+        let (g, tg) = (weight.force, weight.torque);
         let mut v = Vector6::new(
             f.x + g.x,
             f.y + g.y,

@@ -1,6 +1,6 @@
 //! How RDT datagrams reach the [`super::NetFt`] driver: the [`RdtTransport`] trait, UDP
 //! ([`UdpTransport`], the hardware path) and, with the `sim` feature, the in-process link
-//! to a simulated-time box ([`super::InProcessLink`]).
+//! to a simulated-time box (`InProcessLink`).
 //!
 //! A transport moves whole datagrams, never allocates per datagram, and waits on a time
 //! base of its own ([`RdtTransport::now`]): the host's monotonic clock for UDP (OS

@@ -735,6 +735,9 @@ mod tests {
         // The framer is aligned afterwards: the next record comes whole.
         let got: Vec<Framed> = ea[..n].iter().filter_map(|&x| f.push(x)).collect();
         assert_eq!(got, vec![Framed::Record(a)]);
-        assert_eq!(RecordFramer::new(RecordMode::Ascii, Checksum::Off).take_ready(), None);
+        assert_eq!(
+            RecordFramer::new(RecordMode::Ascii, Checksum::Off).take_ready(),
+            None
+        );
     }
 }

@@ -270,6 +270,18 @@ impl SerialFt {
     /// Refills the input buffer with what the port has now, without waiting: the number
     /// of bytes read (0: none there).
     fn fill_now(&mut self) -> Result<usize, AtiError> {
+        // Ask the OS first: a read that finds nothing makes an error value, and the port's
+        // timeout error allocates.
+        match self.port.bytes_to_read() {
+            Ok(0) => return Ok(0),
+            Ok(_) => {}
+            Err(e) => {
+                return Err(AtiError::Io {
+                    context: "reading from the controller",
+                    source: e.into(),
+                });
+            }
+        }
         let _ = self.port.set_timeout(Duration::ZERO);
         match self.port.read(&mut self.buf) {
             Ok(0) => Err(AtiError::Io {
@@ -651,7 +663,7 @@ impl SerialFtStream {
         let d = inner
             .as_mut()
             .ok_or_else(|| AtiError::Config("stream already stopped".into()))?;
-        if let Some(r) = None::<RawRecord> {
+        if let Some(r) = framer.take_ready() {
             return Ok(Some(d.sample(&r)));
         }
         loop {

@@ -1,6 +1,6 @@
 //! The stand-alone ATI F/T controller over RS-232 (reference part 1): the byte-level
 //! codec ([`codec`], pure), the driver ([`SerialFt`], [`SerialFtStream`]) and, with the
-//! `sim` feature, a simulator on a pseudo-terminal ([`SerialSimulator`]).
+//! `sim` feature, a simulator on a pseudo-terminal (`SerialSimulator`).
 
 pub mod codec;
 mod driver;

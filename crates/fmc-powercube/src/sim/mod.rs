@@ -12,6 +12,4 @@ pub use module::{Injection, RAW_CURRENT_FULL_SCALE, SIM_STEP, SimModule};
 pub use runner::{
     DEFAULT_SIM_MODULES, IDLE_TICK, SharedModule, SimArm, SimError, SimRunner, open_bus,
 };
-pub use spec::{
-    ControlSpec, FrictionSpec, HomingSpec, LimitSpec, ModuleKind, ModuleSpec, MotorSpec, SpecError,
-};
+pub use spec::{ControlSpec, HomingSpec, LimitSpec, ModuleKind, ModuleSpec, MotorSpec, SpecError};

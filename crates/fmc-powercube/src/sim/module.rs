@@ -1305,10 +1305,7 @@ mod tests {
             command: BroadcastCommand::StartMotion,
             padded: false,
         };
-        assert!(
-            m.handle(at(t + 0.5), &start.encode().unwrap())
-                .is_none()
-        );
+        assert!(m.handle(at(t + 0.5), &start.encode().unwrap()).is_none());
         m.advance_to(at(t + 1.5));
         assert!((m.velocity() - 0.3).abs() < 0.01, "{}", m.velocity());
     }

@@ -67,7 +67,7 @@ pub const DEFAULT_SIM_MODULES: usize = 6;
 /// use fmc_powercube::sim::open_bus;
 ///
 /// let (bus, arm) = open_bus(&"sim:3".parse::<BusSpec>()?)?;
-/// assert_eq!(arm.map(|a| a.ids().len()), Some(3));
+/// assert_eq!(arm.as_ref().map(|a| a.ids().len()), Some(3));
 /// let found = M5Link::new(bus).scan(SCAN_TIMEOUT)?;
 /// assert_eq!(found.len(), 3);
 /// # Ok::<(), Box<dyn std::error::Error>>(())

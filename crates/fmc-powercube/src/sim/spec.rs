@@ -74,58 +74,6 @@ pub struct MotorSpec {
     pub supply_voltage: f64,
 }
 
-/// Friction at the gear output (fmc-dynamics' [`FrictionLaw`]).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(tag = "law", rename_all = "snake_case", deny_unknown_fields)]
-pub enum FrictionSpec {
-    /// No friction.
-    None,
-    /// Coulomb + viscous.
-    CoulombViscous {
-        /// N·m.
-        coulomb: f64,
-        /// N·m·s/rad.
-        viscous: f64,
-    },
-    /// Stribeck.
-    Stribeck {
-        /// Coulomb level, N·m.
-        coulomb: f64,
-        /// Breakaway level, N·m.
-        breakaway: f64,
-        /// Stribeck velocity, rad/s.
-        stribeck_velocity: f64,
-        /// Shape exponent.
-        exponent: f64,
-        /// N·m·s/rad.
-        viscous: f64,
-    },
-}
-
-impl FrictionSpec {
-    fn law(self) -> FrictionLaw {
-        match self {
-            FrictionSpec::None => FrictionLaw::None,
-            FrictionSpec::CoulombViscous { coulomb, viscous } => {
-                FrictionLaw::CoulombViscous { coulomb, viscous }
-            }
-            FrictionSpec::Stribeck {
-                coulomb,
-                breakaway,
-                stribeck_velocity,
-                exponent,
-                viscous,
-            } => FrictionLaw::Stribeck {
-                coulomb,
-                breakaway,
-                stribeck_velocity,
-                exponent,
-                viscous,
-            },
-        }
-    }
-}
-
 /// Soft limits and maxima (parameters `0x45`/`0x46`/`0x48`/`0x4A`/`0x4C`/`0x40`).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -197,8 +145,9 @@ pub struct ModuleSpec {
     pub watchdog_timeout_ms: u32,
     /// Motor.
     pub motor: MotorSpec,
-    /// Output friction.
-    pub friction: FrictionSpec,
+    /// Output friction (the `[friction]` table: fmc-dynamics' [`FrictionLaw`] tagged by
+    /// `law`, `none`, `coulomb_viscous` or `stribeck`).
+    pub friction: FrictionLaw,
     /// Limits.
     pub limits: LimitSpec,
     /// Homing.
@@ -362,7 +311,7 @@ impl ModuleSpec {
     /// # Errors
     /// An invalid friction parameter.
     pub fn output_friction(&self) -> Result<Friction, fmc_dynamics::DynamicsError> {
-        Friction::new(self.friction.law())?.with_regularisation(1e-2)
+        Friction::new(self.friction)?.with_regularisation(1e-2)
     }
 
     /// Output torque per ampere above the dead band, N·m/A (`n · K_t`).
@@ -401,5 +350,55 @@ mod tests {
         let text = PR110.replace("dead_band = 0.8", "dead_band = -0.8");
         let e = ModuleSpec::from_toml(&text, "x.toml").unwrap_err();
         assert!(e.to_string().contains("dead_band"), "{e}");
+    }
+
+    #[test]
+    fn friction_laws_load_and_bad_ones_are_errors_naming_the_law() {
+        // The `[friction]` table is fmc-dynamics' `FrictionLaw` through serde; these are the
+        // module-file format and its messages.
+        assert!(matches!(
+            ModuleSpec::pr110().unwrap().friction,
+            FrictionLaw::Stribeck { .. }
+        ));
+        assert!(matches!(
+            ModuleSpec::pw090().unwrap().friction,
+            FrictionLaw::CoulombViscous { .. }
+        ));
+        let friction = |block: &str| {
+            let start = PR110.find("[friction]").unwrap();
+            let end = PR110.find("[limits]").unwrap();
+            let text = format!("{}{block}\n{}", &PR110[..start], &PR110[end..]);
+            ModuleSpec::from_toml(&text, "x.toml").map(|s| s.friction)
+        };
+        assert_eq!(
+            friction("[friction]\nlaw = \"none\"\n").unwrap(),
+            FrictionLaw::None
+        );
+        for (block, message) in [
+            (
+                "[friction]\nlaw = \"sticky\"\n",
+                "unknown variant `sticky`, expected one of `none`, `coulomb_viscous`, `stribeck`",
+            ),
+            (
+                "[friction]\nlaw = \"exponential_drop\"\nbreakaway = 0.2\nviscous = 1.5\ndrop = 0.9\nrate = 0.005\n",
+                "unknown variant `exponential_drop`, expected one of `none`, `coulomb_viscous`, `stribeck`",
+            ),
+            (
+                "[friction]\nlaw = \"coulomb_viscous\"\ncoulomb = 0.3\n",
+                "missing field `viscous`",
+            ),
+            (
+                "[friction]\nlaw = \"coulomb_viscous\"\ncoulomb = 0.3\nviscous = 0.5\nstatic = 1.0\n",
+                "unknown field `static`, expected `coulomb` or `viscous`",
+            ),
+            (
+                "[friction]\ncoulomb = 0.3\nviscous = 0.5\n",
+                "missing field `law`",
+            ),
+        ] {
+            let e = friction(block).unwrap_err().to_string();
+            assert!(e.starts_with("x.toml: TOML parse error at line 3"), "{e}");
+            assert!(e.contains(message), "{e}");
+        }
     }
 }

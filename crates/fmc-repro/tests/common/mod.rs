@@ -1,8 +1,8 @@
 //! Shared set-up of the closed-loop tests on the experiment rig.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
-use fmc_control::{CartesianLaw, PositionForceController, Resolver, SafetyLimits, Supervisor};
 use fmc_cell::{Rig, RigConfig};
+use fmc_control::{CartesianLaw, PositionForceController, Resolver, SafetyLimits, Supervisor};
 use fmc_sim::{EnvironmentFile, Faults, Fidelity, ServoParams, nominal_q};
 
 pub fn env(name: &str) -> EnvironmentFile {

@@ -54,7 +54,7 @@ use crate::sim::{Faults, WrenchSource};
 /// looked (records due in it are never sent).
 ///
 /// The source runs on the driver's thread, inside the box's lock: it must not call back
-/// into this simulator.
+/// into this simulator. Clones are handles on the same box.
 ///
 /// ```
 /// use fmc_ati::{NetFtSimConfig, SimTimeNetFtSimulator};

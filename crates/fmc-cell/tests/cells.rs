@@ -1,0 +1,116 @@
+//! A task on every kind of cell: the `sim` and `hil` presets on simulated time, and the
+//! hardware path (the real PowerCube and Net F/T drivers over socketcand and UDP) against
+//! a served simulated cell.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)]
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use fmc_cell::{
+    ArmSpec, CalibrationSource, Cell, CellSpec, SensorSpec, ServeConfig, SimWorld, SimulatedCell,
+};
+use fmc_math::units::lbf_to_n;
+use fmc_sim::EnvironmentFile;
+use fmc_task::Task;
+
+fn task() -> Task {
+    Task::load(&fmc_testkit::fixture("tasks/force-regulation.toml")).unwrap()
+}
+
+fn world(task: &Task) -> SimWorld {
+    SimWorld {
+        environment: Some(EnvironmentFile::load(task.environment.as_ref().unwrap()).unwrap()),
+        seed: task.seed,
+    }
+}
+
+#[test]
+fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
+    let task = task();
+    let target = lbf_to_n(5.0);
+    let mut finals = Vec::new();
+    for preset in ["sim", "hil"] {
+        let spec = CellSpec::preset(preset).unwrap();
+        let mut cell = Cell::build(&spec, &task.robot, &world(&task)).unwrap();
+        let run = cell.run(&task).unwrap();
+        let m = &run.metrics;
+        eprintln!(
+            "{preset}: final {:.3} N, contact {:?} s, peak {:.2} N, {} cycles, wall {:.2} s, \
+             sensor delivered {}",
+            m.final_force_n,
+            m.contact_time_s,
+            m.peak_force_n,
+            run.loop_stats.cycles,
+            run.wall_s,
+            run.sensor_stats.delivered
+        );
+        assert_eq!(m.stopped, "completed", "{preset}");
+        assert!((m.final_force_n - target).abs() < 0.03 * target, "{preset}: {}", m.final_force_n);
+        // Every streamed sample went through the pipeline: 16 per 15 Hz cycle at 240 Hz.
+        assert!(run.sensor_stats.delivered >= 15 * run.loop_stats.cycles, "{preset}");
+        finals.push((m.final_force_n, m.contact_time_s.unwrap()));
+    }
+    let ((fs, ts), (fh, th)) = (finals[0], finals[1]);
+    // The PowerCube simulator's friction holds the hil run in a small limit cycle about
+    // the target (see docs/performance.md): its final force is compared with the target
+    // above, and here with the direct simulation at 5 %.
+    assert!((fs - fh).abs() <= 0.05 * fs, "sim {fs} vs hil {fh}");
+    assert!((ts - th).abs() <= 0.1, "contact at {ts} vs {th}");
+}
+
+#[test]
+fn the_hil_preset_is_deterministic() {
+    let mut task = task();
+    task.duration = 6.0;
+    let spec = CellSpec::preset("hil").unwrap();
+    let run = |_: u32| {
+        let mut cell = Cell::build(&spec, &task.robot, &world(&task)).unwrap();
+        let r = cell.run(&task).unwrap();
+        r.records.iter().map(|c| c.normal_force).collect::<Vec<_>>()
+    };
+    assert_eq!(run(0), run(1));
+}
+
+#[test]
+fn the_hardware_path_runs_against_a_served_cell() {
+    let mut task = task();
+    task.duration = 6.0;
+    let served = SimulatedCell::serve(&ServeConfig {
+        robot: fmc_testkit::fixture("robots/powercube.toml"),
+        world: world(&task),
+        can: "127.0.0.1:0".parse().unwrap(),
+        bus_name: "can0".into(),
+        netft: "127.0.0.1:0".parse().unwrap(),
+        http: Some("127.0.0.1:0".parse().unwrap()),
+        rdt_rate_hz: 1000,
+    })
+    .unwrap();
+    let mut spec = CellSpec::preset("sim").unwrap();
+    spec.name = "served".into();
+    spec.robot = Some(fmc_testkit::fixture("robots/powercube.toml"));
+    spec.arm = ArmSpec::PowerCube {
+        bus: format!("socketcand:{}/can0", served.can_addr()),
+        home: true,
+        cycle_deadline: Duration::from_millis(20),
+    };
+    spec.sensor = SensorSpec::NetFt {
+        address: served.netft_addr(),
+        calibration: CalibrationSource::Device {
+            http_port: served.http_addr().unwrap().port(),
+        },
+        timeout: Duration::from_millis(100),
+    };
+    let mut cell = Cell::build(&spec, &PathBuf::new(), &SimWorld::default()).unwrap();
+    assert_eq!(cell.backend().name(), "hardware");
+    let run = cell.run(&task).unwrap();
+    let m = &run.metrics;
+    eprintln!(
+        "hardware path: contact {:?} s, final {:.3} N, {} cycles, overruns {}",
+        m.contact_time_s, m.final_force_n, run.loop_stats.cycles, run.loop_stats.overruns
+    );
+    assert_eq!(m.stopped, "completed");
+    // Six seconds: approach and first contact (about 3.5 s at 2.25 mm/s).
+    assert!(m.contact_time_s.is_some(), "no contact in 6 s");
+    assert!(served.is_running());
+}
+
