@@ -104,8 +104,8 @@ pub fn run(args: &[String]) -> Result<()> {
     let get = |v: &serde_json::Value, k: &str| v["metrics"][k].as_f64();
     let mut failures = Vec::new();
     println!("{:<22} {:>12} {:>12}  tolerance", "metric", "sim", "hil");
-    let mut check = |k: &str, ok: &dyn Fn(f64, f64) -> bool, tol: &str| {
-        match (get(&sim, k), get(&hil, k)) {
+    let mut check =
+        |k: &str, ok: &dyn Fn(f64, f64) -> bool, tol: &str| match (get(&sim, k), get(&hil, k)) {
             (Some(a), Some(b)) => {
                 let pass = ok(a, b);
                 println!(
@@ -120,11 +120,14 @@ pub fn run(args: &[String]) -> Result<()> {
                 println!("{k:<22} {a:>12?} {b:>12?}  {tol} FAIL");
                 failures.push(k.to_string());
             }
-        }
-    };
+        };
     // The aim is ±2 %; the gate is ±5 % because the hil run's final force wanders within
     // a friction limit cycle (docs/performance.md).
-    check("final_force_N", &|a, b| (a - b).abs() <= 0.05 * a.abs(), "±5 % (aim 2 %)");
+    check(
+        "final_force_N",
+        &|a, b| (a - b).abs() <= 0.05 * a.abs(),
+        "±5 % (aim 2 %)",
+    );
     check("contact_time_s", &|a, b| (a - b).abs() <= 0.1, "±0.1 s");
     for k in [
         "peak_force_N",
@@ -133,7 +136,11 @@ pub fn run(args: &[String]) -> Result<()> {
         "overshoot_pct",
         "rms_error_N",
     ] {
-        println!("{k:<22} {:>12?} {:>12?}  (reported)", get(&sim, k), get(&hil, k));
+        println!(
+            "{k:<22} {:>12?} {:>12?}  (reported)",
+            get(&sim, k),
+            get(&hil, k)
+        );
     }
     for (name, v) in [("sim", &sim), ("hil", &hil)] {
         if v["metrics"]["stopped"] != "completed" {
@@ -193,8 +200,11 @@ pub fn run(args: &[String]) -> Result<()> {
             err * 100.0,
             hw["metrics"]["stopped"]
         );
-        if !(err <= 0.05) {
-            failures.push(format!("hardware path final force off by {:.1} %", err * 100.0));
+        if err.is_nan() || err > 0.05 {
+            failures.push(format!(
+                "hardware path final force off by {:.1} %",
+                err * 100.0
+            ));
         }
     }
     if failures.is_empty() {

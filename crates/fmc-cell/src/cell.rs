@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use fmc_devices::{
-    AnyClock, Arm, Clock, FtPipeline, JointCommands, JointStates, Pacer,
-    Smoothing, WrenchFrame, WrenchProcessor,
+    AnyClock, Arm, Clock, FtPipeline, JointCommands, JointStates, Pacer, Smoothing, WrenchFrame,
+    WrenchProcessor,
 };
 use fmc_kinematics::{Chain, ChainData, forward_kinematics};
 use fmc_math::Pose;
@@ -134,13 +134,16 @@ impl Cell {
             }
         }
         let parts = crate::backend::build(spec, &model, &chain, &start_q, world)?;
-        let mut ft = FtPipeline::with_clock(parts.sensor, WrenchProcessor::new(), parts.clock.clone());
+        let mut ft =
+            FtPipeline::with_clock(parts.sensor, WrenchProcessor::new(), parts.clock.clone());
         let mount = model
             .ft_sensor
             .as_ref()
             .map_or(Pose::IDENTITY, |s| s.tool_from_sensor);
         let cfg = |e: fmc_devices::ConfigError| CellError::Invalid(e.to_string());
-        ft.processor_mut().set_spatial_transform(mount).map_err(cfg)?;
+        ft.processor_mut()
+            .set_spatial_transform(mount)
+            .map_err(cfg)?;
         ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
         ft.set_stale_after(spec.processing.stale_after);
         Ok(Cell {
@@ -216,9 +219,10 @@ impl Cell {
     /// The pacer's error.
     pub fn wait(&mut self, d: Duration) -> Result<(), CellError> {
         let t = self.pacer.now() + d;
-        self.pacer
-            .wait_until(t)
-            .map_err(|e| CellError::Device { what: "waiting".into(), source: e })
+        self.pacer.wait_until(t).map_err(|e| CellError::Device {
+            what: "waiting".into(),
+            source: e,
+        })
     }
 
     /// Brings the cell to the start of a run (thesis section 3.1.2.2): moves the arm to
@@ -262,12 +266,16 @@ impl Cell {
         let mut cmd = JointCommands::new(n);
         cmd.set_positions(&self.start_q)
             .map_err(|e| CellError::Invalid(e.to_string()))?;
-        self.arm.write(&cmd).map_err(dev("moving to the start pose"))?;
+        self.arm
+            .write(&cmd)
+            .map_err(dev("moving to the start pose"))?;
         let t_end = self.pacer.now() + timeout;
         let tol = 0.2f64.to_radians();
         loop {
             let t = self.pacer.now() + Duration::from_millis(20);
-            self.pacer.wait_until(t).map_err(dev("waiting for the start pose"))?;
+            self.pacer
+                .wait_until(t)
+                .map_err(dev("waiting for the start pose"))?;
             self.arm.read(&mut states).map_err(dev("reading the arm"))?;
             let there = states
                 .as_slice()

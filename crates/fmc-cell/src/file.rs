@@ -214,7 +214,10 @@ impl CellSpec {
     /// [`CellError::Invalid`] for another name.
     pub fn preset(name: &str) -> Result<CellSpec, CellError> {
         let (sensor, arm) = match name {
-            "sim" => (SensorSpec::Simulated { rate_hz: 240.0 }, ArmSpec::ServoPlant),
+            "sim" => (
+                SensorSpec::Simulated { rate_hz: 240.0 },
+                ArmSpec::ServoPlant,
+            ),
             "hil" => (
                 SensorSpec::SimulatedNetFt { rate_hz: 240.0 },
                 ArmSpec::SimulatedPowerCube,
@@ -282,10 +285,18 @@ impl CellSpec {
             },
             "netft" => {
                 let a = rs.address.ok_or_else(|| {
-                    bad(sensor_span.clone(), "sensor.address", "a Net F/T needs `address = \"HOST:PORT\"`".into())
+                    bad(
+                        sensor_span.clone(),
+                        "sensor.address",
+                        "a Net F/T needs `address = \"HOST:PORT\"`".into(),
+                    )
                 })?;
                 let address: SocketAddr = a.get_ref().parse().map_err(|e| {
-                    bad(a.span(), "sensor.address", format!("`{}` is not HOST:PORT ({e})", a.get_ref()))
+                    bad(
+                        a.span(),
+                        "sensor.address",
+                        format!("`{}` is not HOST:PORT ({e})", a.get_ref()),
+                    )
                 })?;
                 let calibration = match &rs.calibration {
                     None => CalibrationSource::Device { http_port: 80 },
@@ -303,7 +314,11 @@ impl CellSpec {
             }
             "serial" => {
                 let port = rs.port.ok_or_else(|| {
-                    bad(sensor_span.clone(), "sensor.port", "a serial controller needs `port`".into())
+                    bad(
+                        sensor_span.clone(),
+                        "sensor.port",
+                        "a serial controller needs `port`".into(),
+                    )
                 })?;
                 let config = rs.calibration.ok_or_else(|| {
                     bad(
@@ -336,7 +351,11 @@ impl CellSpec {
         let processing = Processing {
             bias_samples: match rs.bias_samples {
                 Some(n) if *n.get_ref() < 2 => {
-                    return Err(bad(n.span(), "sensor.bias_samples", "must be at least 2".into()));
+                    return Err(bad(
+                        n.span(),
+                        "sensor.bias_samples",
+                        "must be at least 2".into(),
+                    ));
                 }
                 Some(n) => *n.get_ref(),
                 None => 100,
@@ -344,7 +363,11 @@ impl CellSpec {
             moving_average: rs.moving_average.map_or(16, |n| *n.get_ref()),
             stale_after: match rs.stale_after_ms {
                 Some(ms) if !(ms.get_ref().is_finite() && *ms.get_ref() > 0.0) => {
-                    return Err(bad(ms.span(), "sensor.stale_after_ms", "must be > 0".into()));
+                    return Err(bad(
+                        ms.span(),
+                        "sensor.stale_after_ms",
+                        "must be > 0".into(),
+                    ));
                 }
                 Some(ms) => Some(Duration::from_secs_f64(ms.get_ref() * 1e-3)),
                 None => None,
@@ -360,18 +383,28 @@ impl CellSpec {
             "sim-powercube" => ArmSpec::SimulatedPowerCube,
             "powercube" => {
                 let bus = ra.bus.ok_or_else(|| {
-                    bad(arm_span.clone(), "arm.bus", "a PowerCube arm needs `bus` (socketcan:IF or socketcand:HOST:PORT/BUS)".into())
+                    bad(
+                        arm_span.clone(),
+                        "arm.bus",
+                        "a PowerCube arm needs `bus` (socketcan:IF or socketcand:HOST:PORT/BUS)"
+                            .into(),
+                    )
                 })?;
-                if !(bus.get_ref().starts_with("socketcan:") || bus.get_ref().starts_with("socketcand:")) {
+                if !(bus.get_ref().starts_with("socketcan:")
+                    || bus.get_ref().starts_with("socketcand:"))
+                {
                     return Err(bad(
                         bus.span(),
                         "arm.bus",
-                        format!("`{}`: a hardware bus is socketcan:IF or socketcand:HOST:PORT/BUS", bus.get_ref()),
+                        format!(
+                            "`{}`: a hardware bus is socketcan:IF or socketcand:HOST:PORT/BUS",
+                            bus.get_ref()
+                        ),
                     ));
                 }
                 ArmSpec::PowerCube {
                     bus: bus.into_inner(),
-                    home: ra.home.map_or(true, |h| *h.get_ref()),
+                    home: ra.home.is_none_or(|h| *h.get_ref()),
                     cycle_deadline: Duration::from_secs_f64(
                         positive(ra.cycle_deadline_ms, 20.0, "arm.cycle_deadline_ms", &bad)? * 1e-3,
                     ),
@@ -381,13 +414,19 @@ impl CellSpec {
                 return Err(bad(
                     ra.kind.span(),
                     "arm.kind",
-                    format!("unknown arm kind `{other}` (servo-plant, rigid-plant, sim-powercube, powercube)"),
+                    format!(
+                        "unknown arm kind `{other}` (servo-plant, rigid-plant, sim-powercube, powercube)"
+                    ),
                 ));
             }
         };
         let start_q = match ra.start_deg {
             Some(q) if !q.get_ref().iter().all(|x| x.is_finite()) => {
-                return Err(bad(q.span(), "arm.start_deg", "every value must be finite".into()));
+                return Err(bad(
+                    q.span(),
+                    "arm.start_deg",
+                    "every value must be finite".into(),
+                ));
             }
             Some(q) => Some(q.get_ref().iter().map(|d| d.to_radians()).collect()),
             None => None,
@@ -409,13 +448,21 @@ impl CellSpec {
             )?,
             stale_cycles: match s.stale_cycles {
                 Some(n) if *n.get_ref() == 0 => {
-                    return Err(bad(n.span(), "safety.stale_cycles", "must be at least 1".into()));
+                    return Err(bad(
+                        n.span(),
+                        "safety.stale_cycles",
+                        "must be at least 1".into(),
+                    ));
                 }
                 Some(n) => Some(*n.get_ref()),
                 None => None,
             },
-            following_error_rad: opt_positive(s.following_error_deg, "safety.following_error_deg", &bad)?
-                .map(f64::to_radians),
+            following_error_rad: opt_positive(
+                s.following_error_deg,
+                "safety.following_error_deg",
+                &bad,
+            )?
+            .map(f64::to_radians),
             joint_margin_rad: opt_positive(s.joint_margin_deg, "safety.joint_margin_deg", &bad)?
                 .map(f64::to_radians),
             refuse_joint_limits: match s.joint_limit {
@@ -436,13 +483,16 @@ impl CellSpec {
                 (None, None) => None,
                 (Some(lo), Some(hi)) => {
                     let ok = (0..3).all(|i| {
-                        lo.get_ref()[i].is_finite() && hi.get_ref()[i].is_finite() && lo.get_ref()[i] < hi.get_ref()[i]
+                        lo.get_ref()[i].is_finite()
+                            && hi.get_ref()[i].is_finite()
+                            && lo.get_ref()[i] < hi.get_ref()[i]
                     });
                     if !ok {
                         return Err(bad(
                             lo.span(),
                             "safety.workspace_min_m",
-                            "the workspace box needs finite corners with min < max on every axis".into(),
+                            "the workspace box needs finite corners with min < max on every axis"
+                                .into(),
                         ));
                     }
                     Some((*lo.get_ref(), *hi.get_ref()))
@@ -480,44 +530,74 @@ impl CellSpec {
     fn check_pairing(&self) -> Result<(), String> {
         let ok = matches!(
             (&self.arm, &self.sensor),
-            (ArmSpec::ServoPlant | ArmSpec::RigidPlant { .. }, SensorSpec::Simulated { .. })
-                | (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { .. })
-                | (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. })
+            (
+                ArmSpec::ServoPlant | ArmSpec::RigidPlant { .. },
+                SensorSpec::Simulated { .. }
+            ) | (
+                ArmSpec::SimulatedPowerCube,
+                SensorSpec::SimulatedNetFt { .. }
+            ) | (
+                ArmSpec::PowerCube { .. },
+                SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }
+            )
         );
         if ok {
             Ok(())
         } else {
-            Err("this arm and sensor do not make a cell: servo-plant and rigid-plant take \
+            Err(
+                "this arm and sensor do not make a cell: servo-plant and rigid-plant take \
                  sensor kind `sim`, sim-powercube takes `sim-netft`, powercube takes `netft` \
                  or `serial` (to run hardware devices against simulators, serve them with \
                  `fmc sim cell`)"
-                .into())
+                    .into(),
+            )
         }
     }
 }
 
 type Bad<'a> = dyn Fn(core::ops::Range<usize>, &str, String) -> CellError + 'a;
 
-fn positive(v: Option<Spanned<f64>>, default: f64, key: &str, bad: &Bad<'_>) -> Result<f64, CellError> {
+fn positive(
+    v: Option<Spanned<f64>>,
+    default: f64,
+    key: &str,
+    bad: &Bad<'_>,
+) -> Result<f64, CellError> {
     match v {
         None => Ok(default),
         Some(x) if x.get_ref().is_finite() && *x.get_ref() > 0.0 => Ok(*x.get_ref()),
-        Some(x) => Err(bad(x.span(), key, format!("{} must be finite and > 0", x.get_ref()))),
+        Some(x) => Err(bad(
+            x.span(),
+            key,
+            format!("{} must be finite and > 0", x.get_ref()),
+        )),
     }
 }
 
-fn opt_positive(v: Option<Spanned<f64>>, key: &str, bad: &Bad<'_>) -> Result<Option<f64>, CellError> {
+fn opt_positive(
+    v: Option<Spanned<f64>>,
+    key: &str,
+    bad: &Bad<'_>,
+) -> Result<Option<f64>, CellError> {
     match v {
         None => Ok(None),
         Some(x) => positive(Some(x), 0.0, key, bad).map(Some),
     }
 }
 
-fn finite3(v: Option<Spanned<[f64; 3]>>, key: &str, bad: &Bad<'_>) -> Result<Option<[f64; 3]>, CellError> {
+fn finite3(
+    v: Option<Spanned<[f64; 3]>>,
+    key: &str,
+    bad: &Bad<'_>,
+) -> Result<Option<[f64; 3]>, CellError> {
     match v {
         None => Ok(None),
         Some(x) if x.get_ref().iter().all(|a| a.is_finite() && *a > 0.0) => Ok(Some(*x.get_ref())),
-        Some(x) => Err(bad(x.span(), key, "every limit must be finite and > 0".into())),
+        Some(x) => Err(bad(
+            x.span(),
+            key,
+            "every limit must be finite and > 0".into(),
+        )),
     }
 }
 
@@ -606,10 +686,16 @@ following_error_deg = 5.0
     fn a_hardware_cell_parses_into_si() {
         let c = CellSpec::parse(NETFT, Path::new("fixtures/cells/x.toml")).unwrap();
         assert_eq!(c.name, "bench");
-        assert_eq!(c.robot, Some(PathBuf::from("fixtures/cells/../robots/powercube.toml")));
+        assert_eq!(
+            c.robot,
+            Some(PathBuf::from("fixtures/cells/../robots/powercube.toml"))
+        );
         assert!(matches!(
             c.sensor,
-            SensorSpec::NetFt { calibration: CalibrationSource::Device { http_port: 8080 }, .. }
+            SensorSpec::NetFt {
+                calibration: CalibrationSource::Device { http_port: 8080 },
+                ..
+            }
         ));
         assert!(!c.is_simulated());
         let l = c.safety.limits(vec![(-1.0, 1.0)]);
@@ -620,24 +706,40 @@ following_error_deg = 5.0
     #[test]
     fn errors_name_file_line_and_key() {
         let text = NETFT.replace("127.0.0.1:49152", "not-an-address");
-        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("c.toml:7: sensor.address:"), "{e}");
 
         let text = NETFT.replace("http_port = 8080", "http_prot = 8080");
-        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("c.toml:9:"), "{e}");
         assert!(e.contains("http_prot"), "{e}");
 
         let text = NETFT.replace("following_error_deg = 5.0", "following_error_deg = -5.0");
-        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
-        assert!(e.starts_with("c.toml:17: safety.following_error_deg:"), "{e}");
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("c.toml:17: safety.following_error_deg:"),
+            "{e}"
+        );
 
         let text = NETFT.replace("kind = \"netft\"", "kind = \"sim\"");
-        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
-        assert!(e.contains("arm.kind") && e.contains("do not make a cell"), "{e}");
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("arm.kind") && e.contains("do not make a cell"),
+            "{e}"
+        );
 
         let text = NETFT.replace("socketcand:127.0.0.1:29536/can0", "virtual");
-        let e = CellSpec::parse(&text, Path::new("c.toml")).unwrap_err().to_string();
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("c.toml:13: arm.bus:"), "{e}");
     }
 

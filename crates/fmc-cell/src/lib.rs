@@ -39,14 +39,12 @@ mod run;
 mod serve;
 mod task;
 
-pub use backend::sim::PlantPacer;
 pub use backend::hil::ModuleWorld;
+pub use backend::sim::PlantPacer;
 pub use cell::{Backend, Cell, GroundTruth, SimWorld};
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
 pub use error::CellError;
-pub use file::{
-    ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec,
-};
+pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
 pub use rig::{Record, Rig, RigConfig, RunRecord};
 pub use run::{CellRun, CycleRecord};
 pub use serve::{ServeConfig, SimulatedCell};

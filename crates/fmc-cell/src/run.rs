@@ -5,7 +5,9 @@
 use std::ops::ControlFlow;
 use std::time::Duration;
 
-use fmc_control::{CycleStats, LoopRunner, PositionForceController, Resolver, StopReason, Supervisor};
+use fmc_control::{
+    CycleStats, LoopRunner, PositionForceController, Resolver, StopReason, Supervisor,
+};
 use fmc_devices::{ErrorKind, PipelineStats};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_task::{Phase, Profile, Task};
@@ -79,10 +81,11 @@ fn run_task(cell: &mut Cell, task: &Task) -> Result<CellRun, CellError> {
     cell.prepare(Duration::from_secs(60))?;
     let law = TaskLaw::new(task)?;
     let dt = 1.0 / task.rate_hz;
-    let limits = cell
-        .spec
-        .safety
-        .limits((0..cell.chain.dof()).map(|i| cell.chain.limits_of(i)).collect());
+    let limits = cell.spec.safety.limits(
+        (0..cell.chain.dof())
+            .map(|i| cell.chain.limits_of(i))
+            .collect(),
+    );
     let supervisor = Supervisor::new(limits)?;
     let mut ctl = PositionForceController::new(
         cell.chain.clone(),

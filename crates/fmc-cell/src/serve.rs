@@ -60,17 +60,15 @@ impl SimulatedCell {
     /// [`CellError`] for a robot or environment that does not load, or an address that
     /// cannot be bound.
     pub fn serve(config: &ServeConfig) -> Result<SimulatedCell, CellError> {
-        let model =
-            fmc_model::load(&config.robot).map_err(|e| CellError::Model(e.to_string()))?;
+        let model = fmc_model::load(&config.robot).map_err(|e| CellError::Model(e.to_string()))?;
         let chain = Chain::from_model(&model);
         let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
         let modules = SimArm::thesis(&bus)
             .map_err(|e| CellError::device("starting the simulated modules", e))?;
         let q0 = vec![0.0; chain.dof()];
         let world = ModuleWorld::new(&model, &chain, &modules, &q0, &config.world)?;
-        let server = SocketcandServer::spawn(config.can, bus.clone(), &config.bus_name).map_err(
-            |e| CellError::Invalid(format!("socketcand server on {}: {e}", config.can)),
-        )?;
+        let server = SocketcandServer::spawn(config.can, bus.clone(), &config.bus_name)
+            .map_err(|e| CellError::Invalid(format!("socketcand server on {}: {e}", config.can)))?;
         let mut cfg = NetFtSimConfig::new(config.netft);
         cfg.http_bind = Some(config.http.unwrap_or_else(|| {
             let mut a = config.netft;

@@ -45,9 +45,16 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
             run.sensor_stats.delivered
         );
         assert_eq!(m.stopped, "completed", "{preset}");
-        assert!((m.final_force_n - target).abs() < 0.03 * target, "{preset}: {}", m.final_force_n);
+        assert!(
+            (m.final_force_n - target).abs() < 0.03 * target,
+            "{preset}: {}",
+            m.final_force_n
+        );
         // Every streamed sample went through the pipeline: 16 per 15 Hz cycle at 240 Hz.
-        assert!(run.sensor_stats.delivered >= 15 * run.loop_stats.cycles, "{preset}");
+        assert!(
+            run.sensor_stats.delivered >= 15 * run.loop_stats.cycles,
+            "{preset}"
+        );
         finals.push((m.final_force_n, m.contact_time_s.unwrap()));
     }
     let ((fs, ts), (fh, th)) = (finals[0], finals[1]);
@@ -113,4 +120,3 @@ fn the_hardware_path_runs_against_a_served_cell() {
     assert!(m.contact_time_s.is_some(), "no contact in 6 s");
     assert!(served.is_running());
 }
-

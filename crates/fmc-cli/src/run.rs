@@ -133,6 +133,7 @@ fn print_run(
             "backend": run.backend,
             "cell": spec.name,
             "metrics": metrics_json(m),
+            "stop_detail": run.stop.map(|r| format!("{r:?}")),
             "hold_failed": run.hold_failed.map(|k| k.to_string()),
             "loop": {
                 "cycles": run.loop_stats.cycles,
@@ -166,8 +167,15 @@ fn print_run(
         }
     }
     writeln!(out, "  {:<20} {}", "stopped", m.stopped)?;
+    if let Some(r) = run.stop {
+        writeln!(out, "  {:<20} {r:?}", "stop_detail")?;
+    }
     if let Some(k) = run.hold_failed {
-        writeln!(out, "  {:<20} {k} (the arm may not be holding)", "hold_failed")?;
+        writeln!(
+            out,
+            "  {:<20} {k} (the arm may not be holding)",
+            "hold_failed"
+        )?;
     }
     Ok(())
 }

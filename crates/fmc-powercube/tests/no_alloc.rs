@@ -1,9 +1,10 @@
-//! A chain streaming cycle (and a read and a write) allocates nothing on the host thread
-//! once warmed up: a counting global allocator proves it.
+//! A chain streaming cycle (`cycle`, `Arm::exchange`, a read and a write) and a wait on a
+//! bus pacer allocate nothing on the host thread once warmed up: a counting global
+//! allocator proves it.
 
 use std::time::Duration;
 
-use fmc_devices::{Arm, JointCommand, JointCommands, JointStates};
+use fmc_devices::{Arm, Clock, JointCommand, JointCommands, JointStates, Pacer};
 use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
 use fmc_powercube::sim::SimArm;
 use fmc_powercube::{ChainConfig, PowerCubeChain};
@@ -27,20 +28,25 @@ fn chain_cycles_allocate_nothing() -> Result<(), Box<dyn std::error::Error>> {
         cmd.set(k, JointCommand::velocity(0.05)?)?;
     }
     let mut st = JointStates::new(6);
+    let mut pacer = bus.pacer();
+    let period = Duration::from_millis(5);
+    let mut cycle = |chain: &mut PowerCubeChain<_>, st: &mut JointStates| {
+        chain.cycle(&cmd, st)?;
+        chain.exchange(&cmd, st)?;
+        chain.read(st)?;
+        chain.write(&cmd)?;
+        let next = pacer.now() + period;
+        pacer.wait_until(next)?;
+        Ok::<(), Box<dyn std::error::Error>>(())
+    };
     // Warm up: queues reach their working size.
     for _ in 0..50 {
-        chain.cycle(&cmd, &mut st)?;
-        chain.read(&mut st)?;
-        chain.write(&cmd)?;
+        cycle(&mut chain, &mut st)?;
     }
     let mut result = Ok(());
     let n = fmc_testkit::allocations_in(|| {
         for _ in 0..200 {
-            if let Err(e) = chain
-                .cycle(&cmd, &mut st)
-                .and_then(|()| chain.read(&mut st))
-                .and_then(|()| chain.write(&cmd))
-            {
+            if let Err(e) = cycle(&mut chain, &mut st) {
                 result = Err(e);
                 break;
             }

@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use fmc_ati::{NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
 use fmc_ati::netft::SideChannel;
+use fmc_ati::{NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
 use fmc_can::BusSpec;
 use fmc_devices::{AnyClock, WallClock};
 use fmc_powercube::{ChainConfig, PowerCubeChain};

@@ -72,8 +72,10 @@ impl ModuleWorld {
     ) -> Result<ModuleWorld, CellError> {
         let mut ids = arm.ids();
         ids.sort();
-        let modules: Vec<SharedModule> =
-            ids.iter().filter_map(|id| arm.module(*id).cloned()).collect();
+        let modules: Vec<SharedModule> = ids
+            .iter()
+            .filter_map(|id| arm.module(*id).cloned())
+            .collect();
         if modules.len() != chain.dof() {
             return Err(CellError::Invalid(format!(
                 "{} simulated modules for a robot of {} joints",
@@ -206,10 +208,12 @@ pub(crate) fn build(
         .map_err(|e| CellError::device("homing", e))?;
     let mw = ModuleWorld::new(model, chain, &modules, start_q, world)?;
     let readings = Arc::new(Mutex::new(Readings::default()));
-    let mut cfg = NetFtSimConfig::default();
-    cfg.rate_hz = rate_hz.round().clamp(1.0, 7000.0) as u32;
     // The world's sensor model adds the noise and the bias.
-    cfg.snr = f64::INFINITY;
+    let cfg = NetFtSimConfig {
+        rate_hz: rate_hz.round().clamp(1.0, 7000.0) as u32,
+        snr: f64::INFINITY,
+        ..NetFtSimConfig::default()
+    };
     let source = {
         let readings = readings.clone();
         move |t: f64| {
