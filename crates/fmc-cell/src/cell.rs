@@ -244,6 +244,21 @@ impl Cell {
             .processor_mut()
             .set_smoothing(Smoothing::None)
             .map_err(|e| CellError::Invalid(e.to_string()))?;
+        // Readings queued while the arm moved are not at rest: drop them.
+        let mut dropped = 0u64;
+        while self
+            .ft
+            .sensor_mut()
+            .try_read()
+            .map_err(|e| CellError::Device {
+                what: "flushing the sensor".into(),
+                source: e,
+            })?
+            .is_some()
+        {
+            dropped += 1;
+        }
+        tracing::debug!(dropped, "readings queued during the move to the start pose");
         self.bias(self.spec.processing.bias_samples)?;
         let n = self.spec.processing.moving_average;
         if n > 1 {

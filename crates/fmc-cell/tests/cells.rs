@@ -34,9 +34,19 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
         let mut cell = Cell::build(&spec, &task.robot, &world(&task)).unwrap();
         let run = cell.run(&task).unwrap();
         let m = &run.metrics;
+        // The mean over the last 10 s: the hil run's modules hold the force in a small
+        // friction limit cycle about the target, whose phase at the end differs between
+        // runs (docs/performance.md), so the one-second final force is looser.
+        let tail: Vec<f64> = run
+            .records
+            .iter()
+            .filter(|r| r.t >= task.duration - 10.0)
+            .map(|r| r.normal_force)
+            .collect();
+        let mean = tail.iter().sum::<f64>() / tail.len() as f64;
         eprintln!(
-            "{preset}: final {:.3} N, contact {:?} s, peak {:.2} N, {} cycles, wall {:.2} s, \
-             sensor delivered {}",
+            "{preset}: final {:.3} N, last-10-s mean {mean:.3} N, contact {:?} s, peak {:.2} N, \
+             {} cycles, wall {:.2} s, sensor delivered {}",
             m.final_force_n,
             m.contact_time_s,
             m.peak_force_n,
@@ -45,8 +55,9 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
             run.sensor_stats.delivered
         );
         assert_eq!(m.stopped, "completed", "{preset}");
+        assert!((mean - target).abs() < 0.02 * target, "{preset}: {mean}");
         assert!(
-            (m.final_force_n - target).abs() < 0.03 * target,
+            (m.final_force_n - target).abs() < 0.06 * target,
             "{preset}: {}",
             m.final_force_n
         );
@@ -55,13 +66,13 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
             run.sensor_stats.delivered >= 15 * run.loop_stats.cycles,
             "{preset}"
         );
-        finals.push((m.final_force_n, m.contact_time_s.unwrap()));
+        finals.push((mean, m.contact_time_s.unwrap()));
     }
     let ((fs, ts), (fh, th)) = (finals[0], finals[1]);
-    // The PowerCube simulator's friction holds the hil run in a small limit cycle about
-    // the target (see docs/performance.md): its final force is compared with the target
-    // above, and here with the direct simulation at 5 %.
-    assert!((fs - fh).abs() <= 0.05 * fs, "sim {fs} vs hil {fh}");
+    assert!(
+        (fs - fh).abs() <= 0.02 * fs,
+        "sim {fs} vs hil {fh} (10 s means)"
+    );
     assert!((ts - th).abs() <= 0.1, "contact at {ts} vs {th}");
 }
 

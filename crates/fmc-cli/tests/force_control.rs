@@ -41,23 +41,37 @@ fn run_prints_metrics_as_json() {
 }
 
 #[test]
-fn hil_refuses_csv_in_one_line() {
+fn hil_writes_the_series_and_a_bad_cell_is_one_line() {
+    let csv = root().join("target/fmc-cli-hil-series.csv");
+    let _ = std::fs::remove_file(&csv);
     let out = fmc(&[
         "run",
         "fixtures/tasks/force-regulation.toml",
         "--backend",
         "hil",
         "--csv",
-        "target/x.csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t_s,force_N,reference_N,z_m"));
+    // 25 s at 15 Hz: one row per cycle.
+    assert_eq!(lines.count(), 375);
+
+    // A cell file with an unknown key: one line naming file, line and key.
+    let bad = root().join("target/fmc-cli-bad-cell.toml");
+    std::fs::write(&bad, "[sensor]\nkind = \"sim\"\nrate = 240\n[arm]\nkind = \"servo-plant\"\n").unwrap();
+    let out = fmc(&[
+        "run",
+        "fixtures/tasks/force-regulation.toml",
+        "--cell",
+        bad.to_str().unwrap(),
     ]);
     assert!(!out.status.success());
-    assert_eq!(
-        String::from_utf8_lossy(&out.stderr)
-            .trim_end()
-            .lines()
-            .count(),
-        1
-    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("fmc-cli-bad-cell.toml:3:") && err.contains("rate"), "{err}");
 }
 
 #[test]

@@ -155,7 +155,9 @@ impl<L: CartesianLaw> PositionForceController<L> {
         if let Err(e) = arm.read(&mut self.states) {
             tracing::warn!(kind = %e.kind(), "safe stop: arm read failed, holding at the last measured position");
         } else if self.take_measurement().is_err() {
-            tracing::warn!("safe stop: arm state not finite, holding at the last measured position");
+            tracing::warn!(
+                "safe stop: arm state not finite, holding at the last measured position"
+            );
         }
         self.commands.clear();
         let mut built = Ok(());
@@ -167,10 +169,11 @@ impl<L: CartesianLaw> PositionForceController<L> {
             };
             // A measured position is finite (checked when read), and the length is the
             // arm's: neither can fail, but a failure is reported, never dropped.
-            built = built.and(
-                c.map_err(|_| ErrorKind::InvalidCommand)
-                    .and_then(|c| self.commands.set(i, c).map_err(|_| ErrorKind::InvalidCommand)),
-            );
+            built = built.and(c.map_err(|_| ErrorKind::InvalidCommand).and_then(|c| {
+                self.commands
+                    .set(i, c)
+                    .map_err(|_| ErrorKind::InvalidCommand)
+            }));
         }
         let sent = built.and_then(|()| arm.write(&self.commands).map_err(|e| e.kind()));
         match sent {
@@ -185,7 +188,12 @@ impl<L: CartesianLaw> PositionForceController<L> {
     /// Copies the joint states into `q_meas`, refusing non-finite ones (the last finite
     /// measurement is kept for the hold).
     fn take_measurement(&mut self) -> Result<(), StopReason> {
-        if !self.states.as_slice().iter().all(|s| s.position.is_finite()) {
+        if !self
+            .states
+            .as_slice()
+            .iter()
+            .all(|s| s.position.is_finite())
+        {
             return Err(StopReason::NonFinite {
                 what: "joint state",
             });

@@ -105,15 +105,21 @@ impl LoopRunner {
         for _ in 0..max_cycles {
             let k = self.stats.cycles;
             let origin = *self.origin.get_or_insert_with(|| pacer.now());
-            let due = origin + self.period.saturating_mul(u32::try_from(k).unwrap_or(u32::MAX));
+            let due = origin
+                + self
+                    .period
+                    .saturating_mul(u32::try_from(k).unwrap_or(u32::MAX));
             pacer.wait_until(due)?;
             let start = pacer.now();
             if start - due > self.period {
                 self.stats.overruns += 1;
                 // Skip ahead: the schedule restarts from this cycle.
-                self.origin = Some(start.saturating_sub(self.period.saturating_mul(
-                    u32::try_from(k).unwrap_or(u32::MAX),
-                )));
+                self.origin = Some(
+                    start.saturating_sub(
+                        self.period
+                            .saturating_mul(u32::try_from(k).unwrap_or(u32::MAX)),
+                    ),
+                );
             }
             if let Some(ls) = self.last_start {
                 let p = (start - ls).as_secs_f64();

@@ -67,9 +67,9 @@ pub use processor::{
     WrenchProcessor,
 };
 pub use sample::{StatusFlags, WrenchFrame, WrenchSample};
+pub use time::{AnyClock, Clock, Pacer, SimClock, Timestamp, WallClock};
 pub use tool_id::{
     IdentificationError, MIN_ORIENTATION_ANGLE_DEG, ToolIdentification, ToolObservation,
     identify_tool,
 };
-pub use time::{AnyClock, Clock, Pacer, SimClock, Timestamp, WallClock};
 pub use traits::{Arm, CanBus, ForceTorqueSensor, JointModule};

@@ -257,7 +257,10 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
     }
 
     /// Processes one raw sample, counting it.
-    fn process_counted(&mut self, raw: &WrenchSample) -> Result<WrenchSample, PipelineError<S::Error>> {
+    fn process_counted(
+        &mut self,
+        raw: &WrenchSample,
+    ) -> Result<WrenchSample, PipelineError<S::Error>> {
         match self.processor.process(raw) {
             Ok(s) => {
                 self.stats.delivered += 1;

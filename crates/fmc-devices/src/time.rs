@@ -399,7 +399,10 @@ mod tests {
         assert_eq!(Timestamp::from_millis(1) - t, Duration::ZERO);
         assert_eq!(Timestamp::MAX + Duration::from_secs(1), Timestamp::MAX);
         assert_eq!(Timestamp::ZERO - Duration::from_secs(1), Timestamp::ZERO);
-        assert_eq!(Timestamp::from_secs_f64(0.25), Some(Timestamp::from_millis(250)));
+        assert_eq!(
+            Timestamp::from_secs_f64(0.25),
+            Some(Timestamp::from_millis(250))
+        );
         assert_eq!(Timestamp::from_secs_f64(-1.0), None);
         assert_eq!(Timestamp::from_secs_f64(f64::NAN), None);
         assert_eq!(Timestamp::from_secs_f64(1e300), None);
@@ -411,11 +414,20 @@ mod tests {
         let a = SimClock::new();
         let b = a.clone();
         assert!(a.same_as(&b));
-        assert_eq!(b.advance_to(Timestamp::from_millis(3)), Timestamp::from_millis(3));
+        assert_eq!(
+            b.advance_to(Timestamp::from_millis(3)),
+            Timestamp::from_millis(3)
+        );
         assert_eq!(a.now(), Timestamp::from_millis(3));
         // Never backwards.
-        assert_eq!(a.advance_to(Timestamp::from_millis(1)), Timestamp::from_millis(3));
-        assert_eq!(a.advance_by(Duration::from_millis(2)), Timestamp::from_millis(5));
+        assert_eq!(
+            a.advance_to(Timestamp::from_millis(1)),
+            Timestamp::from_millis(3)
+        );
+        assert_eq!(
+            a.advance_by(Duration::from_millis(2)),
+            Timestamp::from_millis(5)
+        );
         assert!(!a.same_as(&SimClock::new()));
     }
 

@@ -4,9 +4,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // helpers outside #[test] functions
 
 use fmc_fma::classes::ActuatorClass;
+use fmc_fma::compare::agreement;
 use fmc_fma::control::{ControlConfig, CriterionChoice, DesignModel};
 use fmc_fma::plant::{Fault, MotorStatus};
-use fmc_fma::compare::agreement;
 use fmc_fma::sim::{AsBuilt, ModelKind, Run, SimConfig};
 use fmc_fma::task::{DeburringTask, NoiseEntry};
 

@@ -104,7 +104,9 @@ fn device_faults_stop_with_their_kind() {
     let mut ctl = common::controller(&rig, Accommodation::thesis(), 15.0);
     let rec = rig.run(&mut ctl, 100, |_, _, _| {}).unwrap();
     assert_eq!(rec.stop, Some(StopReason::ArmFault(ErrorKind::DeviceFault)));
-    assert_eq!(rec.stop_cycle, Some(9));
+    // The fault counts arm reads: cycle 0 reads twice (the first read that initialises
+    // the command, then its exchange), every later cycle once, so read 10 is cycle 8.
+    assert_eq!(rec.stop_cycle, Some(8));
 
     let faults = Faults {
         sensor_fault_from: Some(10),

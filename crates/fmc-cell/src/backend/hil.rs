@@ -199,14 +199,10 @@ pub(crate) fn build(
     world: &SimWorld,
 ) -> Result<Parts, CellError> {
     let clock = SimClock::new();
-    let bus = VirtualBus::simulated(BitRate::M1, clock.clone());
-    let modules =
-        SimArm::thesis(&bus).map_err(|e| CellError::device("starting the simulated modules", e))?;
-    let mut arm = PowerCubeChain::discover(bus.node(), ChainConfig::default())
-        .map_err(|e| CellError::device("PowerCube chain", e))?;
-    arm.home_all(Duration::from_secs(60))
-        .map_err(|e| CellError::device("homing", e))?;
-    let mw = ModuleWorld::new(model, chain, &modules, start_q, world)?;
+    // The Net F/T first: its stream is started (the driver's handshake waits for the
+    // first record, moving the clock by one record period) before any other participant
+    // shares the clock, so that afterwards only the bus moves simulated time. The world's
+    // readings reach the records through `readings`, filled by the pacer.
     let readings = Arc::new(Mutex::new(Readings::default()));
     // The world's sensor model adds the noise and the bias.
     let cfg = NetFtSimConfig {
@@ -223,9 +219,20 @@ pub(crate) fn build(
     };
     let box_ = SimTimeNetFtSimulator::new(cfg, clock.clone(), source)
         .map_err(|e| CellError::device("the Net F/T simulator", e))?;
-    let driver = box_
+    let mut driver = box_
         .connect(box_.driver_config())
         .map_err(|e| CellError::device("the Net F/T driver", e))?;
+    driver
+        .start_realtime(0)
+        .map_err(|e| CellError::device("starting the Net F/T stream", e))?;
+    let bus = VirtualBus::simulated(BitRate::M1, clock.clone());
+    let modules =
+        SimArm::thesis(&bus).map_err(|e| CellError::device("starting the simulated modules", e))?;
+    let mut arm = PowerCubeChain::discover(bus.node(), ChainConfig::default())
+        .map_err(|e| CellError::device("PowerCube chain", e))?;
+    arm.home_all(Duration::from_secs(60))
+        .map_err(|e| CellError::device("homing", e))?;
+    let mw = ModuleWorld::new(model, chain, &modules, start_q, world)?;
     let origin = bus.now();
     let pacer = HilPacer {
         node: bus.pacer(),
