@@ -52,7 +52,11 @@ fn hil_writes_the_series_and_a_bad_cell_is_one_line() {
         "--csv",
         csv.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("t_s,force_N,reference_N,z_m"));
@@ -61,7 +65,11 @@ fn hil_writes_the_series_and_a_bad_cell_is_one_line() {
 
     // A cell file with an unknown key: one line naming file, line and key.
     let bad = root().join("target/fmc-cli-bad-cell.toml");
-    std::fs::write(&bad, "[sensor]\nkind = \"sim\"\nrate = 240\n[arm]\nkind = \"servo-plant\"\n").unwrap();
+    std::fs::write(
+        &bad,
+        "[sensor]\nkind = \"sim\"\nrate = 240\n[arm]\nkind = \"servo-plant\"\n",
+    )
+    .unwrap();
     let out = fmc(&[
         "run",
         "fixtures/tasks/force-regulation.toml",
@@ -71,7 +79,10 @@ fn hil_writes_the_series_and_a_bad_cell_is_one_line() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(err.contains("fmc-cli-bad-cell.toml:3:") && err.contains("rate"), "{err}");
+    assert!(
+        err.contains("fmc-cli-bad-cell.toml:3:") && err.contains("rate"),
+        "{err}"
+    );
 }
 
 #[test]
