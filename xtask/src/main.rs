@@ -13,9 +13,7 @@
 //!   `target/pinocchio-comparison.json` (see `docs/performance.md`). Not part of `ci`.
 //! * `hil [TASK]`: one contact task on the `sim` and `hil` cells (metrics compared, the
 //!   wire-level run on simulated time ≥ 20× faster than real time) and over the hardware
-//!   path against a served simulated cell (`hil.rs`). Not yet part of `ci`: the
-//!   release build of the hil run can stall in the simulated bus (docs/performance.md);
-//!   the same runs are in the test suite (`crates/fmc-cell/tests/cells.rs`).
+//!   path against a served simulated cell (`hil.rs`). Part of `ci`.
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
@@ -152,6 +150,7 @@ fn ci() -> Result<()> {
         &["doc", "--workspace", "--no-deps", "--locked"],
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
+    hil::run(&[])?;
     eprintln!("xtask: ci passed");
     Ok(())
 }

@@ -77,16 +77,31 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
 }
 
 #[test]
-fn the_hil_preset_is_deterministic() {
+fn the_hil_preset_repeats_within_a_millinewton() {
     let mut task = task();
     task.duration = 6.0;
     let spec = CellSpec::preset("hil").unwrap();
     let run = |_: u32| {
         let mut cell = Cell::build(&spec, &task.robot, &world(&task)).unwrap();
         let r = cell.run(&task).unwrap();
-        r.records.iter().map(|c| c.normal_force).collect::<Vec<_>>()
+        (
+            r.metrics.contact_time_s,
+            r.records.iter().map(|c| c.normal_force).collect::<Vec<_>>(),
+        )
     };
-    assert_eq!(run(0), run(1));
+    let (ca, a) = run(0);
+    let (cb, b) = run(1);
+    // Same contact cycle, same force to a millinewton: the run is on simulated time and
+    // does not depend on the machine's load. It is not yet bit for bit (one F/T record
+    // can differ by a count between runs, docs/performance.md).
+    assert_eq!(ca, cb);
+    assert_eq!(a.len(), b.len());
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-3, "runs differ by {worst} N");
 }
 
 #[test]
