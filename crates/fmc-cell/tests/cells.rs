@@ -77,7 +77,7 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
 }
 
 #[test]
-fn the_hil_preset_repeats_within_a_millinewton() {
+fn the_hil_preset_repeats_its_contact_and_force() {
     let mut task = task();
     task.duration = 6.0;
     let spec = CellSpec::preset("hil").unwrap();
