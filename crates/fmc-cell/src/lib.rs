@@ -50,5 +50,5 @@ pub use run::{CellRun, CycleRecord};
 pub use serve::{ServeConfig, SimulatedCell};
 pub use task::{
     ContactMetrics, ForceLaw, TaskLaw, TaskRun, contact_metrics, normal_series, run_task,
-    run_task_in,
+    run_task_in, task_metrics,
 };

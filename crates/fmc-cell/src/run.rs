@@ -10,11 +10,11 @@ use fmc_control::{
 };
 use fmc_devices::{ErrorKind, PipelineStats};
 use fmc_math::nalgebra::{Vector3, Vector6};
-use fmc_task::{Phase, Profile, Task};
+use fmc_task::{Phase, Task};
 
 use crate::cell::Cell;
 use crate::error::CellError;
-use crate::task::{ContactMetrics, TaskLaw, contact_metrics};
+use crate::task::{ContactMetrics, TaskLaw, task_metrics};
 
 /// One recorded control cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -145,15 +145,7 @@ fn run_task(cell: &mut Cell, task: &Task) -> Result<CellRun, CellError> {
         .iter()
         .map(|r| (r.t, r.normal_force, r.reference))
         .collect();
-    let constant = match task.reference {
-        Profile::Constant { value } => Some(value.max(task.dead_band)),
-        _ => None,
-    };
-    let period = match task.reference {
-        Profile::RectifiedSine { period, .. } => Some(period),
-        _ => None,
-    };
-    let metrics = contact_metrics(&series, law.contact_time(), constant, period, dt, stop);
+    let metrics = task_metrics(task, &series, law.contact_time(), stop);
     if let Some(r) = stop {
         tracing::warn!(reason = %r.code(), "safe stop");
     }

@@ -220,6 +220,42 @@ pub fn normal_series(
         .collect()
 }
 
+impl ContactMetrics {
+    /// The metrics as `(key, value)`, SI units in the key suffix (the keys of `fmc run
+    /// --json` and of the reproduction reports); `None` where a metric does not apply.
+    pub fn pairs(&self) -> [(&'static str, Option<f64>); 8] {
+        [
+            ("contact_time_s", self.contact_time_s),
+            ("final_force_N", Some(self.final_force_n)),
+            ("settling_time_s", self.settling_time_s),
+            ("overshoot_pct", self.overshoot_pct),
+            ("contact_impulse_Ns", Some(self.contact_impulse_ns)),
+            ("lag_pct_period", self.lag_pct_period),
+            ("rms_error_N", Some(self.rms_error_n)),
+            ("peak_force_N", Some(self.peak_force_n)),
+        ]
+    }
+}
+
+/// The [`ContactMetrics`] of a run of `task`: [`contact_metrics`] with the task's constant
+/// reference (floored at its dead band) or the period of its rectified sine.
+pub fn task_metrics(
+    task: &Task,
+    series: &[(f64, f64, f64)],
+    contact: Option<f64>,
+    stop: Option<StopReason>,
+) -> ContactMetrics {
+    let constant = match task.reference {
+        Profile::Constant { value } => Some(value.max(task.dead_band)),
+        _ => None,
+    };
+    let period = match task.reference {
+        Profile::RectifiedSine { period, .. } => Some(period),
+        _ => None,
+    };
+    contact_metrics(series, contact, constant, period, 1.0 / task.rate_hz, stop)
+}
+
 /// Computes [`ContactMetrics`] from a normal-force series.
 pub fn contact_metrics(
     series: &[(f64, f64, f64)],
@@ -343,22 +379,7 @@ pub fn run_task_in(
         .zip(&refs)
         .map(|(r, rf)| (r.t, -r.contact.dot(&d), *rf))
         .collect();
-    let constant = match task.reference {
-        Profile::Constant { value } => Some(value.max(task.dead_band)),
-        _ => None,
-    };
-    let period = match task.reference {
-        Profile::RectifiedSine { period, .. } => Some(period),
-        _ => None,
-    };
-    let metrics = contact_metrics(
-        &series,
-        law.contact_time(),
-        constant,
-        period,
-        dt,
-        record.stop,
-    );
+    let metrics = task_metrics(task, &series, law.contact_time(), record.stop);
     Ok(TaskRun {
         record,
         series,

@@ -48,24 +48,10 @@ pub struct RunArgs {
     pub json: bool,
 }
 
-/// The metrics as `(key, value)` with SI units in the key suffix.
-pub fn metric_pairs(m: &fmc_cell::ContactMetrics) -> Vec<(&'static str, Option<f64>)> {
-    vec![
-        ("contact_time_s", m.contact_time_s),
-        ("final_force_N", Some(m.final_force_n)),
-        ("settling_time_s", m.settling_time_s),
-        ("overshoot_pct", m.overshoot_pct),
-        ("contact_impulse_Ns", Some(m.contact_impulse_ns)),
-        ("lag_pct_period", m.lag_pct_period),
-        ("rms_error_N", Some(m.rms_error_n)),
-        ("peak_force_N", Some(m.peak_force_n)),
-    ]
-}
-
 /// JSON object of the metrics (plus `stopped`).
 pub fn metrics_json(m: &fmc_cell::ContactMetrics) -> serde_json::Value {
     let mut map = serde_json::Map::new();
-    for (k, v) in metric_pairs(m) {
+    for (k, v) in m.pairs() {
         map.insert(
             k.to_string(),
             v.map_or(serde_json::Value::Null, serde_json::Value::from),
@@ -160,7 +146,7 @@ fn print_run(
         "task {} ({} Hz, {} s, {} on cell {})",
         task.name, task.rate_hz, task.duration, run.backend, spec.name
     )?;
-    for (k, v) in metric_pairs(m) {
+    for (k, v) in m.pairs() {
         match v {
             Some(v) => writeln!(out, "  {k:<20} {v:.4}")?,
             None => writeln!(out, "  {k:<20} -")?,

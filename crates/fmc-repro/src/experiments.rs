@@ -347,18 +347,14 @@ fn contact_experiment(
     let m = &run.metrics;
     Ok(Experiment {
         name,
-        metrics: vec![
-            ("contact_time_s", m.contact_time_s),
-            ("final_force_N", Some(m.final_force_n)),
-            ("settling_time_s", m.settling_time_s),
-            ("overshoot_pct", m.overshoot_pct),
-            ("contact_impulse_Ns", Some(m.contact_impulse_ns)),
-            ("lag_pct_period", m.lag_pct_period),
-            ("rms_error_N", Some(m.rms_error_n)),
-            ("peak_force_N", Some(m.peak_force_n)),
-            ("approach_velocity_m_s", Some(task.approach_speed)),
-            ("control_rate_Hz", Some(task.rate_hz)),
-        ],
+        metrics: m
+            .pairs()
+            .into_iter()
+            .chain([
+                ("approach_velocity_m_s", Some(task.approach_speed)),
+                ("control_rate_Hz", Some(task.rate_hz)),
+            ])
+            .collect(),
         stopped: m.stopped.clone(),
         columns: &["t_s", "force_N", "reference_N", "z_m"],
         series: run
