@@ -5,8 +5,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stderr)] // helpers outside #[test] fns
 #![cfg(all(target_os = "linux", feature = "socketcan"))]
 
-use std::path::Path;
-use std::process::Command;
 use std::time::Duration;
 
 use fmc_can::{AcceptanceFilter, AnyBus, BusSpec, CanFilter, SocketCanBus};
@@ -14,32 +12,8 @@ use fmc_devices::{CanBus, CanFrame, CanId, Clock};
 
 const IFACE: &str = "vcan0";
 
-/// `Ok(())` when `vcan0` is up, else why not.
 fn vcan() -> Result<(), String> {
-    let dev = format!("/sys/class/net/{IFACE}");
-    if !Path::new(&dev).exists() {
-        let add = Command::new("ip")
-            .args(["link", "add", "dev", IFACE, "type", "vcan"])
-            .output()
-            .map_err(|e| format!("cannot run `ip`: {e}"))?;
-        if !add.status.success() {
-            return Err(format!(
-                "`ip link add dev {IFACE} type vcan` failed: {} (no vcan module in this kernel, or not root)",
-                String::from_utf8_lossy(&add.stderr).trim()
-            ));
-        }
-    }
-    let up = Command::new("ip")
-        .args(["link", "set", "up", IFACE])
-        .output()
-        .map_err(|e| format!("cannot run `ip`: {e}"))?;
-    if !up.status.success() {
-        return Err(format!(
-            "cannot bring {IFACE} up: {}",
-            String::from_utf8_lossy(&up.stderr).trim()
-        ));
-    }
-    Ok(())
+    fmc_testkit::vcan(IFACE)
 }
 
 fn frame(id: u16, data: &[u8]) -> CanFrame {

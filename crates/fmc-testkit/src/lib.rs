@@ -100,6 +100,41 @@ pub fn fixture(relative: &str) -> PathBuf {
         .join(relative)
 }
 
+/// Brings up the Linux virtual CAN interface `iface` (`ip link add dev IFACE type vcan`
+/// if it does not exist, then `ip link set up IFACE`) for SocketCAN tests: `Ok(())` when
+/// it is up, else why not (no `vcan` module in the kernel, not root), so that a test can
+/// say why it did not run.
+///
+/// # Errors
+/// The reason the interface cannot be brought up.
+pub fn vcan(iface: &str) -> Result<(), String> {
+    use std::process::Command;
+    let dev = format!("/sys/class/net/{iface}");
+    if !std::path::Path::new(&dev).exists() {
+        let add = Command::new("ip")
+            .args(["link", "add", "dev", iface, "type", "vcan"])
+            .output()
+            .map_err(|e| format!("cannot run `ip`: {e}"))?;
+        if !add.status.success() {
+            return Err(format!(
+                "`ip link add dev {iface} type vcan` failed: {} (no vcan module in this kernel, or not root)",
+                String::from_utf8_lossy(&add.stderr).trim()
+            ));
+        }
+    }
+    let up = Command::new("ip")
+        .args(["link", "set", "up", iface])
+        .output()
+        .map_err(|e| format!("cannot run `ip`: {e}"))?;
+    if !up.status.success() {
+        return Err(format!(
+            "cannot bring {iface} up: {}",
+            String::from_utf8_lossy(&up.stderr).trim()
+        ));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     #[global_allocator]
