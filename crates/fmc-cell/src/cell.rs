@@ -354,11 +354,9 @@ impl Cell {
             }
             match est.push(v).map_err(|e| CellError::Invalid(e.to_string()))? {
                 BiasProgress::Complete(e) => {
-                    let bias = fmc_math::Wrench::from_vector(&e.mean)
-                        - self.ft.processor().tool_gravity_wrench();
-                    self.ft
-                        .processor_mut()
-                        .set_bias(bias)
+                    let bias = self
+                        .ft
+                        .set_bias_from_mean(fmc_math::Wrench::from_vector(&e.mean))
                         .map_err(|e| CellError::Invalid(e.to_string()))?;
                     tracing::info!(samples, ?bias, "sensor biased");
                     return Ok(());

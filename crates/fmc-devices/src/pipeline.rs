@@ -343,16 +343,28 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
     /// [`PipelineError::Averaging`] for `samples < 2`.
     pub fn auto_bias(&mut self, samples: usize) -> Result<BiasEstimate6, PipelineError<S::Error>> {
         let est = self.mean_raw(samples)?;
-        let bias = Wrench::from_vector(&est.mean) - self.processor.tool_gravity_wrench();
         // The mean of finite readings minus a finite wrench is finite.
-        self.processor
-            .set_bias(bias)
+        let bias = self
+            .set_bias_from_mean(Wrench::from_vector(&est.mean))
             .map_err(|_| ProcessError::NonFinite {
                 axis: 0,
                 value: f64::NAN,
             })?;
         tracing::debug!(samples, ?bias, "auto-bias set");
         Ok(est)
+    }
+
+    /// Sets the bias from the mean of raw readings taken at rest, as
+    /// [`FtPipeline::auto_bias`] does: bias = mean − the tool's gravity wrench at the
+    /// current orientation (for callers that collect the readings themselves, e.g. while
+    /// pacing a simulated cell). Returns the bias set.
+    ///
+    /// # Errors
+    /// A non-finite mean; the bias is then unchanged.
+    pub fn set_bias_from_mean(&mut self, mean: Wrench) -> Result<Wrench, crate::ConfigError> {
+        let bias = mean - self.processor.tool_gravity_wrench();
+        self.processor.set_bias(bias)?;
+        Ok(bias)
     }
 
     /// Averages `samples` raw readings at the current sensor orientation into an
