@@ -34,6 +34,7 @@ mod cell;
 mod erased;
 mod error;
 mod file;
+mod metrics;
 mod rig;
 mod run;
 mod serve;
@@ -45,10 +46,8 @@ pub use cell::{Backend, Cell, GroundTruth, SimWorld};
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
 pub use error::CellError;
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
+pub use metrics::{ContactMetrics, contact_metrics, normal_series, task_metrics};
 pub use rig::{Record, Rig, RigConfig, RunRecord};
 pub use run::{CellRun, CycleRecord};
 pub use serve::{ServeConfig, SimulatedCell};
-pub use task::{
-    ContactMetrics, ForceLaw, TaskLaw, TaskRun, contact_metrics, normal_series, run_task,
-    run_task_in, task_metrics,
-};
+pub use task::{ForceLaw, TaskLaw, TaskRun, run_task, run_task_in};

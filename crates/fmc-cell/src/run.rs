@@ -14,7 +14,8 @@ use fmc_task::{Phase, Task};
 
 use crate::cell::Cell;
 use crate::error::CellError;
-use crate::task::{ContactMetrics, TaskLaw, task_metrics};
+use crate::metrics::{ContactMetrics, task_metrics};
+use crate::task::TaskLaw;
 
 /// One recorded control cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
