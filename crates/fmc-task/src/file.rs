@@ -145,6 +145,22 @@ pub struct Task {
 }
 
 impl Task {
+    /// The task with every force-law gain multiplied by `k` (the chapter-4 reproduction
+    /// runs the thesis's gains under a second reading of their unit: mm/N per cycle instead
+    /// of mm/lbf per cycle is `k = N_PER_LBF`).
+    pub fn with_gains_scaled(&self, k: f64) -> Task {
+        let mut t = self.clone();
+        t.law = match t.law {
+            LawSpec::Pid { kp, kv, ki } => LawSpec::Pid {
+                kp: kp * k,
+                kv: kv * k,
+                ki: ki * k,
+            },
+            LawSpec::Compliant { kp } => LawSpec::Compliant { kp: kp * k },
+        };
+        t
+    }
+
     /// Parses a task; relative paths are resolved against `base`.
     ///
     /// # Errors
