@@ -115,7 +115,7 @@ struct Paths {
 }
 
 /// Include and library directories of the wheel.
-struct Prefix {
+pub(crate) struct Prefix {
     include: PathBuf,
     eigen: PathBuf,
     lib: PathBuf,
@@ -193,8 +193,9 @@ pub fn run(quick: bool, filter: Option<&str>) -> Result<()> {
     )
 }
 
-/// Makes (or reuses) the virtual environment with the wheel in it and finds its prefix.
-fn install_pinocchio(venv: &Path) -> Result<Prefix> {
+/// Makes (or reuses) the virtual environment with the wheel in it and finds its prefix
+/// (also the environment of `cargo xtask models`).
+pub(crate) fn install_pinocchio(venv: &Path) -> Result<Prefix> {
     let python = venv.join("bin").join("python");
     if !python.exists() {
         eprintln!("xtask: creating {}", venv.display());
@@ -260,7 +261,7 @@ fn install_pinocchio(venv: &Path) -> Result<Prefix> {
 }
 
 /// `<venv>/lib/python3.X/site-packages`, if there is one.
-fn site_packages(venv: &Path) -> Option<PathBuf> {
+pub(crate) fn site_packages(venv: &Path) -> Option<PathBuf> {
     let lib = venv.join("lib");
     std::fs::read_dir(&lib)
         .ok()?

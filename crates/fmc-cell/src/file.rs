@@ -1,6 +1,7 @@
 //! Cell files (`docs/cell-format.md`, `fixtures/cells/*.toml`) and the built-in presets:
 //! what a cell is made of, in SI, checked.
 
+use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -180,6 +181,10 @@ pub struct CellSpec {
     pub name: String,
     /// The robot file (`None`: the task's).
     pub robot: Option<PathBuf>,
+    /// The tip and the locked joints of the cell's `robot` (a URDF's; the keys `tip` and
+    /// `[lock]`). A cell file gives them only together with `robot`; [`crate::Cell::build`]
+    /// loads the robot with them.
+    pub robot_options: fmc_model::LoadOptions,
     /// The sensor.
     pub sensor: SensorSpec,
     /// Sensor processing.
@@ -232,6 +237,7 @@ impl CellSpec {
         Ok(CellSpec {
             name: name.to_string(),
             robot: None,
+            robot_options: fmc_model::LoadOptions::default(),
             sensor,
             processing: Processing::default(),
             arm,
@@ -506,12 +512,45 @@ impl CellSpec {
                 }
             },
         };
+        let mut robot_options = fmc_model::LoadOptions {
+            tip: raw.tip.as_ref().map(|t| t.get_ref().clone()),
+            ..fmc_model::LoadOptions::default()
+        };
+        if let Some(lock) = &raw.lock {
+            for (name, value) in lock.get_ref() {
+                if !value.get_ref().is_finite() {
+                    return Err(bad(
+                        value.span(),
+                        &format!("lock.{name}"),
+                        format!("{} is not a finite number (rad or m)", value.get_ref()),
+                    ));
+                }
+                robot_options.lock.insert(name.clone(), *value.get_ref());
+            }
+        }
+        if raw.robot.is_none() {
+            let given = raw
+                .tip
+                .as_ref()
+                .map(|t| ("tip", t.span()))
+                .or_else(|| raw.lock.as_ref().map(|l| ("lock", l.span())));
+            if let Some((key, span)) = given {
+                return Err(bad(
+                    span,
+                    key,
+                    "`tip` and `lock` are for the cell's own `robot`: give `robot` too (the \
+                     task's robot takes the task's)"
+                        .into(),
+                ));
+            }
+        }
         let spec = CellSpec {
             name: raw.name.unwrap_or_else(|| {
                 path.file_stem()
                     .map_or_else(|| "cell".to_string(), |s| s.to_string_lossy().into_owned())
             }),
             robot: raw.robot.map(|r| resolve(r.get_ref())),
+            robot_options,
             sensor,
             processing,
             arm,
@@ -609,6 +648,8 @@ struct RawCell {
     #[allow(dead_code)] // documentation for the reader of the file
     description: Option<String>,
     robot: Option<Spanned<String>>,
+    tip: Option<Spanned<String>>,
+    lock: Option<Spanned<BTreeMap<String, Spanned<f64>>>>,
     environment: Option<Spanned<String>>,
     max_rate_hz: Option<Spanned<f64>>,
     sensor: Spanned<RawSensor>,
@@ -741,6 +782,59 @@ following_error_deg = 5.0
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("c.toml:13: arm.bus:"), "{e}");
+    }
+
+    #[test]
+    fn tip_and_lock_go_with_the_cells_robot() {
+        let text = NETFT.replace(
+            "robot = \"../robots/powercube.toml\"\n",
+            "robot = \"../robots/panda.urdf\"\ntip = \"panda_hand_tcp\"\n\
+             lock = { panda_finger_joint1 = 0.02 }\n",
+        );
+        let c = CellSpec::parse(&text, Path::new("fixtures/cells/x.toml")).unwrap();
+        assert_eq!(
+            c.robot_options,
+            fmc_model::LoadOptions::default()
+                .with_tip("panda_hand_tcp")
+                .with_lock("panda_finger_joint1", 0.02)
+        );
+        // The same as a `[lock]` table at the end of the file.
+        let text = NETFT.replace(
+            "robot = \"../robots/powercube.toml\"\n",
+            "robot = \"../robots/panda.urdf\"\n",
+        ) + "\n[lock]\npanda_finger_joint1 = 0.02\n";
+        let c = CellSpec::parse(&text, Path::new("c.toml")).unwrap();
+        assert_eq!(c.robot_options.lock["panda_finger_joint1"], 0.02);
+        assert!(c.robot_options.tip.is_none());
+        // Without options, the defaults.
+        let c = CellSpec::parse(NETFT, Path::new("c.toml")).unwrap();
+        assert!(c.robot_options.is_default());
+    }
+
+    #[test]
+    fn tip_and_lock_errors_name_line_and_key() {
+        let text = NETFT.replace(
+            "robot = \"../robots/powercube.toml\"\n",
+            "tip = \"tool0\"\n",
+        );
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("c.toml:3: tip: "), "{e}");
+        assert!(e.contains("give `robot` too"), "{e}");
+        let text = format!("{NETFT}\n[lock]\nfinger = nan\n");
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("c.toml:20: lock.finger: NaN is not a finite number"),
+            "{e}"
+        );
+        let text = format!("{NETFT}\n[lock]\nfinger = \"open\"\n");
+        let e = CellSpec::parse(&text, Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("c.toml:20:"), "{e}");
     }
 
     #[test]

@@ -1,9 +1,10 @@
 //! Argument parsing helpers shared by the commands.
 
-use std::path::Path;
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use fmc_model::RobotModel;
+use clap::Args;
+use fmc_model::{LoadOptions, Loaded, ModelError, RobotModel};
 
 /// A comma-separated list of finite numbers on the command line, e.g. `0.1,-0.2,3`.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,9 +32,73 @@ pub fn number_list(s: &str) -> Result<Numbers, String> {
         .map(Numbers)
 }
 
-/// Loads a model file (TOML or URDF by extension).
-pub fn load_model(path: &Path) -> Result<RobotModel> {
-    fmc_model::load(path).map_err(anyhow::Error::from)
+/// The robot file of a command, with the tip and the locked joints of a URDF
+/// (`fmc_model::LoadOptions`).
+#[derive(Debug, Clone, Args)]
+pub struct RobotArgs {
+    /// Robot model file (.toml or .urdf).
+    pub file: PathBuf,
+    /// URDF: the link whose frame is the end-effector; the model is the chain from the root
+    /// link to it (needed when the tree branches; `fmc model show` lists the candidates).
+    /// TOML: only the file's end (the last link, or `tool`).
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
+    /// URDF: hold the movable joint NAME, off the root-to-tip chain, at VALUE — rad for a
+    /// revolute or continuous joint, m for a prismatic one, never degrees; its links
+    /// are carried by the chain at that configuration. Repeatable; joints not named are
+    /// held at 0, mimic joints follow their leader.
+    #[arg(long = "lock", value_name = "NAME=VALUE", value_parser = lock_arg)]
+    pub lock: Vec<(String, f64)>,
+}
+
+/// Parses `NAME=VALUE` of `--lock`.
+fn lock_arg(s: &str) -> Result<(String, f64), String> {
+    let Some((name, value)) = s.rsplit_once('=') else {
+        return Err(format!(
+            "`{s}` is not NAME=VALUE (a joint name and its value in rad or m)"
+        ));
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("`{s}` has no joint name before `=`"));
+    }
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{}` in `{s}` is not a number (rad or m)", value.trim()))?;
+    if !v.is_finite() {
+        return Err(format!("`{}` in `{s}` is not finite", value.trim()));
+    }
+    Ok((name.to_string(), v))
+}
+
+impl RobotArgs {
+    /// The load options these arguments give.
+    pub fn options(&self) -> Result<LoadOptions> {
+        let mut options = LoadOptions {
+            tip: self.tip.clone(),
+            ..LoadOptions::default()
+        };
+        for (name, value) in &self.lock {
+            if options.lock.insert(name.clone(), *value).is_some() {
+                bail!("--lock {name}=... is given twice");
+            }
+        }
+        Ok(options)
+    }
+
+    /// Loads the model (TOML or URDF by extension) with the tip and locks.
+    pub fn load(&self) -> Result<RobotModel> {
+        self.load_with_report().map(|l| l.model)
+    }
+
+    /// Loads the model, and says what was chosen, merged and locked.
+    pub fn load_with_report(&self) -> Result<Loaded> {
+        fmc_model::load_with_report(&self.file, &self.options()?).map_err(|e| match e {
+            ModelError::AmbiguousTip { .. } => anyhow::anyhow!("{e}; choose one with --tip LINK"),
+            e => anyhow::Error::from(e),
+        })
+    }
 }
 
 /// Joint values given on the command line, converted to radians for revolute joints when

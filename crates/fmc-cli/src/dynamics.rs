@@ -12,13 +12,13 @@ use fmc_dynamics::{
 use fmc_kinematics::Chain;
 use serde_json::json;
 
-use crate::args::{Numbers, joint_values, load_model, number_list, write_json};
+use crate::args::{Numbers, RobotArgs, joint_values, number_list, write_json};
 
 /// Arguments of `fmc dynamics`.
 #[derive(Debug, Args)]
 pub struct DynamicsArgs {
-    /// Robot model file (.toml or .urdf).
-    file: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Joint positions: rad (or deg with --deg) and m.
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     q: Numbers,
@@ -57,8 +57,8 @@ pub enum FrictionChoice {
 /// Arguments of `fmc simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Robot model file (.toml or .urdf).
-    file: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Constant joint torques, N·m (N for prismatic joints).
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     tau: Numbers,
@@ -105,7 +105,7 @@ fn vector_or_zero(
 
 /// `fmc dynamics`.
 pub fn dynamics(a: DynamicsArgs, out: &mut dyn Write) -> Result<()> {
-    let model = load_model(&a.file)?;
+    let model = a.robot.load()?;
     let q = joint_values(&model, &a.q.0, a.deg, "--q")?;
     let qd = vector_or_zero(&model, a.qd.as_ref(), a.deg, "--qd")?;
     let qdd = vector_or_zero(&model, a.qdd.as_ref(), a.deg, "--qdd")?;
@@ -171,7 +171,7 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
         bail!("--duration / --dt gives {steps:.0} steps; at most 1e8 are allowed");
     }
     let steps = steps as usize;
-    let model = load_model(&a.file)?;
+    let model = a.robot.load()?;
     let tau = joint_values(&model, &a.tau.0, false, "--tau")?;
     let mut q = vector_or_zero(&model, a.q0.as_ref(), a.deg, "--q0")?;
     let mut qd = vector_or_zero(&model, a.qd0.as_ref(), a.deg, "--qd0")?;

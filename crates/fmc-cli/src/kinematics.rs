@@ -1,7 +1,6 @@
 //! `fmc fk`, `fmc jacobian`, `fmc ik`.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
@@ -12,15 +11,13 @@ use fmc_kinematics::{
 use fmc_math::Pose;
 use serde_json::json;
 
-use crate::args::{
-    Numbers, joint_values, load_model, number_list, warn_outside_limits, write_json,
-};
+use crate::args::{Numbers, RobotArgs, joint_values, number_list, warn_outside_limits, write_json};
 
 /// Arguments of `fmc fk`.
 #[derive(Debug, Args)]
 pub struct FkArgs {
-    /// Robot model file (.toml or .urdf).
-    file: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Joint values, comma-separated: rad (or deg with --deg) and m.
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     q: Numbers,
@@ -35,8 +32,8 @@ pub struct FkArgs {
 /// Arguments of `fmc jacobian`.
 #[derive(Debug, Args)]
 pub struct JacobianArgs {
-    /// Robot model file (.toml or .urdf).
-    file: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Joint values, comma-separated: rad (or deg with --deg) and m.
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     q: Numbers,
@@ -62,8 +59,8 @@ pub enum Solver {
 /// Arguments of `fmc ik`.
 #[derive(Debug, Args)]
 pub struct IkArgs {
-    /// Robot model file (.toml or .urdf).
-    file: PathBuf,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Target pose of the end-effector in the base frame: X,Y,Z (m) and fixed X-Y-Z angles
     /// RX,RY,RZ (rad, or deg with --deg).
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
@@ -83,11 +80,11 @@ pub struct IkArgs {
 }
 
 fn prepare(
-    file: &std::path::Path,
+    robot: &RobotArgs,
     q: &[f64],
     deg: bool,
 ) -> Result<(fmc_model::RobotModel, Chain, Vec<f64>)> {
-    let model = load_model(file)?;
+    let model = robot.load()?;
     let q = joint_values(&model, q, deg, "--q")?;
     warn_outside_limits(&model, &q);
     let chain = Chain::from_model(&model);
@@ -100,7 +97,7 @@ fn angle(x: f64, deg: bool) -> f64 {
 
 /// `fmc fk`.
 pub fn fk(a: FkArgs, out: &mut dyn Write) -> Result<()> {
-    let (_model, chain, q) = prepare(&a.file, &a.q.0, a.deg)?;
+    let (_model, chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
     let mut data = ChainData::new(&chain);
     let t = *forward_kinematics(&chain, &mut data, &q);
     let m = t.to_homogeneous();
@@ -150,7 +147,7 @@ pub fn fk(a: FkArgs, out: &mut dyn Write) -> Result<()> {
 
 /// `fmc jacobian`.
 pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
-    let (_model, chain, q) = prepare(&a.file, &a.q.0, a.deg)?;
+    let (_model, chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
     let mut data = ChainData::new(&chain);
     let j = compute_jacobian(&chain, &mut data, &q).clone();
     if a.json {
@@ -183,7 +180,7 @@ pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
 
 /// `fmc ik`.
 pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
-    let model = load_model(&a.file)?;
+    let model = a.robot.load()?;
     let chain = Chain::from_model(&model);
     if a.pose.0.len() != 6 {
         bail!(

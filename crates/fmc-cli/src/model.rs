@@ -1,30 +1,106 @@
 //! `fmc model ...`.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Subcommand;
 use fmc_math::units;
-use fmc_model::{JointGeometry, JointKind, RobotModel};
+use fmc_model::{JointGeometry, JointKind, LoadReport, LockSource, MergePlace, RobotModel};
 
-use crate::args::load_model;
+use crate::args::RobotArgs;
 
 /// Subcommands of `fmc model`.
 #[derive(Debug, Subcommand)]
 pub enum ModelCommand {
-    /// Load, validate and describe a model: joints, links, limits, total mass.
+    /// Load, validate and describe a model: joints, links, limits, total mass; for a URDF
+    /// also the chain's root and tip, the candidate tips when the tree branches, and the
+    /// links merged and joints locked.
     Show {
-        /// Robot model file (.toml or .urdf).
-        file: PathBuf,
+        #[command(flatten)]
+        robot: RobotArgs,
     },
 }
 
 /// Runs an `fmc model` subcommand.
 pub fn run(cmd: ModelCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
-        ModelCommand::Show { file } => show(&load_model(&file)?, out),
+        ModelCommand::Show { robot } => {
+            let loaded = robot.load_with_report()?;
+            show(&loaded.model, out)?;
+            show_report(&loaded.report, out)
+        }
     }
+}
+
+/// The chain's ends, the candidate tips, the merged links and the locked joints (URDF;
+/// a TOML file has none of these).
+fn show_report(r: &LoadReport, out: &mut dyn Write) -> Result<()> {
+    let Some(root) = &r.root else {
+        return Ok(());
+    };
+    writeln!(out, "chain: root link `{root}` -> tip link `{}`", r.tip)?;
+    if r.branches() {
+        let list: Vec<String> = r.candidate_tips.iter().map(ToString::to_string).collect();
+        writeln!(
+            out,
+            "  the tree branches; candidate tips (--tip): {}",
+            list.join(", ")
+        )?;
+    }
+    let width = r
+        .merged
+        .iter()
+        .map(|m| m.link.len())
+        .chain(r.locked.iter().map(|l| l.name.len()))
+        .max()
+        .unwrap_or(0)
+        .max(16);
+    if !r.merged.is_empty() {
+        writeln!(
+            out,
+            "merged links (mass, centre of mass and inertia carried by a model link):"
+        )?;
+        for m in &r.merged {
+            let place = match m.place {
+                MergePlace::Chain => "fixed joint on the chain",
+                MergePlace::SideBranch => "side branch",
+                MergePlace::BeyondTip => "beyond the tip",
+            };
+            let into = match &m.into {
+                Some(l) => format!("into `{l}`"),
+                None => "into the fixed base".to_string(),
+            };
+            writeln!(
+                out,
+                "  {:<width$} {:>9.4} kg  {into} ({place})",
+                m.link, m.mass
+            )?;
+        }
+    }
+    if !r.locked.is_empty() {
+        writeln!(
+            out,
+            "locked joints (off the chain; --lock NAME=VALUE in rad or m, default 0):"
+        )?;
+        for l in &r.locked {
+            let (kind, value) = match l.kind {
+                Some(JointKind::Revolute) => ("revolute", format!("{:.6} rad", l.value)),
+                Some(JointKind::Prismatic) => ("prismatic", format!("{:.6} m", l.value)),
+                None => ("multi-DOF", "zero configuration".to_string()),
+            };
+            let source = match &l.source {
+                LockSource::Default => "default".to_string(),
+                LockSource::Given => "--lock".to_string(),
+                LockSource::Mimic {
+                    leader,
+                    multiplier,
+                    offset,
+                } => format!("mimics `{leader}`: {multiplier} x + {offset}"),
+            };
+            writeln!(out, "  {:<width$} {kind:<9} {value} ({source})", l.name)?;
+        }
+    }
+    Ok(())
 }
 
 fn fmt_value(kind: JointKind, v: f64) -> String {

@@ -345,13 +345,26 @@ pub enum ModelError {
     #[error(
         "{}the kinematic tree branches and no tip link was given; candidate tips: {}",
         Location(file.as_deref(), None),
-        Names(leaves)
+        Candidates(candidates)
     )]
     AmbiguousTip {
         /// The file, if any.
         file: Option<PathBuf>,
-        /// The leaf links, any of which could be the tip, in file order.
-        leaves: Vec<String>,
+        /// The leaf links, any of which could be the tip, in file order, each with the
+        /// number of movable joints between the root and it.
+        candidates: Vec<TipCandidate>,
+    },
+    /// A load option ([`LoadOptions`](crate::LoadOptions)) does not fit the file: a tip
+    /// that is no link, a lock naming no joint, a joint on the chain, a fixed or mimic
+    /// joint, a value outside the joint's limits.
+    #[error("{}{option}: {message}", Location(file.as_deref(), None))]
+    Option {
+        /// The file, if any.
+        file: Option<PathBuf>,
+        /// The option and what it names, e.g. `lock "finger_joint1"` or `tip "tool0"`.
+        option: String,
+        /// What is wrong, and what would be right.
+        message: String,
     },
     /// The file could not be read.
     #[error("{}: cannot read: {error}", path.display())]
@@ -378,7 +391,8 @@ impl ModelError {
             | ModelError::TomlSyntax { file, .. }
             | ModelError::Urdf { file, .. }
             | ModelError::Unsupported { file, .. }
-            | ModelError::AmbiguousTip { file, .. } => file.as_deref(),
+            | ModelError::AmbiguousTip { file, .. }
+            | ModelError::Option { file, .. } => file.as_deref(),
             ModelError::Io { path, .. } | ModelError::UnknownFormat { path } => Some(path),
         }
     }
@@ -400,7 +414,8 @@ impl ModelError {
             | ModelError::TomlSyntax { file, .. }
             | ModelError::Urdf { file, .. }
             | ModelError::Unsupported { file, .. }
-            | ModelError::AmbiguousTip { file, .. } => {
+            | ModelError::AmbiguousTip { file, .. }
+            | ModelError::Option { file, .. } => {
                 if file.is_none() {
                     *file = Some(path.to_path_buf());
                 }
@@ -440,16 +455,40 @@ impl fmt::Display for UrdfNames<'_> {
     }
 }
 
-/// `"a", "b", "c"`.
-struct Names<'a>(&'a [String]);
+/// A leaf link of a URDF tree that could be chosen as the tip, and how many movable
+/// joints lie between the root and it (the degrees of freedom of the chain it would
+/// make).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TipCandidate {
+    /// The link's name.
+    pub link: String,
+    /// Revolute, continuous and prismatic joints from the root to the link.
+    pub movable_joints: usize,
+}
 
-impl fmt::Display for Names<'_> {
+impl fmt::Display for TipCandidate {
+    /// `"tool0" (6 movable joints)`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, n) in self.0.iter().enumerate() {
+        write!(
+            f,
+            "{:?} ({} movable joint{})",
+            self.link,
+            self.movable_joints,
+            plural(self.movable_joints)
+        )
+    }
+}
+
+/// `"a" (6 movable joints), "b" (2 movable joints)`.
+struct Candidates<'a>(&'a [TipCandidate]);
+
+impl fmt::Display for Candidates<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, c) in self.0.iter().enumerate() {
             if i > 0 {
                 f.write_str(", ")?;
             }
-            write!(f, "{n:?}")?;
+            write!(f, "{c}")?;
         }
         Ok(())
     }
@@ -507,9 +546,29 @@ mod tests {
         );
         let e = ModelError::AmbiguousTip {
             file: None,
-            leaves: vec!["a".into(), "b".into()],
+            candidates: vec![
+                TipCandidate {
+                    link: "a".into(),
+                    movable_joints: 6,
+                },
+                TipCandidate {
+                    link: "b".into(),
+                    movable_joints: 1,
+                },
+            ],
         };
-        assert!(e.to_string().ends_with("candidate tips: \"a\", \"b\""));
+        assert!(
+            e.to_string()
+                .ends_with("candidate tips: \"a\" (6 movable joints), \"b\" (1 movable joint)"),
+            "{e}"
+        );
+        let e = ModelError::Option {
+            file: Some(PathBuf::from("arm.urdf")),
+            option: "lock \"j\"".into(),
+            message: "no joint of that name".into(),
+        };
+        assert_eq!(e.to_string(), "arm.urdf: lock \"j\": no joint of that name");
+        assert_eq!(e.file(), Some(Path::new("arm.urdf")));
         for e in [
             ModelError::TomlSyntax {
                 file: None,

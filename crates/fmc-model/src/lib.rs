@@ -1,7 +1,9 @@
 //! Robot descriptions for fmc: the [`RobotModel`] of a serial robot (modified-DH joints as
 //! in the thesis's appendix A, or general fixed-transform joints as in URDF), joint limits,
 //! link inertial parameters, the tool frame and the wrist force/torque sensor mounting;
-//! loaders from the TOML fixture format ([`toml_format`]) and from URDF ([`urdf`]); and
+//! loaders from the TOML fixture format ([`toml_format`]) and from URDF ([`urdf`]: the chain
+//! from the root to a chosen tip, joints off it locked and merged), both behind one
+//! function with the tip and the locks as [`LoadOptions`] ([`load_with`]); and
 //! validation ([`RobotModel::validate`]) with errors that name the file, the line, the
 //! item and the field ([`ModelError`]).
 //!
@@ -57,22 +59,29 @@
 
 mod error;
 mod model;
+pub mod options;
 pub mod toml_format;
 pub mod urdf;
 mod validate;
 
 use std::path::Path;
 
-pub use error::{Item, ModelError, Problem};
+pub use error::{Item, ModelError, Problem, TipCandidate};
 pub use model::{
     FtCapacity, FtSensorMount, Joint, JointGeometry, JointKind, JointLimits, Link, RobotModel,
+};
+pub use options::{
+    LoadOptions, LoadReport, Loaded, LockSource, LockedJoint, MergePlace, MergedLink, load_with,
+    load_with_report,
 };
 pub use toml_format::load_toml;
 pub use urdf::load_urdf;
 
 /// Loads a robot model from a file, choosing the loader by the file's extension:
 /// `.toml` ([`load_toml`]) or `.urdf` ([`load_urdf`], with the default tip: the tree's
-/// single leaf). Any other extension is [`ModelError::UnknownFormat`].
+/// single leaf, and every movable joint off the chain locked at 0). Any other extension
+/// is [`ModelError::UnknownFormat`]. To choose the tip or the locked values, use
+/// [`load_with`].
 ///
 /// ```no_run
 /// let model = fmc_model::load("fixtures/robots/powercube.toml".as_ref())?;
@@ -80,15 +89,5 @@ pub use urdf::load_urdf;
 /// # Ok::<(), fmc_model::ModelError>(())
 /// ```
 pub fn load(path: &Path) -> Result<RobotModel, ModelError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("toml") => load_toml(path),
-        Some("urdf") => load_urdf(path, None),
-        _ => Err(ModelError::UnknownFormat {
-            path: path.to_path_buf(),
-        }),
-    }
+    load_with(path, &LoadOptions::default())
 }

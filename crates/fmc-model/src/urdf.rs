@@ -1,49 +1,147 @@
-//! Loading a serial chain from a URDF robot description (parsed by the `urdf-rs` crate).
+//! # Your robot's URDF
 //!
-//! The URDF's links and joints form a tree. The loader takes the path from the root link
-//! (the one no joint has as its child) to a tip link (by default the tree's single leaf)
-//! and turns it into a [`RobotModel`]:
+//! fmc reads a URDF (the Unified Robot Description Format of ROS, parsed by the `urdf-rs`
+//! crate) as one serial chain: the path through the URDF's tree of links and joints from
+//! its *root* link to a *tip* link you choose. Published description files — UR5, UR10,
+//! Franka Panda, Kinova, Unitree Z1, xArm, Baxter, TIAGo, ... — are trees: fingers,
+//! grippers, cameras, a second arm hang off the arm. The loader keeps the chain's movable
+//! joints as the model's joints and *locks* every other movable joint at a value, carrying
+//! the mass of the links behind it, as Pinocchio's reduced models (`buildReducedModel`) do.
+//! `cargo xtask models` checks this against Pinocchio on published URDFs
+//! (`docs/performance.md`).
 //!
-//! * `revolute`, `continuous` and `prismatic` joints become model joints with
-//!   [`JointGeometry::Fixed`]: the joint's `<origin>` (with the fixed joints before it
+//! ```sh
+//! fmc model show panda.urdf --tip panda_hand_tcp --lock panda_finger_joint1=0.02
+//! fmc dynamics panda.urdf --tip panda_hand_tcp --q 0,-0.8,0,-2.4,0,1.6,0.8 --json
+//! ```
+//!
+//! Every command that takes a robot file takes `--tip LINK` and `--lock NAME=VALUE`
+//! (repeatable); a cell file takes `tip = "LINK"` and a `[lock]` table beside its `robot`
+//! (`docs/cell-format.md`); in code they are `fmc_model::LoadOptions`, given to
+//! `fmc_model::load_with` (or `load_with_report`, which also says what was merged and
+//! locked).
+//!
+//! ## Choosing the tip
+//!
+//! The tip is the link whose frame is the end-effector: forward kinematics, the Jacobian and
+//! inverse kinematics are of its origin. Pick the flange or tool-centre link the file
+//! provides: `tool0` (UR), `panda_hand_tcp` (Panda), `j2s6s200_end_effector` (Kinova),
+//! `link06` (Z1). Fixed joints between the last movable joint and the tip make the model's
+//! tool frame (`RobotModel::tool`); a tip right after a movable joint has none.
+//!
+//! Without a tip, the tree's single leaf (a link that is no joint's parent) is the tip. When
+//! the tree branches there is no such leaf, and loading fails naming the candidates: every
+//! leaf, with the number of movable joints from the root to it, e.g.
+//!
+//! ```text
+//! panda.urdf: the kinematic tree branches and no tip link was given; candidate tips: "panda_hand_tcp" (7 movable joints), "panda_leftfinger" (8 movable joints), "panda_rightfinger" (8 movable joints)
+//! ```
+//!
+//! `fmc model show FILE --tip LINK` prints the chain's root and tip, the candidates, the
+//! merged links and the locked joints. A tip need not be a leaf: a link in the middle of the
+//! tree is a tip too, and everything beyond it is locked and carried by the last link.
+//!
+//! ## The chain's joints
+//!
+//! * `revolute`, `continuous` and `prismatic` joints on the chain become model joints with a
+//!   fixed-transform placement: the joint's `<origin>` (with the fixed joints before it
 //!   composed in) and its unit `<axis>` (default `1 0 0`, as URDF; a zero-length axis is an
-//!   error). `revolute` and `prismatic` joints take their position limits from
-//!   `<limit lower upper>` and, when given and positive, their speed and effort limits from
-//!   `velocity` and `effort` (zero means "not given"); a `continuous` joint has no limits
-//!   (its `velocity` and `effort` are dropped: [`JointLimits`] holds speed and effort
-//!   limits only together with position limits).
-//!   A revolute or prismatic joint with `lower = upper` (which is also what a missing
-//!   `<limit>` reads as before URDF 1.2) is an error; a URDF 1.2 joint with no position
-//!   limits at all has none. The model joint is named as the URDF joint, its link as the
-//!   URDF child link.
-//! * `fixed` joints are merged away. Before the first movable joint they only move the
-//!   origin of the first joint (the links there are the fixed base, whose inertia is
-//!   ignored). Between movable joints, a fixed joint's origin is composed into the next
-//!   movable joint's origin and its child link's mass is merged into the preceding moving
-//!   link. After the last movable joint, the fixed joints' origins compose into the
-//!   model's [`tool`](RobotModel::tool) pose and their links' masses merge into the last
-//!   link.
-//! * Merging combines masses, centres of mass and inertias exactly: each inertia is
-//!   rotated into the receiving link's frame (`I' = R I Rᵀ`, also for the rotation of the
-//!   link's own `<inertial><origin rpy>`), and moved to the combined centre of mass by the
-//!   parallel-axis theorem.
-//! * Links hanging off the chain through fixed joints only (a camera bracket, say), and
-//!   links fixed beyond the tip, are merged the same way. Side branches with movable joints cannot be represented by a
-//!   serial model and are left out (with a `tracing` warning).
-//! * `floating`, `planar` and `spherical` joints on the chain, and `mimic` joints, are
-//!   unsupported (an error); elsewhere in the tree they are ignored.
+//!   error). The model joint is named as the URDF joint, its link as the URDF child link.
+//! * `revolute` and `prismatic` joints take their position limits from `<limit lower
+//!   upper>` and, when given and positive, their speed and effort limits from `velocity` and
+//!   `effort` (zero means "not given"). A revolute or prismatic joint with `lower = upper`
+//!   (which is also what a missing `<limit>` reads as before URDF 1.2) is an error; a URDF 1.2
+//!   joint with no position limits at all has none.
+//! * **Continuous joints** are revolute joints without position limits: the joint value is
+//!   the angle in radians, unbounded (Pinocchio stores such a joint as a cosine and a sine;
+//!   fmc stores the angle). Their `velocity` and `effort` are dropped, since fmc's joint
+//!   limits hold speed and effort only together with position limits.
+//! * `mimic` joints on the chain are refused: a serial model's joints move independently.
+//!   Choose a tip whose chain has none (a mimic joint is usually a finger: lock it instead).
+//! * `floating`, `planar` and `spherical` joints on the chain are refused (several degrees of
+//!   freedom in one joint).
 //!
-//! Gravity is `[0, 0, -9.81]` m/s². The model is validated at the end; URDF errors name
-//! the joint or link (URDF errors have no line numbers).
+//! ## What is locked and merged
+//!
+//! * **Fixed joints** are merged away. Before the first movable joint they only move the
+//!   origin of the first joint. Between movable joints, a fixed joint's origin is composed
+//!   into the next movable joint's origin and its child link's mass is merged into the
+//!   preceding moving link. After the last movable joint, the fixed joints' origins compose
+//!   into the tool frame and their links' masses merge into the last link.
+//! * **Movable joints off the chain** — side branches (fingers, a camera mount on a pan
+//!   joint) and joints beyond the tip (a gripper) — are locked: held at 0, or at the value
+//!   given with `--lock NAME=VALUE` (a `[lock]` entry, `LoadOptions::lock`), in **rad** for a
+//!   revolute or continuous joint and **m** for a prismatic one. The links behind a locked
+//!   joint are merged into the chain link that carries them, at that configuration.
+//! * **Mimic joints off the chain** lock with their leader, at `multiplier · leader +
+//!   offset` (URDF's `<mimic>`, default 1 and 0); their values cannot be given (lock the
+//!   leader). A mimic joint off the chain whose leader is on the chain would move with the
+//!   chain, and is refused.
+//! * `floating`, `planar` and `spherical` joints off the chain are held at their zero
+//!   configuration (the identity, as Pinocchio's neutral configuration) and take no value.
+//! * Merging combines masses, centres of mass and inertias exactly: each inertia is rotated
+//!   into the receiving link's frame (`I' = R I Rᵀ`, also for the rotation of the link's own
+//!   `<inertial><origin rpy>`) and moved to the combined centre of mass by the
+//!   parallel-axis theorem. A link may be a point mass (all-zero inertia); the merged model
+//!   link is checked at the end.
+//! * A lock is refused, with the reason, when it names no joint of the file, a joint on the
+//!   chain (it moves there; choose another tip to take it off the chain), a fixed joint, a
+//!   mimic joint, a floating, planar or spherical joint, or gives a value that is not finite
+//!   or lies outside the joint's `<limit>` (a continuous joint takes any value). Joints not
+//!   named are held at 0 even when 0 is outside their limits, as Pinocchio's neutral
+//!   configuration.
+//!
+//! ## The base
+//!
+//! The root link is the one link that is no joint's child; the model's base frame is its
+//! frame, and it is fixed. Links attached to the root before the first movable joint —
+//! through fixed joints (a `world` link with a fixed `world_joint` to `base_link`, as the UR,
+//! xArm and Z1 files have; a mounting plate) or through locked side branches (another arm,
+//! a head, wheels) — are the fixed base: they do not move, so their inertia plays no part
+//! and is not read. A `floating` joint from the root (a mobile or legged robot's base) is on
+//! the chain and refused: fmc models fixed-base arms. Several root links, a link with two
+//! parents, or a cycle are errors. Gravity is `[0, 0, -9.81]` m/s² in the base frame.
+//!
+//! ## Units
+//!
+//! URDF's own units, SI: lengths in m, angles in rad (`<origin rpy>` as fixed X-Y-Z angles
+//! `R = Rz(y) · Ry(p) · Rx(r)`), masses in kg, inertias in kg·m² about the link's
+//! `<inertial><origin>`, efforts in N·m or N, speeds in rad/s or m/s. Lock values are rad or
+//! m; unlike joint values on the command line they are never in degrees (`--deg` does not
+//! apply to them).
+//!
+//! ## What is refused, and why
+//!
+//! Errors name the file and the joint or link (URDF has no line numbers), in one line:
+//!
+//! * text that is not XML or not URDF (the `urdf-rs` parser's message);
+//! * links and joints that are not one tree: no root or several roots, a link with two
+//!   parent joints, a cycle, a link or joint defined twice, a joint naming a link that does
+//!   not exist;
+//! * an ambiguous tip (the tree branches and no tip was given) or a tip that is no link,
+//!   with the candidates;
+//! * a chain without movable joints (the tip is on the base);
+//! * on the chain: `floating`, `planar`, `spherical` and `mimic` joints, a revolute or
+//!   prismatic joint with `lower = upper` or a one-sided limit, a zero-length axis;
+//! * off the chain: a mimic joint following a joint on the chain or a joint that does not
+//!   exist, or mimic joints that follow each other in a cycle;
+//! * locks that do not fit (above);
+//! * on the links that move (the chain's and those merged into them): NaN or infinite
+//!   values, a negative mass, an inertia that is not symmetric, not positive definite for a
+//!   positive mass, or whose principal moments violate the triangle inequality, as no
+//!   physical body's do.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use fmc_math::Pose;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Unit, Vector3};
 
-use crate::error::{Item, ModelError, Problem};
+use crate::error::{Item, ModelError, Problem, TipCandidate};
 use crate::model::{Joint, JointGeometry, JointKind, JointLimits, Link, RobotModel};
+use crate::options::{
+    LoadOptions, LoadReport, Loaded, LockSource, LockedJoint, MergePlace, MergedLink, option_error,
+};
 use crate::validate;
 
 /// The default gravity, m/s², in the base frame.
@@ -78,17 +176,65 @@ impl RobotModel {
         file: Option<&Path>,
         tip: Option<&str>,
     ) -> Result<RobotModel, ModelError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf {
-            file: None,
-            joint: None,
-            link: None,
-            message: one_line(&e.to_string()),
-        });
-        robot
-            .and_then(|r| chain(&r, tip))
-            .and_then(|m| m.validate().map(|()| m))
-            .map_err(|e| e.in_file(file))
+        let options = LoadOptions {
+            tip: tip.map(str::to_owned),
+            ..LoadOptions::default()
+        };
+        from_str_with(text, file, &options).map(|l| l.model)
     }
+}
+
+/// Reads the serial chain from the root link to the tip out of URDF text, with the
+/// movable joints off the chain locked, as described in the [module](self) documentation;
+/// `options` give the tip and the locked values. Returns the model and what was chosen,
+/// merged and locked.
+///
+/// `file` is only used to name the file in errors. The model is validated.
+///
+/// ```
+/// use fmc_model::{LoadOptions, urdf};
+/// let text = r#"<robot name="arm">
+///   <link name="base"/>
+///   <link name="arm"><inertial><mass value="1"/>
+///     <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+///   <link name="finger"><inertial><origin xyz="0 0 0.1"/><mass value="0.5"/>
+///     <inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+///   <joint name="shoulder" type="continuous">
+///     <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/></joint>
+///   <joint name="finger_joint" type="prismatic">
+///     <parent link="arm"/><child link="finger"/><axis xyz="1 0 0"/>
+///     <limit lower="0" upper="0.04" effort="10" velocity="0.1"/></joint>
+/// </robot>"#;
+/// let options = LoadOptions::default().with_tip("arm").with_lock("finger_joint", 0.04);
+/// let loaded = urdf::from_str_with(text, None, &options)?;
+/// assert_eq!(loaded.model.dof(), 1);
+/// // The finger is carried by the arm, 4 cm out along x.
+/// assert_eq!(loaded.model.links[0].mass, 1.5);
+/// assert!((loaded.model.links[0].com.x - 0.5 * 0.04 / 1.5).abs() < 1e-15);
+/// assert_eq!(loaded.report.locked[0].name, "finger_joint");
+/// assert_eq!(loaded.report.locked[0].value, 0.04);
+/// # Ok::<(), fmc_model::ModelError>(())
+/// ```
+///
+/// # Errors
+/// [`ModelError`] naming the joint or link: malformed URDF, a tree that is not one tree,
+/// an ambiguous or unknown tip, locks that do not fit ([`ModelError::Option`]),
+/// unsupported joints on the chain, invalid values.
+pub fn from_str_with(
+    text: &str,
+    file: Option<&Path>,
+    options: &LoadOptions,
+) -> Result<Loaded, ModelError> {
+    let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf {
+        file: None,
+        joint: None,
+        link: None,
+        message: one_line(&e.to_string()),
+    });
+    robot
+        .and_then(|r| chain(&r, options))
+        .and_then(|l| l.model.validate().map(|()| l))
+        .map_err(|e| e.in_file(file))
 }
 
 /// Reads the serial chain from the root link to `tip` (by default the single leaf link)
@@ -320,6 +466,10 @@ struct Tree<'r> {
     /// The index of each joint's parent link.
     parent_of: Vec<usize>,
     root: usize,
+    /// Links by name.
+    link_names: HashMap<&'r str, usize>,
+    /// Joints by name.
+    joint_names: HashMap<&'r str, usize>,
 }
 
 impl<'r> Tree<'r> {
@@ -330,14 +480,14 @@ impl<'r> Tree<'r> {
                 return Err(urdf_error(None, Some(&l.name), "defined twice".into()));
             }
         }
-        let mut joint_names: HashMap<&str, ()> = HashMap::new();
+        let mut joint_names: HashMap<&str, usize> = HashMap::new();
         let n = robot.links.len();
         let mut parent = vec![None; n];
         let mut children = vec![Vec::new(); n];
         let mut child_of = Vec::with_capacity(robot.joints.len());
         let mut parent_of = Vec::with_capacity(robot.joints.len());
         for (ji, j) in robot.joints.iter().enumerate() {
-            if joint_names.insert(j.name.as_str(), ()).is_some() {
+            if joint_names.insert(j.name.as_str(), ji).is_some() {
                 return Err(urdf_error(Some(&j.name), None, "defined twice".into()));
             }
             let find = |link: &str, role: &str| {
@@ -405,6 +555,8 @@ impl<'r> Tree<'r> {
             child_of,
             parent_of,
             root,
+            link_names: index,
+            joint_names,
         };
         // With one parent per link and a single root, any link not reachable from the
         // root lies on a cycle.
@@ -461,6 +613,39 @@ impl<'r> Tree<'r> {
             .ok_or_else(|| internal("joint child"))
     }
 
+    /// The link named `name`.
+    fn link_index(&self, name: &str) -> Option<usize> {
+        self.link_names.get(name).copied()
+    }
+
+    /// The joint named `name`.
+    fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joint_names.get(name).copied()
+    }
+
+    /// The leaves as candidate tips, each with the movable joints on its path.
+    fn candidates(&self) -> Result<Vec<TipCandidate>, ModelError> {
+        use urdf_rs::JointType as T;
+        self.leaves()
+            .into_iter()
+            .map(|leaf| {
+                let mut movable = 0;
+                for j in self.path_to(leaf)? {
+                    if matches!(
+                        self.joint(j)?.joint_type,
+                        T::Revolute | T::Continuous | T::Prismatic
+                    ) {
+                        movable += 1;
+                    }
+                }
+                Ok(TipCandidate {
+                    link: self.link_name(leaf).to_owned(),
+                    movable_joints: movable,
+                })
+            })
+            .collect()
+    }
+
     /// The leaf links, in file order.
     fn leaves(&self) -> Vec<usize> {
         (0..self.robot.links.len())
@@ -497,63 +682,116 @@ fn internal(what: &str) -> ModelError {
     )
 }
 
-/// The model's links as they are being assembled: `None` is the fixed base.
+/// The model as it is being assembled, and the report of what went into it.
 struct Assembly {
     joints: Vec<Joint>,
+    /// The model links so far; empty while the loader is still in the fixed base.
     bodies: Vec<(String, Body)>,
+    merged: Vec<MergedLink>,
+    locked: Vec<LockedJoint>,
 }
 
 impl Assembly {
     /// Merges URDF link `link` at pose `owner_from_link` into the current moving link
-    /// (or drops it if it belongs to the fixed base).
-    fn merge(&mut self, link: &urdf_rs::Link, owner_from_link: &Pose) -> Result<(), ModelError> {
-        if let Some((_, body)) = self.bodies.last_mut() {
-            *body = body.merged(&link_body(link)?, owner_from_link);
-        }
+    /// (or into the fixed base, whose inertia plays no part), and notes it in the report.
+    fn merge(
+        &mut self,
+        link: &urdf_rs::Link,
+        owner_from_link: &Pose,
+        place: MergePlace,
+    ) -> Result<(), ModelError> {
+        let (into, mass) = match self.bodies.last_mut() {
+            Some((name, owner)) => {
+                let body = link_body(link)?;
+                *owner = owner.merged(&body, owner_from_link);
+                (Some(name.clone()), body.mass)
+            }
+            // The base's inertia is not read (nor checked): it never moves.
+            None => (None, link.inertial.mass.value),
+        };
+        self.merged.push(MergedLink {
+            link: link.name.clone(),
+            into,
+            mass,
+            place,
+        });
         Ok(())
     }
 }
 
-/// The serial chain from the root to `tip` as a model (not yet validated).
-fn chain(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<RobotModel, ModelError> {
+/// The serial chain from the root to the tip as a model (not yet validated), with the
+/// report of what was merged and locked.
+fn chain(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Loaded, ModelError> {
     let tree = Tree::new(robot)?;
-    let tip = match tip {
-        Some(name) => robot
-            .links
-            .iter()
-            .position(|l| l.name == name)
-            .ok_or_else(|| urdf_error(None, Some(name), "tip link does not exist".into()))?,
+    let candidates = tree.candidates()?;
+    let tip = match &options.tip {
+        Some(name) => tree.link_index(name).ok_or_else(|| {
+            option_error(
+                format!("tip {name:?}"),
+                format!(
+                    "no link of that name in the URDF; candidate tips: {}",
+                    candidates
+                        .iter()
+                        .map(ToString::to_string)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })?,
         None => match tree.leaves().as_slice() {
             [leaf] => *leaf,
-            leaves => {
+            _ => {
                 return Err(ModelError::AmbiguousTip {
                     file: None,
-                    leaves: leaves
-                        .iter()
-                        .map(|&l| tree.link_name(l).to_owned())
-                        .collect(),
+                    candidates,
                 });
             }
         },
     };
     let path = tree.path_to(tip)?;
+    let mut on_chain = vec![false; robot.joints.len()];
+    for &j in &path {
+        if let Some(c) = on_chain.get_mut(j) {
+            *c = true;
+        }
+    }
+    let locks = Locks::new(&tree, &options.lock, &on_chain, tree.link_name(tip))?;
 
     let mut asm = Assembly {
         joints: Vec::new(),
         bodies: Vec::new(),
+        merged: Vec::new(),
+        locked: Vec::new(),
     };
     // Pose of the current URDF link in the frame of the current model link (or base).
     let mut pending = Pose::IDENTITY;
     let mut trailing_fixed = false;
-    let mut link = tree.root;
-    side_branches(&tree, &mut asm, link, &pending, path.first().copied())?;
+    let first_place = if path.is_empty() {
+        MergePlace::BeyondTip
+    } else {
+        MergePlace::SideBranch
+    };
+    branches(
+        &tree,
+        &locks,
+        &mut asm,
+        tree.root,
+        &pending,
+        path.first().copied(),
+        first_place,
+    )?;
     for (step, &ji) in path.iter().enumerate() {
         let j = tree.joint(ji)?;
         let item = || Item::named_joint(&j.name);
-        if j.mimic.is_some() {
+        if let Some(m) = &j.mimic {
             return Err(unsupported(
                 item(),
-                "mimic joint (coupled to another joint)",
+                &format!(
+                    "mimic joint on the chain from the root to the tip (it follows joint \
+                     {:?}; a serial model's joints move independently): choose a tip whose \
+                     chain has no mimic joint",
+                    m.joint
+                ),
             ));
         }
         let origin = origin_pose(&j.origin).map_err(|p| invalid(item(), "origin", p))?;
@@ -562,7 +800,7 @@ fn chain(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<RobotModel, ModelE
             Motion::Fixed => {
                 pending = pending * origin;
                 trailing_fixed = true;
-                asm.merge(child, &pending)?;
+                asm.merge(child, &pending, MergePlace::Chain)?;
             }
             Motion::Movable(kind) => {
                 let axis = validate::axis(&Vector3::from(j.axis.xyz.0))
@@ -583,19 +821,33 @@ fn chain(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<RobotModel, ModelE
                     limits,
                     module: None,
                 });
-                asm.bodies.push((child.name.clone(), Body::EMPTY));
+                asm.bodies.push((
+                    child.name.clone(),
+                    Body::EMPTY.merged(&link_body(child)?, &Pose::IDENTITY),
+                ));
                 pending = Pose::IDENTITY;
                 trailing_fixed = false;
-                asm.merge(child, &pending)?;
             }
         }
-        link = tree.child(ji)?;
-        side_branches(&tree, &mut asm, link, &pending, path.get(step + 1).copied())?;
+        let place = if step + 1 == path.len() {
+            MergePlace::BeyondTip
+        } else {
+            MergePlace::SideBranch
+        };
+        branches(
+            &tree,
+            &locks,
+            &mut asm,
+            tree.child(ji)?,
+            &pending,
+            path.get(step + 1).copied(),
+            place,
+        )?;
     }
     if asm.joints.is_empty() {
         return Err(invalid(Item::Robot, "joint", Problem::NoJoints));
     }
-    Ok(RobotModel {
+    let model = RobotModel {
         name: robot.name.clone(),
         gravity: Vector3::from(DEFAULT_GRAVITY),
         joints: asm.joints,
@@ -611,50 +863,242 @@ fn chain(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<RobotModel, ModelE
             .collect(),
         tool: trailing_fixed.then_some(pending),
         ft_sensor: None,
-    })
+    };
+    let report = LoadReport {
+        root: Some(tree.link_name(tree.root).to_owned()),
+        tip: tree.link_name(tip).to_owned(),
+        candidate_tips: candidates,
+        merged: asm.merged,
+        locked: asm.locked,
+    };
+    Ok(Loaded { model, report })
 }
 
-/// Merges the links attached to URDF link `link` (at `owner_from_link` in the current
-/// model link) through fixed joints other than `next` (the chain's next joint), and
-/// warns about side branches with movable joints, which are left out.
-fn side_branches(
+/// Merges every link hanging off URDF link `link` (at `owner_from_link` in the current
+/// model link) through joints other than `next` (the chain's next joint): fixed joints as
+/// they are, movable joints locked at their values ([`Locks`]).
+fn branches(
     tree: &Tree<'_>,
+    locks: &Locks<'_, '_>,
     asm: &mut Assembly,
     link: usize,
     owner_from_link: &Pose,
     next: Option<usize>,
+    place: MergePlace,
 ) -> Result<(), ModelError> {
+    // Depth first, in file order.
     let mut stack: Vec<(usize, Pose)> = tree
         .children_of(link)
         .iter()
+        .rev()
         .filter(|&&j| Some(j) != next)
         .map(|&j| (j, *owner_from_link))
         .collect();
     while let Some((ji, owner_from_parent)) = stack.pop() {
         let j = tree.joint(ji)?;
-        if j.joint_type != urdf_rs::JointType::Fixed {
-            tracing::warn!(
-                joint = %j.name,
-                "URDF side branch with a movable joint is not part of the serial chain; \
-                 its links are left out of the model"
-            );
-            continue;
-        }
-        if asm.bodies.is_empty() {
-            continue; // part of the fixed base
-        }
-        let origin =
-            origin_pose(&j.origin).map_err(|p| invalid(Item::named_joint(&j.name), "origin", p))?;
-        let owner_from_child = owner_from_parent * origin;
+        let item = || Item::named_joint(&j.name);
+        let origin = origin_pose(&j.origin).map_err(|p| invalid(item(), "origin", p))?;
+        let held = match locks.held(ji)? {
+            None => Pose::IDENTITY,
+            Some(locked) => {
+                let at = match locked.kind {
+                    None => Pose::IDENTITY,
+                    Some(kind) => {
+                        let axis = validate::axis(&Vector3::from(j.axis.xyz.0))
+                            .map_err(|p| invalid(item(), "axis", p))?;
+                        joint_motion(kind, &axis, locked.value)
+                    }
+                };
+                asm.locked.push(locked);
+                at
+            }
+        };
+        let owner_from_child = owner_from_parent * origin * held;
         let child = tree.child(ji)?;
-        asm.merge(tree.link(child)?, &owner_from_child)?;
+        asm.merge(tree.link(child)?, &owner_from_child, place)?;
         stack.extend(
             tree.children_of(child)
                 .iter()
+                .rev()
                 .map(|&cj| (cj, owner_from_child)),
         );
     }
     Ok(())
+}
+
+/// The motion of a one-degree-of-freedom joint at value `q`: a rotation by `q` rad about
+/// `axis`, or a translation by `q` m along it.
+fn joint_motion(kind: JointKind, axis: &Unit<Vector3<f64>>, q: f64) -> Pose {
+    match kind {
+        JointKind::Revolute => Pose::rot_axis(axis, q),
+        JointKind::Prismatic => Pose::from_translation(axis.into_inner() * q),
+    }
+}
+
+/// The values at which the joints off the chain are held: the given locks (checked
+/// against the tree), 0 for the others, and `multiplier · leader + offset` for mimic
+/// joints.
+struct Locks<'t, 'r> {
+    tree: &'t Tree<'r>,
+    /// Given values by joint index.
+    given: HashMap<usize, f64>,
+    on_chain: &'t [bool],
+}
+
+impl<'t, 'r> Locks<'t, 'r> {
+    /// Checks the given locks: each names a movable, non-mimic joint off the chain, with a
+    /// finite value within the joint's limits.
+    fn new(
+        tree: &'t Tree<'r>,
+        lock: &BTreeMap<String, f64>,
+        on_chain: &'t [bool],
+        tip: &str,
+    ) -> Result<Self, ModelError> {
+        use urdf_rs::JointType as T;
+        let mut given = HashMap::new();
+        for (name, &value) in lock {
+            let bad = |message: String| option_error(format!("lock {name:?}"), message);
+            let ji = tree.joint_index(name).ok_or_else(|| {
+                bad("no joint of that name in the URDF (a lock names a URDF joint)".into())
+            })?;
+            let j = tree.joint(ji)?;
+            let unit = match j.joint_type {
+                T::Revolute | T::Continuous => "rad",
+                T::Prismatic => "m",
+                T::Fixed => return Err(bad("a fixed joint has nothing to lock".into())),
+                T::Floating | T::Planar | T::Spherical => {
+                    return Err(bad(
+                        "a floating, planar or spherical joint has several degrees of \
+                         freedom; it is held at its zero configuration and takes no value"
+                            .into(),
+                    ));
+                }
+            };
+            if on_chain.get(ji).copied().unwrap_or(false) {
+                return Err(bad(format!(
+                    "the joint is on the chain from the root to the tip {tip:?}, where it \
+                     moves; only joints off the chain are locked"
+                )));
+            }
+            if let Some(m) = &j.mimic {
+                return Err(bad(format!(
+                    "a mimic joint follows its leader {:?}; lock the leader instead",
+                    m.joint
+                )));
+            }
+            if !value.is_finite() {
+                return Err(bad(format!("{value} is not a finite number")));
+            }
+            let l = &j.limit;
+            let limited = j.joint_type != T::Continuous
+                && l.lower.is_finite()
+                && l.upper.is_finite()
+                && l.lower < l.upper;
+            if limited && !(l.lower..=l.upper).contains(&value) {
+                return Err(bad(format!(
+                    "{value} {unit} is outside the joint's limits [{}, {}] {unit}",
+                    l.lower, l.upper
+                )));
+            }
+            given.insert(ji, value);
+        }
+        Ok(Locks {
+            tree,
+            given,
+            on_chain,
+        })
+    }
+
+    /// How joint `ji` (off the chain) is held: `None` for a fixed joint.
+    fn held(&self, ji: usize) -> Result<Option<LockedJoint>, ModelError> {
+        use urdf_rs::JointType as T;
+        let j = self.tree.joint(ji)?;
+        let kind = match j.joint_type {
+            T::Fixed => return Ok(None),
+            T::Revolute | T::Continuous => Some(JointKind::Revolute),
+            T::Prismatic => Some(JointKind::Prismatic),
+            T::Floating | T::Planar | T::Spherical => None,
+        };
+        let (value, source) = match (&j.mimic, kind) {
+            (Some(m), Some(_)) => {
+                let multiplier = m.multiplier.unwrap_or(1.0);
+                let offset = m.offset.unwrap_or(0.0);
+                (
+                    self.value(ji, 0)?,
+                    LockSource::Mimic {
+                        leader: m.joint.clone(),
+                        multiplier,
+                        offset,
+                    },
+                )
+            }
+            _ => match self.given.get(&ji) {
+                Some(&v) if kind.is_some() => (v, LockSource::Given),
+                _ => (0.0, LockSource::Default),
+            },
+        };
+        Ok(Some(LockedJoint {
+            name: j.name.clone(),
+            kind,
+            value,
+            source,
+        }))
+    }
+
+    /// The value of one-degree-of-freedom joint `ji` off the chain, following mimic
+    /// joints to their leaders (`depth` counts the steps, to stop on a cycle).
+    fn value(&self, ji: usize, depth: usize) -> Result<f64, ModelError> {
+        use urdf_rs::JointType as T;
+        let j = self.tree.joint(ji)?;
+        let Some(m) = &j.mimic else {
+            return Ok(self.given.get(&ji).copied().unwrap_or(0.0));
+        };
+        let item = || Item::named_joint(&j.name);
+        if depth > self.tree.robot.joints.len() {
+            return Err(unsupported(
+                item(),
+                "mimic joints that follow each other in a cycle",
+            ));
+        }
+        let leader = self.tree.joint_index(&m.joint).ok_or_else(|| {
+            invalid(
+                item(),
+                "mimic/joint",
+                Problem::Format {
+                    message: format!("the joint it mimics, {:?}, does not exist", m.joint),
+                },
+            )
+        })?;
+        let lj = self.tree.joint(leader)?;
+        if self.on_chain.get(leader).copied().unwrap_or(false) {
+            return Err(unsupported(
+                item(),
+                &format!(
+                    "mimic joint off the chain following {:?}, a joint on the chain: it \
+                     moves with the chain, so it cannot be locked (choose a tip that puts \
+                     both on the chain, or neither)",
+                    m.joint
+                ),
+            ));
+        }
+        if !matches!(lj.joint_type, T::Revolute | T::Continuous | T::Prismatic) {
+            return Err(unsupported(
+                item(),
+                &format!(
+                    "mimic joint following {:?}, which is not a revolute, continuous or \
+                     prismatic joint",
+                    m.joint
+                ),
+            ));
+        }
+        let (multiplier, offset) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+        for (field, x) in [("mimic/multiplier", multiplier), ("mimic/offset", offset)] {
+            if !x.is_finite() {
+                return Err(invalid(item(), field, Problem::NotFinite { value: x }));
+            }
+        }
+        Ok(multiplier * self.value(leader, depth + 1)? + offset)
+    }
 }
 
 #[cfg(test)]
@@ -855,11 +1299,14 @@ mod tests {
         let e = load(&[link("a", 0.0)].concat(), Some("nope"))
             .unwrap_err()
             .to_string();
-        assert_eq!(e, "URDF link \"nope\": tip link does not exist");
+        assert_eq!(
+            e,
+            "tip \"nope\": no link of that name in the URDF; candidate tips: \"a\" (0 movable joints)"
+        );
     }
 
     #[test]
-    fn fixed_side_branch_is_merged_and_movable_one_left_out() {
+    fn side_branches_are_merged_fixed_and_locked() {
         let body = [
             link("base", 5.0),
             link("arm", 1.0),
@@ -875,12 +1322,18 @@ mod tests {
         .concat();
         let m = load(&body, Some("arm")).unwrap();
         assert_eq!(m.dof(), 1);
-        assert!((m.total_mass() - 1.5).abs() < 1e-15);
-        assert!((m.links[0].com - Vector3::new(0.0, 0.0, 0.5 / 1.5)).norm() < 1e-15);
+        // The camera (fixed) and the finger (locked at 0) ride on the arm; the plate is
+        // base.
+        assert!((m.total_mass() - 1.7).abs() < 1e-15);
+        assert!((m.links[0].com - Vector3::new(0.0, 0.0, 0.5 / 1.7)).norm() < 1e-15);
         // Without a tip the tree has three leaves.
         match load(&body, None).unwrap_err() {
-            ModelError::AmbiguousTip { leaves, .. } => {
-                assert_eq!(leaves, ["camera", "finger", "plate"]);
+            ModelError::AmbiguousTip { candidates, .. } => {
+                let names: Vec<(&str, usize)> = candidates
+                    .iter()
+                    .map(|c| (c.link.as_str(), c.movable_joints))
+                    .collect();
+                assert_eq!(names, [("camera", 1), ("finger", 2), ("plate", 0)]);
             }
             e => panic!("{e}"),
         }

@@ -317,9 +317,10 @@ fn urdf_branching_without_tip_names_the_leaves() {
     assert_eq!(
         e.to_string(),
         "hand.urdf: the kinematic tree branches and no tip link was given; candidate tips: \
-         \"left\", \"right\""
+         \"left\" (1 movable joint), \"right\" (1 movable joint)"
     );
-    // With a tip, the chain to it loads (the other finger is left out).
+    // With a tip, the chain to it loads (the other finger, massless here, is locked at 0
+    // and carried by the base).
     let m = RobotModel::from_urdf_str(URDF_BRANCHING, None, Some("right")).unwrap();
     assert_eq!(m.dof(), 1);
     assert_eq!(m.joints[0].name, "r");

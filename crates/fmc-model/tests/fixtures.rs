@@ -331,11 +331,29 @@ fn redundant7_shorter_tips() {
         1e-15
     ));
     assert!(close(m.total_mass(), 18.35, 1e-12));
-    // Up to link_4: four joints; the elbow flange is rigidly attached and still merges,
-    // the rest of the arm (behind the movable joint_a5) is left out.
+    // Up to link_4: four joints; the rest of the arm (behind joint_a5 .. joint_a7, locked
+    // at 0) rides on link 4, as the full arm at q5 = q6 = q7 = 0.
     let m4 = load_urdf(&fixture("redundant7.urdf"), Some("link_4")).unwrap();
     assert_eq!(m4.dof(), 4);
     assert!(m4.tool.is_none());
-    assert_eq!(m4.links[3], redundant7().links[3]);
-    assert!(close(m4.total_mass(), 4.0 + 4.0 + 3.0 + 2.7 + 0.6, 1e-12));
+    let full = redundant7();
+    assert_eq!(m4.links[..3], full.links[..3]);
+    assert!(close(m4.total_mass(), full.total_mass(), 1e-12));
+    // The centre of mass of links 4..7 of the full arm at zero, in frame 4, by composing
+    // the joints' fixed origins (every joint at 0 adds no motion).
+    let mut frame4_from = Pose::IDENTITY;
+    let (mut mass, mut moment) = (0.0, Vector3::zeros());
+    for (i, (j, l)) in full.joints.iter().zip(&full.links).enumerate().skip(3) {
+        if i > 3 {
+            let JointGeometry::Fixed { origin, .. } = j.geometry else {
+                panic!("URDF joints are fixed-transform joints");
+            };
+            frame4_from = frame4_from * origin;
+        }
+        mass += l.mass;
+        moment += frame4_from.transform_point(&l.com) * l.mass;
+    }
+    let l4 = &m4.links[3];
+    assert!(close(l4.mass, mass, 1e-12));
+    assert!((l4.com - moment / mass).norm() < 1e-15, "{}", l4.com);
 }
