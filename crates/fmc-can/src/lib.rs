@@ -21,8 +21,9 @@
 //!   `socketcand:HOST:PORT/can0`, `virtual`, `sim[:N]`) and [`BusSpec::open`], which gives
 //!   an [`AnyBus`]: one type for every backend, chosen at run time.
 //!
-//! What a build compiles: everything here is small and pure std (plus `serde` derives
-//! and, with the `socketcan` feature on Linux, the `socketcan` crate). The virtual bus and
+//! What a build compiles: everything here is small and pure std (plus `serde` derives,
+//! `socket2` for the socketcand server's TCP keepalive and, with the `socketcan` feature on
+//! Linux, the `socketcan` crate). The virtual bus and
 //! the socketcand server are in every build — a hardware build uses the virtual bus for
 //! nothing but costs only their code; no device simulator lives in this crate (those
 //! are in the device crates, behind their `sim` features).
@@ -58,7 +59,9 @@ pub mod virtual_bus;
 pub use any::{AnyBus, AnyBusError};
 #[cfg(all(target_os = "linux", feature = "socketcan"))]
 pub use socketcan::{SocketCanBus, SocketCanError};
-pub use socketcand::{SocketcandClient, SocketcandError, SocketcandServer};
+pub use socketcand::{
+    DEFAULT_MAX_SESSIONS, ServerLimits, SocketcandClient, SocketcandError, SocketcandServer,
+};
 pub use spec::{BusSpec, BusSpecError, OpenError, SOCKETCAND_CONNECT_TIMEOUT};
 pub use timing::{BitRate, frame_bits, frame_time};
 pub use virtual_bus::{

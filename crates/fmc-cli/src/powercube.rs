@@ -1,6 +1,12 @@
-//! `fmc powercube scan|status|home|move|vel|cur|halt|reset --bus …` (PowerCube modules over
-//! SocketCAN, socketcand or an in-process simulated bus) and `fmc sim powercube` (a
-//! simulated arm served over socketcand).
+//! `fmc powercube scan|status|home|move|vel|cur|halt|reset|recover --bus …` (PowerCube
+//! modules over SocketCAN, socketcand or an in-process simulated bus) and
+//! `fmc sim powercube` (a simulated arm served over socketcand).
+//!
+//! Motion safety (`docs/devices/powercube.md`, "Motion safety"): every argument is checked
+//! before the bus is opened; every command that moves a module runs it inside a
+//! `fmc_powercube::guard::MotionGuard`, which keeps the module's comm watchdog armed (so
+//! even SIGKILL stops the joint within the watchdog time-out), holds the joint still on
+//! the normal end and on SIGINT / SIGTERM, and halts it on an error or a panic.
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -8,18 +14,30 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use fmc_powercube::bus::{AnyBus, BitRate, BusSpec, ClockMode, SocketcandServer, VirtualBus};
-use fmc_powercube::codec::ModuleId;
-use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, install_ack_filter};
+use fmc_powercube::bus::{
+    AnyBus, BitRate, BusSpec, ClockMode, ServerLimits, SocketcandServer, VirtualBus,
+};
+use fmc_powercube::codec::{ModuleId, WireF32};
+use fmc_powercube::guard::{MotionGuard, StopSignal, Supervised};
+use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
 use fmc_powercube::sim::{SimArm, SimError};
-use fmc_powercube::{ModuleConfig, ModuleStatus, PowerCube};
+use fmc_powercube::{ModuleConfig, ModuleStatus, PowerCube, RecoverOptions};
+
+/// The longest `--duration` / `--wait` accepted, s (a day).
+const MAX_SECONDS: f64 = 86_400.0;
+
+/// How long `--home` may take, s.
+const HOME_WAIT: Duration = Duration::from_secs(60);
+
+/// How long a move may take before it counts as failed, s.
+const MOVE_WAIT: Duration = Duration::from_secs(120);
 
 /// Parses a `--bus` value: `socketcan:IFACE`, `socketcand:HOST:PORT/BUS`, `virtual`, or
 /// `sim[:N]` (N simulated modules, 1..=31).
 pub fn parse_bus(s: &str) -> Result<BusSpec, String> {
     let spec: BusSpec = s.parse().map_err(|e| format!("{e}"))?;
     if let BusSpec::Sim { devices: Some(n) } = spec
-        && n > 31
+        && !(1..=31).contains(&n)
     {
         return Err("sim:N needs 1 <= N <= 31".into());
     }
@@ -35,10 +53,14 @@ pub struct BusArgs {
     #[arg(long, value_parser = parse_bus, default_value = "sim")]
     bus: BusSpec,
     /// Module address 1..31 (default: every module found by a scan).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=31))]
     id: Option<u8>,
-    /// Reply time-out, ms.
-    #[arg(long, default_value_t = 500)]
+    /// Without --id: the number of modules the scan must find (default: the scan must
+    /// see a quiet bus to be sure it found every module).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=31))]
+    expect: Option<u8>,
+    /// Reply time-out, ms (1..=60000; also each scan round's, at least 50).
+    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=60_000))]
     timeout_ms: u64,
 }
 
@@ -57,8 +79,8 @@ pub struct StatusArgs {
 pub struct HomeArgs {
     #[command(flatten)]
     bus: BusArgs,
-    /// Give up after this many seconds.
-    #[arg(long, default_value_t = 30.0)]
+    /// Give up after this many seconds (0..=86400; the module is then halted).
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     wait: f64,
 }
 
@@ -67,7 +89,7 @@ pub struct HomeArgs {
 pub struct MoveArgs {
     #[command(flatten)]
     bus: BusArgs,
-    /// Target position (rad; degrees with --deg).
+    /// Target position (rad; degrees with --deg), inside the module's soft limits.
     #[arg(long, allow_hyphen_values = true)]
     pos: f64,
     /// Ramp velocity (rad/s, or deg/s with --deg).
@@ -76,7 +98,7 @@ pub struct MoveArgs {
     /// Ramp acceleration (rad/s², or deg/s² with --deg).
     #[arg(long)]
     acc: Option<f64>,
-    /// Step mode: reach the target in this many ms instead of a ramp.
+    /// Step mode: reach the target in this many ms (1..=65535) instead of a ramp.
     #[arg(long)]
     step_ms: Option<u64>,
     /// Values in degrees.
@@ -85,7 +107,9 @@ pub struct MoveArgs {
     /// Home first (needed on a fresh `sim` bus).
     #[arg(long)]
     home: bool,
-    /// Do not wait for the end of the move.
+    /// Do not wait for the end of the move: the module finishes the ramp on its own
+    /// (the one motion that outlives the command: a ramp to a target checked against the
+    /// soft limits; the watchdog is not left armed).
     #[arg(long)]
     no_wait: bool,
 }
@@ -101,9 +125,13 @@ pub struct VelArgs {
     /// Values in degrees.
     #[arg(long)]
     deg: bool,
-    /// Run for this many seconds, then command zero velocity (default: leave it running).
-    #[arg(long)]
+    /// Run for this many seconds (0..=86400), then velocity 0. Without --duration or
+    /// --hold: one status line at the velocity, then velocity 0.
+    #[arg(long, conflicts_with = "hold", allow_hyphen_values = true)]
     duration: Option<f64>,
+    /// Run until SIGINT (Ctrl-C) or SIGTERM, then velocity 0.
+    #[arg(long)]
+    hold: bool,
     /// Home first.
     #[arg(long)]
     home: bool,
@@ -117,18 +145,37 @@ pub struct CurArgs {
     /// Motor current, A.
     #[arg(long, allow_hyphen_values = true)]
     amps: f64,
-    /// Hold for this many seconds, then command zero current (default: leave it).
-    #[arg(long)]
+    /// Hold the current for this many seconds (0..=86400), then velocity 0 (the servo
+    /// holds the joint). Without --duration or --hold: one status line, then stop.
+    #[arg(long, conflicts_with = "hold", allow_hyphen_values = true)]
     duration: Option<f64>,
+    /// Hold the current until SIGINT (Ctrl-C) or SIGTERM, then stop.
+    #[arg(long)]
+    hold: bool,
     /// Home first.
     #[arg(long)]
     home: bool,
 }
 
+/// `fmc powercube recover`.
+#[derive(Debug, Args)]
+pub struct RecoverArgs {
+    #[command(flatten)]
+    bus: BusArgs,
+    /// Ramp velocity of the move back inside the soft limits, rad/s (default: a tenth
+    /// of MaxVel).
+    #[arg(long)]
+    vel: Option<f64>,
+    /// How far inside the nearest soft limit the move back ends, rad.
+    #[arg(long, default_value_t = 0.02)]
+    inset: f64,
+}
+
 /// `fmc powercube …`
 #[derive(Debug, Subcommand)]
 pub enum PowercubeCommand {
-    /// List the modules on the bus (addresses 1..31): version, serial, type.
+    /// List the modules on the bus (addresses 1..31): version, serial, type. Fails if it
+    /// cannot be sure it found every module (give --expect N on a busy bus).
     Scan(StatusArgs),
     /// Position, velocity, current and state word of each module.
     Status(StatusArgs),
@@ -136,14 +183,17 @@ pub enum PowercubeCommand {
     Home(HomeArgs),
     /// Ramp (or step) to a position and wait.
     Move(MoveArgs),
-    /// Velocity mode.
+    /// Velocity mode, stopped (velocity 0) when the command ends, however it ends.
     Vel(VelArgs),
-    /// Current mode.
+    /// Current mode, stopped when the command ends, however it ends.
     Cur(CurArgs),
     /// Emergency stop (the module refuses motion until reset).
     Halt(BusArgs),
-    /// Clear errors and the halt state.
+    /// Clear errors and the halt state (and turn the comm watchdog off).
     Reset(BusArgs),
+    /// Bring a stopped module back: watchdog off, RESET, and a slow move back inside
+    /// the soft limits if it overran one.
+    Recover(RecoverArgs),
 }
 
 /// A bus opened from `--bus`, with the simulated arm a `sim[:N]` spec starts (held so its
@@ -165,18 +215,29 @@ pub fn open_bus(spec: &BusSpec) -> Result<OpenBus> {
     Ok(OpenBus { bus, _sim: sim })
 }
 
-fn targets(bus: &mut OpenBus, args: &BusArgs) -> Result<Vec<(ModuleId, u16)>> {
+/// The scan of `args` (a checked scan: it says when it cannot vouch for its list).
+fn scan(bus: &mut OpenBus, args: &BusArgs) -> Result<ScanReport> {
     let mut link = M5Link::new(&mut bus.bus);
-    let timeout = Duration::from_millis(args.timeout_ms).max(SCAN_TIMEOUT);
+    let mut opts = ScanOptions::new(Duration::from_millis(args.timeout_ms).max(SCAN_TIMEOUT));
+    opts.expect = args.expect.map(usize::from);
+    link.scan_checked(opts).context("scanning the bus")
+}
+
+/// The modules a command acts on: `--id`, or every module a trustworthy scan finds.
+fn targets(bus: &mut OpenBus, args: &BusArgs) -> Result<Vec<ModuleId>> {
     if let Some(id) = args.id {
-        let id = ModuleId::new(id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
-        return Ok(vec![(id, 0)]);
+        return Ok(vec![
+            ModuleId::new(id).map_err(|e| anyhow::anyhow!("--id: {e}"))?,
+        ]);
     }
-    let found = link.scan(timeout).context("scanning the bus")?;
-    if found.is_empty() {
+    let report = scan(bus, args)?;
+    if report.found.is_empty() {
         bail!("no PowerCube module answers on the bus");
     }
-    Ok(found)
+    if let Some(problem) = report.problem() {
+        bail!("{problem}");
+    }
+    Ok(report.found.iter().map(|(i, _)| *i).collect())
 }
 
 fn open_module<'a>(
@@ -228,12 +289,132 @@ fn scale(deg: bool) -> f64 {
     }
 }
 
+/// A time argument: finite, 0..=[`MAX_SECONDS`].
 fn secs(s: f64, what: &str) -> Result<Duration> {
-    if s.is_finite() && s >= 0.0 {
-        Ok(Duration::from_secs_f64(s))
-    } else {
-        bail!("{what} {s} must be finite and >= 0")
+    if !(s.is_finite() && (0.0..=MAX_SECONDS).contains(&s)) {
+        bail!("{what} {s:?}: expected a number of seconds from 0 to {MAX_SECONDS}");
     }
+    Duration::try_from_secs_f64(s).map_err(|e| anyhow::anyhow!("{what} {s}: {e}"))
+}
+
+/// A value that goes on the wire as a 32-bit float: finite after the conversion.
+fn wire(v: f64, what: &str) -> Result<f64> {
+    match WireF32::from_f64("value", v) {
+        Ok(_) => Ok(v),
+        Err(_) => bail!(
+            "{what} {v:?}: not a finite 32-bit float (the modules take |x| <= 3.4e38); nothing sent"
+        ),
+    }
+}
+
+/// A positive wire value (ramp velocity / acceleration).
+fn positive(v: f64, what: &str) -> Result<f64> {
+    let v = wire(v, what)?;
+    if v <= 0.0 {
+        bail!("{what} {v:?}: must be positive");
+    }
+    Ok(v)
+}
+
+/// How long a streaming command runs.
+#[derive(Debug, Clone, Copy)]
+enum Run {
+    /// One status line at the value, then stop.
+    Momentary,
+    /// For this long, then stop.
+    For(Duration),
+    /// Until SIGINT / SIGTERM.
+    UntilStopped,
+}
+
+fn run_of(duration: Option<f64>, hold: bool) -> Result<Run> {
+    Ok(match (duration, hold) {
+        (Some(d), _) => Run::For(secs(d, "--duration")?),
+        (None, true) => Run::UntilStopped,
+        (None, false) => Run::Momentary,
+    })
+}
+
+/// Signals that stop the motion (installed before the bus is opened: a Ctrl-C during the
+/// scan then stops the command before it moves anything).
+fn stop_signal() -> Result<StopSignal> {
+    StopSignal::on_termination().context("installing the SIGINT / SIGTERM handlers")
+}
+
+fn not_interrupted(stop: &StopSignal) -> Result<()> {
+    match stop.raised() {
+        Some(cause) => bail!("interrupted by {cause} before any motion"),
+        None => Ok(()),
+    }
+}
+
+type Guard<'a> = MotionGuard<PowerCube<&'a mut AnyBus>>;
+
+/// Homes the guarded module, waiting up to `wait`; interrupted: the guard is finished
+/// (an unhomed module is halted) and the interruption is the error.
+fn home_guarded(
+    g: &mut Guard<'_>,
+    wait: Duration,
+    stop: &StopSignal,
+) -> Result<Option<ModuleStatus>> {
+    let id = g.id();
+    g.home()?;
+    let ended = g.supervise(Some(wait), stop, |m| {
+        Ok(PowerCube::<&mut AnyBus>::homing_ended(
+            m.checked_status()?.state,
+        ))
+    })?;
+    match ended {
+        Supervised::Done => Ok(Some(g.status()?)),
+        Supervised::Elapsed => bail!("{id}: homing did not finish within {wait:?}"),
+        Supervised::Stopped(_) => Ok(None),
+    }
+}
+
+/// Runs a velocity or current command on each target: `start` sets the value; the
+/// guard keeps the watchdog fed and stops the module at the end.
+fn stream(
+    bus_args: &BusArgs,
+    home: bool,
+    run: Run,
+    out: &mut dyn Write,
+    what: &str,
+    start: impl Fn(&mut Guard<'_>) -> Result<()>,
+) -> Result<()> {
+    let stop = stop_signal()?;
+    let mut bus = open_bus(&bus_args.bus)?;
+    for id in targets(&mut bus, bus_args)? {
+        not_interrupted(&stop)?;
+        let m = open_module(&mut bus, id, bus_args)?;
+        let mut g = MotionGuard::new(m).with_context(|| format!("arming {id}'s watchdog"))?;
+        if home && home_guarded(&mut g, HOME_WAIT, &stop)?.is_none() {
+            g.finish()?;
+            bail!("interrupted while homing {id}: stopped");
+        }
+        let t0 = g.link().now();
+        start(&mut g)?;
+        let ended = match run {
+            Run::Momentary => Supervised::Done,
+            Run::For(d) => g.supervise(Some(d), &stop, |m| m.check_moving().map(|_| false))?,
+            Run::UntilStopped => g.supervise(None, &stop, |m| m.check_moving().map(|_| false))?,
+        };
+        let s = g.status()?;
+        writeln!(out, "{}", status_line(id, &s))?;
+        let ran = g.link().now().saturating_duration_since(t0);
+        g.finish()
+            .with_context(|| format!("stopping {id} (it was sent HALT)"))?;
+        if let (Supervised::Stopped(cause), Run::For(_)) = (ended, run) {
+            bail!(
+                "interrupted by {cause} after {:.2} s of {what}: {id} stopped (velocity 0)",
+                ran.as_secs_f64()
+            );
+        }
+        if matches!(ended, Supervised::Stopped(_)) {
+            // --hold: the signal is the normal end; the remaining modules are not moved.
+            break;
+        }
+    }
+    Ok(())
 }
 
 /// Runs a `fmc powercube` command.
@@ -241,9 +422,26 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
         PowercubeCommand::Scan(a) => {
             let mut bus = open_bus(&a.bus.bus)?;
-            let found = targets(&mut bus, &a.bus)?;
+            let found = match a.bus.id {
+                Some(_) => targets(&mut bus, &a.bus)?,
+                None => {
+                    let report = scan(&mut bus, &a.bus)?;
+                    if let Some(problem) = report.problem() {
+                        let ids: Vec<String> = report
+                            .found
+                            .iter()
+                            .map(|(i, _)| i.get().to_string())
+                            .collect();
+                        bail!("{problem}; answered: [{}]", ids.join(", "));
+                    }
+                    if report.found.is_empty() {
+                        bail!("no PowerCube module answers on the bus");
+                    }
+                    report.found.iter().map(|(i, _)| *i).collect()
+                }
+            };
             let mut rows = Vec::new();
-            for (id, _) in found {
+            for id in found {
                 let m = open_module(&mut bus, id, &a.bus)?;
                 rows.push(*m.info());
             }
@@ -280,7 +478,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
         PowercubeCommand::Status(a) => {
             let mut bus = open_bus(&a.bus.bus)?;
             let mut rows = Vec::new();
-            for (id, _) in targets(&mut bus, &a.bus)? {
+            for id in targets(&mut bus, &a.bus)? {
                 let mut m = open_module(&mut bus, id, &a.bus)?;
                 rows.push((id, m.status()?));
             }
@@ -294,78 +492,103 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             }
         }
         PowercubeCommand::Home(a) => {
-            let mut bus = open_bus(&a.bus.bus)?;
             let wait = secs(a.wait, "--wait")?;
-            for (id, _) in targets(&mut bus, &a.bus)? {
-                let mut m = open_module(&mut bus, id, &a.bus)?;
-                let s = m.home_and_wait(wait)?;
-                writeln!(out, "{}", status_line(id, &s))?;
+            let stop = stop_signal()?;
+            let mut bus = open_bus(&a.bus.bus)?;
+            for id in targets(&mut bus, &a.bus)? {
+                not_interrupted(&stop)?;
+                let m = open_module(&mut bus, id, &a.bus)?;
+                let mut g = MotionGuard::new(m)?;
+                match home_guarded(&mut g, wait, &stop)? {
+                    Some(s) => {
+                        g.finish()?;
+                        writeln!(out, "{}", status_line(id, &s))?;
+                    }
+                    None => {
+                        g.finish()?;
+                        bail!(
+                            "interrupted while homing {id}: halted (reset it before the next motion)"
+                        );
+                    }
+                }
             }
         }
         PowercubeCommand::Move(a) => {
             let k = scale(a.deg);
-            if !a.pos.is_finite() {
-                bail!("--pos must be finite");
-            }
+            let pos = wire(a.pos * k, "--pos")?;
+            let vel = a.vel.map(|v| positive(v * k, "--vel")).transpose()?;
+            let acc = a.acc.map(|v| positive(v * k, "--acc")).transpose()?;
+            let step = a
+                .step_ms
+                .map(|ms| match u16::try_from(ms) {
+                    Ok(t) if t >= 1 => Ok(Duration::from_millis(ms)),
+                    _ => bail!("--step-ms {ms}: expected 1 to 65535"),
+                })
+                .transpose()?;
+            let stop = stop_signal()?;
             let mut bus = open_bus(&a.bus.bus)?;
-            for (id, _) in targets(&mut bus, &a.bus)? {
-                let mut m = open_module(&mut bus, id, &a.bus)?;
-                if a.home {
-                    m.home_and_wait(Duration::from_secs(60))?;
+            for id in targets(&mut bus, &a.bus)? {
+                not_interrupted(&stop)?;
+                let m = open_module(&mut bus, id, &a.bus)?;
+                // The target against this module's limits before anything moves.
+                m.check_position(pos)?;
+                let mut g = MotionGuard::new(m)?;
+                if a.home && home_guarded(&mut g, HOME_WAIT, &stop)?.is_none() {
+                    g.finish()?;
+                    bail!("interrupted while homing {id}: stopped");
                 }
-                match a.step_ms {
-                    Some(ms) => m.move_step(a.pos * k, Duration::from_millis(ms))?,
-                    None => m.move_ramp(a.pos * k, a.vel.map(|v| v * k), a.acc.map(|v| v * k))?,
+                match step {
+                    Some(t) => g.move_step(pos, t)?,
+                    None => g.move_ramp(pos, vel, acc)?,
                 };
-                let s = if a.no_wait {
-                    m.status()?
-                } else {
-                    m.wait_motion(Duration::from_secs(120))?
-                };
-                writeln!(out, "{}", status_line(id, &s))?;
+                if a.no_wait {
+                    let s = g.status()?;
+                    g.release()?;
+                    writeln!(out, "{}", status_line(id, &s))?;
+                    continue;
+                }
+                let ended = g.supervise(Some(MOVE_WAIT), &stop, |m| {
+                    Ok(PowerCube::<&mut AnyBus>::move_ended(
+                        m.checked_status()?.state,
+                    ))
+                })?;
+                match ended {
+                    Supervised::Done => {
+                        let s = g.status()?;
+                        g.finish()?;
+                        writeln!(out, "{}", status_line(id, &s))?;
+                    }
+                    Supervised::Elapsed => {
+                        bail!("{id}: the move did not end within {MOVE_WAIT:?}; halted")
+                    }
+                    Supervised::Stopped(cause) => {
+                        let s = g.status()?;
+                        g.finish()?;
+                        writeln!(out, "{}", status_line(id, &s))?;
+                        bail!("interrupted by {cause} during the move: {id} stopped (velocity 0)");
+                    }
+                }
             }
         }
         PowercubeCommand::Vel(a) => {
-            let mut bus = open_bus(&a.bus.bus)?;
-            for (id, _) in targets(&mut bus, &a.bus)? {
-                let mut m = open_module(&mut bus, id, &a.bus)?;
-                if a.home {
-                    m.home_and_wait(Duration::from_secs(60))?;
-                }
-                m.set_velocity(a.vel * scale(a.deg))?;
-                if let Some(d) = a.duration {
-                    m.link_mut().sleep(secs(d, "--duration")?)?;
-                    let s = m.status()?;
-                    writeln!(out, "{}", status_line(id, &s))?;
-                    m.set_velocity(0.0)?;
-                } else {
-                    let s = m.status()?;
-                    writeln!(out, "{}", status_line(id, &s))?;
-                }
-            }
+            let v = wire(a.vel * scale(a.deg), "--vel")?;
+            let run = run_of(a.duration, a.hold)?;
+            stream(&a.bus, a.home, run, out, "velocity", |g| {
+                g.set_velocity(v)?;
+                Ok(())
+            })?;
         }
         PowercubeCommand::Cur(a) => {
-            let mut bus = open_bus(&a.bus.bus)?;
-            for (id, _) in targets(&mut bus, &a.bus)? {
-                let mut m = open_module(&mut bus, id, &a.bus)?;
-                if a.home {
-                    m.home_and_wait(Duration::from_secs(60))?;
-                }
-                m.set_current(a.amps)?;
-                if let Some(d) = a.duration {
-                    m.link_mut().sleep(secs(d, "--duration")?)?;
-                    let s = m.status()?;
-                    writeln!(out, "{}", status_line(id, &s))?;
-                    m.set_current(0.0)?;
-                } else {
-                    let s = m.status()?;
-                    writeln!(out, "{}", status_line(id, &s))?;
-                }
-            }
+            let amps = wire(a.amps, "--amps")?;
+            let run = run_of(a.duration, a.hold)?;
+            stream(&a.bus, a.home, run, out, "current", |g| {
+                g.set_current(amps)?;
+                Ok(())
+            })?;
         }
         PowercubeCommand::Halt(a) => {
             let mut bus = open_bus(&a.bus)?;
-            for (id, _) in targets(&mut bus, &a)? {
+            for id in targets(&mut bus, &a)? {
                 let mut m = open_module(&mut bus, id, &a)?;
                 m.halt_module()?;
                 let s = m.status()?;
@@ -374,11 +597,54 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
         }
         PowercubeCommand::Reset(a) => {
             let mut bus = open_bus(&a.bus)?;
-            for (id, _) in targets(&mut bus, &a)? {
+            for id in targets(&mut bus, &a)? {
                 let mut m = open_module(&mut bus, id, &a)?;
+                // No one refreshes the watchdog after this command: a module left armed
+                // (a killed `vel`) would halt again 100 ms after the RESET.
+                if m.watchdog_enabled() {
+                    m.set_watchdog(false)?;
+                }
                 m.reset()?;
                 let s = m.status()?;
                 writeln!(out, "{}", status_line(id, &s))?;
+            }
+        }
+        PowercubeCommand::Recover(a) => {
+            let velocity = a.vel.map(|v| positive(v, "--vel")).transpose()?;
+            if !(a.inset.is_finite() && a.inset >= 0.0) {
+                bail!("--inset {}: expected a distance >= 0 rad", a.inset);
+            }
+            let opts = RecoverOptions {
+                velocity,
+                inset: a.inset,
+                ..RecoverOptions::default()
+            };
+            let mut bus = open_bus(&a.bus.bus)?;
+            for id in targets(&mut bus, &a.bus)? {
+                let mut m = open_module(&mut bus, id, &a.bus)?;
+                let r = m
+                    .recover(opts)
+                    .with_context(|| format!("{id} could not be recovered"))?;
+                writeln!(out, "{}  (before)", status_line(id, &r.before))?;
+                if r.watchdog_disarmed {
+                    writeln!(out, "{:>2}  comm watchdog turned off", id.get())?;
+                }
+                if let Some(t) = r.moved_back_to {
+                    writeln!(
+                        out,
+                        "{:>2}  moved back inside the soft limits to {t:+.5} rad",
+                        id.get()
+                    )?;
+                }
+                writeln!(out, "{}", status_line(id, &r.after))?;
+                if !r.ready() {
+                    writeln!(
+                        out,
+                        "{:>2}  reset, not homed: home it next (fmc powercube home --id {})",
+                        id.get(),
+                        id.get()
+                    )?;
+                }
             }
         }
     }
@@ -401,7 +667,11 @@ pub struct SimPowercubeArgs {
     /// Bus name clients `open`.
     #[arg(long, default_value = "can0")]
     bus_name: String,
-    /// Stop after this many seconds (default: until interrupted).
+    /// socketcand sessions served at once (more clients are refused with
+    /// `< error too many sessions >`).
+    #[arg(long, default_value_t = fmc_powercube::bus::DEFAULT_MAX_SESSIONS as u16, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    max_sessions: u16,
+    /// Stop after this many seconds (0..=86400; default: until interrupted).
     #[arg(long)]
     duration: Option<f64>,
 }
@@ -421,7 +691,11 @@ pub fn serve_sim(a: SimPowercubeArgs, out: &mut dyn Write) -> Result<()> {
     };
     let bus = VirtualBus::new(a.bitrate, ClockMode::Paced);
     let arm = SimArm::first_n(&bus, a.modules).context("starting the simulated modules")?;
-    let server = SocketcandServer::spawn(a.serve, bus.clone(), &a.bus_name)
+    let limits = ServerLimits {
+        max_sessions: usize::from(a.max_sessions),
+        ..ServerLimits::default()
+    };
+    let server = SocketcandServer::spawn_with(a.serve, bus.clone(), &a.bus_name, limits)
         .with_context(|| format!("listening on {}", a.serve))?;
     writeln!(
         out,

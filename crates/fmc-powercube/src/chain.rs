@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use crate::codec::{
     AckPosition, BroadcastCommand, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue,
-    ParamId, ParamValue, Reply, Request, ShortState,
+    ParamId, ParamValue, Reply, Request, ShortState, WireF32,
 };
 use crate::error::PowerCubeError;
 use crate::link::{M5Link, SCAN_TIMEOUT};
@@ -271,8 +271,13 @@ where
         self.link.broadcast(BroadcastCommand::Watchdog)
     }
 
-    /// Broadcasts WATCHDOG if the watchdog is on and [`WATCHDOG_PERIOD`] has passed.
-    fn keep_watchdog(&mut self) -> Result<(), PowerCubeError> {
+    /// Broadcasts WATCHDOG if the watchdog is on and [`WATCHDOG_PERIOD`] has passed
+    /// (every exchange and poll calls it; a loop that waits between cycles for longer
+    /// than the period must call it too, or use [`crate::guard::MotionGuard`]).
+    ///
+    /// # Errors
+    /// Bus errors.
+    pub fn keep_watchdog(&mut self) -> Result<(), PowerCubeError> {
         if !self.cfg.watchdog {
             return Ok(());
         }
@@ -324,6 +329,11 @@ where
     /// The link (raw requests, the bus clock).
     pub fn link_mut(&mut self) -> &mut M5Link<B> {
         &mut self.link
+    }
+
+    /// The link (its clock, counters).
+    pub fn link(&self) -> &M5Link<B> {
+        &self.link
     }
 
     /// Gives the bus back.
@@ -571,8 +581,15 @@ where
         }
     }
 
-    fn motion_request(&mut self, k: usize, c: &JointCommand) -> Result<Request, PowerCubeError> {
+    /// The request for joint `k`'s command, checked (limits, wire floats, maps) but not
+    /// sent, and the ramp-velocity write it needs first, if any.
+    fn motion_request(
+        &self,
+        k: usize,
+        c: &JointCommand,
+    ) -> Result<(Request, Option<WireF32>), PowerCubeError> {
         let info = &self.infos[k];
+        let mut ramp_write = None;
         let value = match c.setpoint() {
             JointSetpoint::Position {
                 position,
@@ -587,35 +604,65 @@ where
                         max,
                     });
                 }
+                let target = PowerCubeError::wire("position", position)?;
                 match self.cfg.position_mode {
                     PositionMode::Ramp => {
                         if let Some(v) = max_velocity {
-                            let v = v as f32;
-                            if self.last[k].ramp_velocity != Some(v) {
-                                self.link
-                                    .set(info.id, ParamId::TargetVel, ParamValue::F32(v))?;
-                                self.last[k].ramp_velocity = Some(v);
+                            let v = PowerCubeError::wire("ramp velocity", v)?;
+                            if self.last[k].ramp_velocity != Some(v.get()) {
+                                ramp_write = Some(v);
                             }
                         }
-                        MotionValue::FRamp(position as f32)
+                        MotionValue::FRamp(target)
                     }
                     PositionMode::Step(t) => MotionValue::FStep {
-                        position: position as f32,
+                        position: target,
                         time_ms: t.as_millis().clamp(1, u128::from(u16::MAX)) as u16,
                     },
                 }
             }
-            JointSetpoint::Velocity(v) => MotionValue::FVel(v as f32),
+            JointSetpoint::Velocity(v) => MotionValue::FVel(PowerCubeError::wire("velocity", v)?),
             JointSetpoint::Effort(e) => {
                 if !info.torque_map.is_usable() {
                     return Err(PowerCubeError::InvalidCommand(
                         "no current-torque map for effort commands",
                     ));
                 }
-                MotionValue::FCur(info.torque_map.current_for(e) as f32)
+                MotionValue::FCur(PowerCubeError::wire(
+                    "current",
+                    info.torque_map.current_for(e),
+                )?)
             }
         };
-        Ok(Request::Motion(Motion::extended(value)))
+        Ok((Request::Motion(Motion::extended(value)), ramp_write))
+    }
+
+    /// Checks every command and fills `self.reqs` (`None` commands: `idle`), then sends
+    /// the ramp-velocity writes they need: nothing is sent unless every command is valid.
+    fn prepare(
+        &mut self,
+        commands: &JointCommands,
+        idle: Option<Request>,
+    ) -> Result<(), PowerCubeError> {
+        let mut writes: [Option<WireF32>; 32] = [None; 32];
+        for k in 0..self.ids.len() {
+            self.reqs[k] = match &commands.as_slice()[k] {
+                Some(c) => {
+                    let (r, w) = self.motion_request(k, c)?;
+                    writes[k.min(31)] = w;
+                    Some(r)
+                }
+                None => idle,
+            };
+        }
+        for k in 0..self.ids.len().min(32) {
+            if let Some(v) = writes[k] {
+                self.link
+                    .set(self.ids[k], ParamId::TargetVel, ParamValue::F32(v.get()))?;
+                self.last[k].ramp_velocity = Some(v.get());
+            }
+        }
+        Ok(())
     }
 
     fn record(&mut self, k: usize, position: f64, at: Timestamp) {
@@ -671,12 +718,7 @@ where
         self.check_len(commands.len())?;
         self.check_len(states.len())?;
         let deadline = self.link.now() + self.cfg.cycle_deadline;
-        for k in 0..self.ids.len() {
-            self.reqs[k] = Some(match &commands.as_slice()[k] {
-                Some(c) => self.motion_request(k, c)?,
-                None => Request::Get(ParamId::PosStateDio),
-            });
-        }
+        self.prepare(commands, Some(Request::Get(ParamId::PosStateDio)))?;
         self.exchange_until(deadline)?;
         self.after_exchange(commands)?;
         self.stats.exchanges += 1;
@@ -814,12 +856,7 @@ where
     fn write(&mut self, commands: &JointCommands) -> Result<(), PowerCubeError> {
         self.check_len(commands.len())?;
         let deadline = self.link.now() + self.cfg.cycle_deadline;
-        for k in 0..self.ids.len() {
-            self.reqs[k] = match &commands.as_slice()[k] {
-                Some(c) => Some(self.motion_request(k, c)?),
-                None => None,
-            };
-        }
+        self.prepare(commands, None)?;
         self.exchange_until(deadline)?;
         self.after_exchange(commands)?;
         self.stats.exchanges += 1;

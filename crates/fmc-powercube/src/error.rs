@@ -5,7 +5,7 @@ use std::time::Duration;
 use fmc_devices::{Error, ErrorKind};
 use thiserror::Error;
 
-use crate::codec::{CodecError, CubeState, Fault, ModuleId, ParamId};
+use crate::codec::{CodecError, CubeState, Fault, ModuleId, ParamId, WireF32};
 
 /// What went wrong driving PowerCube modules. Every variant maps to an [`ErrorKind`]
 /// ([`Error::kind`]; the table is in `docs/devices/powercube.md`).
@@ -96,6 +96,18 @@ pub enum PowerCubeError {
     /// current–torque map, step time out of range, wrong slice length).
     #[error("invalid command: {0}")]
     InvalidCommand(&'static str),
+    /// A value that cannot go on the wire: every float a command carries is a finite
+    /// IEEE-754 single (reference §7 \[H\]), so NaN, infinities and magnitudes beyond
+    /// about 3.4e38 (infinite once converted) are refused before anything is sent.
+    #[error(
+        "{what} {value:?} cannot be sent: the wire carries finite 32-bit floats only (|x| <= 3.4e38)"
+    )]
+    NotWireValue {
+        /// Which value, e.g. `"velocity"`.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
     /// Commands or states sized for another number of joints.
     #[error("expected {expected} joints, got {got}")]
     WrongLength {
@@ -113,6 +125,11 @@ pub enum PowerCubeError {
 }
 
 impl PowerCubeError {
+    /// `v` as the wire's finite 32-bit float, or [`PowerCubeError::NotWireValue`].
+    pub(crate) fn wire(what: &'static str, v: f64) -> Result<WireF32, PowerCubeError> {
+        WireF32::from_f64(what, v).map_err(|_| PowerCubeError::NotWireValue { what, value: v })
+    }
+
     pub(crate) fn bus<E: Error + Send + Sync + 'static>(e: E) -> PowerCubeError {
         PowerCubeError::Bus {
             kind: e.kind(),
@@ -149,6 +166,7 @@ impl Error for PowerCubeError {
             | PowerCubeError::OutOfLimits { .. }
             | PowerCubeError::Access { .. }
             | PowerCubeError::InvalidCommand(_)
+            | PowerCubeError::NotWireValue { .. }
             | PowerCubeError::WrongLength { .. } => ErrorKind::InvalidCommand,
             PowerCubeError::UnexpectedReply { .. } => ErrorKind::Protocol,
             PowerCubeError::Codec(c) => c.kind(),

@@ -21,6 +21,11 @@
 //!   writes with a per-cycle deadline that names the late module, synchronised motion,
 //!   comm watchdog, streaming [`PowerCubeChain::cycle`], which is also the chain's
 //!   [`fmc_devices::Arm::exchange`] (one frame out and one back per module).
+//! * [`guard`] — motion that never outlives its host: [`guard::MotionGuard`] arms the
+//!   modules' comm watchdog and stops a module or a chain on a normal end (velocity 0),
+//!   an error or a panic (HALT); [`guard::StopSignal`] turns SIGINT / SIGTERM into a
+//!   stop request. For one-shot commands (`fmc powercube vel`) and a hardware cell's
+//!   control loop alike.
 //! * `sim` (feature `sim`, on by default) — simulated modules (motor, harmonic drive,
 //!   friction and dead band, internal loops, soft limits, brake, homing, injectable
 //!   faults) that answer the same frames on any backend; parameters in
@@ -65,6 +70,7 @@ pub use fmc_can as bus;
 mod chain;
 pub mod codec;
 mod error;
+pub mod guard;
 pub mod link;
 mod module;
 #[cfg(feature = "sim")]
@@ -75,7 +81,7 @@ pub use codec::{ConfigWord, CubeState, Fault, ModuleId, ShortState};
 pub use error::PowerCubeError;
 pub use module::{
     CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
-    state_error,
+    RecoverOptions, Recovery, state_error,
 };
 #[cfg(feature = "sim")]
 pub use sim::ModuleSpec;

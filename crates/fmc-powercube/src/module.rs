@@ -5,13 +5,17 @@
 
 use std::time::Duration;
 
+use crate::chain::WATCHDOG_PERIOD;
 use crate::codec::{
-    AckPosition, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue, ParamId,
-    ParamValue, Reply, Request, ShortState,
+    AckPosition, BroadcastCommand, Command, ConfigWord, CubeState, ModuleId, Motion, MotionValue,
+    ParamId, ParamValue, Reply, Request, ShortState,
 };
 use crate::error::PowerCubeError;
+use crate::guard::MotionGuard;
 use crate::link::M5Link;
-use fmc_devices::{CanBus, Clock, ErrorType, JointCommand, JointModule, JointSetpoint, JointState};
+use fmc_devices::{
+    CanBus, Clock, ErrorType, JointCommand, JointModule, JointSetpoint, JointState, Timestamp,
+};
 
 /// The current–torque map of a module: linear above a dead band, as the thesis measured
 /// (section 3.1.1.1: `τ = k (|i| − i₀) sgn i` for `|i| > i₀`, no torque below; `i₀` about
@@ -248,6 +252,56 @@ pub struct PowerCube<B> {
     link: M5Link<B>,
     info: ModuleInfo,
     cfg: ModuleConfig,
+    /// The config word's WATCHDOG_ENABLE as this driver last saw or set it.
+    watchdog: bool,
+    last_watchdog: Option<Timestamp>,
+}
+
+/// Options of [`PowerCube::recover`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecoverOptions {
+    /// Ramp velocity of the move back into the soft limits, rad/s; `None`: a tenth of
+    /// MaxVel.
+    pub velocity: Option<f64>,
+    /// How far inside the nearest soft limit the move back ends, rad (at most half the
+    /// range).
+    pub inset: f64,
+    /// How long RESET may take to clear ERROR (bus time; COB waits 500 ms, reference §9).
+    pub settle: Duration,
+    /// Time-out of the move back (bus time).
+    pub move_timeout: Duration,
+}
+
+impl Default for RecoverOptions {
+    fn default() -> Self {
+        RecoverOptions {
+            velocity: None,
+            inset: 0.02,
+            settle: Duration::from_millis(500),
+            move_timeout: Duration::from_secs(60),
+        }
+    }
+}
+
+/// What [`PowerCube::recover`] found and did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recovery {
+    /// The state before.
+    pub before: ModuleStatus,
+    /// The state after.
+    pub after: ModuleStatus,
+    /// Whether the comm watchdog was on and was turned off.
+    pub watchdog_disarmed: bool,
+    /// The target of the move back into the soft limits, if the module was outside them.
+    pub moved_back_to: Option<f64>,
+}
+
+impl Recovery {
+    /// Whether the module can move again: no fault, not halted, homed.
+    pub fn ready(&self) -> bool {
+        let s = self.after.state;
+        s.fault().is_none() && !s.contains(CubeState::HALTED) && s.contains(CubeState::HOME_OK)
+    }
 }
 
 impl<B> PowerCube<B>
@@ -264,7 +318,13 @@ where
         link.set_reply_timeout(cfg.reply_timeout);
         let info = ModuleInfo::read(&mut link, id, cfg.torque_map)?;
         tracing::debug!(module = id.get(), version = info.version, "module opened");
-        Ok(PowerCube { link, info, cfg })
+        Ok(PowerCube {
+            watchdog: info.config.contains(ConfigWord::WATCHDOG_ENABLE),
+            last_watchdog: None,
+            link,
+            info,
+            cfg,
+        })
     }
 
     /// The module's identification and limits (as last read).
@@ -282,6 +342,64 @@ where
         &mut self.link
     }
 
+    /// The link (its clock, counters).
+    pub fn link(&self) -> &M5Link<B> {
+        &self.link
+    }
+
+    /// Turns the module's comm watchdog on or off (config bit WATCHDOG_ENABLE, reference
+    /// §8). Turning it on refreshes it first; while it is on, the driver's waits
+    /// ([`PowerCube::home_and_wait`], [`PowerCube::wait_motion`]) refresh it every
+    /// [`WATCHDOG_PERIOD`], and anything else that waits must call
+    /// [`PowerCube::keep_watchdog`] — or use a [`MotionGuard`], which does both.
+    ///
+    /// # Errors
+    /// Bus errors, time-out.
+    pub fn set_watchdog(&mut self, on: bool) -> Result<(), PowerCubeError> {
+        if on {
+            self.refresh_watchdog()?;
+            self.update_config(ConfigWord::WATCHDOG_ENABLE, ConfigWord::default())?;
+        } else {
+            self.update_config(ConfigWord::default(), ConfigWord::WATCHDOG_ENABLE)?;
+        }
+        self.watchdog = on;
+        Ok(())
+    }
+
+    /// Whether the driver keeps the comm watchdog fed (it was on at open, or was turned
+    /// on).
+    pub fn watchdog_enabled(&self) -> bool {
+        self.watchdog
+    }
+
+    /// Broadcasts WATCHDOG now (it reaches every module on the bus).
+    ///
+    /// # Errors
+    /// Bus errors.
+    pub fn refresh_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        self.last_watchdog = Some(self.link.now());
+        self.link.broadcast(BroadcastCommand::Watchdog)
+    }
+
+    /// Broadcasts WATCHDOG if the watchdog is on and [`WATCHDOG_PERIOD`] has passed since
+    /// the last refresh.
+    ///
+    /// # Errors
+    /// Bus errors.
+    pub fn keep_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        if !self.watchdog {
+            return Ok(());
+        }
+        let now = self.link.now();
+        if self
+            .last_watchdog
+            .is_none_or(|t| now.saturating_duration_since(t) >= WATCHDOG_PERIOD)
+        {
+            self.refresh_watchdog()?;
+        }
+        Ok(())
+    }
+
     /// Gives the bus back.
     pub fn into_bus(self) -> B {
         self.link.into_bus()
@@ -293,12 +411,99 @@ where
             .map(|_| ())
     }
 
-    /// RESET (`0x00`): clears ERROR / HALTED (reference §4 \[H\]).
+    /// RESET (`0x00`): clears ERROR, HALTED and the soft-limit, following-error, comm
+    /// and current-limit conditions (reference §4, §7 \[H\]); a module past a soft limit
+    /// may then move back toward its range. See [`PowerCube::recover`] for the whole
+    /// procedure.
     ///
     /// # Errors
     /// Bus errors, time-out.
     pub fn reset(&mut self) -> Result<(), PowerCubeError> {
         self.simple(Command::Reset)
+    }
+
+    /// Brings a stopped module back to where it can move (COB's recovery, reference §9,
+    /// and what a soft-limit overrun allows, `docs/devices/powercube.md`):
+    ///
+    /// 1. reads its state; turns its comm watchdog off if it is on (no host refreshes it
+    ///    after this call, and a module halted by its watchdog would halt again);
+    /// 2. RESET, then waits up to `opts.settle` for ERROR to clear; a fault that stays
+    ///    (e.g. a power fault that needs a power cycle on real modules) is the error;
+    /// 3. if the module is homed and outside its soft limits (a soft-limit overrun),
+    ///    ramps it back to `opts.inset` inside the nearest limit at `opts.velocity`
+    ///    under a [`MotionGuard`] (watchdog armed during the move), and waits.
+    ///
+    /// A module that is not homed is reset and left for homing (its limits mean nothing
+    /// until then): [`Recovery::ready`] says `false`.
+    ///
+    /// # Errors
+    /// A fault or halt that RESET did not clear; the move back failing; bus errors.
+    pub fn recover(&mut self, opts: RecoverOptions) -> Result<Recovery, PowerCubeError> {
+        if let Some(v) = opts.velocity {
+            let w = PowerCubeError::wire("recovery velocity", v)?;
+            if w.get() <= 0.0 {
+                return Err(PowerCubeError::InvalidCommand(
+                    "recovery velocity must be positive",
+                ));
+            }
+        }
+        if !(opts.inset.is_finite() && opts.inset >= 0.0) {
+            return Err(PowerCubeError::InvalidCommand(
+                "recovery inset must be finite and >= 0",
+            ));
+        }
+        let before = self.status()?;
+        let config = match self.link.get(self.info.id, ParamId::Config)? {
+            ParamValue::U32(c) => ConfigWord(c),
+            _ => ConfigWord::default(),
+        };
+        let watchdog_disarmed = config.contains(ConfigWord::WATCHDOG_ENABLE);
+        if watchdog_disarmed {
+            self.set_watchdog(false)?;
+        }
+        self.reset()?;
+        let end = self.link.now() + opts.settle;
+        let mut after = self.status()?;
+        while after.state.contains(CubeState::ERROR) && self.link.now() < end {
+            self.link.sleep(self.cfg.poll_interval)?;
+            after = self.status()?;
+        }
+        if let Some(e) = state_error(self.info.id, after.state, false) {
+            return Err(e);
+        }
+        if after.state.contains(CubeState::HALTED) {
+            return Err(PowerCubeError::Halted {
+                module: self.info.id,
+            });
+        }
+        let mut moved_back_to = None;
+        if after.state.contains(CubeState::HOME_OK) {
+            let (min, max) = self.limits()?;
+            let p = after.position;
+            if p < min || p > max {
+                let inset = opts.inset.min((max - min) / 2.0);
+                let target = if p > max { max - inset } else { min + inset };
+                let speed = opts.velocity.unwrap_or(self.info.max_velocity / 10.0);
+                tracing::info!(
+                    module = self.info.id.get(),
+                    position = p,
+                    target,
+                    "outside the soft limits: moving back"
+                );
+                let mut g = MotionGuard::new(&mut *self)?;
+                g.move_ramp(target, Some(speed), None)?;
+                g.wait_motion(opts.move_timeout)?;
+                g.finish()?;
+                moved_back_to = Some(target);
+                after = self.status()?;
+            }
+        }
+        Ok(Recovery {
+            before,
+            after,
+            watchdog_disarmed,
+            moved_back_to,
+        })
     }
 
     /// HOME (`0x01`): starts homing; see [`PowerCube::home_and_wait`].
@@ -353,9 +558,7 @@ where
     /// `timeout` (bus time).
     pub fn home_and_wait(&mut self, timeout: Duration) -> Result<ModuleStatus, PowerCubeError> {
         self.home()?;
-        self.wait_for(timeout, "homing", |s| {
-            s.contains(CubeState::HOME_OK) && s.contains(CubeState::RAMP_END)
-        })
+        self.wait_for(timeout, "homing", PowerCube::<B>::homing_ended)
     }
 
     /// Polls the state until the move has ended (RAMP_END, not MOTION, no step in
@@ -365,10 +568,7 @@ where
     /// [`PowerCubeError::Fault`], [`PowerCubeError::Halted`],
     /// [`PowerCubeError::Timeout`] after `timeout` (bus time).
     pub fn wait_motion(&mut self, timeout: Duration) -> Result<ModuleStatus, PowerCubeError> {
-        self.wait_for(timeout, "the end of the move", |s| {
-            s.contains(CubeState::RAMP_END)
-                && !s.intersects(CubeState::MOTION | CubeState::INPROGRESS | CubeState::FULLBUFFER)
-        })
+        self.wait_for(timeout, "the end of the move", PowerCube::<B>::move_ended)
     }
 
     fn wait_for(
@@ -379,15 +579,8 @@ where
     ) -> Result<ModuleStatus, PowerCubeError> {
         let deadline = self.link.now() + timeout;
         loop {
-            let s = self.status()?;
-            if let Some(e) = state_error(self.info.id, s.state, false) {
-                return Err(e);
-            }
-            if s.state.contains(CubeState::HALTED) {
-                return Err(PowerCubeError::Halted {
-                    module: self.info.id,
-                });
-            }
+            self.keep_watchdog()?;
+            let s = self.checked_status()?;
             if done(s.state) {
                 return Ok(s);
             }
@@ -398,15 +591,77 @@ where
                     after: timeout,
                 });
             }
+            self.keep_watchdog()?;
             self.link.sleep(self.cfg.poll_interval)?;
         }
     }
 
-    fn check_target(&self, p: f64) -> Result<(), PowerCubeError> {
-        let (min, max) = self.info.limits;
-        if !p.is_finite() {
-            return Err(PowerCubeError::InvalidCommand("non-finite position"));
+    /// [`PowerCube::status`], failing on a fault or a halt in the state word (not on a
+    /// missing HOME_OK).
+    ///
+    /// # Errors
+    /// [`PowerCubeError::Fault`], [`PowerCubeError::Halted`]; bus errors, time-out.
+    pub fn checked_status(&mut self) -> Result<ModuleStatus, PowerCubeError> {
+        let s = self.status()?;
+        if let Some(e) = state_error(self.info.id, s.state, false) {
+            return Err(e);
         }
+        if s.state.contains(CubeState::HALTED) {
+            return Err(PowerCubeError::Halted {
+                module: self.info.id,
+            });
+        }
+        Ok(s)
+    }
+
+    /// Whether the state says a move has ended (RAMP_END, not MOTION, no step in
+    /// progress or queued) — [`PowerCube::wait_motion`]'s test.
+    pub fn move_ended(state: CubeState) -> bool {
+        state.contains(CubeState::RAMP_END)
+            && !state.intersects(CubeState::MOTION | CubeState::INPROGRESS | CubeState::FULLBUFFER)
+    }
+
+    /// Whether the state says homing is done (HOME_OK and RAMP_END) —
+    /// [`PowerCube::home_and_wait`]'s test.
+    pub fn homing_ended(state: CubeState) -> bool {
+        state.contains(CubeState::HOME_OK) && state.contains(CubeState::RAMP_END)
+    }
+
+    /// One cheap check of a module in motion: PosStateDio (one frame each way); if the
+    /// short state says NOT_OK, the state word, whose fault, halt or missing homing is
+    /// the error. Returns the position.
+    ///
+    /// # Errors
+    /// As described; bus errors, time-out.
+    pub fn check_moving(&mut self) -> Result<f64, PowerCubeError> {
+        let id = self.info.id;
+        let ParamValue::PosStateDio {
+            position, state, ..
+        } = self.link.get(id, ParamId::PosStateDio)?
+        else {
+            return Err(PowerCubeError::UnexpectedReply {
+                module: id,
+                detail: "not a PosStateDio reply",
+            });
+        };
+        if state.contains(ShortState::NOT_OK) {
+            let s = self.cube_state()?;
+            if let Some(e) = state_error(id, s, true) {
+                return Err(e);
+            }
+        }
+        Ok(f64::from(position))
+    }
+
+    /// Checks a position target: finite, and inside the soft limits (MinPos, MaxPos as
+    /// last read) — what [`PowerCube::move_ramp`] and [`PowerCube::move_step`] check
+    /// before they send anything.
+    ///
+    /// # Errors
+    /// [`PowerCubeError::NotWireValue`], [`PowerCubeError::OutOfLimits`].
+    pub fn check_position(&self, p: f64) -> Result<(), PowerCubeError> {
+        let (min, max) = self.info.limits;
+        PowerCubeError::wire("position", p)?;
         if p < min || p > max {
             return Err(PowerCubeError::OutOfLimits {
                 module: self.info.id,
@@ -470,21 +725,28 @@ where
         velocity: Option<f64>,
         acceleration: Option<f64>,
     ) -> Result<MotionFeedback, PowerCubeError> {
-        self.check_target(position)?;
-        for (p, v) in [
-            (ParamId::TargetVel, velocity),
-            (ParamId::TargetAcc, acceleration),
-        ] {
+        // Everything is checked before anything is sent.
+        self.check_position(position)?;
+        let target = PowerCubeError::wire("position", position)?;
+        let mut writes = [None, None];
+        for (slot, (p, v, what)) in writes.iter_mut().zip([
+            (ParamId::TargetVel, velocity, "ramp velocity"),
+            (ParamId::TargetAcc, acceleration, "ramp acceleration"),
+        ]) {
             if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
+                let w = PowerCubeError::wire(what, v)?;
+                if w.get() <= 0.0 {
                     return Err(PowerCubeError::InvalidCommand(
                         "ramp velocity / acceleration must be finite and positive",
                     ));
                 }
-                self.link.set(self.info.id, p, ParamValue::F32(v as f32))?;
+                *slot = Some((p, w));
             }
         }
-        self.motion(MotionValue::FRamp(position as f32))
+        for (p, w) in writes.into_iter().flatten() {
+            self.link.set(self.info.id, p, ParamValue::F32(w.get()))?;
+        }
+        self.motion(MotionValue::FRamp(target))
     }
 
     /// Step move (FSTEP): reach `position` in `time` (1 ms .. 65.535 s).
@@ -497,7 +759,7 @@ where
         position: f64,
         time: Duration,
     ) -> Result<MotionFeedback, PowerCubeError> {
-        self.check_target(position)?;
+        self.check_position(position)?;
         let ms = time.as_millis();
         if !(1..=u128::from(u16::MAX)).contains(&ms) {
             return Err(PowerCubeError::InvalidCommand(
@@ -505,31 +767,31 @@ where
             ));
         }
         self.motion(MotionValue::FStep {
-            position: position as f32,
+            position: PowerCubeError::wire("position", position)?,
             time_ms: ms as u16,
         })
     }
 
-    /// Velocity mode (FVEL), rad/s; the module clamps to MaxVel.
+    /// Velocity mode (FVEL), rad/s; the module clamps to MaxVel. The module holds the
+    /// velocity until told otherwise: guard it ([`MotionGuard`]).
     ///
     /// # Errors
-    /// Non-finite value, module state errors, bus errors.
+    /// [`PowerCubeError::NotWireValue`] (NaN, infinite, or infinite as `f32`) before
+    /// anything is sent; module state errors, bus errors.
     pub fn set_velocity(&mut self, velocity: f64) -> Result<MotionFeedback, PowerCubeError> {
-        if !velocity.is_finite() {
-            return Err(PowerCubeError::InvalidCommand("non-finite velocity"));
-        }
-        self.motion(MotionValue::FVel(velocity as f32))
+        let v = PowerCubeError::wire("velocity", velocity)?;
+        self.motion(MotionValue::FVel(v))
     }
 
-    /// Current mode (FCUR), A; the module clamps to MaxCur.
+    /// Current mode (FCUR), A; the module clamps to MaxCur. The module holds the current
+    /// until told otherwise: guard it ([`MotionGuard`]).
     ///
     /// # Errors
-    /// Non-finite value, module state errors, bus errors.
+    /// [`PowerCubeError::NotWireValue`] before anything is sent; module state errors, bus
+    /// errors.
     pub fn set_current(&mut self, amps: f64) -> Result<MotionFeedback, PowerCubeError> {
-        if !amps.is_finite() {
-            return Err(PowerCubeError::InvalidCommand("non-finite current"));
-        }
-        self.motion(MotionValue::FCur(amps as f32))
+        let i = PowerCubeError::wire("current", amps)?;
+        self.motion(MotionValue::FCur(i))
     }
 
     /// Effort (N·m) through the current–torque map (dead band compensated).
@@ -567,10 +829,8 @@ where
     }
 
     fn set_f(&mut self, p: ParamId, v: f64) -> Result<(), PowerCubeError> {
-        if !v.is_finite() {
-            return Err(PowerCubeError::InvalidCommand("non-finite parameter value"));
-        }
-        self.link.set(self.info.id, p, ParamValue::F32(v as f32))
+        let w = PowerCubeError::wire("parameter value", v)?;
+        self.link.set(self.info.id, p, ParamValue::F32(w.get()))
     }
 
     /// Soft limits (MinPos `0x45`, MaxPos `0x46`), read from the module.
@@ -592,7 +852,11 @@ where
     /// # Errors
     /// [`PowerCubeError::InvalidCommand`] unless `min < max`; bus errors.
     pub fn set_limits(&mut self, min: f64, max: f64) -> Result<(), PowerCubeError> {
-        if !(min.is_finite() && max.is_finite() && min < max) {
+        let (lo, hi) = (
+            PowerCubeError::wire("MinPos", min)?,
+            PowerCubeError::wire("MaxPos", max)?,
+        );
+        if lo >= hi {
             return Err(PowerCubeError::InvalidCommand("limits need min < max"));
         }
         self.set_f(ParamId::MinPos, min)?;

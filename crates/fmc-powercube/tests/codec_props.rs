@@ -8,9 +8,24 @@ use fmc_powercube::bus::socketcand::proto::{
 };
 use fmc_powercube::codec::{
     BaudCode, BroadcastCommand, Command, DataType, HostMessage, ModuleId, ModuleMessage, Motion,
-    MotionValue, ParamId, ParamValue, RawCurrent, Request,
+    MotionValue, ParamId, ParamValue, RawCurrent, Request, WireF32,
 };
 use proptest::prelude::*;
+
+/// A finite float from any bits (the top exponent bit cleared when the bits are NaN or
+/// infinite): every float a host frame carries is finite.
+fn finite(bits: u32) -> f32 {
+    let x = f32::from_bits(bits);
+    if x.is_finite() {
+        x
+    } else {
+        f32::from_bits(bits & !0x4000_0000)
+    }
+}
+
+fn wire(bits: u32) -> WireF32 {
+    WireF32::new("test", finite(bits)).unwrap()
+}
 
 fn value_of(ty: DataType, bits: u32) -> ParamValue {
     match ty {
@@ -19,7 +34,7 @@ fn value_of(ty: DataType, bits: u32) -> ParamValue {
         DataType::I16 => ParamValue::I16(bits as i16),
         DataType::I32 => ParamValue::I32(bits as i32),
         DataType::U32 => ParamValue::U32(bits),
-        DataType::F32 => ParamValue::F32(f32::from_bits(bits)),
+        DataType::F32 => ParamValue::F32(finite(bits)),
         DataType::PosStateDio => ParamValue::U32(bits),
     }
 }
@@ -35,13 +50,13 @@ fn request() -> impl Strategy<Value = Request> {
     let param = (0..ParamId::ALL.len()).prop_map(|i| ParamId::ALL[i]);
     let motion = (0u8..9, any::<u32>(), any::<u16>(), any::<bool>()).prop_map(|(k, v, t, ext)| {
         let value = match k {
-            0 => MotionValue::FRamp(f32::from_bits(v)),
+            0 => MotionValue::FRamp(wire(v)),
             1 => MotionValue::FStep {
-                position: f32::from_bits(v),
+                position: wire(v),
                 time_ms: t,
             },
-            2 => MotionValue::FVel(f32::from_bits(v)),
-            3 => MotionValue::FCur(f32::from_bits(v)),
+            2 => MotionValue::FVel(wire(v)),
+            3 => MotionValue::FCur(wire(v)),
             4 => MotionValue::IRamp(v as i32),
             5 => MotionValue::IStep {
                 position: v as i32,
@@ -78,6 +93,27 @@ proptest! {
         prop_assert_eq!(back.encode().unwrap(), f);
         // NaN-safe comparison through the debug form (bit patterns are kept).
         prop_assert_eq!(format!("{back:?}"), format!("{m:?}"));
+    }
+
+    #[test]
+    fn no_float_a_host_frame_carries_is_ever_non_finite(id in 1u8..=31, sub in prop::sample::select(vec![4u8, 7, 8, 14, 17, 18]), bits in any::<u32>(), v in any::<f64>()) {
+        // Built from f64 (checked after the conversion to f32) ...
+        let built = MotionValue::velocity(v);
+        prop_assert_eq!(built.is_ok(), (v as f32).is_finite());
+        // ... or decoded from any bytes: a decoded motion float is finite.
+        let b = bits.to_le_bytes();
+        let f = CanFrame::new(CanId::new(0x0e0 + u16::from(id)).unwrap(), &[0x0b, sub, b[0], b[1], b[2], b[3]]).unwrap();
+        match HostMessage::decode(&f) {
+            Ok(HostMessage::To(_, Request::Motion(m))) => match m.value {
+                MotionValue::FRamp(w) | MotionValue::FVel(w) | MotionValue::FCur(w) => {
+                    prop_assert!(w.get().is_finite());
+                    prop_assert!(f32::from_bits(bits).is_finite());
+                }
+                other => prop_assert!(false, "{other:?}"),
+            },
+            Ok(other) => prop_assert!(false, "{other:?}"),
+            Err(_) => prop_assert!(!f32::from_bits(bits).is_finite()),
+        }
     }
 
     #[test]

@@ -414,7 +414,7 @@ fn sync_motion_starts_every_module_on_the_broadcast() {
     for k in 1..=6 {
         link.request(
             id(k),
-            Request::Motion(Motion::plain(MotionValue::FVel(0.2))),
+            Request::Motion(Motion::plain(MotionValue::velocity(0.2).unwrap())),
         )
         .unwrap();
     }

@@ -22,7 +22,7 @@ pub mod proto;
 
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -312,6 +312,38 @@ impl Clock for SocketcandClient {
     }
 }
 
+/// The bounds of a [`SocketcandServer`]: how many sessions it serves at once and how
+/// long a client may keep a session busy without doing its part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServerLimits {
+    /// Sessions served at once. A client beyond them gets `< error too many sessions >`
+    /// in place of `< hi >` and is closed (python-can reports the text; this crate's
+    /// client a [`SocketcandError::Refused`]).
+    pub max_sessions: usize,
+    /// How long a new connection has to `< open >` the bus before it is closed, so idle
+    /// connections cannot hold session slots.
+    pub handshake_timeout: Duration,
+    /// How long a write to a client may block (the client stopped reading) before its
+    /// session is ended.
+    pub write_timeout: Duration,
+}
+
+/// Idle time after which a session's TCP keepalive probes start.
+const KEEPALIVE_IDLE: Duration = Duration::from_secs(10);
+
+/// Sessions a server serves at once by default ([`ServerLimits::default`]).
+pub const DEFAULT_MAX_SESSIONS: usize = 32;
+
+impl Default for ServerLimits {
+    fn default() -> Self {
+        ServerLimits {
+            max_sessions: DEFAULT_MAX_SESSIONS,
+            handshake_timeout: Duration::from_secs(10),
+            write_timeout: Duration::from_secs(2),
+        }
+    }
+}
+
 /// Serves a [`VirtualBus`] over the socketcand protocol (reference §10's checklist):
 /// `< hi >` on accept, `< open NAME >` for the one bus served, RAW mode (frames out in
 /// socketcand's exact RAW layout with the bus's time as Unix timestamps, `< send >`
@@ -320,14 +352,41 @@ impl Clock for SocketcandClient {
 /// so a client never receives its own frames. Extended-ID sends are dropped (the virtual
 /// bus is 11-bit), as socketcand drops malformed sends: silently, with a log line.
 ///
+/// **Bounded sessions** ([`ServerLimits`]): at most `max_sessions` at once (beyond:
+/// `< error too many sessions >`, then close); each session is one thread, plus one
+/// forwarding bus frames while it is in RAW mode, so the server never runs more than
+/// `1 + 2 × max_sessions` threads; a session's backlog of bus frames is its node's
+/// receive queue ([`crate::virtual_bus::RX_QUEUE_LEN`] frames, the oldest dropped
+/// first); a connection that does not `open` within `handshake_timeout`, or whose
+/// client stops reading for `write_timeout`, is closed, and TCP keepalive drops a client
+/// that vanished without closing after about 25 s of silence. Sessions end as soon as their
+/// client closes, so a burst of thousands of connections leaves nothing behind (a new
+/// client is served within milliseconds: `tests/socketcand_burst.rs`).
+///
 /// Serve a [`ClockMode::Paced`](crate::ClockMode::Paced) bus: outside clients live in
 /// wall-clock time.
 #[derive(Debug)]
 pub struct SocketcandServer {
     addr: SocketAddr,
-    stop: Arc<AtomicBool>,
+    limits: ServerLimits,
+    shared: Arc<ServerShared>,
     accept: Option<JoinHandle<()>>,
-    sessions: Arc<Mutex<Vec<Session>>>,
+}
+
+#[derive(Debug, Default)]
+struct ServerShared {
+    stop: AtomicBool,
+    live: AtomicUsize,
+    forwarders: AtomicUsize,
+    served: AtomicU64,
+    refused: AtomicU64,
+    sessions: Mutex<Vec<Session>>,
+}
+
+impl ServerShared {
+    fn registry(&self) -> std::sync::MutexGuard<'_, Vec<Session>> {
+        self.sessions.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 #[derive(Debug)]
@@ -336,8 +395,18 @@ struct Session {
     thread: Option<JoinHandle<()>>,
 }
 
+/// Counts a session as live until dropped (at the end of its thread, however it ends).
+struct Live(Arc<ServerShared>);
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        self.0.live.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
 impl SocketcandServer {
-    /// Listens on `bind` (port 0 picks a free port) and serves `bus` under `bus_name`.
+    /// Listens on `bind` (port 0 picks a free port) and serves `bus` under `bus_name`
+    /// with the [`ServerLimits::default`].
     ///
     /// # Errors
     /// The listener could not be opened.
@@ -346,25 +415,39 @@ impl SocketcandServer {
         bus: VirtualBus,
         bus_name: &str,
     ) -> io::Result<SocketcandServer> {
+        SocketcandServer::spawn_with(bind, bus, bus_name, ServerLimits::default())
+    }
+
+    /// [`SocketcandServer::spawn`] with explicit limits (`max_sessions` at least 1).
+    ///
+    /// # Errors
+    /// The listener could not be opened.
+    pub fn spawn_with(
+        bind: SocketAddr,
+        bus: VirtualBus,
+        bus_name: &str,
+        limits: ServerLimits,
+    ) -> io::Result<SocketcandServer> {
+        let limits = ServerLimits {
+            max_sessions: limits.max_sessions.max(1),
+            ..limits
+        };
         let listener = TcpListener::bind(bind)?;
-        listener.set_nonblocking(true)?;
         let addr = listener.local_addr()?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let sessions: Arc<Mutex<Vec<Session>>> = Arc::new(Mutex::new(Vec::new()));
+        let shared = Arc::new(ServerShared::default());
         let name = bus_name.to_string();
         let accept = {
-            let stop = Arc::clone(&stop);
-            let sessions = Arc::clone(&sessions);
+            let shared = Arc::clone(&shared);
             std::thread::Builder::new()
                 .name("socketcand-accept".into())
-                .spawn(move || accept_loop(&listener, &bus, &name, &stop, &sessions))?
+                .spawn(move || accept_loop(&listener, &bus, &name, limits, &shared))?
         };
-        tracing::info!(%addr, bus = bus_name, "socketcand server listening");
+        tracing::info!(%addr, bus = bus_name, max_sessions = limits.max_sessions, "socketcand server listening");
         Ok(SocketcandServer {
             addr,
-            stop,
+            limits,
+            shared,
             accept: Some(accept),
-            sessions,
         })
     }
 
@@ -373,23 +456,59 @@ impl SocketcandServer {
         self.addr
     }
 
+    /// Its limits.
+    pub fn limits(&self) -> ServerLimits {
+        self.limits
+    }
+
     /// Sessions currently open.
     pub fn sessions(&self) -> usize {
-        let mut s = self.sessions.lock().unwrap_or_else(|e| e.into_inner());
-        s.retain(|x| x.thread.as_ref().is_some_and(|t| !t.is_finished()));
-        s.len()
+        self.shared.live.load(Ordering::SeqCst)
+    }
+
+    /// Threads the server runs now: the accept thread, one per session, and one per
+    /// session in RAW mode (at most `1 + 2 × max_sessions`).
+    pub fn threads(&self) -> usize {
+        1 + self.shared.live.load(Ordering::SeqCst) + self.shared.forwarders.load(Ordering::SeqCst)
+    }
+
+    /// Sessions served since it started.
+    pub fn served(&self) -> u64 {
+        self.shared.served.load(Ordering::SeqCst)
+    }
+
+    /// Connections refused because `max_sessions` were open.
+    pub fn refused(&self) -> u64 {
+        self.shared.refused.load(Ordering::SeqCst)
     }
 }
 
 impl Drop for SocketcandServer {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.accept.take() {
-            let _ = t.join();
+        self.shared.stop.store(true, Ordering::SeqCst);
+        // Wake the blocking accept with a connection of our own.
+        let mut wake = self.addr;
+        if wake.ip().is_unspecified() {
+            wake.set_ip(match wake {
+                SocketAddr::V4(_) => std::net::Ipv4Addr::LOCALHOST.into(),
+                SocketAddr::V6(_) => std::net::Ipv6Addr::LOCALHOST.into(),
+            });
         }
-        let mut sessions = self.sessions.lock().unwrap_or_else(|e| e.into_inner());
+        let woke = TcpStream::connect_timeout(&wake, Duration::from_secs(1)).is_ok();
+        if let Some(t) = self.accept.take() {
+            if woke {
+                let _ = t.join();
+            } else {
+                tracing::warn!(
+                    "socketcand accept thread could not be woken; left to exit with the process"
+                );
+            }
+        }
+        let mut sessions = self.shared.registry();
         for s in sessions.iter_mut() {
             let _ = s.stream.shutdown(std::net::Shutdown::Both);
+        }
+        for s in sessions.iter_mut() {
             if let Some(t) = s.thread.take() {
                 let _ = t.join();
             }
@@ -397,45 +516,72 @@ impl Drop for SocketcandServer {
     }
 }
 
+fn refuse(mut stream: TcpStream) {
+    let _ = stream.set_write_timeout(Some(Duration::from_millis(100)));
+    let _ = stream.write_all(b"< error too many sessions >");
+    let _ = stream.shutdown(std::net::Shutdown::Write);
+}
+
 fn accept_loop(
     listener: &TcpListener,
     bus: &VirtualBus,
     name: &str,
-    stop: &AtomicBool,
-    sessions: &Mutex<Vec<Session>>,
+    limits: ServerLimits,
+    shared: &Arc<ServerShared>,
 ) {
-    while !stop.load(Ordering::SeqCst) {
-        match listener.accept() {
-            Ok((stream, peer)) => {
-                tracing::debug!(%peer, "socketcand session");
-                let Ok(keep) = stream.try_clone() else {
-                    continue;
-                };
-                let bus = bus.clone();
-                let name = name.to_string();
-                let thread = std::thread::Builder::new()
-                    .name("socketcand-session".into())
-                    .spawn(move || {
-                        if let Err(e) = serve_session(stream, &bus, &name) {
-                            tracing::debug!(error = %e, "socketcand session ended");
-                        }
-                    })
-                    .ok();
-                let mut s = sessions.lock().unwrap_or_else(|e| e.into_inner());
-                s.retain(|x| x.thread.as_ref().is_some_and(|t| !t.is_finished()));
-                s.push(Session {
-                    stream: keep,
-                    thread,
-                });
-            }
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            Err(e) => {
-                tracing::warn!(error = %e, "socketcand accept failed");
-                std::thread::sleep(Duration::from_millis(10));
-            }
+    loop {
+        let accepted = listener.accept();
+        if shared.stop.load(Ordering::SeqCst) {
+            break;
         }
+        let (stream, peer) = match accepted {
+            Ok(x) => x,
+            Err(e) => {
+                // E.g. EMFILE under a burst: back off briefly rather than spin.
+                tracing::warn!(error = %e, "socketcand accept failed");
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            }
+        };
+        if shared.live.load(Ordering::SeqCst) >= limits.max_sessions {
+            shared.refused.fetch_add(1, Ordering::SeqCst);
+            tracing::debug!(%peer, "socketcand session refused: too many sessions");
+            refuse(stream);
+            continue;
+        }
+        tracing::debug!(%peer, "socketcand session");
+        let Ok(keep) = stream.try_clone() else {
+            continue;
+        };
+        shared.live.fetch_add(1, Ordering::SeqCst);
+        shared.served.fetch_add(1, Ordering::SeqCst);
+        let live = Live(Arc::clone(shared));
+        let bus = bus.clone();
+        let name = name.to_string();
+        let thread = std::thread::Builder::new()
+            .name("socketcand-session".into())
+            .spawn(move || {
+                let shared = Arc::clone(&live.0);
+                let _live = live;
+                if let Err(e) = serve_session(stream, &bus, &name, limits, shared) {
+                    tracing::debug!(error = %e, "socketcand session ended");
+                }
+            });
+        let thread = match thread {
+            Ok(t) => Some(t),
+            Err(e) => {
+                // The closure (and its `Live`) was dropped: the count is back.
+                tracing::warn!(error = %e, "socketcand session thread could not start");
+                let _ = keep.shutdown(std::net::Shutdown::Both);
+                continue;
+            }
+        };
+        let mut s = shared.registry();
+        s.retain(|x| x.thread.as_ref().is_some_and(|t| !t.is_finished()));
+        s.push(Session {
+            stream: keep,
+            thread,
+        });
     }
 }
 
@@ -462,8 +608,27 @@ fn write_locked(out: &Mutex<TcpStream>, b: &[u8]) -> io::Result<()> {
     out.lock().unwrap_or_else(|e| e.into_inner()).write_all(b)
 }
 
-fn serve_session(stream: TcpStream, bus: &VirtualBus, name: &str) -> io::Result<()> {
+fn serve_session(
+    stream: TcpStream,
+    bus: &VirtualBus,
+    name: &str,
+    limits: ServerLimits,
+    shared: Arc<ServerShared>,
+) -> io::Result<()> {
     stream.set_nodelay(true)?;
+    // A client that vanishes without closing (host down, cable pulled) is dropped after
+    // about 25 s of silence: keepalive probes after 10 s, 3 of them 5 s apart.
+    let keepalive = socket2::TcpKeepalive::new().with_time(KEEPALIVE_IDLE);
+    #[cfg(target_os = "linux")]
+    let keepalive = keepalive
+        .with_interval(Duration::from_secs(5))
+        .with_retries(3);
+    if let Err(e) = socket2::SockRef::from(&stream).set_tcp_keepalive(&keepalive) {
+        tracing::debug!(error = %e, "socketcand session without TCP keepalive");
+    }
+    stream.set_write_timeout(Some(limits.write_timeout))?;
+    // Until the bus is open: a connection that says nothing is closed.
+    stream.set_read_timeout(Some(limits.handshake_timeout))?;
     let out = Arc::new(Mutex::new(stream.try_clone()?));
     let mut input = stream;
     write_locked(&out, b"< hi >")?;
@@ -477,6 +642,16 @@ fn serve_session(stream: TcpStream, bus: &VirtualBus, name: &str) -> io::Result<
             Ok(0) => break 'session Ok(()),
             Ok(n) => n,
             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e)
+                if mode == Mode::NoBus
+                    && matches!(
+                        e.kind(),
+                        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                    ) =>
+            {
+                tracing::debug!("socketcand connection closed: no `open` in time");
+                break 'session Ok(());
+            }
             Err(e) => break 'session Err(e),
         };
         framer.extend(&buf[..n]);
@@ -486,6 +661,9 @@ fn serve_session(stream: TcpStream, bus: &VirtualBus, name: &str) -> io::Result<
                 (Mode::NoBus, Ok(Message::Open(bus_name))) => {
                     if bus_name == name {
                         mode = Mode::Bcm;
+                        if let Err(e) = input.set_read_timeout(None) {
+                            break 'session Err(e);
+                        }
                         let mut t = bus.unclocked_node();
                         // The sending node receives nothing (its sibling does, in RAW mode).
                         let _ = t.set_filters(&[CanFilter::NONE]);
@@ -502,7 +680,12 @@ fn serve_session(stream: TcpStream, bus: &VirtualBus, name: &str) -> io::Result<
                     mode = Mode::Raw;
                     if let Some(t) = &tx {
                         let rx = t.sibling();
-                        forwarder = Some(spawn_forwarder(rx, Arc::clone(&out), bus.epoch())?);
+                        forwarder = Some(spawn_forwarder(
+                            rx,
+                            Arc::clone(&out),
+                            bus.epoch(),
+                            Arc::clone(&shared),
+                        )?);
                     }
                     Some(b"< ok >")
                 }
@@ -553,30 +736,70 @@ fn spawn_forwarder(
     mut rx: VirtualNode,
     out: Arc<Mutex<TcpStream>>,
     epoch: SystemTime,
+    shared: Arc<ServerShared>,
 ) -> io::Result<Forwarder> {
     let closer = rx.closer();
+    shared.forwarders.fetch_add(1, Ordering::SeqCst);
+    let counted = Forwarding(shared);
     let thread = std::thread::Builder::new()
         .name("socketcand-forward".into())
         .spawn(move || {
-            // Frames arriving during the grace period queue in the node.
-            std::thread::sleep(RAW_GRACE);
+            let _counted = counted;
             let mut buf = [0u8; 64];
+            let mut send = |t: Timestamped| -> bool {
+                let wall = epoch + t.at.as_duration();
+                let d = wall.duration_since(UNIX_EPOCH).unwrap_or(Duration::ZERO);
+                let ts = WireTimestamp {
+                    secs: d.as_secs(),
+                    micros: d.subsec_micros(),
+                };
+                let Some(w) = WireFrame::standard(u32::from(t.frame.id().raw()), t.frame.data())
+                else {
+                    return true;
+                };
+                let n = format_frame(&w, ts, &mut buf);
+                if let Err(e) = write_locked(&out, &buf[..n]) {
+                    // The client stopped reading (write time-out) or went away: end the
+                    // whole session, not just the forwarding.
+                    tracing::debug!(error = %e, "socketcand client not reading; session ends");
+                    let _ = out
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .shutdown(std::net::Shutdown::Both);
+                    return false;
+                }
+                true
+            };
+            // Frames arriving during the grace period are held (in order, as many as a
+            // node's queue) and sent after it; closing the node ends the wait at once.
+            let grace_end = Instant::now() + RAW_GRACE;
+            let mut held: std::collections::VecDeque<Timestamped> =
+                std::collections::VecDeque::new();
+            loop {
+                let now = Instant::now();
+                if now >= grace_end {
+                    break;
+                }
+                match rx.recv_timestamped(grace_end - now) {
+                    Ok(Some(t)) => {
+                        if held.len() >= crate::virtual_bus::RX_QUEUE_LEN {
+                            held.pop_front();
+                        }
+                        held.push_back(t);
+                    }
+                    Ok(None) => {}
+                    Err(_) => return,
+                }
+            }
+            for t in held {
+                if !send(t) {
+                    return;
+                }
+            }
             loop {
                 match rx.recv_timestamped(Duration::from_millis(200)) {
                     Ok(Some(t)) => {
-                        let wall = epoch + t.at.as_duration();
-                        let d = wall.duration_since(UNIX_EPOCH).unwrap_or(Duration::ZERO);
-                        let ts = WireTimestamp {
-                            secs: d.as_secs(),
-                            micros: d.subsec_micros(),
-                        };
-                        let Some(w) =
-                            WireFrame::standard(u32::from(t.frame.id().raw()), t.frame.data())
-                        else {
-                            continue;
-                        };
-                        let n = format_frame(&w, ts, &mut buf);
-                        if write_locked(&out, &buf[..n]).is_err() {
+                        if !send(t) {
                             break;
                         }
                     }
@@ -586,4 +809,13 @@ fn spawn_forwarder(
             }
         })?;
     Ok(Forwarder { closer, thread })
+}
+
+/// Counts a forwarding thread until dropped.
+struct Forwarding(Arc<ServerShared>);
+
+impl Drop for Forwarding {
+    fn drop(&mut self) {
+        self.0.forwarders.fetch_sub(1, Ordering::SeqCst);
+    }
 }

@@ -15,7 +15,7 @@
 //! ```
 //! use fmc_powercube::codec::{HostMessage, Motion, MotionValue, ModuleId, Request};
 //! // Module 3, FRAMP to 0.5 rad (reference §5): ID 0x0E3, [0x0B, 0x04, f32 LE].
-//! let m = HostMessage::To(ModuleId::new(3)?, Request::Motion(Motion::plain(MotionValue::FRamp(0.5))));
+//! let m = HostMessage::To(ModuleId::new(3)?, Request::Motion(Motion::plain(MotionValue::ramp(0.5)?)));
 //! let f = m.encode()?;
 //! assert_eq!(f.id().raw(), 0x0e3);
 //! assert_eq!(f.data(), &[0x0b, 0x04, 0x00, 0x00, 0x00, 0x3f]);
@@ -106,14 +106,22 @@ pub enum CodecError {
     /// A module address outside 1..=31.
     #[error("module id {0} is outside 1..=31")]
     BadModuleId(u8),
+    /// A float a host frame would carry is NaN or infinite as a 32-bit float (every
+    /// float on the wire is IEEE-754 single precision, §7 \[H\]; an `f64` beyond
+    /// ±3.4e38 becomes infinite there). See [`WireF32`].
+    #[error("{what} is not a finite 32-bit float")]
+    NonFinite {
+        /// The value, e.g. `"velocity"`.
+        what: &'static str,
+    },
 }
 
 impl Error for CodecError {
     fn kind(&self) -> ErrorKind {
         match self {
-            CodecError::TypeMismatch { .. } | CodecError::BadModuleId(_) => {
-                ErrorKind::InvalidCommand
-            }
+            CodecError::TypeMismatch { .. }
+            | CodecError::BadModuleId(_)
+            | CodecError::NonFinite { .. } => ErrorKind::InvalidCommand,
             _ => ErrorKind::Protocol,
         }
     }
@@ -433,23 +441,93 @@ impl MotionKind {
     }
 }
 
+/// A float as a host frame carries it: IEEE-754 single precision (§7 \[H\]) and
+/// finite. The value is private and checked at construction, so a motion command can
+/// never put NaN or an infinity on the bus (as `fmc_devices::JointCommand` never holds
+/// one): [`WireF32::from_f64`] checks *after* the conversion, where `1e300` becomes
+/// infinite, and decoding a frame whose float is not finite is a
+/// [`CodecError::NonFinite`].
+///
+/// ```
+/// use fmc_powercube::codec::WireF32;
+/// assert_eq!(WireF32::from_f64("velocity", 0.5)?.get(), 0.5);
+/// assert!(WireF32::from_f64("velocity", 1e300).is_err()); // +inf as f32
+/// assert!(WireF32::from_f64("velocity", f64::NAN).is_err());
+/// assert!(WireF32::new("current", f32::INFINITY).is_err());
+/// # Ok::<(), fmc_powercube::codec::CodecError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd, Default)]
+pub struct WireF32(f32);
+
+impl WireF32 {
+    /// Zero.
+    pub const ZERO: WireF32 = WireF32(0.0);
+
+    /// `v` if it is finite.
+    ///
+    /// # Errors
+    /// [`CodecError::NonFinite`] naming `what` otherwise.
+    pub const fn new(what: &'static str, v: f32) -> Result<WireF32, CodecError> {
+        if v.is_finite() {
+            Ok(WireF32(v))
+        } else {
+            Err(CodecError::NonFinite { what })
+        }
+    }
+
+    /// `v` rounded to single precision, if that is finite (`|v|` up to about 3.4e38).
+    ///
+    /// # Errors
+    /// [`CodecError::NonFinite`] naming `what` for NaN, an infinity, or a value that
+    /// overflows `f32`.
+    pub fn from_f64(what: &'static str, v: f64) -> Result<WireF32, CodecError> {
+        WireF32::new(what, v as f32)
+    }
+
+    /// The value.
+    pub const fn get(self) -> f32 {
+        self.0
+    }
+
+    /// The value as `f64` (exact).
+    pub fn to_f64(self) -> f64 {
+        f64::from(self.0)
+    }
+
+    fn at(what: &'static str, b: &[u8], i: usize) -> Result<WireF32, CodecError> {
+        WireF32::new(what, f32_at(b, i))
+    }
+}
+
+impl From<WireF32> for f32 {
+    fn from(w: WireF32) -> f32 {
+        w.0
+    }
+}
+
+impl From<WireF32> for f64 {
+    fn from(w: WireF32) -> f64 {
+        f64::from(w.0)
+    }
+}
+
 /// The value of a SET MOTION command (§5; units rad, rad/s, A, ms, ticks, digits).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MotionValue {
     /// FRAMP: trapezoidal move to this position (rad), with the ramp velocity and
     /// acceleration of parameters `0x4F` / `0x50`.
-    FRamp(f32),
+    FRamp(WireF32),
     /// FSTEP: reach `position` (rad) in `time_ms`.
     FStep {
         /// Target, rad.
-        position: f32,
+        position: WireF32,
         /// Time, ms.
         time_ms: u16,
     },
     /// FVEL: velocity mode, rad/s.
-    FVel(f32),
+    FVel(WireF32),
     /// FCUR: current mode, A.
-    FCur(f32),
+    FCur(WireF32),
     /// IRAMP: ramp move to a tick position.
     IRamp(i32),
     /// ISTEP: tick position in `time_ms`.
@@ -466,6 +544,44 @@ pub enum MotionValue {
 }
 
 impl MotionValue {
+    /// FRAMP to `position` (rad), checked for the wire ([`WireF32::from_f64`]).
+    ///
+    /// # Errors
+    /// [`CodecError::NonFinite`].
+    pub fn ramp(position: f64) -> Result<MotionValue, CodecError> {
+        Ok(MotionValue::FRamp(WireF32::from_f64(
+            "ramp position",
+            position,
+        )?))
+    }
+
+    /// FSTEP to `position` (rad) in `time_ms`, checked for the wire.
+    ///
+    /// # Errors
+    /// [`CodecError::NonFinite`].
+    pub fn step(position: f64, time_ms: u16) -> Result<MotionValue, CodecError> {
+        Ok(MotionValue::FStep {
+            position: WireF32::from_f64("step position", position)?,
+            time_ms,
+        })
+    }
+
+    /// FVEL at `velocity` (rad/s), checked for the wire.
+    ///
+    /// # Errors
+    /// [`CodecError::NonFinite`].
+    pub fn velocity(velocity: f64) -> Result<MotionValue, CodecError> {
+        Ok(MotionValue::FVel(WireF32::from_f64("velocity", velocity)?))
+    }
+
+    /// FCUR at `amps` (A), checked for the wire.
+    ///
+    /// # Errors
+    /// [`CodecError::NonFinite`].
+    pub fn current(amps: f64) -> Result<MotionValue, CodecError> {
+        Ok(MotionValue::FCur(WireF32::from_f64("current", amps)?))
+    }
+
     /// The kind of this value.
     pub const fn kind(&self) -> MotionKind {
         match self {
@@ -604,6 +720,13 @@ impl Request {
                         got: value.data_type(),
                     });
                 }
+                if let ParamValue::F32(x) = value
+                    && !x.is_finite()
+                {
+                    return Err(CodecError::NonFinite {
+                        what: "parameter value",
+                    });
+                }
                 buf[0] = CMD_SET_EXTENDED;
                 buf[1] = param.id();
                 2 + value.write_le(&mut buf[2..])
@@ -613,7 +736,7 @@ impl Request {
                 buf[1] = m.sub_id();
                 match m.value {
                     MotionValue::FRamp(v) | MotionValue::FVel(v) | MotionValue::FCur(v) => {
-                        buf[2..6].copy_from_slice(&v.to_le_bytes());
+                        buf[2..6].copy_from_slice(&v.get().to_le_bytes());
                         6
                     }
                     MotionValue::IRamp(v) | MotionValue::IVel(v) => {
@@ -621,7 +744,7 @@ impl Request {
                         6
                     }
                     MotionValue::FStep { position, time_ms } => {
-                        buf[2..6].copy_from_slice(&position.to_le_bytes());
+                        buf[2..6].copy_from_slice(&position.get().to_le_bytes());
                         buf[6..8].copy_from_slice(&time_ms.to_le_bytes());
                         8
                     }
@@ -670,6 +793,13 @@ impl Request {
                     expected: "2 + the parameter's size",
                     got: d.len(),
                 })?;
+                if let ParamValue::F32(x) = value
+                    && !x.is_finite()
+                {
+                    return Err(CodecError::NonFinite {
+                        what: "parameter value",
+                    });
+                }
                 Ok(Request::Set { param, value })
             }
             CMD_SET_MOTION => {
@@ -682,7 +812,7 @@ impl Request {
                         let t = u16_at(d, 6);
                         if kind == MotionKind::FStep {
                             MotionValue::FStep {
-                                position: f32_at(d, 2),
+                                position: WireF32::at("step position", d, 2)?,
                                 time_ms: t,
                             }
                         } else {
@@ -706,9 +836,11 @@ impl Request {
                     _ => {
                         need("set motion", "6", d.len() == 6, d.len())?;
                         match kind {
-                            MotionKind::FRamp => MotionValue::FRamp(f32_at(d, 2)),
-                            MotionKind::FVel => MotionValue::FVel(f32_at(d, 2)),
-                            MotionKind::FCur => MotionValue::FCur(f32_at(d, 2)),
+                            MotionKind::FRamp => {
+                                MotionValue::FRamp(WireF32::at("ramp position", d, 2)?)
+                            }
+                            MotionKind::FVel => MotionValue::FVel(WireF32::at("velocity", d, 2)?),
+                            MotionKind::FCur => MotionValue::FCur(WireF32::at("current", d, 2)?),
                             MotionKind::IRamp => MotionValue::IRamp(i32_at(d, 2)),
                             _ => MotionValue::IVel(i32_at(d, 2)),
                         }
@@ -1147,6 +1279,10 @@ mod tests {
         ModuleId::new(n).unwrap()
     }
 
+    fn w(x: f32) -> WireF32 {
+        WireF32::new("test", x).unwrap()
+    }
+
     #[test]
     fn baud_codes_map_to_bus_rates_both_ways() {
         for (k, r) in BitRate::ALL.into_iter().enumerate() {
@@ -1212,7 +1348,7 @@ mod tests {
             ),
             (
                 Request::Motion(Motion::extended(MotionValue::FStep {
-                    position: 1.0,
+                    position: w(1.0),
                     time_ms: 300,
                 })),
                 &[0x0b, 0x10, 0, 0, 0x80, 0x3f, 0x2c, 0x01],
@@ -1236,13 +1372,13 @@ mod tests {
             round_trip_host(HostMessage::To(m, *req));
         }
         let motions = [
-            MotionValue::FRamp(-0.25),
+            MotionValue::FRamp(w(-0.25)),
             MotionValue::FStep {
-                position: 2.0,
+                position: w(2.0),
                 time_ms: 7,
             },
-            MotionValue::FVel(0.1),
-            MotionValue::FCur(1.5),
+            MotionValue::FVel(w(0.1)),
+            MotionValue::FCur(w(1.5)),
             MotionValue::IRamp(-1000),
             MotionValue::IStep {
                 position: 5,
@@ -1391,6 +1527,60 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_wire_floats_cannot_be_built_encoded_or_decoded() {
+        // After the f64 -> f32 conversion: 1e300 and 1e39 are infinite as f32.
+        for v in [1e300, -1e300, 1e39, f64::NAN, f64::INFINITY] {
+            assert_eq!(
+                MotionValue::velocity(v),
+                Err(CodecError::NonFinite { what: "velocity" })
+            );
+            assert!(MotionValue::current(v).is_err());
+            assert!(MotionValue::ramp(v).is_err());
+            assert!(MotionValue::step(v, 10).is_err());
+        }
+        assert_eq!(
+            MotionValue::velocity(3.0e38).map(|m| m.kind()),
+            Ok(MotionKind::FVel)
+        );
+        assert_eq!(
+            CodecError::NonFinite { what: "x" }.kind(),
+            ErrorKind::InvalidCommand
+        );
+        // A parameter write of a non-finite float does not encode.
+        let set = HostMessage::To(
+            id(2),
+            Request::Set {
+                param: ParamId::MaxVel,
+                value: ParamValue::F32(f32::INFINITY),
+            },
+        );
+        assert!(matches!(set.encode(), Err(CodecError::NonFinite { .. })));
+        // Frames carrying them do not decode (so decode/encode stay exact inverses).
+        let f = |d: &[u8]| CanFrame::new(CanId::new(0x0e2).unwrap(), d).unwrap();
+        let inf = f32::INFINITY.to_le_bytes();
+        let nan = f32::NAN.to_le_bytes();
+        for sub in [0x04, 0x07, 0x08, 0x0e, 0x11, 0x12] {
+            for b in [inf, nan] {
+                let frame = f(&[0x0b, sub, b[0], b[1], b[2], b[3]]);
+                assert!(
+                    matches!(
+                        HostMessage::decode(&frame),
+                        Err(CodecError::NonFinite { .. })
+                    ),
+                    "sub 0x{sub:02x}"
+                );
+            }
+        }
+        let step = f(&[0x0b, 0x06, inf[0], inf[1], inf[2], inf[3], 10, 0]);
+        assert!(HostMessage::decode(&step).is_err());
+        let set = f(&[0x08, 0x48, nan[0], nan[1], nan[2], nan[3]]);
+        assert!(matches!(
+            HostMessage::decode(&set),
+            Err(CodecError::NonFinite { .. })
+        ));
+    }
+
+    #[test]
     fn reply_matching_follows_libm5() {
         let get = Request::Get(ParamId::ActPos);
         let r = Reply::Param {
@@ -1399,7 +1589,7 @@ mod tests {
         };
         assert!(r.answers(&get));
         assert!(!r.answers(&Request::Get(ParamId::ActVel)));
-        let mv = Request::Motion(Motion::extended(MotionValue::FVel(1.0)));
+        let mv = Request::Motion(Motion::extended(MotionValue::FVel(w(1.0))));
         let ack = Reply::MotionExtAck {
             kind: MotionKind::FVel,
             position: AckPosition::Float(0.0),
@@ -1407,6 +1597,6 @@ mod tests {
             dio: 0,
         };
         assert!(ack.answers(&mv));
-        assert!(!ack.answers(&Request::Motion(Motion::plain(MotionValue::FVel(1.0)))));
+        assert!(!ack.answers(&Request::Motion(Motion::plain(MotionValue::FVel(w(1.0))))));
     }
 }

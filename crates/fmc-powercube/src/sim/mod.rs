@@ -8,7 +8,7 @@ mod module;
 mod runner;
 mod spec;
 
-pub use module::{Injection, RAW_CURRENT_FULL_SCALE, SIM_STEP, SimModule};
+pub use module::{Injection, RAW_CURRENT_FULL_SCALE, SIM_STEP, SOFT_LIMIT_MARGIN, SimModule};
 pub use runner::{
     DEFAULT_SIM_MODULES, IDLE_TICK, SharedModule, SimArm, SimError, SimRunner, open_bus,
 };

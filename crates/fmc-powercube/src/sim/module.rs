@@ -20,9 +20,16 @@
 //! `docs/devices/powercube.md`): motion is refused until HOME_OK and while ERROR or
 //! HALTED (still acknowledged; NOT_OK shows it); HALT engages the brake; RESET clears
 //! ERROR, HALTED, following-error, limit, current-limit, comm and injected power faults;
-//! with SYNC_MOTION the last motion command is latched until broadcast START MOTION;
-//! with WATCHDOG_ENABLE a missing broadcast WATCHDOG for `watchdog_timeout_ms` sets
-//! ERROR | HALTED | COMM_ERROR; DISABLE_ACK suppresses acknowledges of PUT frames.
+//! soft limits: ramp and step targets are clamped into [MinPos, MaxPos], velocity mode
+//! stops at a limit (BEYOND_SOFT), and a joint more than [`SOFT_LIMIT_MARGIN`] past a
+//! limit is stopped (BEYOND_SOFT) if it moves further out — after RESET it may hold
+//! there and move back toward the range, while velocity or current pointing further out
+//! is refused (BEYOND_SOFT again); with SYNC_MOTION the last motion command is latched
+//! until broadcast START MOTION; with WATCHDOG_ENABLE (config bit `0x01000000`) only the
+//! broadcast WATCHDOG (`0x07`) refreshes the comm watchdog, and `watchdog_timeout_ms`
+//! without one sets ERROR | HALTED | COMM_ERROR and stops the joint (brake on) at that
+//! time, checked every integration step; DISABLE_ACK suppresses acknowledges of PUT
+//! frames.
 
 use std::f64::consts::TAU;
 
@@ -43,6 +50,13 @@ const STICTION_WINDOW: f64 = 1e-3;
 
 /// Raw current digits for MaxCur (RW: "raw current range ±500").
 pub const RAW_CURRENT_FULL_SCALE: f64 = 500.0;
+
+/// How far past a soft limit a joint may be before the module stops it (BEYOND_SOFT), rad.
+pub const SOFT_LIMIT_MARGIN: f64 = 0.02;
+
+/// Speed away from the range above which a joint past a soft limit counts as moving
+/// further out, rad/s.
+const OUTWARD_SPEED: f64 = 1e-3;
 
 /// A fault or disturbance to inject into a simulated module.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,6 +212,7 @@ pub struct SimModule {
     pending_sync: Option<Motion>,
     t: f64,
     last_watchdog: f64,
+    watchdog_expired: Option<f64>,
     jammed: bool,
     load_torque: f64,
     lose_replies: u32,
@@ -304,6 +319,7 @@ impl SimModule {
             pending_sync: None,
             t: 0.0,
             last_watchdog: 0.0,
+            watchdog_expired: None,
             jammed: false,
             load_torque: 0.0,
             lose_replies: 0,
@@ -451,11 +467,13 @@ impl SimModule {
 
     fn comm_timeout(&mut self) {
         self.latched = self.latched | CubeState::ERROR | CubeState::HALTED | CubeState::COMM_ERROR;
+        self.watchdog_expired = Some(self.t);
         self.stop_servo();
     }
 
     fn reset(&mut self) {
         self.latched = CubeState::default();
+        self.watchdog_expired = None;
         self.cur_limit = false;
         self.temperature = 35.0;
         self.supply = self.spec.motor.supply_voltage;
@@ -509,6 +527,32 @@ impl SimModule {
 
     fn clamp_target(&self, reported: f64) -> f64 {
         reported.clamp(self.params.min_pos, self.params.max_pos) + self.zero
+    }
+
+    /// `+1` if the joint is past MaxPos by more than [`SOFT_LIMIT_MARGIN`], `-1` past
+    /// MinPos, `0` otherwise (only meaningful when homed).
+    fn beyond_soft(&self) -> f64 {
+        let p = self.position();
+        if p > self.params.max_pos + SOFT_LIMIT_MARGIN {
+            1.0
+        } else if p < self.params.min_pos - SOFT_LIMIT_MARGIN {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// A velocity or current command that points further out of the range while the
+    /// joint is past a soft limit is refused as the module refuses it: BEYOND_SOFT and
+    /// ERROR again, stopped.
+    fn refuse_outward(&mut self, direction: f64) -> bool {
+        if self.home_ok && direction * self.beyond_soft() > 0.0 {
+            tracing::debug!(module = self.id.get(), "motion further out refused");
+            self.fault(CubeState::BEYOND_SOFT);
+            true
+        } else {
+            false
+        }
     }
 
     fn start_motion(&mut self, m: Motion) {
@@ -585,7 +629,7 @@ impl SimModule {
     }
 
     fn start_velocity(&mut self, v: f64) {
-        if !v.is_finite() {
+        if !v.is_finite() || self.refuse_outward(v) {
             return;
         }
         self.leave_idle();
@@ -597,7 +641,7 @@ impl SimModule {
     }
 
     fn start_current(&mut self, i: f64) {
-        if !i.is_finite() {
+        if !i.is_finite() || self.refuse_outward(i) {
             return;
         }
         self.step_queue = None;
@@ -613,6 +657,9 @@ impl SimModule {
     pub fn advance_to(&mut self, now: Timestamp) {
         let target = now.as_secs_f64();
         while self.t + SIM_STEP <= target + 1e-12 {
+            // The watchdog is checked every step, so an expiry stops the joint at its
+            // time, however late the next frame or tick comes.
+            self.check_watchdog();
             if self.mode == Mode::Idle && (self.spec.brake || self.omega == 0.0) {
                 // Nothing moves with the brake on; jump ahead.
                 self.current = 0.0;
@@ -634,13 +681,31 @@ impl SimModule {
             && !self.latched.contains(CubeState::COMM_ERROR)
     }
 
+    fn watchdog_timeout(&self) -> f64 {
+        f64::from(self.spec.watchdog_timeout_ms) / 1000.0
+    }
+
     fn check_watchdog(&mut self) {
-        if self.watchdog_armed()
-            && self.t - self.last_watchdog > f64::from(self.spec.watchdog_timeout_ms) / 1000.0
-        {
+        if self.watchdog_armed() && self.t - self.last_watchdog > self.watchdog_timeout() {
             tracing::debug!(module = self.id.get(), "comm watchdog expired");
             self.comm_timeout();
         }
+    }
+
+    /// The module time at which the comm watchdog expired (and the joint was stopped),
+    /// until the next RESET.
+    pub fn watchdog_expired_at(&self) -> Option<Timestamp> {
+        self.watchdog_expired.and_then(Timestamp::from_secs_f64)
+    }
+
+    /// When the comm watchdog expires unless refreshed first (`None` while it is off or
+    /// has already expired). A runner wakes the module then ([`crate::sim::SimRunner`]),
+    /// so the joint stops at the time-out even on a quiet bus.
+    pub fn watchdog_deadline(&self) -> Option<Timestamp> {
+        if !self.watchdog_armed() {
+            return None;
+        }
+        Timestamp::from_secs_f64(self.last_watchdog + self.watchdog_timeout())
     }
 
     fn trajectory(&mut self, dt: f64) {
@@ -810,9 +875,11 @@ impl SimModule {
             tracing::debug!(module = self.id.get(), "following error");
             self.fault(CubeState::TOW_ERROR);
         } else if self.home_ok && !matches!(self.mode, Mode::Homing { .. } | Mode::Idle) {
-            let p = self.position();
-            let margin = 0.02;
-            if p < self.params.min_pos - margin || p > self.params.max_pos + margin {
+            // Past a soft limit by more than the margin: only moving further out stops
+            // the joint; holding there and moving back are allowed (recovery).
+            let out = self.beyond_soft();
+            if out != 0.0 && self.omega * out > OUTWARD_SPEED {
+                tracing::debug!(module = self.id.get(), "beyond a soft limit, moving out");
                 self.fault(CubeState::BEYOND_SOFT);
             }
         }
@@ -1199,7 +1266,7 @@ mod tests {
         let r = send(
             &mut m,
             0.0,
-            Request::Motion(Motion::extended(MotionValue::FVel(0.5))),
+            Request::Motion(Motion::extended(MotionValue::velocity(0.5).unwrap())),
         )
         .unwrap();
         let Reply::MotionExtAck { state, .. } = r else {
@@ -1233,7 +1300,7 @@ mod tests {
         send(
             &mut m,
             t,
-            Request::Motion(Motion::plain(MotionValue::FRamp(1.0))),
+            Request::Motion(Motion::plain(MotionValue::ramp(1.0).unwrap())),
         );
         let mut seen = CubeState::default();
         let mut vmax: f64 = 0.0;
@@ -1261,7 +1328,7 @@ mod tests {
         send(
             &mut m,
             t,
-            Request::Motion(Motion::plain(MotionValue::FCur(0.7))),
+            Request::Motion(Motion::plain(MotionValue::current(0.7).unwrap())),
         );
         m.advance_to(at(t + 0.5));
         assert!((m.current() - 0.7).abs() < 1e-3);
@@ -1297,7 +1364,7 @@ mod tests {
         send(
             &mut m,
             t,
-            Request::Motion(Motion::plain(MotionValue::FVel(0.3))),
+            Request::Motion(Motion::plain(MotionValue::velocity(0.3).unwrap())),
         );
         m.advance_to(at(t + 0.5));
         assert!(m.velocity().abs() < 1e-6);
@@ -1323,7 +1390,7 @@ mod tests {
         send(
             &mut m,
             t,
-            Request::Motion(Motion::plain(MotionValue::FVel(1.0))),
+            Request::Motion(Motion::plain(MotionValue::velocity(1.0).unwrap())),
         );
         m.advance_to(at(t + 1.0));
         assert!(m.state().contains(CubeState::TOW_ERROR));
@@ -1350,6 +1417,63 @@ mod tests {
         m.inject(Injection::LoseReplies(1));
         assert!(send(&mut m, t + 1.2, Request::Get(ParamId::ActPos)).is_none());
         assert!(send(&mut m, t + 1.2, Request::Get(ParamId::ActPos)).is_some());
+    }
+
+    #[test]
+    fn an_expired_watchdog_stops_the_joint_at_its_time_out_however_late_the_module_runs() {
+        let (mut m, t) = homed();
+        let cfg = (ConfigWord::WATCHDOG_ENABLE | m.config).0;
+        send(
+            &mut m,
+            t,
+            Request::Set {
+                param: ParamId::Config,
+                value: ParamValue::U32(cfg),
+            },
+        );
+        send(
+            &mut m,
+            t,
+            Request::Motion(Motion::plain(MotionValue::velocity(0.5).unwrap())),
+        );
+        let refresh = HostMessage::Broadcast {
+            command: BroadcastCommand::Watchdog,
+            padded: true,
+        }
+        .encode()
+        .unwrap();
+        // Refreshed for a second (the padded form counts too): it keeps running.
+        let mut k = 0.0;
+        while k < 1.0 {
+            k += 0.04;
+            assert!(m.handle(at(t + k), &refresh).is_none());
+        }
+        assert!((m.velocity() - 0.5).abs() < 0.01 && !m.state().contains(CubeState::ERROR));
+        // A per-module frame does not refresh it.
+        let p_at_last = m.position();
+        let last = t + k;
+        assert_eq!(
+            m.watchdog_deadline(),
+            Timestamp::from_secs_f64(last + 0.1),
+            "deadline"
+        );
+        send(&mut m, last + 0.05, Request::Get(ParamId::ActPos));
+        // Nothing for a whole second, then one late advance: the joint stopped at the
+        // time-out, 100 ms after the last refresh (0.05 rad at 0.5 rad/s), not 1 s later.
+        m.advance_to(at(last + 1.0));
+        let s = m.state();
+        assert!(
+            s.contains(CubeState::ERROR | CubeState::HALTED | CubeState::COMM_ERROR),
+            "{s}"
+        );
+        let moved = m.position() - p_at_last;
+        assert!((moved - 0.05).abs() < 0.002, "moved {moved}");
+        assert_eq!(m.watchdog_deadline(), None);
+        let at = m.watchdog_expired_at().unwrap().as_secs_f64();
+        assert!(
+            at > last + 0.1 && at <= last + 0.1 + SIM_STEP + 1e-9,
+            "{at} vs {last}"
+        );
     }
 
     #[test]

@@ -16,8 +16,24 @@ use super::spec::{ModuleSpec, SpecError};
 use crate::bus::{AnyBus, BusSpec, OpenError, VirtualBus};
 use crate::codec::ModuleId;
 
-/// How long a runner waits for a frame before it advances its modules anyway (bus time).
+/// How long a runner waits for a frame before it advances its modules anyway (bus time);
+/// it wakes earlier for a module's comm-watchdog deadline
+/// ([`SimModule::watchdog_deadline`]), so an expired watchdog stops the joint on time.
 pub const IDLE_TICK: Duration = Duration::from_millis(10);
+
+/// How long to wait for the next frame: [`IDLE_TICK`], or until just past the earliest
+/// watchdog deadline if that comes sooner.
+fn next_wait(modules: &[SharedModule], now: fmc_devices::Timestamp) -> Duration {
+    let mut wait = IDLE_TICK;
+    for m in modules {
+        if let Some(d) = lock(m).watchdog_deadline() {
+            // Just past it: the module's test is `elapsed > timeout`.
+            let due = d.saturating_duration_since(now) + Duration::from_micros(300);
+            wait = wait.min(due);
+        }
+    }
+    wait
+}
 
 /// A simulated module shared between its runner thread and the test or tool that
 /// inspects it or injects faults.
@@ -163,7 +179,8 @@ impl SimRunner {
 fn serve<B: CanBus + Clock>(bus: &mut B, modules: &[SharedModule], stop: &AtomicBool) {
     let mut replies = Vec::with_capacity(modules.len());
     while !stop.load(Ordering::SeqCst) {
-        match bus.recv(IDLE_TICK) {
+        let wait = next_wait(modules, bus.now());
+        match bus.recv(wait) {
             Ok(Some(frame)) => {
                 let now = bus.now();
                 replies.clear();

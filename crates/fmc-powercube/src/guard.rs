@@ -1,0 +1,486 @@
+//! Motion that never outlives its host: [`MotionGuard`] stops the modules it guards on
+//! every way out of the code that moves them, and [`StopSignal`] turns SIGINT / SIGTERM
+//! into a request to stop.
+//!
+//! A guard owns the device it protects (a [`PowerCube`] or a [`PowerCubeChain`], or a
+//! `&mut` of either) and, from the moment it is made, keeps the modules' **comm
+//! watchdog** armed (config bit `0x01000000`, refreshed by the broadcast WATCHDOG
+//! `0x07`, reference §8/§9 \[M\]): if the host stops refreshing it — the process is
+//! killed with SIGKILL, the machine hangs, the cable is pulled — the modules stop
+//! themselves within their watchdog time-out (100 ms in the module fixtures; the
+//! reference documents no value, §14.6). In-process ways out are the guard's own:
+//!
+//! | way out | what the guard does |
+//! | --- | --- |
+//! | [`MotionGuard::finish`] (normal end, or after a [`StopSignal`]) | velocity 0 on every module (the servo holds the joint where it is; a module that refuses motion — not homed, halted, faulted — is halted instead), then the watchdog off |
+//! | an error (`?`) or a panic: the guard is dropped unfinished | HALT (emergency stop, brake on; RESET before the next motion), then the watchdog off |
+//! | SIGKILL, a hang, a lost bus | nothing runs on the host: the watchdog expires and the module sets ERROR \| HALTED \| COMM_ERROR and stops |
+//! | [`MotionGuard::release`] | the watchdog off and nothing else: for a ramp to a checked target that the module finishes on its own (`fmc powercube move --no-wait`) |
+//!
+//! While the guard lives, call [`MotionGuard::keep_alive`] at least every
+//! [`WATCHDOG_PERIOD`](crate::WATCHDOG_PERIOD) (a chain's `cycle`, `read` and `write` do it on their own), or let
+//! [`MotionGuard::supervise`] run the wait: it keeps the watchdog fed, polls the device,
+//! and returns when the work is done, the time is up, or a [`StopSignal`] was raised.
+//!
+//! The same guard serves a one-shot command (`fmc powercube vel`) and a hardware cell's
+//! control loop around a [`PowerCubeChain`]:
+//!
+//! ```
+//! # #[cfg(feature = "sim")]
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! use std::time::Duration;
+//! use fmc_devices::{Arm, JointCommand, JointCommands, JointStates};
+//! use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
+//! use fmc_powercube::guard::{MotionGuard, StopSignal};
+//! use fmc_powercube::sim::SimArm;
+//! use fmc_powercube::{ChainConfig, PowerCubeChain};
+//!
+//! let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+//! let _modules = SimArm::thesis(&bus)?;
+//! let mut chain = PowerCubeChain::discover(bus.node(), ChainConfig::default())?;
+//! chain.home_all(Duration::from_secs(30))?;
+//! // In a program: StopSignal::on_termination()? (SIGINT / SIGTERM).
+//! let stop = StopSignal::new();
+//! let mut arm = MotionGuard::new(chain)?; // the watchdog is armed from here on
+//! let mut cmd = JointCommands::new(6);
+//! cmd.set(0, JointCommand::velocity(0.2)?)?;
+//! let mut q = JointStates::new(6);
+//! for k in 0..200 {
+//!     if stop.raised().is_some() {
+//!         break;
+//!     }
+//!     arm.exchange(&cmd, &mut q)?; // an error here drops the guard: HALT
+//!     if k == 100 {
+//!         stop.raise(); // as a Ctrl-C would
+//!     }
+//! }
+//! let mut chain = arm.finish()?; // velocity 0 everywhere, watchdog off
+//! chain.wait_all_motion(Duration::from_secs(5))?;
+//! # Ok(())
+//! # }
+//! # #[cfg(not(feature = "sim"))]
+//! # fn main() {}
+//! ```
+
+use std::ops::{Deref, DerefMut};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+use fmc_devices::{Arm, CanBus, Clock, JointCommand, JointCommands, JointModule, Timestamp};
+
+use crate::chain::PowerCubeChain;
+use crate::error::PowerCubeError;
+use crate::module::PowerCube;
+
+/// How long [`MotionGuard::supervise`] waits between two polls of the device (bus time).
+pub const SUPERVISE_TICK: Duration = Duration::from_millis(10);
+
+/// What a [`MotionGuard`] needs of the device it protects. Implemented for
+/// [`PowerCube`] (one module), [`PowerCubeChain`] (every module of the chain) and `&mut`
+/// of either.
+pub trait Guarded {
+    /// Turns the comm watchdog on (a refresh first, so the time-out starts now).
+    ///
+    /// # Errors
+    /// Bus errors, time-out.
+    fn arm_watchdog(&mut self) -> Result<(), PowerCubeError>;
+    /// Turns the comm watchdog off.
+    ///
+    /// # Errors
+    /// Bus errors, time-out.
+    fn disarm_watchdog(&mut self) -> Result<(), PowerCubeError>;
+    /// Broadcasts WATCHDOG if [`WATCHDOG_PERIOD`](crate::WATCHDOG_PERIOD) has passed since the last one.
+    ///
+    /// # Errors
+    /// Bus errors.
+    fn keep_alive(&mut self) -> Result<(), PowerCubeError>;
+    /// The soft stop: velocity 0 (the servo holds the joint); a module that refuses
+    /// motion is halted instead.
+    ///
+    /// # Errors
+    /// Bus errors, or the halt failed too.
+    fn hold_still(&mut self) -> Result<(), PowerCubeError>;
+    /// The emergency stop: HALT.
+    ///
+    /// # Errors
+    /// Bus errors.
+    fn emergency_stop(&mut self) -> Result<(), PowerCubeError>;
+    /// Waits `d` on the device's clock (discarding whatever arrives).
+    ///
+    /// # Errors
+    /// Bus errors.
+    fn pause(&mut self, d: Duration) -> Result<(), PowerCubeError>;
+    /// The device's clock.
+    fn time(&self) -> Timestamp;
+}
+
+impl<T: Guarded + ?Sized> Guarded for &mut T {
+    fn arm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        T::arm_watchdog(self)
+    }
+    fn disarm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        T::disarm_watchdog(self)
+    }
+    fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
+        T::keep_alive(self)
+    }
+    fn hold_still(&mut self) -> Result<(), PowerCubeError> {
+        T::hold_still(self)
+    }
+    fn emergency_stop(&mut self) -> Result<(), PowerCubeError> {
+        T::emergency_stop(self)
+    }
+    fn pause(&mut self, d: Duration) -> Result<(), PowerCubeError> {
+        T::pause(self, d)
+    }
+    fn time(&self) -> Timestamp {
+        T::time(self)
+    }
+}
+
+impl<B> Guarded for PowerCube<B>
+where
+    B: CanBus + Clock,
+    B::Error: Send + Sync + 'static,
+{
+    fn arm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        self.set_watchdog(true)
+    }
+    fn disarm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        self.set_watchdog(false)
+    }
+    fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
+        self.keep_watchdog()
+    }
+    fn hold_still(&mut self) -> Result<(), PowerCubeError> {
+        match self.set_velocity(0.0) {
+            Ok(_) => Ok(()),
+            Err(e) => {
+                tracing::debug!(module = self.id().get(), error = %e, "hold refused; halting");
+                JointModule::halt(self)
+            }
+        }
+    }
+    fn emergency_stop(&mut self) -> Result<(), PowerCubeError> {
+        JointModule::halt(self)
+    }
+    fn pause(&mut self, d: Duration) -> Result<(), PowerCubeError> {
+        self.link_mut().sleep(d)
+    }
+    fn time(&self) -> Timestamp {
+        self.link().now()
+    }
+}
+
+impl<B> Guarded for PowerCubeChain<B>
+where
+    B: CanBus + Clock,
+    B::Error: Send + Sync + 'static,
+{
+    fn arm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        self.set_watchdog(true)
+    }
+    fn disarm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        self.set_watchdog(false)
+    }
+    fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
+        self.keep_watchdog()
+    }
+    fn hold_still(&mut self) -> Result<(), PowerCubeError> {
+        let mut cmd = JointCommands::new(self.dof());
+        let zero = JointCommand::velocity(0.0)
+            .map_err(|_| PowerCubeError::InvalidCommand("zero velocity"))?;
+        for k in 0..self.dof() {
+            cmd.set(k, zero)
+                .map_err(|_| PowerCubeError::InvalidCommand("joint index"))?;
+        }
+        // Every module gets its command in one round, so a module that refuses does not
+        // keep the others moving; if any refuses, all are halted.
+        match self.write(&cmd) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                tracing::debug!(error = %e, "hold refused; halting every module");
+                self.halt_all()
+            }
+        }
+    }
+    fn emergency_stop(&mut self) -> Result<(), PowerCubeError> {
+        self.halt_all()
+    }
+    fn pause(&mut self, d: Duration) -> Result<(), PowerCubeError> {
+        self.link_mut().sleep(d)
+    }
+    fn time(&self) -> Timestamp {
+        self.link().now()
+    }
+}
+
+/// Why a [`StopSignal`] was raised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopCause {
+    /// SIGINT (Ctrl-C).
+    Interrupt,
+    /// SIGTERM.
+    Terminate,
+    /// SIGHUP (the terminal went away).
+    Hangup,
+    /// [`StopSignal::raise`].
+    Requested,
+}
+
+impl core::fmt::Display for StopCause {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            StopCause::Interrupt => "SIGINT",
+            StopCause::Terminate => "SIGTERM",
+            StopCause::Hangup => "SIGHUP",
+            StopCause::Requested => "a stop request",
+        })
+    }
+}
+
+const CAUSE_REQUESTED: usize = 1;
+const CAUSE_INT: usize = 2;
+const CAUSE_TERM: usize = 3;
+const CAUSE_HUP: usize = 4;
+
+/// A request to stop, raised by SIGINT / SIGTERM / SIGHUP
+/// ([`StopSignal::on_termination`]) or by hand ([`StopSignal::raise`]). Cheap to clone;
+/// clones share the flag. Loops poll it ([`StopSignal::raised`], or let
+/// [`MotionGuard::supervise`] do it) and stop their device through the guard.
+#[derive(Debug, Clone, Default)]
+pub struct StopSignal {
+    cause: Arc<AtomicUsize>,
+    first: Arc<AtomicBool>,
+}
+
+impl StopSignal {
+    /// A signal raised only by [`StopSignal::raise`].
+    pub fn new() -> StopSignal {
+        StopSignal::default()
+    }
+
+    /// A signal raised by SIGINT, SIGTERM and SIGHUP (Unix). The first such signal only
+    /// raises it, so the program can stop its modules through their guards; a second
+    /// one ends the process at once (exit status 130), as an impatient operator expects
+    /// — the modules' watchdog then stops them. The handlers stay installed for the
+    /// life of the process. Elsewhere than Unix the signal can only be raised by hand.
+    ///
+    /// # Errors
+    /// The handlers could not be installed.
+    pub fn on_termination() -> std::io::Result<StopSignal> {
+        let s = StopSignal::new();
+        #[cfg(unix)]
+        {
+            use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+            for (sig, cause) in [
+                (SIGINT, CAUSE_INT),
+                (SIGTERM, CAUSE_TERM),
+                (SIGHUP, CAUSE_HUP),
+            ] {
+                // Order matters: the shutdown test runs before the flag is set, so only
+                // a second signal finds it set.
+                signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&s.first))?;
+                signal_hook::flag::register(sig, Arc::clone(&s.first))?;
+                signal_hook::flag::register_usize(sig, Arc::clone(&s.cause), cause)?;
+            }
+        }
+        #[cfg(not(unix))]
+        tracing::warn!("no signal handling on this platform: StopSignal::raise only");
+        Ok(s)
+    }
+
+    /// Raises it by hand.
+    pub fn raise(&self) {
+        self.first.store(true, Ordering::SeqCst);
+        let _ = self
+            .cause
+            .compare_exchange(0, CAUSE_REQUESTED, Ordering::SeqCst, Ordering::SeqCst);
+    }
+
+    /// Why it was raised, if it was.
+    pub fn raised(&self) -> Option<StopCause> {
+        match self.cause.load(Ordering::SeqCst) {
+            0 => None,
+            CAUSE_INT => Some(StopCause::Interrupt),
+            CAUSE_TERM => Some(StopCause::Terminate),
+            CAUSE_HUP => Some(StopCause::Hangup),
+            _ => Some(StopCause::Requested),
+        }
+    }
+}
+
+/// How [`MotionGuard::supervise`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Supervised {
+    /// The `done` test said so.
+    Done,
+    /// The time limit passed.
+    Elapsed,
+    /// The [`StopSignal`] was raised.
+    Stopped(StopCause),
+}
+
+/// Owns a device that moves and stops it on every way out (module documentation): the
+/// watchdog is armed while the guard lives; [`MotionGuard::finish`] holds the joints
+/// still; dropping an unfinished guard (an error, a panic) halts them. Dereferences to
+/// the device, so `guard.set_velocity(0.2)` or `guard.exchange(&cmd, &mut q)` work
+/// unchanged.
+#[derive(Debug)]
+pub struct MotionGuard<D: Guarded> {
+    device: Option<D>,
+}
+
+impl<D: Guarded> MotionGuard<D> {
+    /// Guards `device`: arms its comm watchdog (nothing moves yet).
+    ///
+    /// # Errors
+    /// The watchdog could not be armed (bus errors, time-out); the device is dropped.
+    pub fn new(mut device: D) -> Result<MotionGuard<D>, PowerCubeError> {
+        device.arm_watchdog()?;
+        Ok(MotionGuard {
+            device: Some(device),
+        })
+    }
+
+    fn dev(&mut self) -> &mut D {
+        match &mut self.device {
+            Some(d) => d,
+            // `device` is only taken by the methods that consume the guard.
+            None => unreachable!("a MotionGuard's device is taken only when it is consumed"),
+        }
+    }
+
+    /// Refreshes the watchdog if it is due (call at least every [`WATCHDOG_PERIOD`](crate::WATCHDOG_PERIOD)).
+    ///
+    /// # Errors
+    /// Bus errors.
+    pub fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
+        self.dev().keep_alive()
+    }
+
+    /// Waits, keeping the watchdog fed, until `done(device)` says `true`, `limit` (bus
+    /// time) passes, or `stop` is raised — checked in that order each
+    /// [`SUPERVISE_TICK`]. `done` is where the caller reads and checks the device; its
+    /// error (a fault, say) ends the wait with that error. Nothing is stopped here: the
+    /// caller then [`finish`](MotionGuard::finish)es the guard or drops it.
+    ///
+    /// # Errors
+    /// `done`'s error; bus errors.
+    pub fn supervise(
+        &mut self,
+        limit: Option<Duration>,
+        stop: &StopSignal,
+        mut done: impl FnMut(&mut D) -> Result<bool, PowerCubeError>,
+    ) -> Result<Supervised, PowerCubeError> {
+        let d = self.dev();
+        let end = limit.map(|l| d.time() + l);
+        loop {
+            d.keep_alive()?;
+            if done(d)? {
+                return Ok(Supervised::Done);
+            }
+            if let Some(cause) = stop.raised() {
+                return Ok(Supervised::Stopped(cause));
+            }
+            let now = d.time();
+            let wait = match end {
+                Some(e) if now >= e => return Ok(Supervised::Elapsed),
+                Some(e) => SUPERVISE_TICK.min(e.saturating_duration_since(now)),
+                None => SUPERVISE_TICK,
+            };
+            d.keep_alive()?;
+            d.pause(wait)?;
+        }
+    }
+
+    /// The normal end: velocity 0 on every module (those that refuse motion are halted),
+    /// then the watchdog off; gives the device back.
+    ///
+    /// # Errors
+    /// The stop failed (the modules were then sent HALT, and their watchdog stays on so
+    /// they stop even if that did not arrive), or the watchdog could not be turned off.
+    pub fn finish(mut self) -> Result<D, PowerCubeError> {
+        let mut d = self.take();
+        if let Err(e) = d.hold_still() {
+            tracing::warn!(error = %e, "stopping failed; halting");
+            let _ = d.emergency_stop();
+            return Err(e);
+        }
+        d.disarm_watchdog()?;
+        Ok(d)
+    }
+
+    /// The emergency end: HALT, then the watchdog off; gives the device back.
+    ///
+    /// # Errors
+    /// As [`MotionGuard::finish`].
+    pub fn abort(mut self) -> Result<D, PowerCubeError> {
+        let mut d = self.take();
+        d.emergency_stop()?;
+        d.disarm_watchdog()?;
+        Ok(d)
+    }
+
+    /// Lets the motion go on without the guard: the watchdog off, nothing stopped. Only
+    /// for motion the module ends on its own (a ramp to a target checked against the
+    /// soft limits).
+    ///
+    /// # Errors
+    /// The watchdog could not be turned off (the guard then halted the device).
+    pub fn release(mut self) -> Result<D, PowerCubeError> {
+        let mut d = self.take();
+        if let Err(e) = d.disarm_watchdog() {
+            let _ = d.emergency_stop();
+            return Err(e);
+        }
+        Ok(d)
+    }
+
+    fn take(&mut self) -> D {
+        match self.device.take() {
+            Some(d) => d,
+            None => unreachable!("a MotionGuard's device is taken only once"),
+        }
+    }
+}
+
+impl<D: Guarded> Deref for MotionGuard<D> {
+    type Target = D;
+    fn deref(&self) -> &D {
+        match &self.device {
+            Some(d) => d,
+            None => unreachable!("a MotionGuard's device is taken only when it is consumed"),
+        }
+    }
+}
+
+impl<D: Guarded> DerefMut for MotionGuard<D> {
+    fn deref_mut(&mut self) -> &mut D {
+        self.dev()
+    }
+}
+
+impl<D: Guarded> Drop for MotionGuard<D> {
+    /// Unfinished (an error or a panic on the way): HALT, then the watchdog off. Failures
+    /// are logged; the watchdog stays armed if it could not be turned off, so the modules
+    /// stop on their own.
+    fn drop(&mut self) {
+        let Some(mut d) = self.device.take() else {
+            return;
+        };
+        if std::thread::panicking() {
+            tracing::error!("panic while moving: halting");
+        } else {
+            tracing::warn!("motion guard dropped unfinished: halting");
+        }
+        if let Err(e) = d.emergency_stop() {
+            tracing::error!(error = %e, "HALT failed; the comm watchdog stops the modules");
+            return;
+        }
+        if let Err(e) = d.disarm_watchdog() {
+            tracing::warn!(error = %e, "watchdog left armed");
+        }
+    }
+}
