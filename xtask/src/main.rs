@@ -11,6 +11,12 @@
 //!   (the `pin` wheel from PyPI, in a virtual environment under `target/`), checks that
 //!   both libraries give the same kinematics and dynamics, then times both and writes
 //!   `target/pinocchio-comparison.json` (see `docs/performance.md`). Not part of `ci`.
+//! * `models [--states N]`: published robot descriptions (the URDFs of the
+//!   `example-robot-data` package on PyPI, in the same virtual environment) loaded by fmc
+//!   with a tip and locked joints and by Pinocchio with `buildReducedModel`, compared at
+//!   random states (FK, tip Jacobian, RNEA, CRBA) to 1e-12; writes
+//!   `target/models-comparison.json` (`models.rs`, `docs/performance.md`). The last step of
+//!   `ci` (about 30 s on a fresh machine, most of it pip; under a second once installed).
 //! * `hil [TASK]`: one contact task on the `sim` and `hil` cells (metrics compared, the
 //!   wire-level run on simulated time ≥ 20× faster than real time) and over the hardware
 //!   path against a served simulated cell (`hil.rs`). Part of `ci`.
@@ -19,6 +25,7 @@
 
 mod bench;
 mod hil;
+mod models;
 mod pinocchio;
 mod tidy;
 
@@ -33,6 +40,7 @@ fn main() -> std::process::ExitCode {
         Some("ci") => ci(),
         Some("bench") => bench::run(&args[1..]),
         Some("hil") => hil::run(&args[1..]),
+        Some("models") => models::run(&args[1..]),
         Some("-h" | "--help" | "help") | None => {
             println!("{}", usage());
             Ok(())
@@ -61,7 +69,11 @@ fn usage() -> &'static str {
      \x20                        the same PowerCube in Pinocchio 4.1.0 (pip wheel in\n\
      \x20                        target/pinocchio-venv, needs python3 and g++): checks both\n\
      \x20                        agree, times both (fmc: kinematics + dynamics benches,\n\
-     \x20                        filter F) -> target/pinocchio-comparison.json"
+     \x20                        filter F) -> target/pinocchio-comparison.json\n\
+     \x20 models [--states N]    published URDFs (example-robot-data 6.0.0, same venv) in fmc\n\
+     \x20                        (tip, locked joints) and in Pinocchio (buildReducedModel):\n\
+     \x20                        FK, Jacobian, RNEA, CRBA agree to 1e-12 at N random states\n\
+     \x20                        per robot (default 20) -> target/models-comparison.json"
 }
 
 /// The workspace root (the parent of this crate's directory).
@@ -151,6 +163,7 @@ fn ci() -> Result<()> {
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
     hil::run(&[])?;
+    models::run(&[])?;
     eprintln!("xtask: ci passed");
     Ok(())
 }

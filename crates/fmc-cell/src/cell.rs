@@ -27,6 +27,9 @@ pub trait GroundTruth {
     fn contact_force(&self) -> Vector3<f64>;
     /// The true tool position, m, base frame.
     fn tool_position(&self) -> Vector3<f64>;
+    /// The run begins now: the world's scheduled events (the environment's hand pushes)
+    /// are timed from here.
+    fn begin_run(&mut self) {}
 }
 
 /// The backend a cell runs on.
@@ -102,7 +105,8 @@ impl Cell {
     /// an environment file.
     pub fn build(spec: &CellSpec, robot: &Path, world: &SimWorld) -> Result<Cell, CellError> {
         let robot = spec.robot.clone().unwrap_or_else(|| robot.to_path_buf());
-        let model = fmc_model::load(&robot).map_err(|e| CellError::Model(e.to_string()))?;
+        let model = fmc_model::load_with(&robot, &spec.robot_options)
+            .map_err(|e| CellError::Model(e.to_string()))?;
         let chain = Chain::from_model(&model);
         let start_q = match &spec.start_q {
             Some(q) if q.len() == chain.dof() => q.clone(),
@@ -114,12 +118,14 @@ impl Cell {
                 )));
             }
             None if chain.dof() == 6 => fmc_sim::nominal_q().to_vec(),
-            None => {
-                return Err(CellError::Invalid(format!(
-                    "the robot has {} joints: give the start pose (`[arm] start_deg`)",
-                    chain.dof()
-                )));
-            }
+            // Another arm starts at its zero pose, clipped into the joint limits (a task
+            // moves it to its own start pose).
+            None => (0..chain.dof())
+                .map(|i| {
+                    let (lo, hi) = chain.limits_of(i);
+                    0.0f64.clamp(lo, hi)
+                })
+                .collect(),
         };
         for (i, q) in start_q.iter().enumerate() {
             let (lo, hi) = chain.limits_of(i);
@@ -223,6 +229,120 @@ impl Cell {
             what: "waiting".into(),
             source: e,
         })
+    }
+
+    /// Sets the start pose of the next run: joint values, or a tool pose solved by inverse
+    /// kinematics (damped least squares with joint limits, seeded at the cell's current
+    /// start pose; the orientation, when not given, is the one at that pose).
+    ///
+    /// # Errors
+    /// [`CellError::Invalid`] for the wrong number of joints, a joint outside its limits,
+    /// or a tool pose the arm cannot reach.
+    pub fn set_start(&mut self, start: &fmc_task::StartPose) -> Result<(), CellError> {
+        let n = self.chain.dof();
+        let q = match start {
+            fmc_task::StartPose::Joints(q) => {
+                if q.len() != n {
+                    return Err(CellError::Invalid(format!(
+                        "the task's start pose has {} joint values; the robot has {n} joints",
+                        q.len()
+                    )));
+                }
+                q.clone()
+            }
+            fmc_task::StartPose::Tool {
+                position,
+                orientation,
+            } => {
+                let mut data = ChainData::new(&self.chain);
+                let here = *forward_kinematics(&self.chain, &mut data, &self.start_q);
+                let target = Pose {
+                    rotation: orientation.unwrap_or(here.rotation),
+                    translation: *position,
+                };
+                let options = fmc_kinematics::IkOptions {
+                    position_tolerance: 1e-9,
+                    orientation_tolerance: 1e-9,
+                    ..Default::default()
+                };
+                let sol = fmc_kinematics::solve_ik(
+                    &self.chain,
+                    &mut data,
+                    &target,
+                    &self.start_q,
+                    &options,
+                )
+                .map_err(|e| {
+                    CellError::Invalid(format!(
+                        "the task's start tool pose ({:.4}, {:.4}, {:.4}) m: {e}",
+                        position.x, position.y, position.z
+                    ))
+                })?;
+                sol.q.as_slice().to_vec()
+            }
+        };
+        for (i, v) in q.iter().enumerate() {
+            let (lo, hi) = self.chain.limits_of(i);
+            if !(v.is_finite() && (lo..=hi).contains(v)) {
+                return Err(CellError::Invalid(format!(
+                    "the task's start pose: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
+                    i + 1,
+                    v.to_degrees(),
+                    lo.to_degrees(),
+                    hi.to_degrees()
+                )));
+            }
+        }
+        self.start_q = q;
+        Ok(())
+    }
+
+    /// The safety limits of a run of `task` on this cell: the cell's, with every force and
+    /// moment limit no higher than the sensor's rated capacity (the robot file's
+    /// `[ft_sensor] capacity`: transverse on x and y, axial on z, as for a tool along ±z)
+    /// and the task's limits
+    /// where they are tighter.
+    pub fn limits_for(&self, task: &fmc_task::Task) -> fmc_control::SafetyLimits {
+        let mut l = self.spec.safety.limits(
+            (0..self.chain.dof())
+                .map(|i| self.chain.limits_of(i))
+                .collect(),
+        );
+        if let Some(c) = self.model.ft_sensor.as_ref().and_then(|s| s.capacity) {
+            let cap = [
+                c.transverse_force,
+                c.transverse_force,
+                c.axial_force,
+                c.torque,
+                c.torque,
+                c.torque,
+            ];
+            for (w, c) in l.wrench.iter_mut().zip(cap) {
+                *w = w.min(c);
+            }
+        }
+        let t = &task.limits;
+        if let Some(f) = t.max_force_n {
+            for k in 0..3 {
+                l.wrench[k] = l.wrench[k].min(f[k]);
+            }
+        }
+        if let Some(m) = t.max_moment_nm {
+            for k in 0..3 {
+                l.wrench[3 + k] = l.wrench[3 + k].min(m[k]);
+            }
+        }
+        if let Some(v) = t.max_speed_m_per_s {
+            l.max_linear_speed = l.max_linear_speed.min(v);
+        }
+        if let Some((lo, hi)) = t.workspace_m {
+            let (lo, hi) = (Vector3::from(lo), Vector3::from(hi));
+            l.workspace = Some(match l.workspace {
+                Some((a, b)) => (a.sup(&lo), b.inf(&hi)),
+                None => (lo, hi),
+            });
+        }
+        l
     }
 
     /// Brings the cell to the start of a run (thesis section 3.1.2.2): moves the arm to

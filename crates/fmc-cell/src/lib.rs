@@ -50,4 +50,4 @@ pub use metrics::{ContactMetrics, contact_metrics, normal_series, task_metrics};
 pub use rig::{Record, Rig, RigConfig, RunRecord};
 pub use run::{CellRun, CycleRecord};
 pub use serve::{ServeConfig, SimulatedCell};
-pub use task::{ForceLaw, TaskLaw, TaskRun, run_task, run_task_in};
+pub use task::{TaskRun, run_task, run_task_in};

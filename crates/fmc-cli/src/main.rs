@@ -16,6 +16,7 @@ mod powercube;
 mod reproduce;
 mod run;
 mod sim;
+mod task;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -52,12 +53,15 @@ enum Command {
     /// or a whole simulated cell served as hardware.
     #[command(subcommand)]
     Sim(sim::SimCommand),
-    /// PowerCube modules over CAN: scan, status, home, move, vel, cur, halt, reset.
+    /// PowerCube modules over CAN: scan, status, home, move, vel, cur, halt, reset, recover.
     #[command(subcommand)]
     Powercube(powercube::PowercubeCommand),
     /// Run a contact task file on a cell (simulated testbed, wire-level simulators or
     /// hardware) and print its metrics.
     Run(run::RunArgs),
+    /// Task files: check one and print it in SI (docs/task-format.md).
+    #[command(subcommand)]
+    Task(task::TaskCommand),
     /// Multi-input actuators: the force/motion actuator's gear train, simulation,
     /// comparison of actuator classes, performance envelopes.
     #[command(subcommand)]
@@ -111,6 +115,7 @@ fn main() -> ExitCode {
         Command::Sim(cmd) => sim::run(cmd, &mut out),
         Command::Powercube(cmd) => powercube::run(cmd, &mut out),
         Command::Run(a) => run::run(a, &mut out),
+        Command::Task(cmd) => task::run(cmd, &mut out),
         Command::Fma(cmd) => fma::run(cmd, &mut out),
         Command::Reproduce(cmd) => reproduce::run(cmd, &mut out),
     };

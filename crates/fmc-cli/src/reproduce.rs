@@ -1,8 +1,9 @@
 //! `fmc reproduce ...`: reproductions of the thesis's experiments, each written into its
 //! own folder of the report directory.
 //!
-//! * `fmc reproduce force-control` — the ten chapter-4 experiments of
-//!   `fmc_repro::experiments` (sections 4.2..4.5, table 6-3);
+//! * `fmc reproduce force-control` — the chapter-4 experiments of `fmc_repro::experiments`
+//!   (sections 4.2..4.5, table 6-3), the contact experiments under both readings of the
+//!   gain unit (mm/lbf and mm/N per cycle);
 //! * `fmc reproduce fma` — the force/motion actuator of chapter 5 (`fmc_repro::fma`).
 //!
 //! Reproductions are registered in `fmc_repro::ALL`; `fmc reproduce all` runs every one of
@@ -53,7 +54,8 @@ pub struct ForceControlArgs {
     /// The folder with `compliant-scale.toml` and `cork-pad.toml`.
     #[arg(long, default_value = fmc_repro::DEFAULT_ENVIRONMENTS)]
     environments: PathBuf,
-    /// Also write every experiment's series as CSV (and `summary.json`) into
+    /// Also write the report (`report.md`, with table 6-3 under both readings and the
+    /// figures), every experiment's series as CSV and `summary.json` into
     /// `<out>/force-control/`.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -145,30 +147,32 @@ fn force_control(a: ForceControlArgs, out: &mut dyn Write) -> Result<()> {
     }
     writeln!(
         out,
-        "chapter-4 experiments on the simulated testbed ({} runs)",
+        "chapter-4 experiments on the simulated testbed ({} runs; -mm-per-n: the gains read \
+         as mm/N per cycle instead of mm/lbf per cycle)",
         exps.len()
     )?;
     for e in &exps {
         let m = e
             .metrics
             .iter()
-            .map(|(k, v)| match v {
-                Some(v) => format!("{k} {v:.4}"),
-                None => format!("{k} -"),
-            })
+            .map(|(k, v)| format!("{k} {}", force_control::show_metric(k, *v)))
             .collect::<Vec<_>>()
             .join(", ");
-        writeln!(out, "  {:<28} {m} ({})", e.name, e.stopped)?;
+        writeln!(out, "  {:<44} {m} ({})", e.name, e.stopped)?;
     }
-    let show = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
-    writeln!(out, "table 6-3 (thesis vs simulation):")?;
+    writeln!(
+        out,
+        "table 6-3 (thesis | fmc, mm/lbf per cycle | fmc, mm/N per cycle):"
+    )?;
     for row in force_control::TABLE_6_3 {
+        use fmc_repro::experiments::GainReading;
         writeln!(
             out,
-            "  {:<48} thesis {:<6} sim {}",
+            "  {:<78} {:<24} | {:<34} | {}",
             row.quantity,
-            row.thesis,
-            show(row.value(&exps))
+            row.thesis_text,
+            force_control::row_text(row, &exps, GainReading::MmPerLbf),
+            force_control::row_text(row, &exps, GainReading::MmPerN)
         )?;
     }
     Ok(())

@@ -40,6 +40,10 @@ pub struct RunArgs {
     /// A built-in cell (shorthand for the presets), when no --cell is given.
     #[arg(long, value_enum, default_value_t = Backend::Sim)]
     pub backend: Backend,
+    /// Run the task on this robot instead of the task's (a cell file's robot still comes
+    /// first); a task that starts from a tool pose reaches it on any arm.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
     /// Write the time series (t, force, reference, z) as CSV here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -81,11 +85,17 @@ fn write_csv(path: &Path, run: &CellRun) -> Result<()> {
 
 /// Runs the command.
 pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
-    let task = Task::load(&args.task)?;
-    let spec = match &args.cell {
+    let mut task = Task::load(&args.task)?;
+    if let Some(r) = &args.robot {
+        task.robot = r.clone();
+        task.tip = None;
+        task.lock.clear();
+    }
+    let mut spec = match &args.cell {
         Some(p) => CellSpec::load(p)?,
         None => CellSpec::preset(args.backend.preset())?,
     };
+    spec.apply_task(&task);
     let environment = match spec.environment.as_ref().or(task.environment.as_ref()) {
         Some(p) if spec.is_simulated() => Some(EnvironmentFile::load(p)?),
         _ => None,

@@ -100,8 +100,11 @@ fn reproduce_force_control_json_names_every_experiment() {
         .iter()
         .map(|e| e["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names.len(), 10);
+    // The ten chapter-4 experiments, the nine contact ones again with the gains read as
+    // mm/N per cycle, and two variations.
+    assert_eq!(names.len(), 21);
     assert!(names.contains(&"force-tracking-compliant"));
+    assert!(names.contains(&"force-regulation-compliant-mm-per-n"));
     let reg = &v["experiments"][3]["metrics"];
     assert!(reg["final_force_N"].as_f64().is_some());
     assert!(reg.get("settling_time_s").is_some());

@@ -423,6 +423,16 @@ impl ForcePid {
         Ok(())
     }
 
+    /// Takes the gains and dead band of `other`, keeping this law's state (its integral
+    /// and previous error): a law carried from one task phase into the next. (The gains
+    /// were checked when `other` was built.)
+    pub fn set_gains_from(&mut self, other: &ForcePid) {
+        self.kp = other.kp;
+        self.kv = other.kv;
+        self.ki = other.ki;
+        self.dead_band = other.dead_band;
+    }
+
     /// The anti-windup bound on each component of `Σ e` (N·cycles).
     ///
     /// # Errors

@@ -29,6 +29,74 @@ pub struct CycleReport {
     pub held: bool,
 }
 
+/// The newest processed wrench, judged by the supervisor (steps 3 of a cycle, shared by
+/// the position-based and the torque-level controllers): the pipeline told the tool's
+/// orientation, its stream read to the newest sample, a fault or a non-finite wrench a
+/// stop, a stale one a hold (`true`).
+pub(crate) fn sense<S: ForceTorqueSensor>(
+    supervisor: &mut Supervisor,
+    ft: &mut FtPipeline<S>,
+    pose: &Pose,
+) -> Result<(Vector6<f64>, bool), StopReason>
+where
+    S::Error: 'static,
+{
+    if ft.set_tool_orientation(pose.rotation).is_err() {
+        return Err(StopReason::NonFinite { what: "pose" });
+    }
+    if ft.processor().output_frame() != WrenchFrame::BaseAligned {
+        ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
+    }
+    // The newest sample, the stream since the last cycle filtered.
+    let verdict = match ft.read_latest() {
+        Ok(s) if s.status.is_error() => Err(StopReason::SensorFault(ErrorKind::DeviceFault)),
+        Ok(s) => supervisor.check_wrench(s.sequence, &s.wrench.to_vector()),
+        Err(PipelineError::Process(ProcessError::NonFinite { .. })) => {
+            Err(StopReason::NonFinite { what: "wrench" })
+        }
+        Err(e) => supervisor
+            .check_raw(Err(e.kind()))
+            .map(|()| SensorVerdict::Hold),
+    };
+    match verdict {
+        Ok(SensorVerdict::Fresh(w)) => Ok((w, false)),
+        Ok(SensorVerdict::Hold) => Ok((Vector6::zeros(), true)),
+        Err(r) => Err(r),
+    }
+}
+
+/// The safe-stop hold of both controllers: every joint commanded to `q` (its last measured
+/// position) when there is a measurement, to zero velocity otherwise, in one write. Returns
+/// why it failed, if it did (and logs it): the arm may not be holding.
+pub(crate) fn send_hold<A: Arm>(
+    arm: &mut A,
+    commands: &mut JointCommands,
+    q: &[f64],
+    have_measure: bool,
+) -> Option<ErrorKind> {
+    commands.clear();
+    let mut built = Ok(());
+    for (i, &qi) in q.iter().enumerate() {
+        let c = if have_measure {
+            JointCommand::position(qi)
+        } else {
+            JointCommand::velocity(0.0)
+        };
+        // A measured position is finite (checked when read), and the length is the arm's:
+        // neither can fail, but a failure is reported, never dropped.
+        built = built.and(
+            c.map_err(|_| ErrorKind::InvalidCommand)
+                .and_then(|c| commands.set(i, c).map_err(|_| ErrorKind::InvalidCommand)),
+        );
+    }
+    let sent = built.and_then(|()| arm.write(commands).map_err(|e| e.kind()));
+    let failed = sent.err();
+    if let Some(kind) = failed {
+        tracing::error!(%kind, "safe-stop hold command failed: the arm may not be holding");
+    }
+    failed
+}
+
 /// The position-based force controller over any law, sensor and arm (only the
 /// `fmc-devices` traits).
 ///
@@ -159,30 +227,7 @@ impl<L: CartesianLaw> PositionForceController<L> {
                 "safe stop: arm state not finite, holding at the last measured position"
             );
         }
-        self.commands.clear();
-        let mut built = Ok(());
-        for i in 0..self.q_meas.len() {
-            let c = if self.have_measure {
-                JointCommand::position(self.q_meas[i])
-            } else {
-                JointCommand::velocity(0.0)
-            };
-            // A measured position is finite (checked when read), and the length is the
-            // arm's: neither can fail, but a failure is reported, never dropped.
-            built = built.and(c.map_err(|_| ErrorKind::InvalidCommand).and_then(|c| {
-                self.commands
-                    .set(i, c)
-                    .map_err(|_| ErrorKind::InvalidCommand)
-            }));
-        }
-        let sent = built.and_then(|()| arm.write(&self.commands).map_err(|e| e.kind()));
-        match sent {
-            Ok(()) => self.hold_error = None,
-            Err(kind) => {
-                self.hold_error = Some(kind);
-                tracing::error!(%kind, "safe-stop hold command failed: the arm may not be holding");
-            }
-        }
+        self.hold_error = send_hold(arm, &mut self.commands, &self.q_meas, self.have_measure);
     }
 
     /// Copies the joint states into `q_meas`, refusing non-finite ones (the last finite
@@ -241,29 +286,8 @@ impl<L: CartesianLaw> PositionForceController<L> {
         // 2. Kinematics at the commanded configuration.
         compute_jacobian(&self.chain, &mut self.data, &self.q_cmd);
         let pose = *self.data.tool_pose();
-        if ft.set_tool_orientation(pose.rotation).is_err() {
-            return Err(self.fail(arm, StopReason::NonFinite { what: "pose" }));
-        }
-        if ft.processor().output_frame() != WrenchFrame::BaseAligned {
-            ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
-        }
-        // 3. Wrench: the newest sample, the stream since the last cycle filtered.
-        let verdict = match ft.read_latest() {
-            Ok(s) if s.status.is_error() => Err(StopReason::SensorFault(ErrorKind::DeviceFault)),
-            Ok(s) => self
-                .supervisor
-                .check_wrench(s.sequence, &s.wrench.to_vector()),
-            Err(PipelineError::Process(ProcessError::NonFinite { .. })) => {
-                Err(StopReason::NonFinite { what: "wrench" })
-            }
-            Err(e) => self
-                .supervisor
-                .check_raw(Err(e.kind()))
-                .map(|()| SensorVerdict::Hold),
-        };
-        let (wrench, held) = match verdict {
-            Ok(SensorVerdict::Fresh(w)) => (w, false),
-            Ok(SensorVerdict::Hold) => (Vector6::zeros(), true),
+        let (wrench, held) = match sense(&mut self.supervisor, ft, &pose) {
+            Ok(v) => v,
             Err(r) => return Err(self.fail(arm, r)),
         };
         // 4. Law.

@@ -46,6 +46,8 @@ mod null_space;
 mod resolve;
 mod runner;
 mod supervisor;
+mod task_law;
+mod torque;
 
 pub use cartesian::{
     Accommodation, Admittance, CartesianLaw, CartesianState, CompliantControl, ForcePid,
@@ -55,7 +57,9 @@ pub use controller::{CycleReport, PositionForceController};
 pub use error::ControlError;
 pub use guarded::{ApproachPhase, GuardedApproach};
 pub use joint::{ActiveStiffness, ComputedTorquePd, Impedance};
-pub use null_space::{ArmCriterion, Goal, JointCriterion, Manipulability};
+pub use null_space::{ArmCriterion, Goal, JointCriterion, Manipulability, joint_range_boxed};
 pub use resolve::{Resolution, Resolver};
 pub use runner::{CycleStats, LoopRunner, RATE_RANGE_HZ};
 pub use supervisor::{JointLimitPolicy, SafetyLimits, SensorVerdict, StopReason, Supervisor};
+pub use task_law::TaskLaw;
+pub use torque::TorqueTaskController;

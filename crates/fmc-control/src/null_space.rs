@@ -137,6 +137,25 @@ impl<const N: usize> JointCriterion<fmc_criteria::MotionRange<N>, N> {
     }
 }
 
+/// [`JointCriterion::joint_range`] for an arm whose joint count is known only at run time
+/// (1 to 12 joints).
+///
+/// # Errors
+/// As [`JointCriterion::joint_range`]; [`ControlError::Dimension`] beyond 12 joints.
+pub fn joint_range_boxed(limits: &[(f64, f64)]) -> Result<Box<dyn ArmCriterion>, ControlError> {
+    macro_rules! by_n {
+        ($($n:literal)*) => {
+            match limits.len() {
+                $($n => Ok(Box::new(JointCriterion::<fmc_criteria::MotionRange<$n>, $n>::joint_range(limits)?)),)*
+                _ => Err(ControlError::Dimension {
+                    what: "the joint-range criterion is available for 1 to 12 joints",
+                }),
+            }
+        };
+    }
+    by_n!(1 2 3 4 5 6 7 8 9 10 11 12)
+}
+
 impl<C, const N: usize> ArmCriterion for JointCriterion<C, N>
 where
     C: Criterion<N> + fmt::Debug + Send + Sync,

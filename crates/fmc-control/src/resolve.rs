@@ -131,6 +131,59 @@ impl Resolver {
         }
     }
 
+    /// The resolver a task asks for on `chain` ([`fmc_task::Redundancy`]), or the default:
+    /// [`Resolver::dls_default`] for a six-joint (or smaller) arm; for a redundant arm, the
+    /// weighted pseudo-inverse (eq. 5-18) with the joint-range criterion of table 5-5
+    /// minimised in the null space (eq. 5-34), gain 0.05 rad per unit gradient per cycle.
+    ///
+    /// # Errors
+    /// [`ControlError`] for weights that do not fit the arm, or a criterion that cannot be
+    /// built on it (joint-range needs finite limits on every joint; it is available for up
+    /// to 12 joints).
+    pub fn for_task(
+        chain: &std::sync::Arc<fmc_kinematics::Chain>,
+        redundancy: Option<&fmc_task::Redundancy>,
+    ) -> Result<Self, ControlError> {
+        use fmc_task::NullSpaceCriterion as C;
+        let n = chain.dof();
+        let default = fmc_task::Redundancy {
+            criterion: C::JointRange,
+            gain: 0.05,
+            weights: None,
+        };
+        let r = match redundancy {
+            Some(r) => r,
+            None if n <= 6 => return Ok(Self::dls_default(n)),
+            None => &default,
+        };
+        let limits: Vec<(f64, f64)> = (0..n).map(|i| chain.limits_of(i)).collect();
+        let criterion: Option<Box<dyn ArmCriterion>> = match r.criterion {
+            C::None => None,
+            C::Manipulability => Some(Box::new(crate::null_space::Manipulability::new(
+                chain.clone(),
+            ))),
+            C::JointRange => Some(crate::null_space::joint_range_boxed(&limits)?),
+        };
+        let w_inv = match &r.weights {
+            Some(w) if w.len() == n => w.clone(),
+            Some(_) => {
+                return Err(ControlError::Dimension {
+                    what: "one redundancy weight per joint",
+                });
+            }
+            None => vec![1.0; n],
+        };
+        Self::new(
+            Resolution::WeightedPinv {
+                w_inv,
+                lambda: 1e-3,
+                gain: r.gain,
+                criterion,
+            },
+            n,
+        )
+    }
+
     /// The manipulability (Yoshikawa's measure, [`fmc_math::linalg::manipulability`]: the
     /// product of the Jacobian's singular values) at the last call.
     pub fn last_manipulability(&self) -> f64 {

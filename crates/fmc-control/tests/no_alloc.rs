@@ -67,3 +67,35 @@ fn redundancy_resolution_with_table_5_5_criteria_allocates_nothing() {
         assert_eq!(n, 0, "a resolver cycle allocated");
     }
 }
+
+#[test]
+fn a_task_law_allocates_nothing_in_its_phases_and_their_changes() {
+    use fmc_control::{CartesianLaw, CartesianState, TaskLaw};
+    use fmc_math::Pose;
+    use fmc_math::nalgebra::Vector6;
+    fmc_testkit::assert_counting();
+    let task = fmc_task::Task::load(&fmc_testkit::fixture("tasks/surface-following.toml")).unwrap();
+    let mut law = TaskLaw::new(&task).unwrap();
+    let mut pose = Pose::from_translation(Vector3::new(0.28, 0.0, -0.2295));
+    let mut phases_seen = 0;
+    let n = fmc_testkit::allocations_in(|| {
+        let mut last = usize::MAX;
+        for k in 0..2000 {
+            // Contact after 20 cycles, 10 N from then on, lost after 1500 cycles.
+            let fz = if (20..1500).contains(&k) { 10.0 } else { 0.0 };
+            let s = CartesianState {
+                wrench: Vector6::new(0.0, 0.0, fz, 0.0, 0.0, 0.0),
+                pose,
+                dt: 0.02,
+            };
+            let du = law.step(&s).unwrap();
+            pose = pose.integrate(&du);
+            if law.phase() != last {
+                last = law.phase();
+                phases_seen += 1;
+            }
+        }
+    });
+    assert_eq!(n, 0, "the task law allocated");
+    assert!(phases_seen >= 4, "{phases_seen} phases");
+}

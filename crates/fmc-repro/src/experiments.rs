@@ -2,6 +2,12 @@
 //! `fmc reproduce force-control` (sections 4.2..4.5, table 6-3). Nothing here is tuned
 //! toward the thesis's results: the parameters are the thesis's, the readings of ambiguous
 //! ones are documented where they are made, and the metrics are whatever the model gives.
+//!
+//! The force laws of sections 4.3..4.5 (the PID `(0.1, 0.1, 0.01)` and the compliant
+//! `K = 0.003 / 0.01 / 0.03`) are given without a unit. Every contact experiment therefore
+//! runs twice ([`GainReading`]): with the gains read as mm/lbf per control cycle (the unit
+//! section 4.2 states for its gains; the experiment keeps its plain name) and as mm/N per
+//! cycle (the name ends in `-mm-per-n`; gains ×4.448, `Task::with_gains_scaled`).
 
 use std::path::Path;
 
@@ -14,15 +20,57 @@ use fmc_criteria::response::slope_through_origin;
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{M_PER_MM, N_PER_LBF, mm_per_lbf_to_m_per_n};
 use fmc_sim::{EnvironmentFile, Faults, Fidelity, Rng, ServoParams, nominal_q};
-use fmc_task::{LawSpec, PhasePlan, Profile, Task};
+use fmc_task::{ContactTask, LawSpec, Profile, Task};
 
 use crate::error::ReproError;
+
+/// The unit in which the thesis's unlabelled force-law gains of sections 4.3..4.5 are
+/// read. Both are per control cycle (the thesis's laws are delta controllers, section 4.8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GainReading {
+    /// mm/lbf per cycle: the unit section 4.2 states for the gains of eq. 4-2 and 4-4.
+    MmPerLbf,
+    /// mm/N per cycle: the gains 4.448 times larger in SI.
+    MmPerN,
+}
+
+impl GainReading {
+    /// Both readings, mm/lbf first.
+    pub const ALL: [GainReading; 2] = [GainReading::MmPerLbf, GainReading::MmPerN];
+
+    /// In words, for reports: `mm/lbf per cycle`, `mm/N per cycle`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::MmPerLbf => "mm/lbf per cycle",
+            Self::MmPerN => "mm/N per cycle",
+        }
+    }
+
+    /// The suffix of an experiment's name under this reading (`""`, `"-mm-per-n"`).
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Self::MmPerLbf => "",
+            Self::MmPerN => "-mm-per-n",
+        }
+    }
+
+    /// The factor on gains read as mm/lbf that gives this reading.
+    pub fn scale(self) -> f64 {
+        match self {
+            Self::MmPerLbf => 1.0,
+            Self::MmPerN => N_PER_LBF,
+        }
+    }
+}
 
 /// One experiment's outcome: named metrics (SI, unit suffix in the key) and its series.
 #[derive(Debug, Clone)]
 pub struct Experiment {
-    /// Stable name (`accommodation`, `force-regulation-compliant`, ...).
+    /// Stable name (`accommodation`, `force-regulation-compliant`, ...; `-mm-per-n` at the
+    /// end for the mm/N reading of the gains).
     pub name: &'static str,
+    /// The reading of the gain unit (`None`: the thesis states the unit).
+    pub reading: Option<GainReading>,
     /// `(key, value)`; `None` = not applicable / not reached.
     pub metrics: Vec<(&'static str, Option<f64>)>,
     /// Why the run ended.
@@ -72,7 +120,7 @@ fn stopped(rec: &RunRecord) -> String {
         .map_or_else(|| "completed".to_string(), |s| s.code().to_string())
 }
 
-fn push_series(rec: &RunRecord) -> Vec<Vec<f64>> {
+fn push_series(rec: &RunRecord, eq: &Vector3<f64>) -> Vec<Vec<f64>> {
     rec.records
         .iter()
         .map(|r| {
@@ -86,12 +134,17 @@ fn push_series(rec: &RunRecord) -> Vec<Vec<f64>> {
                 r.position.z,
                 r.velocity.x,
                 r.velocity.z,
+                r.position.x - eq.x,
+                r.position.z - eq.z,
             ]
         })
         .collect()
 }
 
-const PUSH_COLUMNS: &[&str] = &[
+/// The columns of the hand-guided experiments (section 4.2): the hand's force, the force
+/// the controller saw (after the 16-point average and eq. 4-1), the tool's position,
+/// velocity and displacement from its start (the spring's equilibrium).
+pub const PUSH_COLUMNS: &[&str] = &[
     "t_s",
     "hand_fx_N",
     "hand_fz_N",
@@ -101,6 +154,8 @@ const PUSH_COLUMNS: &[&str] = &[
     "z_m",
     "vx_m_s",
     "vz_m_s",
+    "dx_m",
+    "dz_m",
 ];
 
 /// Section 4.2, figures 4-1..4-4: accommodation with `K = diag(3.5, 3.5, 5.25)` mm/lbf,
@@ -114,6 +169,7 @@ const PUSH_COLUMNS: &[&str] = &[
 pub fn accommodation(robot: &Path) -> Result<Experiment, ReproError> {
     let rate = 15.0;
     let mut rig = rig(robot, None, 41)?;
+    let start = rig.tool_pose().translation;
     let w = core::f64::consts::TAU / 13.0;
     rig.bed
         .world
@@ -149,6 +205,7 @@ pub fn accommodation(robot: &Path) -> Result<Experiment, ReproError> {
     };
     Ok(Experiment {
         name: "accommodation",
+        reading: None,
         metrics: vec![
             ("slope_x_m_per_Ns", Some(sx)),
             ("slope_z_m_per_Ns", Some(sz)),
@@ -160,13 +217,13 @@ pub fn accommodation(robot: &Path) -> Result<Experiment, ReproError> {
                 "expected_slope_z_m_per_Ns",
                 Some(mm_per_lbf_to_m_per_n(5.25) * rate),
             ),
-            ("slope_ratio_z_over_x", Some(sz / sx)),
+            ("slope_z_over_x_ratio", Some(sz / sx)),
             ("x_range_m", Some(range(0))),
             ("z_range_m", Some(range(2))),
         ],
         stopped: stopped(&rec),
         columns: PUSH_COLUMNS,
-        series: push_series(&rec),
+        series: push_series(&rec, &start),
     })
 }
 
@@ -214,6 +271,7 @@ pub fn virtual_spring(robot: &Path) -> Result<Experiment, ReproError> {
     }
     Ok(Experiment {
         name: "virtual-spring",
+        reading: None,
         metrics: vec![
             ("compliance_x_m_per_N", Some(slope_through_origin(&fx, &dx))),
             ("compliance_z_m_per_N", Some(slope_through_origin(&fz, &dz))),
@@ -229,9 +287,27 @@ pub fn virtual_spring(robot: &Path) -> Result<Experiment, ReproError> {
         ],
         stopped: stopped(&rec),
         columns: PUSH_COLUMNS,
-        series: push_series(&rec),
+        series: push_series(&rec, &eq.translation),
     })
 }
+
+/// The columns of the virtual-fixture experiment: the hand's force, its magnitude and the
+/// magnitude of its projection on the plane (eq. 4-8, figure 4-8), the tool position, its
+/// closest point on the plane (x, z) and its signed distance from the plane.
+pub const FIXTURE_COLUMNS: &[&str] = &[
+    "t_s",
+    "hand_fx_N",
+    "hand_fy_N",
+    "hand_fz_N",
+    "applied_force_N",
+    "projected_force_N",
+    "x_m",
+    "y_m",
+    "z_m",
+    "on_plane_x_m",
+    "on_plane_z_m",
+    "plane_error_m",
+];
 
 /// Section 4.2.1.2, figures 4-7, 4-8: the virtual plane fixture (three points, eq. 4-6..4-8)
 /// on the accommodation law, a plane through the start point tilted 30° about y; random
@@ -249,6 +325,7 @@ pub fn virtual_fixture(robot: &Path) -> Result<Experiment, ReproError> {
         p0 + Vector3::new(0.1 * c, 0.0, 0.1 * s),
         p0 + Vector3::new(0.0, 0.1, 0.0),
     ];
+    let normal = (pts[1] - pts[0]).cross(&(pts[2] - pts[0])).normalize();
     let k = mm_per_lbf_to_m_per_n(3.5);
     let fixture = VirtualFixture::plane(pts, Vector3::new(k, k, 1.5 * k), lbf(0.25))?;
     let check = fixture.clone();
@@ -278,189 +355,374 @@ pub fn virtual_fixture(robot: &Path) -> Result<Experiment, ReproError> {
         .windows(2)
         .map(|w| (w[1].position - w[0].position).norm())
         .sum::<f64>();
+    let series = rec
+        .records
+        .iter()
+        .map(|r| {
+            let f = Vector3::new(r.hand[0], r.hand[1], r.hand[2]);
+            let f_plane = f - normal * f.dot(&normal);
+            let e = (r.position - p0).dot(&normal);
+            let on = r.position - normal * e;
+            vec![
+                r.t,
+                f.x,
+                f.y,
+                f.z,
+                f.norm(),
+                f_plane.norm(),
+                r.position.x,
+                r.position.y,
+                r.position.z,
+                on.x,
+                on.z,
+                e,
+            ]
+        })
+        .collect();
     Ok(Experiment {
         name: "virtual-fixture",
+        reading: None,
         metrics: vec![
             ("max_plane_error_m", Some(max)),
             ("rms_plane_error_m", Some(rms)),
             ("path_length_m", Some(travelled)),
         ],
         stopped: stopped(&rec),
-        columns: PUSH_COLUMNS,
-        series: push_series(&rec),
+        columns: FIXTURE_COLUMNS,
+        series,
     })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn contact_task(
-    name: &str,
-    rate: f64,
-    duration: f64,
-    speed_mm_s: f64,
-    law: LawSpec,
-    floor_lbf: f64,
-    reference: Profile,
-    seed: u64,
-) -> Task {
+/// The test surface of a contact experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Surface {
+    /// The weighing scale, `compliant-scale.toml` (4391 N/m, eq. 4-13).
+    Scale,
+    /// The cork pad, `cork-pad.toml` (1.0e5 N/m, fmc's choice).
+    Cork,
+}
+
+/// One contact experiment of sections 4.3..4.5 with the thesis's parameters, its gains as
+/// printed (read as mm/lbf per cycle; [`GainReading::scale`] gives the other reading).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactSpec {
+    /// Name under the mm/lbf reading.
+    pub name: &'static str,
+    /// Name under the mm/N reading.
+    pub name_mm_per_n: &'static str,
+    /// The surface.
+    pub surface: Surface,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Length of the run, s.
+    pub duration_s: f64,
+    /// Approach speed, mm/s.
+    pub approach_mm_s: f64,
+    /// `(K_P, K_V, K_I)` as printed; `K_V = K_I = 0` with `compliant` is eq. 4-11's `K`.
+    pub gains: (f64, f64, f64),
+    /// Compliant control (eq. 4-11) rather than the PID (eq. 4-10).
+    pub compliant: bool,
+    /// Floor of the reference (the 0.45 lbf "dead band" of section 4.5), lbf.
+    pub floor_lbf: f64,
+    /// Force tracking of the rectified sine of eq. 4-12 (3 lbf, 50 s) rather than
+    /// regulation of 5 lbf.
+    pub tracking: bool,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+impl ContactSpec {
+    /// The force law (SI, per cycle) under `reading`.
+    pub fn law(&self, reading: GainReading) -> LawSpec {
+        let g = |k: f64| mm_per_lbf_to_m_per_n(k) * reading.scale();
+        let (kp, kv, ki) = self.gains;
+        if self.compliant {
+            LawSpec::Compliant { kp: g(kp) }
+        } else {
+            LawSpec::Pid {
+                kp: g(kp),
+                kv: g(kv),
+                ki: g(ki),
+            }
+        }
+    }
+
+    /// The experiment's name under `reading`.
+    pub fn name(&self, reading: GainReading) -> &'static str {
+        match reading {
+            GainReading::MmPerLbf => self.name,
+            GainReading::MmPerN => self.name_mm_per_n,
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)] // one constructor for a table of constants
+const fn spec(
+    name: &'static str,
+    name_mm_per_n: &'static str,
+    surface: Surface,
+    rate_hz: f64,
+    duration_s: f64,
+    approach_mm_s: f64,
+    gains: (f64, f64, f64),
+    compliant: bool,
+) -> ContactSpec {
+    ContactSpec {
+        name,
+        name_mm_per_n,
+        surface,
+        rate_hz,
+        duration_s,
+        approach_mm_s,
+        gains,
+        compliant,
+        floor_lbf: 0.0,
+        tracking: false,
+        seed: 1,
+    }
+}
+
+const PID: (f64, f64, f64) = (0.1, 0.1, 0.01);
+
+/// The contact experiments, in the order they are run: section 4.3 (regulation of 5 lbf by
+/// the PID at 15 Hz and 2.25 mm/s on the scale, at 10 Hz and 2.0 mm/s on the cork pad),
+/// section 4.4 (compliant control at three gains, 15 Hz, 2.5 mm/s), section 4.5 (tracking
+/// of eq. 4-12 at 25 Hz, 1.25 mm/s, 0.45 lbf floor, table 6-3's `K = 0.003` for compliant
+/// control); then two runs that are not experiments of the thesis but test readings of it:
+/// the PID regulation without its integral term (`K_I = 0`), which shows what that term
+/// does, and compliant tracking with `K = 0.03`, section 4.5's "the values of all
+/// parameters were maintained constant" (the regulation gain) instead of table 6-3's 0.003.
+pub const CONTACT: &[ContactSpec] = &[
+    spec(
+        "force-regulation-compliant",
+        "force-regulation-compliant-mm-per-n",
+        Surface::Scale,
+        15.0,
+        25.0,
+        2.25,
+        PID,
+        false,
+    ),
+    spec(
+        "force-regulation-stiff",
+        "force-regulation-stiff-mm-per-n",
+        Surface::Cork,
+        10.0,
+        25.0,
+        2.0,
+        PID,
+        false,
+    ),
+    ContactSpec {
+        seed: 2,
+        ..spec(
+            "compliant-kp-0.003",
+            "compliant-kp-0.003-mm-per-n",
+            Surface::Scale,
+            15.0,
+            60.0,
+            2.5,
+            (0.003, 0.0, 0.0),
+            true,
+        )
+    },
+    ContactSpec {
+        seed: 2,
+        ..spec(
+            "compliant-kp-0.01",
+            "compliant-kp-0.01-mm-per-n",
+            Surface::Scale,
+            15.0,
+            60.0,
+            2.5,
+            (0.01, 0.0, 0.0),
+            true,
+        )
+    },
+    ContactSpec {
+        seed: 2,
+        ..spec(
+            "compliant-kp-0.03",
+            "compliant-kp-0.03-mm-per-n",
+            Surface::Scale,
+            15.0,
+            60.0,
+            2.5,
+            (0.03, 0.0, 0.0),
+            true,
+        )
+    },
+    ContactSpec {
+        floor_lbf: 0.45,
+        tracking: true,
+        seed: 3,
+        ..spec(
+            "force-tracking-pure",
+            "force-tracking-pure-mm-per-n",
+            Surface::Scale,
+            25.0,
+            60.0,
+            1.25,
+            PID,
+            false,
+        )
+    },
+    ContactSpec {
+        floor_lbf: 0.45,
+        tracking: true,
+        seed: 3,
+        ..spec(
+            "force-tracking-compliant",
+            "force-tracking-compliant-mm-per-n",
+            Surface::Scale,
+            25.0,
+            60.0,
+            1.25,
+            (0.003, 0.0, 0.0),
+            true,
+        )
+    },
+    spec(
+        "force-regulation-compliant-ki-0",
+        "force-regulation-compliant-ki-0-mm-per-n",
+        Surface::Scale,
+        15.0,
+        25.0,
+        2.25,
+        (0.1, 0.1, 0.0),
+        false,
+    ),
+    ContactSpec {
+        floor_lbf: 0.45,
+        tracking: true,
+        seed: 3,
+        ..spec(
+            "force-tracking-compliant-kp-0.03",
+            "force-tracking-compliant-kp-0.03-mm-per-n",
+            Surface::Scale,
+            25.0,
+            60.0,
+            1.25,
+            (0.03, 0.0, 0.0),
+            true,
+        )
+    },
+];
+
+/// The task of a contact experiment under a reading: the approach of figure 4-17 along
+/// −z until 0.25 lbf, then the force law for the rest of the run (no transition, no
+/// retract), the reference `max(f(t_c), floor)`.
+pub fn contact_task(spec: &ContactSpec, reading: GainReading) -> Task {
     let threshold = lbf(0.25);
-    Task {
-        name: name.to_string(),
+    let reference = if spec.tracking {
+        Profile::RectifiedSine {
+            amplitude: lbf(3.0),
+            period: 50.0,
+        }
+    } else {
+        Profile::Constant { value: lbf(5.0) }
+    };
+    Task::from_contact(ContactTask {
+        name: spec.name(reading).to_string(),
         description: String::new(),
         robot: Default::default(),
         environment: None,
-        rate_hz: rate,
-        duration,
-        seed,
+        rate_hz: spec.rate_hz,
+        duration: spec.duration_s,
+        seed: spec.seed,
         approach_direction: -Vector3::z(),
-        approach_speed: speed_mm_s * M_PER_MM,
-        plan: PhasePlan {
-            contact_threshold: threshold,
-            transition_time: 0.0,
-            contact_time: f64::INFINITY,
-            retract_distance: 0.0,
-            loss_threshold: 0.2 * threshold,
-        },
+        approach_speed: spec.approach_mm_s * M_PER_MM,
+        contact_threshold: threshold,
+        transition_time: 0.0,
         transition_gain_scale: 1.0,
-        law,
-        dead_band: lbf(floor_lbf),
+        contact_time: f64::INFINITY,
+        law: spec.law(GainReading::MmPerLbf),
+        dead_band: lbf(spec.floor_lbf),
         reference,
+        retract_distance: 0.0,
         retract_speed: 0.0,
-    }
+    })
+    .with_gains_scaled(reading.scale())
 }
 
-fn pid() -> LawSpec {
-    let g = mm_per_lbf_to_m_per_n;
-    LawSpec::Pid {
-        kp: g(0.1),
-        kv: g(0.1),
-        ki: g(0.01),
-    }
-}
+/// The columns of a contact experiment: the true contact force, the force the controller
+/// saw (after the 16-point average), the reference, the tool height and the commanded
+/// differential motion along z this cycle (figure 4-11).
+pub const CONTACT_COLUMNS: &[&str] = &[
+    "t_s",
+    "force_N",
+    "measured_force_N",
+    "reference_N",
+    "z_m",
+    "dz_m",
+];
 
-fn contact_experiment(
-    name: &'static str,
+/// Runs one contact experiment under `reading` on the surface of `env`.
+///
+/// # Errors
+/// [`ReproError`] when the rig, a controller or the simulation fails.
+pub fn contact_experiment(
+    spec: &ContactSpec,
+    reading: GainReading,
     robot: &Path,
     env: EnvironmentFile,
-    task: &Task,
 ) -> Result<Experiment, ReproError> {
-    let run: TaskRun = run_task_in(task, robot, Some(env))?;
+    let task = contact_task(spec, reading);
+    let run: TaskRun = run_task_in(&task, robot, Some(env))?;
     let m = &run.metrics;
+    let (kp, kv, ki) = match spec.law(reading) {
+        LawSpec::Pid { kp, kv, ki } => (kp, kv, ki),
+        LawSpec::Compliant { kp } => (kp, 0.0, 0.0),
+    };
     Ok(Experiment {
-        name,
+        name: spec.name(reading),
+        reading: Some(reading),
         metrics: m
             .pairs()
             .into_iter()
             .chain([
-                ("approach_velocity_m_s", Some(task.approach_speed)),
-                ("control_rate_Hz", Some(task.rate_hz)),
+                ("approach_velocity_m_s", Some(spec.approach_mm_s * M_PER_MM)),
+                ("control_rate_Hz", Some(spec.rate_hz)),
+                ("kp_m_per_N", Some(kp)),
+                ("kv_m_per_N", Some(kv)),
+                ("ki_m_per_N", Some(ki)),
             ])
             .collect(),
         stopped: m.stopped.clone(),
-        columns: &["t_s", "force_N", "reference_N", "z_m"],
+        columns: CONTACT_COLUMNS,
         series: run
             .series
             .iter()
             .zip(&run.record.records)
-            .map(|((t, f, r), rec)| vec![*t, *f, *r, rec.position.z])
+            .map(|((t, f, r), rec)| vec![*t, *f, rec.measured[2], *r, rec.position.z, rec.du[2]])
             .collect(),
     })
 }
 
-/// All ten experiments, in the order of `fmc reproduce force-control`. `env_dir` holds
-/// `compliant-scale.toml` and `cork-pad.toml`.
+/// Every experiment, in the order of `fmc reproduce force-control`: the three of section
+/// 4.2 (accommodation, virtual spring, virtual fixture), the contact experiments of
+/// [`CONTACT`] with the gains read as mm/lbf per cycle (the first seven keep the names of
+/// the ten experiments of earlier reports), then the same under the mm/N reading. `env_dir`
+/// holds `compliant-scale.toml` and `cork-pad.toml`.
 ///
 /// # Errors
 /// [`ReproError`] when the rig, a controller or the simulation fails.
 pub fn force_control(robot: &Path, env_dir: &Path) -> Result<Vec<Experiment>, ReproError> {
     let compliant = EnvironmentFile::load(&env_dir.join("compliant-scale.toml"))?;
     let stiff = EnvironmentFile::load(&env_dir.join("cork-pad.toml"))?;
-    let five = Profile::Constant { value: lbf(5.0) };
-    let sine = Profile::RectifiedSine {
-        amplitude: lbf(3.0),
-        period: 50.0,
-    };
-    let g = mm_per_lbf_to_m_per_n;
     let mut out = vec![
         accommodation(robot)?,
         virtual_spring(robot)?,
         virtual_fixture(robot)?,
     ];
-    // Section 4.3: 15 Hz, 2.25 mm/s on the scale; 10 Hz, 2.0 mm/s on the cork pad.
-    let t = contact_task(
-        "force-regulation-compliant",
-        15.0,
-        25.0,
-        2.25,
-        pid(),
-        0.0,
-        five.clone(),
-        1,
-    );
-    out.push(contact_experiment(
-        "force-regulation-compliant",
-        robot,
-        compliant.clone(),
-        &t,
-    )?);
-    let t = contact_task(
-        "force-regulation-stiff",
-        10.0,
-        25.0,
-        2.0,
-        pid(),
-        0.0,
-        five.clone(),
-        1,
-    );
-    out.push(contact_experiment(
-        "force-regulation-stiff",
-        robot,
-        stiff,
-        &t,
-    )?);
-    // Section 4.4: 15 Hz, 2.5 mm/s.
-    for (name, kp) in [
-        ("compliant-kp-0.003", 0.003),
-        ("compliant-kp-0.01", 0.01),
-        ("compliant-kp-0.03", 0.03),
-    ] {
-        let law = LawSpec::Compliant { kp: g(kp) };
-        let t = contact_task(name, 15.0, 60.0, 2.5, law, 0.0, five.clone(), 2);
-        out.push(contact_experiment(name, robot, compliant.clone(), &t)?);
+    for reading in GainReading::ALL {
+        for spec in CONTACT {
+            let env = match spec.surface {
+                Surface::Scale => compliant.clone(),
+                Surface::Cork => stiff.clone(),
+            };
+            out.push(contact_experiment(spec, reading, robot, env)?);
+        }
     }
-    // Section 4.5: 25 Hz, 1.25 mm/s, 0.45 lbf floor, 50 s after contact.
-    let t = contact_task(
-        "force-tracking-pure",
-        25.0,
-        60.0,
-        1.25,
-        pid(),
-        0.45,
-        sine.clone(),
-        3,
-    );
-    out.push(contact_experiment(
-        "force-tracking-pure",
-        robot,
-        compliant.clone(),
-        &t,
-    )?);
-    let law = LawSpec::Compliant { kp: g(0.003) };
-    let t = contact_task(
-        "force-tracking-compliant",
-        25.0,
-        60.0,
-        1.25,
-        law,
-        0.45,
-        sine,
-        3,
-    );
-    out.push(contact_experiment(
-        "force-tracking-compliant",
-        robot,
-        compliant,
-        &t,
-    )?);
     Ok(out)
 }

@@ -5,7 +5,10 @@
 //! * [`experiments`] — the ten chapter-4 experiments on the simulated testbed (sections
 //!   4.2..4.5: accommodation, virtual spring and fixture, force regulation on the compliant
 //!   scale and the cork pad, compliant control, force tracking), with the thesis's
-//!   parameters and their metrics (the response metrics of `fmc_criteria::response`).
+//!   parameters and their metrics (the response metrics of `fmc_criteria::response`); the
+//!   nine contact experiments again with the gains read as mm/N per cycle (`-mm-per-n`),
+//!   and two variations (the PID without its integral term, compliant tracking at
+//!   K = 0.03): 21 runs.
 //! * [`force_control`] — their report: table 6-3 beside the thesis, every metric, CSV,
 //!   JSON and figures.
 //! * [`fma`] — the force/motion actuator of chapter 5: the runs of section 5.4, the

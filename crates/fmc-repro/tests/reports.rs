@@ -13,7 +13,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 #[test]
-fn the_force_control_report_has_its_table_series_and_figures() {
+fn the_force_control_report_has_its_tables_series_and_figures() {
     let exps = force_control::run(
         &fmc_testkit::fixture("robots/powercube.toml"),
         &fmc_testkit::fixture("environments"),
@@ -22,15 +22,61 @@ fn the_force_control_report_has_its_table_series_and_figures() {
     let dir = scratch("force-control");
     force_control::write_into(&dir, &exps).unwrap();
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for row in force_control::TABLE_6_3 {
+    // Every row of table 6-3 and of chapter 4's other numbers, each with its note.
+    for row in force_control::TABLE_6_3
+        .iter()
+        .chain(force_control::CHAPTER_4)
+    {
         assert!(report.contains(row.quantity), "{}", row.quantity);
+        assert!(!row.note.is_empty(), "{}", row.quantity);
+        assert!(report.contains(row.note), "{}", row.quantity);
+    }
+    // Both readings side by side, and the verdict.
+    assert!(report.contains(
+        "| quantity | where | thesis | fmc, mm/lbf per cycle | fmc, mm/N per cycle | closer | note |"
+    ));
+    assert!(report.contains("**The numbers favour mm/lbf per cycle.**"));
+    assert!(report.contains("the per-cycle integral term is what makes the regulation overshoot"));
+    // Numbers keep their significant figures: no value printed as a run of zeros.
+    for bad in ["0.000 ", "0.0000", "| 0.000 |"] {
+        assert!(!report.contains(bad), "`{bad}` in the report");
     }
     for e in &exps {
         let csv = std::fs::read_to_string(dir.join(format!("{}.csv", e.name))).unwrap();
         assert_eq!(csv.lines().count(), e.series.len() + 1, "{}", e.name);
-        assert!(dir.join(format!("{}-N.svg", e.name)).exists(), "{}", e.name);
-        assert!(report.contains(&format!("![{0}-N.svg]({0}-N.svg)", e.name)));
     }
+    // The figures: the thesis's figure numbers, each in the report with its caption.
+    let figures = [
+        "fig4-1-accommodation-path.svg",
+        "fig4-2-accommodation-damping.svg",
+        "fig4-5-spring-displacement.svg",
+        "fig4-6-spring-phase-portrait.svg",
+        "fig4-7-fixture-path.svg",
+        "fig4-7-plane-error.svg",
+        "fig4-8-fixture-forces.svg",
+        "fig4-9-force-regulation.svg",
+        "fig4-9-integral-term.svg",
+        "fig4-10-force-derivative.svg",
+        "fig4-11-differential-motion.svg",
+        "fig4-12-stiff-surface.svg",
+        "fig4-13-compliant.svg",
+        "fig4-13-compliant-mm-per-n.svg",
+        "fig4-14-tracking-pure.svg",
+        "fig4-15-tracking-compliant.svg",
+    ];
+    for f in figures {
+        let svg = std::fs::read_to_string(dir.join(f)).unwrap_or_else(|_| panic!("{f}"));
+        assert!(report.contains(&format!("![{f}]({f})")), "{f}");
+        // Axis labels in words with a unit in parentheses.
+        assert!(
+            svg.contains("(s)") || svg.contains("(mm)") || svg.contains("(N)"),
+            "{f}"
+        );
+    }
+    let path = std::fs::read_to_string(dir.join("fig4-7-fixture-path.svg")).unwrap();
+    assert!(path.contains("x position (mm)") && path.contains("z position (mm)"));
+    let err = std::fs::read_to_string(dir.join("fig4-7-plane-error.svg")).unwrap();
+    assert!(err.contains("signed distance from the plane (µm)"));
     let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     let expected = serde_json::to_string_pretty(&force_control::summary_json(&exps)).unwrap();
     assert_eq!(summary, expected + "\n");

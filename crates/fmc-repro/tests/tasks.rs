@@ -38,15 +38,16 @@ fn force_regulation_task_metrics() {
 }
 
 #[test]
-fn the_ten_force_control_experiments_run_to_completion() {
+fn the_force_control_experiments_run_to_completion_under_both_readings() {
     let exps = fmc_repro::experiments::force_control(
         &fmc_testkit::fixture("robots/powercube.toml"),
         &fmc_testkit::fixture("environments"),
     )
     .unwrap();
     let names: Vec<&str> = exps.iter().map(|e| e.name).collect();
+    // The ten experiments of earlier reports keep their names and their order.
     assert_eq!(
-        names,
+        names[..10],
         [
             "accommodation",
             "virtual-spring",
@@ -60,11 +61,51 @@ fn the_ten_force_control_experiments_run_to_completion() {
             "force-tracking-compliant",
         ]
     );
+    let contact = fmc_repro::experiments::CONTACT;
+    assert_eq!(exps.len(), 3 + 2 * contact.len());
+    for spec in contact {
+        let a = exps.iter().find(|e| e.name == spec.name).unwrap();
+        let b = exps.iter().find(|e| e.name == spec.name_mm_per_n).unwrap();
+        assert_eq!(b.name, format!("{}-mm-per-n", a.name));
+        // The second reading is the first with every gain 4.448 times larger.
+        let k = |e: &fmc_repro::experiments::Experiment| {
+            e.metrics
+                .iter()
+                .find(|(k, _)| *k == "kp_m_per_N")
+                .unwrap()
+                .1
+                .unwrap()
+        };
+        assert!(
+            (k(b) / k(a) - fmc_math::units::N_PER_LBF).abs() < 1e-12,
+            "{}",
+            a.name
+        );
+    }
     for e in &exps {
         assert_eq!(e.stopped, "completed", "{}", e.name);
         assert!(
             e.metrics.iter().all(|(_, v)| v.is_none_or(f64::is_finite)),
             "{}",
+            e.name
+        );
+        assert!(
+            e.metrics.iter().all(|(k, _)| [
+                "_s",
+                "_N",
+                "_Ns",
+                "_m",
+                "_pct",
+                "_pct_period",
+                "_Hz",
+                "_m_per_N",
+                "_m_per_Ns",
+                "_m_s",
+                "_ratio"
+            ]
+            .iter()
+            .any(|u| k.ends_with(u))),
+            "{}: a key without its unit",
             e.name
         );
     }

@@ -121,6 +121,92 @@ pub struct PlaneSpec {
     pub friction: f64,
 }
 
+/// A hand push of an environment file (section 4.2: the operator's hand on the tool): a
+/// force (N, base frame, at the tool point) that rises over `ramp_s` with a raised cosine,
+/// holds, and falls over `ramp_s`, from `start_s` for `duration_s` (both counted from the
+/// start of the task run, not of the simulation, so that the bias before a run is taken
+/// without it).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandSpec {
+    /// The force at full push, N, base frame.
+    pub force_n: [f64; 3],
+    /// When the push begins, s from the start of the run.
+    pub start_s: f64,
+    /// How long it lasts, ramps included, s.
+    pub duration_s: f64,
+    /// Rise and fall time, s (default 0.25).
+    #[serde(default = "default_ramp")]
+    pub ramp_s: f64,
+}
+
+fn default_ramp() -> f64 {
+    0.25
+}
+
+impl HandSpec {
+    /// The push's force at `t` s from the start of the run, N.
+    pub fn force(&self, t: f64) -> Vector3<f64> {
+        let tau = t - self.start_s;
+        if !(0.0..=self.duration_s).contains(&tau) {
+            return Vector3::zeros();
+        }
+        let r = self.ramp_s.min(0.5 * self.duration_s);
+        let edge = tau.min(self.duration_s - tau);
+        let k = if r > 0.0 && edge < r {
+            0.5 - 0.5 * (core::f64::consts::PI * edge / r).cos()
+        } else {
+            1.0
+        };
+        Vector3::from(self.force_n) * k
+    }
+
+    fn check(&self) -> Result<(), SimError> {
+        let ok = self.force_n.iter().all(|x| x.is_finite())
+            && self.start_s.is_finite()
+            && self.start_s >= 0.0
+            && self.duration_s.is_finite()
+            && self.duration_s > 0.0
+            && self.ramp_s.is_finite()
+            && self.ramp_s >= 0.0;
+        if ok {
+            Ok(())
+        } else {
+            Err(SimError::Invalid(
+                "hand: force_n finite, start_s >= 0, duration_s > 0, ramp_s >= 0".into(),
+            ))
+        }
+    }
+}
+
+/// The hand pushes of an environment as the world's [`crate::ExternalForce`], timed from
+/// `origin` (the world time at which the run began).
+#[derive(Debug, Clone)]
+pub struct HandPushes {
+    pushes: Vec<HandSpec>,
+    origin: f64,
+}
+
+impl HandPushes {
+    /// The pushes, timed from world time `origin`, s.
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] for a push with a non-finite force or a bad time.
+    pub fn new(pushes: Vec<HandSpec>, origin: f64) -> Result<Self, SimError> {
+        for p in &pushes {
+            p.check()?;
+        }
+        Ok(Self { pushes, origin })
+    }
+}
+
+impl crate::ExternalForce for HandPushes {
+    fn wrench(&mut self, t: f64, _pose: &fmc_math::Pose) -> fmc_math::nalgebra::Vector6<f64> {
+        let f: Vector3<f64> = self.pushes.iter().map(|p| p.force(t - self.origin)).sum();
+        fmc_math::nalgebra::Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0)
+    }
+}
+
 /// An environment file (`fixtures/environments/*.toml`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -133,6 +219,9 @@ pub struct EnvironmentFile {
     /// Surfaces.
     #[serde(default)]
     pub plane: Vec<PlaneSpec>,
+    /// Hand pushes on the tool during a run.
+    #[serde(default)]
+    pub hand: Vec<HandSpec>,
 }
 
 impl EnvironmentFile {
@@ -141,7 +230,11 @@ impl EnvironmentFile {
     /// # Errors
     /// [`SimError::Parse`].
     pub fn parse(text: &str) -> Result<Self, SimError> {
-        toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))
+        let e: Self = toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
+        for h in &e.hand {
+            h.check()?;
+        }
+        Ok(e)
     }
 
     /// Reads a file.
@@ -183,6 +276,26 @@ impl EnvironmentFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_hand_push_ramps_up_holds_and_releases() {
+        let h = HandSpec {
+            force_n: [10.0, 0.0, -4.0],
+            start_s: 1.0,
+            duration_s: 2.0,
+            ramp_s: 0.5,
+        };
+        assert_eq!(h.force(0.99), Vector3::zeros());
+        assert!((h.force(1.25) - Vector3::new(5.0, 0.0, -2.0)).norm() < 1e-12);
+        assert_eq!(h.force(2.0), Vector3::new(10.0, 0.0, -4.0));
+        assert!((h.force(2.75) - Vector3::new(5.0, 0.0, -2.0)).norm() < 1e-12);
+        assert_eq!(h.force(3.01), Vector3::zeros());
+        let mut p = HandPushes::new(vec![h], 100.0).unwrap();
+        use crate::ExternalForce;
+        assert_eq!(p.wrench(102.0, &fmc_math::Pose::IDENTITY)[0], 10.0);
+        let bad = "name='x'\n[[hand]]\nforce_n=[1,0,0]\nstart_s=0\nduration_s=0\n";
+        assert!(EnvironmentFile::parse(bad).is_err());
+    }
 
     #[test]
     fn series_stiffness_is_eq_3_9() {

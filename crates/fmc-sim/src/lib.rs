@@ -51,8 +51,8 @@ mod plant;
 mod world;
 
 pub use contact::{
-    COMPLIANT_SCALE_N_PER_M, CORK_PAD_N_PER_M, ContactPlane, EnvironmentFile, PlaneSpec,
-    series_stiffness,
+    COMPLIANT_SCALE_N_PER_M, CORK_PAD_N_PER_M, ContactPlane, EnvironmentFile, HandPushes, HandSpec,
+    PlaneSpec, series_stiffness,
 };
 pub use error::SimError;
 /// The workspace's seeded generator ([`fmc_signal::SplitMix64`]) under this crate's

@@ -1,7 +1,5 @@
 //! The error type of fmc-task.
 
-use std::path::Path;
-
 use thiserror::Error;
 
 /// A task could not be read or is invalid.
@@ -17,15 +15,4 @@ pub enum TaskError {
     /// A value is out of range.
     #[error("invalid task: {0}")]
     Invalid(String),
-}
-
-impl TaskError {
-    pub(crate) fn in_file(self, path: &Path) -> Self {
-        let p = path.display();
-        match self {
-            Self::Io(m) => Self::Io(m),
-            Self::Parse(m) => Self::Parse(format!("{p}: {m}")),
-            Self::Invalid(m) => Self::Invalid(format!("{p}: {m}")),
-        }
-    }
 }

@@ -44,6 +44,7 @@ pub struct ModuleWorld {
     world: Arc<Mutex<World>>,
     modules: Vec<SharedModule>,
     q: Arc<Mutex<Vec<f64>>>,
+    hands: Vec<fmc_sim::HandSpec>,
 }
 
 impl core::fmt::Debug for ModuleWorld {
@@ -98,6 +99,7 @@ impl ModuleWorld {
             world: Arc::new(Mutex::new(w)),
             modules,
             q: Arc::new(Mutex::new(q0.to_vec())),
+            hands: super::sim::hands(world),
         })
     }
 
@@ -125,6 +127,9 @@ impl GroundTruth for ModuleWorld {
     }
     fn tool_position(&self) -> Vector3<f64> {
         lock(&self.world).tool_pose().translation
+    }
+    fn begin_run(&mut self) {
+        super::sim::start_hands(&mut lock(&self.world), &self.hands);
     }
 }
 

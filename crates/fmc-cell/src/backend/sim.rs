@@ -78,8 +78,8 @@ impl Pacer for PlantPacer {
     }
 }
 
-/// The true state of a simulated world.
-struct WorldTruth(Testbed);
+/// The true state of a simulated world, and its hand pushes.
+struct WorldTruth(Testbed, Vec<fmc_sim::HandSpec>);
 
 impl GroundTruth for WorldTruth {
     fn contact_force(&self) -> Vector3<f64> {
@@ -88,6 +88,29 @@ impl GroundTruth for WorldTruth {
     fn tool_position(&self) -> Vector3<f64> {
         self.0.world.borrow().tool_pose().translation
     }
+    fn begin_run(&mut self) {
+        start_hands(&mut self.0.world.borrow_mut(), &self.1);
+    }
+}
+
+/// Starts the environment's hand pushes in `world`, timed from its time now (the pushes
+/// were checked when the environment file was read).
+pub(crate) fn start_hands(world: &mut World, hands: &[fmc_sim::HandSpec]) {
+    if hands.is_empty() {
+        return;
+    }
+    match fmc_sim::HandPushes::new(hands.to_vec(), world.time()) {
+        Ok(h) => world.set_hand(Some(Box::new(h))),
+        Err(e) => tracing::warn!(error = %e, "hand pushes refused"),
+    }
+}
+
+/// The hand pushes of a simulated world's environment.
+pub(crate) fn hands(world: &SimWorld) -> Vec<fmc_sim::HandSpec> {
+    world
+        .environment
+        .as_ref()
+        .map_or_else(Vec::new, |e| e.hand.clone())
 }
 
 /// The contact planes of an environment for this robot (the sensor's series stiffness,
@@ -144,7 +167,7 @@ pub(crate) fn build(
         arm: Box::new(Erased(bed.arm())),
         pacer: Box::new(Erased(PlantPacer::new(bed.clone(), rate_hz))),
         clock,
-        truth: Some(Box::new(WorldTruth(bed))),
+        truth: Some(Box::new(WorldTruth(bed, hands(world)))),
         keep: Vec::new(),
     })
 }

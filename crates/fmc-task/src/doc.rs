@@ -1,0 +1,540 @@
+//! A TOML document read key by key, every key and value with its place in the file, so
+//! that every error names the file, the line and the key (`file:line: key: message`), and
+//! quantities can be written in any of the units the format allows (`speed_m_per_s` or
+//! `speed_mm_per_s`), exactly one of them.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::ops::Range;
+
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use toml::Spanned;
+
+use crate::error::TaskError;
+
+/// A TOML value with the spans of every nested key and value.
+#[derive(Debug, Clone)]
+pub(crate) enum Node {
+    Str(String),
+    Int(i64),
+    Float(f64),
+    Bool(bool),
+    Array(Vec<Spanned<Node>>),
+    Table(BTreeMap<Spanned<String>, Spanned<Node>>),
+}
+
+impl<'de> serde::Deserialize<'de> for Node {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Node;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a TOML value")
+            }
+            fn visit_bool<E>(self, v: bool) -> Result<Node, E> {
+                Ok(Node::Bool(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Node, E> {
+                Ok(Node::Int(v))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Node, E> {
+                i64::try_from(v)
+                    .map(Node::Int)
+                    .map_err(|_| E::custom("integer out of range"))
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Node, E> {
+                Ok(Node::Float(v))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<Node, E> {
+                Ok(Node::Str(v.to_string()))
+            }
+            fn visit_string<E>(self, v: String) -> Result<Node, E> {
+                Ok(Node::Str(v))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Node, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = a.next_element::<Spanned<Node>>()? {
+                    v.push(x);
+                }
+                Ok(Node::Array(v))
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> Result<Node, A::Error> {
+                let mut m = BTreeMap::new();
+                while let Some(k) = a.next_key::<Spanned<String>>()? {
+                    let v = a.next_value::<Spanned<Node>>()?;
+                    m.insert(k, v);
+                }
+                Ok(Node::Table(m))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The 1-based line of byte offset `at` in `text`.
+pub(crate) fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// The document: its text (for line numbers) and where the error messages say it is.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Doc<'a> {
+    pub text: &'a str,
+    pub file: &'a str,
+}
+
+impl<'a> Doc<'a> {
+    /// Parses `text` into its root table.
+    pub fn parse(self) -> Result<Tbl<'a>, TaskError> {
+        let root: Spanned<Node> = toml::from_str(self.text).map_err(|e| {
+            let line = e.span().map(|s| line_of(self.text, s.start));
+            TaskError::Parse(located(self.file, line, "", e.message().trim()))
+        })?;
+        let span = root.span();
+        match root.into_inner() {
+            Node::Table(m) => Ok(Tbl {
+                doc: self,
+                path: String::new(),
+                span,
+                map: m,
+                used: Vec::new(),
+            }),
+            _ => Err(TaskError::Parse(located(
+                self.file,
+                None,
+                "",
+                "not a TOML table",
+            ))),
+        }
+    }
+
+    /// An error at `span` about `key`.
+    pub fn invalid(&self, span: &Range<usize>, key: &str, msg: impl fmt::Display) -> TaskError {
+        TaskError::Invalid(located(
+            self.file,
+            Some(line_of(self.text, span.start)),
+            key,
+            &msg.to_string(),
+        ))
+    }
+}
+
+fn located(file: &str, line: Option<usize>, key: &str, msg: &str) -> String {
+    let at = match line {
+        Some(l) => format!("{file}:{l}"),
+        None => file.to_string(),
+    };
+    if key.is_empty() {
+        format!("{at}: {msg}")
+    } else {
+        format!("{at}: {key}: {msg}")
+    }
+}
+
+/// A physical quantity a key may carry, with the unit suffixes the format accepts and
+/// their factors to SI.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Quantity<'q> {
+    /// `(suffix, factor to SI)`; the first is the SI unit.
+    pub units: &'q [(&'static str, f64)],
+}
+
+const LBF: f64 = fmc_math::units::N_PER_LBF;
+
+/// N; lbf.
+pub(crate) const FORCE: Quantity<'static> = Quantity {
+    units: &[("n", 1.0), ("lbf", LBF)],
+};
+/// N·m; lbf·in.
+pub(crate) const MOMENT: Quantity<'static> = Quantity {
+    units: &[("nm", 1.0), ("lbf_in", LBF * 0.0254)],
+};
+/// m; mm.
+pub(crate) const LENGTH: Quantity<'static> = Quantity {
+    units: &[("m", 1.0), ("mm", 1e-3)],
+};
+/// m/s; mm/s.
+pub(crate) const SPEED: Quantity<'static> = Quantity {
+    units: &[("m_per_s", 1.0), ("mm_per_s", 1e-3)],
+};
+/// rad; deg.
+pub(crate) const ANGLE: Quantity<'static> = Quantity {
+    units: &[("rad", 1.0), ("deg", core::f64::consts::PI / 180.0)],
+};
+/// rad/s; deg/s.
+pub(crate) const ANGULAR_SPEED: Quantity<'static> = Quantity {
+    units: &[
+        ("rad_per_s", 1.0),
+        ("deg_per_s", core::f64::consts::PI / 180.0),
+    ],
+};
+/// s.
+pub(crate) const TIME: Quantity<'static> = Quantity {
+    units: &[("s", 1.0)],
+};
+/// Hz.
+pub(crate) const RATE: Quantity<'static> = Quantity {
+    units: &[("hz", 1.0)],
+};
+/// No unit (a bare key).
+pub(crate) const NONE: Quantity<'static> = Quantity {
+    units: &[("", 1.0)],
+};
+
+/// One table of the document, read key by key; [`Tbl::finish`] refuses keys nobody read.
+#[derive(Debug)]
+pub(crate) struct Tbl<'a> {
+    pub doc: Doc<'a>,
+    /// Dotted path of the table (`phase[2].axes`), for messages.
+    pub path: String,
+    pub span: Range<usize>,
+    map: BTreeMap<Spanned<String>, Spanned<Node>>,
+    used: Vec<String>,
+}
+
+/// A number read from a key: its SI value, the key as written and its span.
+#[derive(Debug, Clone)]
+pub(crate) struct Read<T> {
+    pub value: T,
+    pub key: String,
+    pub span: Range<usize>,
+}
+
+impl<'a> Tbl<'a> {
+    fn full(&self, key: &str) -> String {
+        if self.path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.path)
+        }
+    }
+
+    /// An error about `key` (written without the table path) at `span`.
+    pub fn err(&self, span: &Range<usize>, key: &str, msg: impl fmt::Display) -> TaskError {
+        self.doc.invalid(span, &self.full(key), msg)
+    }
+
+    /// An error about the table itself.
+    pub fn err_here(&self, msg: impl fmt::Display) -> TaskError {
+        self.doc.invalid(&self.span, &self.path, msg)
+    }
+
+    /// Whether `key` is present (without marking it read).
+    pub fn has(&self, key: &str) -> bool {
+        self.map.keys().any(|k| k.get_ref() == key)
+    }
+
+    fn take(&mut self, key: &str) -> Option<(Range<usize>, Node)> {
+        let (k, v) = self.map.iter().find(|(k, _)| k.get_ref() == key)?;
+        let out = (v.span(), v.get_ref().clone());
+        let _ = k;
+        self.used.push(key.to_string());
+        Some(out)
+    }
+
+    /// A nested table.
+    pub fn table(&mut self, key: &str) -> Result<Option<Tbl<'a>>, TaskError> {
+        let Some((span, node)) = self.take(key) else {
+            return Ok(None);
+        };
+        match node {
+            Node::Table(m) => Ok(Some(Tbl {
+                doc: self.doc,
+                path: self.full(key),
+                span,
+                map: m,
+                used: Vec::new(),
+            })),
+            _ => Err(self.err(&span, key, "must be a table")),
+        }
+    }
+
+    /// An array of tables (`[[key]]`).
+    pub fn tables(&mut self, key: &str) -> Result<Vec<Tbl<'a>>, TaskError> {
+        let Some((span, node)) = self.take(key) else {
+            return Ok(Vec::new());
+        };
+        let Node::Array(items) = node else {
+            return Err(self.err(&span, key, "must be an array of tables ([[...]])"));
+        };
+        let mut out = Vec::new();
+        for (i, it) in items.into_iter().enumerate() {
+            let s = it.span();
+            match it.into_inner() {
+                Node::Table(m) => out.push(Tbl {
+                    doc: self.doc,
+                    path: format!("{}[{}]", self.full(key), i + 1),
+                    span: s,
+                    map: m,
+                    used: Vec::new(),
+                }),
+                _ => return Err(self.err(&s, key, "must be an array of tables ([[...]])")),
+            }
+        }
+        Ok(out)
+    }
+
+    /// A string.
+    pub fn string(&mut self, key: &str) -> Result<Option<Read<String>>, TaskError> {
+        match self.take(key) {
+            None => Ok(None),
+            Some((span, Node::Str(s))) => Ok(Some(Read {
+                value: s,
+                key: key.to_string(),
+                span,
+            })),
+            Some((span, _)) => Err(self.err(&span, key, "must be a string")),
+        }
+    }
+
+    /// A required string.
+    pub fn req_string(&mut self, key: &str) -> Result<Read<String>, TaskError> {
+        self.string(key)?
+            .ok_or_else(|| self.err_here(format!("`{}` is required", self.full(key))))
+    }
+
+    /// A boolean.
+    pub fn bool(&mut self, key: &str) -> Result<Option<bool>, TaskError> {
+        match self.take(key) {
+            None => Ok(None),
+            Some((_, Node::Bool(b))) => Ok(Some(b)),
+            Some((span, _)) => Err(self.err(&span, key, "must be true or false")),
+        }
+    }
+
+    /// An unsigned integer.
+    pub fn uint(&mut self, key: &str) -> Result<Option<u64>, TaskError> {
+        match self.take(key) {
+            None => Ok(None),
+            Some((_, Node::Int(i))) if i >= 0 => Ok(Some(i as u64)),
+            Some((span, _)) => Err(self.err(&span, key, "must be an integer >= 0")),
+        }
+    }
+
+    /// The keys of this table, in order.
+    pub fn keys(&self) -> Vec<String> {
+        self.map.keys().map(|k| k.get_ref().clone()).collect()
+    }
+
+    /// A table from a node read with [`Tbl::node`].
+    pub fn child(&self, key: &str, span: Range<usize>, node: Node) -> Result<Tbl<'a>, TaskError> {
+        match node {
+            Node::Table(m) => Ok(Tbl {
+                doc: self.doc,
+                path: self.full(key),
+                span,
+                map: m,
+                used: Vec::new(),
+            }),
+            _ => Err(self.err(&span, key, "must be a table")),
+        }
+    }
+
+    /// The raw node of a key (marks it read).
+    pub fn node(&mut self, key: &str) -> Option<(Range<usize>, Node)> {
+        self.take(key)
+    }
+
+    /// The keys present for `base` in `q`'s units: `(key, factor)`.
+    fn unit_keys(&self, base: &str, q: Quantity<'_>) -> Vec<(String, f64)> {
+        q.units
+            .iter()
+            .map(|(s, f)| {
+                (
+                    if s.is_empty() {
+                        base.to_string()
+                    } else {
+                        format!("{base}_{s}")
+                    },
+                    *f,
+                )
+            })
+            .filter(|(k, _)| self.has(k))
+            .collect()
+    }
+
+    /// The names `base` may take in `q`'s units, for messages.
+    pub fn spellings(base: &str, q: Quantity<'_>) -> String {
+        q.units
+            .iter()
+            .map(|(s, _)| {
+                if s.is_empty() {
+                    format!("`{base}`")
+                } else {
+                    format!("`{base}_{s}`")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(" or ")
+    }
+
+    fn pick(&mut self, base: &str, q: Quantity<'_>) -> Result<Option<(String, f64)>, TaskError> {
+        let keys = self.unit_keys(base, q);
+        match keys.len() {
+            0 => Ok(None),
+            1 => Ok(keys.into_iter().next()),
+            _ => {
+                let (k, _) = &keys[1];
+                let span = self.take(k).map(|s| s.0).unwrap_or(self.span.clone());
+                Err(self.err(
+                    &span,
+                    k,
+                    format!(
+                        "give `{}` in one unit only ({} are both set)",
+                        base,
+                        keys.iter()
+                            .map(|(k, _)| format!("`{k}`"))
+                            .collect::<Vec<_>>()
+                            .join(" and ")
+                    ),
+                ))
+            }
+        }
+    }
+
+    /// A finite number under `base` in one of `q`'s units, in SI.
+    pub fn num(&mut self, base: &str, q: Quantity<'_>) -> Result<Option<Read<f64>>, TaskError> {
+        let Some((key, f)) = self.pick(base, q)? else {
+            return Ok(None);
+        };
+        let Some((span, node)) = self.take(&key) else {
+            return Ok(None);
+        };
+        let v = number(&node).ok_or_else(|| self.err(&span, &key, "must be a number"))?;
+        if !v.is_finite() {
+            return Err(self.err(&span, &key, "must be finite"));
+        }
+        Ok(Some(Read {
+            value: v * f,
+            key,
+            span,
+        }))
+    }
+
+    /// A required number (see [`Tbl::num`]).
+    pub fn req_num(&mut self, base: &str, q: Quantity<'_>) -> Result<Read<f64>, TaskError> {
+        self.num(base, q)?.ok_or_else(|| {
+            self.err_here(format!(
+                "{} is required",
+                Self::spellings(&self.full(base), q)
+            ))
+        })
+    }
+
+    /// An array of `n` finite numbers (`n = 0`: any length `>= 1`) under `base` in `q`'s
+    /// units, in SI. With `scalar_ok`, a single number stands for all `n`.
+    pub fn nums(
+        &mut self,
+        base: &str,
+        q: Quantity<'_>,
+        n: usize,
+        scalar_ok: bool,
+    ) -> Result<Option<Read<Vec<f64>>>, TaskError> {
+        let Some((key, f)) = self.pick(base, q)? else {
+            return Ok(None);
+        };
+        let Some((span, node)) = self.take(&key) else {
+            return Ok(None);
+        };
+        let values = match (&node, scalar_ok) {
+            (Node::Array(a), _) => a
+                .iter()
+                .map(|x| number(x.get_ref()))
+                .collect::<Option<Vec<f64>>>(),
+            (x, true) if n > 0 => number(x).map(|v| vec![v; n]),
+            _ => None,
+        };
+        let what = match (n, scalar_ok) {
+            (0, _) => "an array of numbers".to_string(),
+            (n, false) => format!("an array of {n} numbers"),
+            (n, true) => format!("a number or an array of {n} numbers"),
+        };
+        let values = values.ok_or_else(|| self.err(&span, &key, format!("must be {what}")))?;
+        if (n > 0 && values.len() != n) || values.is_empty() {
+            return Err(self.err(
+                &span,
+                &key,
+                format!("must be {what} (has {})", values.len()),
+            ));
+        }
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(self.err(&span, &key, "every value must be finite"));
+        }
+        Ok(Some(Read {
+            value: values.into_iter().map(|v| v * f).collect(),
+            key,
+            span,
+        }))
+    }
+
+    /// Refuses the keys nobody read, naming each with its line.
+    pub fn finish(self) -> Result<(), TaskError> {
+        for k in self.map.keys() {
+            if !self.used.iter().any(|u| u == k.get_ref()) {
+                return Err(TaskError::Parse(located(
+                    self.doc.file,
+                    Some(line_of(self.doc.text, k.span().start)),
+                    &self.full(k.get_ref()),
+                    "unknown key (docs/task-format.md lists every key)",
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn number(n: &Node) -> Option<f64> {
+    match n {
+        Node::Float(f) => Some(*f),
+        Node::Int(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_lines_and_unknown_keys() {
+        let text = "a = 1\n[t]\nspeed_mm_per_s = 2.5\nx_m = [1, 2, 3]\nbogus = 3\n";
+        let doc = Doc {
+            text,
+            file: "f.toml",
+        };
+        let mut root = doc.parse().unwrap();
+        let mut t = root.table("t").unwrap().unwrap();
+        let s = t.req_num("speed", SPEED).unwrap();
+        assert!((s.value - 2.5e-3).abs() < 1e-15);
+        assert_eq!(s.key, "speed_mm_per_s");
+        let x = t.nums("x", LENGTH, 3, false).unwrap().unwrap();
+        assert_eq!(x.value, vec![1.0, 2.0, 3.0]);
+        let e = t.finish().unwrap_err().to_string();
+        assert!(e.contains("f.toml:5: t.bogus: unknown key"), "{e}");
+        let two = Doc {
+            text: "v_n = 1\nv_lbf = 2\n",
+            file: "g",
+        };
+        let e = two
+            .parse()
+            .unwrap()
+            .num("v", FORCE)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("g:2: v_lbf: give `v` in one unit only"), "{e}");
+        let nan = Doc {
+            text: "v_n = nan\n",
+            file: "g",
+        };
+        assert!(nan.parse().unwrap().num("v", FORCE).is_err());
+        let bad = Doc {
+            text: "v_n = [1, 2\n",
+            file: "h",
+        };
+        assert!(matches!(bad.parse(), Err(TaskError::Parse(m)) if m.starts_with("h:")));
+    }
+}
