@@ -248,7 +248,7 @@ impl Controller {
 impl crate::file::CellSpec {
     /// Adopts what a task says about the robot and the plant: the task's `tip` and `lock`
     /// when the cell names no robot of its own (the task's robot is then the cell's), and
-    /// the task's `plant` ([`CellSpec::apply_task_plant`]).
+    /// the task's `plant` ([`crate::CellSpec::apply_task_plant`]).
     pub fn apply_task(&mut self, task: &Task) {
         if self.robot.is_none() && (task.tip.is_some() || !task.lock.is_empty()) {
             self.robot_options = fmc_model::LoadOptions {
