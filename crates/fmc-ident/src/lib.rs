@@ -5,3 +5,45 @@
 //! one over SocketCAN or socketcand. `docs/identification.md` describes each procedure,
 //! its equations and the steps a user with the hardware takes.
 #![warn(missing_docs)]
+
+// The testbed (section 3.1.1): current–torque map, trifilar pendulum, knife edge.
+mod current_torque;
+mod error;
+mod trifilar;
+
+pub use current_torque::{
+    BarLoad, CurrentTorqueFit, CurrentTorqueMapFile, CurrentTorquePlan, CurrentTorquePoint, Settle,
+    StaticLimits, Sweep, fit_current_torque, run_current_torque,
+};
+pub use error::IdentError;
+pub use trifilar::{
+    CalibrationRun, InertiaCorrection, KnifeEdge, Shape, TrifilarPendulum, TrifilarResult,
+    knife_edge_com,
+};
+
+// Arm dynamic parameters (joint-torque regressor, base parameters, excitation, estimation).
+mod base;
+mod estimate;
+mod excitation;
+mod recording;
+mod regressor;
+mod rng;
+mod robot_toml;
+pub use base::BaseParameters;
+pub use estimate::{
+    Dataset, DynamicsIdentError, Estimate, Identification, IdentifiedArm, Validation,
+    closest_full_parameters, compare_torques, estimate, identify, inconsistent_links, realise,
+    realise_unchecked, stack, validate,
+};
+pub use excitation::{
+    Excitation, ExcitationLimits, ExcitationOptions, FourierTrajectory, excitation_condition,
+    optimise_excitation,
+};
+pub use recording::{Recording, SensorNoise, simulate_run, zero_phase_lowpass};
+pub use regressor::{
+    FrictionTerms, LINK_PARAMETER_NAMES, LINK_PARAMETERS, RegressorData, chain_parameters,
+    joint_torque_regressor, link_from_parameters, link_parameters, parameter_names,
+    physical_inconsistency, pseudo_inertia,
+};
+pub use rng::SplitMix;
+pub use robot_toml::model_to_toml;

@@ -80,6 +80,20 @@ pub enum Injection {
     /// A constant external torque on the output, N·m (opposing positive motion if
     /// positive).
     LoadTorque(f64),
+    /// A pendulum-like gravity load on the output, added to any [`Injection::LoadTorque`]:
+    /// `moment · sin(θ − vertical_at)` N·m, opposing positive motion for
+    /// `θ > vertical_at`, with `θ` the reported position (rad, after homing) and
+    /// `vertical_at` the reported position at which the load hangs straight down. A bar
+    /// of length `L` and mass `m_b` with a weight `m_w` at its end has
+    /// `moment = (m_b L / 2 + m_w L) g` (the rig of thesis section 3.1.1.1). The load's
+    /// own inertia is not added to the plant (the procedure it serves is quasi-static).
+    /// `moment = 0` removes it; non-finite values are ignored.
+    GravityLoad {
+        /// `m g l` of the load, N·m (≥ 0).
+        moment: f64,
+        /// Reported position at which the load hangs straight down, rad.
+        vertical_at: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -215,6 +229,8 @@ pub struct SimModule {
     watchdog_expired: Option<f64>,
     jammed: bool,
     load_torque: f64,
+    /// `(moment, vertical_at)` of [`Injection::GravityLoad`].
+    gravity_load: (f64, f64),
     lose_replies: u32,
     temperature: f64,
     supply: f64,
@@ -322,6 +338,7 @@ impl SimModule {
             watchdog_expired: None,
             jammed: false,
             load_torque: 0.0,
+            gravity_load: (0.0, 0.0),
             lose_replies: 0,
             temperature: 35.0,
             supply: spec.motor.supply_voltage,
@@ -443,6 +460,14 @@ impl SimModule {
             Injection::LoadTorque(t) => {
                 if t.is_finite() {
                     self.load_torque = t;
+                }
+            }
+            Injection::GravityLoad {
+                moment,
+                vertical_at,
+            } => {
+                if moment.is_finite() && moment >= 0.0 && vertical_at.is_finite() {
+                    self.gravity_load = (moment, vertical_at);
                 }
             }
         }
@@ -847,7 +872,9 @@ impl SimModule {
         if self.brake_engaged() || self.jammed {
             self.omega = 0.0;
         } else {
-            let applied = kt * self.dead_zone(self.current) - self.load_torque;
+            let (moment, vertical_at) = self.gravity_load;
+            let gravity = moment * (self.theta - self.zero - vertical_at).sin();
+            let applied = kt * self.dead_zone(self.current) - self.load_torque - gravity;
             if self.omega.abs() < STICTION_WINDOW && applied.abs() <= self.friction.breakaway() {
                 self.omega = 0.0;
             } else {

@@ -1,0 +1,368 @@
+//! `fmc ident ...`: identification of the testbed (thesis section 3.1.1) through
+//! `fmc-ident`: the PowerCube current–torque map, trifilar-pendulum inertias with the
+//! knife-edge centre of mass, and the payload (`identify_tool`). `docs/identification.md`
+//! is the manual.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use fmc_devices::{ErrorType, JointCommand, JointModule, JointState, WallClock};
+use fmc_ident::{
+    BarLoad, CurrentTorqueMapFile, CurrentTorquePlan, InertiaCorrection, StaticLimits,
+    TrifilarPendulum, fit_current_torque, knife_edge_com, run_current_torque,
+};
+use fmc_powercube::bus::BusSpec;
+use fmc_powercube::codec::{ModuleId, ParamId};
+use fmc_powercube::guard::{Guarded, MotionGuard};
+use fmc_powercube::link::install_ack_filter;
+use fmc_powercube::sim::Injection;
+use fmc_powercube::{CurrentTorqueMap, ModuleConfig, PowerCube, PowerCubeError};
+use serde_json::json;
+
+use crate::args::{Numbers, number_list};
+
+/// `fmc ident ...`
+#[derive(Debug, Subcommand)]
+pub enum IdentCommand {
+    /// The current–torque map of one PowerCube module (thesis 3.1.1.1): quasi-static
+    /// current steps up and down against a bar and weight, a piecewise-linear fit.
+    CurrentTorque(CurrentTorqueArgs),
+    /// Inertia by trifilar pendulum (thesis 3.1.1.2, appendix B, D) and the knife-edge
+    /// centre of mass.
+    Trifilar(TrifilarArgs),
+    /// A tool's mass, centre of mass and the F/T sensor offset (the same procedure as
+    /// `fmc ft calibrate-tool`: fmc_devices::identify_tool).
+    Payload(crate::ft::CalibrateArgs),
+    // The arm's dynamic parameters (`dynamics`) go here.
+}
+
+/// `fmc ident current-torque`.
+#[derive(Debug, Args)]
+pub struct CurrentTorqueArgs {
+    /// `socketcan:can0`, `socketcand:HOST:PORT/can0`, or `sim[:N]` (simulated modules in
+    /// simulated time, with the bar and weight below hung on the module).
+    #[arg(long, value_parser = crate::powercube::parse_bus, default_value = "sim")]
+    bus: BusSpec,
+    /// Module address 1..31.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=31))]
+    id: u8,
+    /// Bar length, m (module axis to the weight).
+    #[arg(long)]
+    bar_length_m: f64,
+    /// Bar mass, kg.
+    #[arg(long)]
+    bar_mass_kg: f64,
+    /// Weight at the bar's end, kg.
+    #[arg(long)]
+    weight_kg: f64,
+    /// Largest current, A (default: the static limit).
+    #[arg(long)]
+    max_current_a: Option<f64>,
+    /// Static current limit, A (default: a third of the module's MaxCur, thesis
+    /// 3.1.1.1.3).
+    #[arg(long)]
+    static_current_a: Option<f64>,
+    /// Upper bound of the slope, N·m/A, for the check that the bar can hold the plan's
+    /// torque (default: 1.25 × the module's parameter 0x07 on a simulated bus, none on
+    /// hardware — give the data sheet's value there).
+    #[arg(long)]
+    slope_bound_nm_per_a: Option<f64>,
+    /// Largest angle of the bar from vertical, degrees (below 90).
+    #[arg(long, default_value_t = 70.0)]
+    max_angle_deg: f64,
+    /// Current steps from 0 to the largest current (and as many back).
+    #[arg(long, default_value_t = 20)]
+    steps: usize,
+    /// Reported position at which the bar hangs straight down, rad.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    vertical_at: f64,
+    /// Home the module first (always done on a simulated bus).
+    #[arg(long)]
+    home: bool,
+    /// Write the fitted map here (TOML; temporary file, then rename).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Reply time-out, ms.
+    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=60_000))]
+    timeout_ms: u64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `fmc ident trifilar`.
+#[derive(Debug, Args)]
+pub struct TrifilarArgs {
+    /// Pendulum file (TOML; e.g. fixtures/ident/trifilar-appendix-b.toml).
+    #[arg(long)]
+    pendulum: PathBuf,
+    /// Mass of the object on the plate, kg.
+    #[arg(long)]
+    mass_kg: Option<f64>,
+    /// Its measured period, s.
+    #[arg(long)]
+    period_s: Option<f64>,
+    /// Oscillations timed for that period.
+    #[arg(long, default_value_t = 1)]
+    cycles: u32,
+    /// Period of the empty plate, s: replaces the file's plate inertia by the measured one.
+    #[arg(long)]
+    plate_period_s: Option<f64>,
+    /// Calibration runs on standard shapes (TOML `[[run]]`s), for the appendix-D
+    /// correction.
+    #[arg(long)]
+    calibration: Option<PathBuf>,
+    /// Knife-edge balance point `x,y,z` (m), once per trial.
+    #[arg(long = "knife-edge", value_parser = number_list, allow_hyphen_values = true)]
+    knife_edge: Vec<Numbers>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs an `fmc ident` command.
+pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
+    match cmd {
+        IdentCommand::CurrentTorque(a) => current_torque(a, out),
+        IdentCommand::Trifilar(a) => trifilar(a, out),
+        IdentCommand::Payload(a) => crate::ft::run(crate::ft::FtCommand::CalibrateTool(a), out),
+    }
+}
+
+/// A guarded module as a `JointModule` whose reads also keep the comm watchdog fed.
+struct Watched<'a, D: Guarded>(&'a mut MotionGuard<D>);
+
+impl<D: Guarded + JointModule<Error = PowerCubeError>> ErrorType for Watched<'_, D> {
+    type Error = PowerCubeError;
+}
+
+impl<D: Guarded + JointModule<Error = PowerCubeError>> JointModule for Watched<'_, D> {
+    fn state(&mut self) -> Result<JointState, PowerCubeError> {
+        self.0.keep_alive()?;
+        self.0.state()
+    }
+    fn command(&mut self, c: JointCommand) -> Result<(), PowerCubeError> {
+        self.0.command(c)
+    }
+    fn halt(&mut self) -> Result<(), PowerCubeError> {
+        JointModule::halt(&mut **self.0)
+    }
+}
+
+fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
+    // Everything checked before the bus is opened.
+    let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
+    if !(a.max_angle_deg.is_finite() && a.max_angle_deg > 0.0 && a.max_angle_deg < 90.0) {
+        bail!(
+            "--max-angle-deg {}: expected 0 < angle < 90",
+            a.max_angle_deg
+        );
+    }
+    if !a.vertical_at.is_finite() {
+        bail!("--vertical-at must be finite");
+    }
+    let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
+    let (mut bus, sim) = fmc_powercube::sim::open_bus(&a.bus).context("opening the bus")?;
+    install_ack_filter(&mut bus).context("setting CAN filters")?;
+    let vb = bus.virtual_bus();
+    let cfg = ModuleConfig {
+        reply_timeout: Duration::from_millis(a.timeout_ms),
+        // The procedure's efforts are currents: the unit map (effort = current, A).
+        torque_map: Some(CurrentTorqueMap {
+            dead_band: 0.0,
+            torque_per_amp: 1.0,
+        }),
+        ..ModuleConfig::default()
+    };
+    let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
+    let name_slope = m.get_param(ParamId::DefTorqueRatio).ok();
+    let rated = m.info().max_current;
+    let static_current = a.static_current_a.unwrap_or(rated / 3.0);
+    let slope_bound = match (a.slope_bound_nm_per_a, &sim, name_slope) {
+        (Some(k), _, _) => Some(k),
+        (None, Some(_), Some(v)) => Some(1.25 * v.as_f64()),
+        _ => None,
+    };
+    let limits = StaticLimits {
+        static_current_a: static_current,
+        slope_bound_nm_per_a: slope_bound,
+        max_angle_rad: a.max_angle_deg.to_radians(),
+    };
+    let mut plan = CurrentTorquePlan::new(
+        load,
+        limits,
+        a.max_current_a.unwrap_or(static_current),
+        a.steps,
+    )?;
+    plan.vertical_at = a.vertical_at;
+    if a.home || sim.is_some() {
+        m.home_and_wait(Duration::from_secs(60)).context("homing")?;
+    }
+    if let Some(arm) = &sim {
+        // The simulated rig: the bar and weight hung on the module after homing.
+        arm.inject(
+            id,
+            Injection::GravityLoad {
+                moment: load.moment(),
+                vertical_at: a.vertical_at,
+            },
+        );
+    }
+    let mut guard = MotionGuard::new(m).context("arming the watchdog")?;
+    let points = {
+        let mut joint = Watched(&mut guard);
+        match vb {
+            Some(vb) => run_current_torque(&mut joint, &mut vb.pacer(), &plan)?,
+            None => run_current_torque(&mut joint, &mut WallClock::new(), &plan)?,
+        }
+    };
+    guard.finish().context("stopping the module")?;
+    let fit = fit_current_torque(&points)?;
+    if let Some(path) = &a.out {
+        CurrentTorqueMapFile::from_fit(&fit, None).write_atomic(path)?;
+    }
+    if a.json {
+        let v = json!({
+            "module": a.id,
+            "moment_Nm": load.moment(),
+            "static_current_A": static_current,
+            "dead_band_A": fit.dead_band_a,
+            "slope_Nm_per_A": fit.slope_nm_per_a,
+            "offset_Nm": fit.offset_nm,
+            "r2": fit.r2,
+            "rms_residual_Nm": fit.rms_residual_nm,
+            "hysteresis_mean_Nm": fit.hysteresis_mean_nm,
+            "hysteresis_max_Nm": fit.hysteresis_max_nm,
+            "residuals_Nm": fit.residuals_nm,
+            "points": points,
+            "map_file": a.out.as_ref().map(|p| p.display().to_string()),
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+    } else {
+        writeln!(out, "module {}: bar moment {:.3} N*m", a.id, load.moment())?;
+        writeln!(
+            out,
+            "  current A   angle deg   torque N*m   sweep   residual"
+        )?;
+        for (p, r) in points.iter().zip(&fit.residuals_nm) {
+            writeln!(
+                out,
+                "  {:9.3}   {:9.3}   {:10.3}   {:5}   {:+.3}",
+                p.current_a,
+                p.angle_rad.to_degrees(),
+                p.torque_nm,
+                format!("{:?}", p.sweep).to_lowercase(),
+                r
+            )?;
+        }
+        writeln!(
+            out,
+            "dead band {:.4} A, slope {:.4} N*m/A, offset {:.4} N*m, r2 {:.4}, hysteresis \
+             mean {:.3} N*m (max {:.3})",
+            fit.dead_band_a,
+            fit.slope_nm_per_a,
+            fit.offset_nm,
+            fit.r2,
+            fit.hysteresis_mean_nm,
+            fit.hysteresis_max_nm
+        )?;
+        if let Some(p) = &a.out {
+            writeln!(out, "map written to {}", p.display())?;
+        }
+    }
+    Ok(())
+}
+
+fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
+    let mut p = TrifilarPendulum::load(&a.pendulum)?;
+    if let Some(t0) = a.plate_period_s {
+        if !(t0.is_finite() && t0 > 0.0) {
+            bail!("--plate-period-s {t0}: expected a positive period");
+        }
+        p.plate_inertia_kgm2 = p.plate_inertia_from_period(t0);
+    }
+    let correction = match &a.calibration {
+        Some(path) => {
+            let runs = InertiaCorrection::load_runs(path)?;
+            Some(InertiaCorrection::fit(&p, &runs)?)
+        }
+        None => None,
+    };
+    let measured = match (a.mass_kg, a.period_s) {
+        (Some(m), Some(t)) => Some(p.measure(m, t, a.cycles, correction.as_ref().map(|c| &c.0))?),
+        (None, None) => None,
+        _ => bail!("--mass-kg and --period-s go together"),
+    };
+    let mut trials = Vec::new();
+    for k in &a.knife_edge {
+        let v = &k.0;
+        if v.len() != 3 {
+            bail!("--knife-edge takes x,y,z");
+        }
+        trials.push([v[0], v[1], v[2]]);
+    }
+    let com = if trials.is_empty() {
+        None
+    } else {
+        Some(knife_edge_com(&trials)?)
+    };
+    if a.json {
+        let v = json!({
+            "pendulum": p,
+            "plate_inertia_kgm2": p.plate_inertia_kgm2,
+            "correction": correction.as_ref().map(|c| json!({
+                "a": c.0.a, "b": c.0.b, "rms_residual": c.0.rms_residual, "runs": c.0.runs,
+                "points": c.1.iter().map(|(x, e)| json!({"ratio": x, "error": e})).collect::<Vec<_>>(),
+            })),
+            "measurement": measured,
+            "knife_edge": com,
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "pendulum: L {} m, r {} m, plate {} kg, plate inertia {:.6} kg*m^2",
+        p.string_length_m, p.string_radius_m, p.plate_mass_kg, p.plate_inertia_kgm2
+    )?;
+    if let Some((c, pts)) = &correction {
+        writeln!(
+            out,
+            "appendix-D correction e(x) = {:.4} + {:.4}/x from {} runs (rms {:.4})",
+            c.a, c.b, c.runs, c.rms_residual
+        )?;
+        for (x, e) in pts {
+            writeln!(out, "  ratio {x:8.4}  error {:+7.2} %", e * 100.0)?;
+        }
+    }
+    if let Some(r) = measured {
+        writeln!(
+            out,
+            "object: {:.6} kg*m^2 measured, {:.6} corrected (ratio {:.4}), +- {:.6} \
+             (2dT/T = {:.2} %, total {:.2} %)",
+            r.object_kgm2,
+            r.corrected_kgm2,
+            r.inertia_ratio,
+            r.object_uncertainty_kgm2,
+            r.period_term * 100.0,
+            r.total_relative_uncertainty * 100.0
+        )?;
+    }
+    if let Some(c) = com {
+        writeln!(
+            out,
+            "centre of mass ({:.4}, {:.4}, {:.4}) m +- ({:.4}, {:.4}, {:.4}) from {} trial(s)",
+            c.com_m[0],
+            c.com_m[1],
+            c.com_m[2],
+            c.standard_error_m[0],
+            c.standard_error_m[1],
+            c.standard_error_m[2],
+            c.trials
+        )?;
+    }
+    Ok(())
+}

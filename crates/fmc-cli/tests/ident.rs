@@ -1,0 +1,116 @@
+//! `fmc ident ...` end to end: the current–torque map of a simulated PR 090 on `--bus sim`,
+//! the plan refusal, the trifilar pendulum of appendix B, the payload front end.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // helpers outside #[test] fns
+
+use std::process::Command;
+
+fn fmc(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fmc"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn current_torque_on_the_simulated_pr090_finds_the_module_files_map() {
+    let dir = std::env::temp_dir().join(format!("fmc-cli-ident-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = dir.join("map.toml");
+    let (ok, out, err) = fmc(&[
+        "ident",
+        "current-torque",
+        "--bus",
+        "sim",
+        "--id",
+        "3",
+        "--bar-length-m",
+        "0.6",
+        "--bar-mass-kg",
+        "0.8",
+        "--weight-kg",
+        "2.0",
+        "--json",
+        "--out",
+        map.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // Module 3 of the simulated arm is a PR 090: dead band 0.55 A, 100 x 0.04 = 4 N*m/A.
+    let db = v["dead_band_A"].as_f64().unwrap();
+    let k = v["slope_Nm_per_A"].as_f64().unwrap();
+    let r2 = v["r2"].as_f64().unwrap();
+    assert!((db - 0.55).abs() / 0.55 < 0.05, "dead band {db}");
+    assert!((k - 4.0).abs() / 4.0 < 0.05, "slope {k}");
+    assert!(r2 > 0.97 && r2 < 1.0, "r2 {r2}");
+    assert_eq!(v["points"].as_array().unwrap().len(), 41);
+    let text = std::fs::read_to_string(&map).unwrap();
+    assert!(text.contains("dead_band = ") && text.contains("torque_per_amp = "));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_plan_above_the_static_limit_is_refused() {
+    let (ok, _, err) = fmc(&[
+        "ident",
+        "current-torque",
+        "--bus",
+        "sim",
+        "--id",
+        "3",
+        "--bar-length-m",
+        "0.6",
+        "--bar-mass-kg",
+        "0.8",
+        "--weight-kg",
+        "2.0",
+        "--max-current-a",
+        "3.0",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("exceeds the static limit 2 A"), "{err}");
+}
+
+#[test]
+fn trifilar_with_appendix_b_and_the_calibration_runs() {
+    let (ok, out, err) = fmc(&[
+        "ident",
+        "trifilar",
+        "--pendulum",
+        "fixtures/ident/trifilar-appendix-b.toml",
+        "--calibration",
+        "fixtures/ident/trifilar-calibration.toml",
+        "--mass-kg",
+        "5",
+        "--period-s",
+        "1.9",
+        "--cycles",
+        "10",
+        "--knife-edge",
+        "0.05,0.055,0.04",
+        "--knife-edge",
+        "0.052,0.055,0.042",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let m = &v["measurement"];
+    // J = M g r^2 T^2 / (4 pi^2 L) with M = 8.671 kg, r = 0.3571 m, T = 1.9 s, L = 1.8288 m.
+    let want = 8.671 * 9.80665 * 0.3571f64.powi(2) * 1.9f64.powi(2)
+        / (4.0 * std::f64::consts::PI.powi(2) * 1.8288);
+    assert!((m["total_kgm2"].as_f64().unwrap() - want).abs() < 1e-9);
+    assert!(m["corrected_kgm2"].as_f64().unwrap() < m["object_kgm2"].as_f64().unwrap());
+    assert!((v["knife_edge"]["com_m"][0].as_f64().unwrap() - 0.051).abs() < 1e-12);
+}
+
+#[test]
+fn payload_is_the_tool_identification() {
+    let (ok, out, _) = fmc(&["ident", "payload", "--help"]);
+    assert!(ok);
+    assert!(out.contains("--observations"));
+}

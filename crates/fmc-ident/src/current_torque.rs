@@ -1,0 +1,533 @@
+//! The current–torque map of a PowerCube module (thesis section 3.1.1.1).
+//!
+//! **Rig.** A bar of length `L` and mass `m_b` on the module output, a weight `m_w` at its
+//! end. With `θ` the angle of the bar from the downward vertical (the reported position
+//! minus [`CurrentTorquePlan::vertical_at`]), gravity holds the output with
+//!
+//! `τ_g(θ) = (m_b L / 2 + m_w L) g · sin θ`            (statics of the bar and weight)
+//!
+//! and a current `i` settles the bar quasi-statically where the motor torque balances it,
+//! within the friction band (the up/down sweep shows that band as hysteresis). The map
+//! fitted to the settled points is the thesis's piecewise-linear one:
+//!
+//! `τ(i) = k · sgn i · max(|i| − i₀, 0)`  (dead band `i₀`, slope `k`, offset `−k i₀`).
+//!
+//! **Interface.** The procedure runs on any [`JointModule`] whose *effort is the motor
+//! current in amperes* — the trait has no current mode of its own, so the caller opens the
+//! module with a unit map (a PowerCube with `CurrentTorqueMap { dead_band: 0.0,
+//! torque_per_amp: 1.0 }`: an effort command of `x` is `x` A, and the effort read is the
+//! current). It waits on any [`Pacer`] (the bus's simulated time or the wall clock).
+//!
+//! **Safety.** [`CurrentTorquePlan::new`] refuses a plan whose largest current is above
+//! the static limit (a third of the rated current, section 3.1.1.1.3) or whose torque
+//! bound would lift the bar past its largest angle, before anything moves; during the run
+//! a joint past that angle is halted.
+
+use std::path::Path;
+use std::time::Duration;
+
+use fmc_devices::{JointCommand, JointModule, Pacer};
+use fmc_math::units::STANDARD_GRAVITY;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{IdentError, device, non_negative, positive};
+
+/// The bar and weight on the module output (SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BarLoad {
+    bar_length_m: f64,
+    bar_mass_kg: f64,
+    weight_kg: f64,
+}
+
+impl BarLoad {
+    /// A bar of `bar_length_m` (> 0) and `bar_mass_kg` (≥ 0) with `weight_kg` (≥ 0) at its
+    /// end; the bar and weight together must weigh something.
+    ///
+    /// # Errors
+    /// [`IdentError::InvalidValue`] for a non-finite, negative or zero value.
+    pub fn new(bar_length_m: f64, bar_mass_kg: f64, weight_kg: f64) -> Result<Self, IdentError> {
+        let l = positive("bar_length_m", bar_length_m)?;
+        let mb = non_negative("bar_mass_kg", bar_mass_kg)?;
+        let mw = non_negative("weight_kg", weight_kg)?;
+        positive("bar_mass_kg + weight_kg", mb + mw)?;
+        Ok(Self {
+            bar_length_m: l,
+            bar_mass_kg: mb,
+            weight_kg: mw,
+        })
+    }
+
+    /// `(m_b L / 2 + m_w L) g`, N·m: the torque with the bar horizontal.
+    pub fn moment(&self) -> f64 {
+        (self.bar_mass_kg * self.bar_length_m / 2.0 + self.weight_kg * self.bar_length_m)
+            * STANDARD_GRAVITY
+    }
+
+    /// The gravity torque at `angle` rad from the downward vertical, N·m.
+    pub fn torque_at(&self, angle: f64) -> f64 {
+        self.moment() * angle.sin()
+    }
+
+    /// Bar length, m.
+    pub fn bar_length_m(&self) -> f64 {
+        self.bar_length_m
+    }
+    /// Bar mass, kg.
+    pub fn bar_mass_kg(&self) -> f64 {
+        self.bar_mass_kg
+    }
+    /// Weight at the end, kg.
+    pub fn weight_kg(&self) -> f64 {
+        self.weight_kg
+    }
+}
+
+/// What the module may take while it is held still (section 3.1.1.1.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticLimits {
+    /// The largest current while static, A.
+    pub static_current_a: f64,
+    /// An upper bound of the slope `k` (N·m/A, e.g. the data sheet's torque constant × gear
+    /// ratio with a margin); `None`: no torque check before the run (the angle guard still
+    /// halts the joint).
+    pub slope_bound_nm_per_a: Option<f64>,
+    /// The largest angle of the bar from vertical, rad (0 < · < π/2).
+    pub max_angle_rad: f64,
+}
+
+impl StaticLimits {
+    /// A third of the rated (rotating) current, as the thesis found (section 3.1.1.1.3),
+    /// with a largest angle of 70°.
+    pub fn from_rated_current(rated_current_a: f64) -> Self {
+        Self {
+            static_current_a: rated_current_a / 3.0,
+            slope_bound_nm_per_a: None,
+            max_angle_rad: 70f64.to_radians(),
+        }
+    }
+}
+
+/// How the procedure decides that the bar has settled after a current step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settle {
+    /// Interval between reads.
+    pub poll: Duration,
+    /// `|velocity|` below this counts as still, rad/s.
+    pub still_velocity: f64,
+    /// Consecutive still reads needed (and then averaged for the angle).
+    pub still_reads: usize,
+    /// Longest wait at one step.
+    pub timeout: Duration,
+}
+
+impl Default for Settle {
+    fn default() -> Self {
+        Self {
+            poll: Duration::from_millis(20),
+            still_velocity: 2e-3,
+            still_reads: 10,
+            timeout: Duration::from_secs(20),
+        }
+    }
+}
+
+/// A checked current–torque plan: the current steps up, then back down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurrentTorquePlan {
+    load: BarLoad,
+    limits: StaticLimits,
+    currents: Vec<f64>,
+    settle: Settle,
+    /// Reported position (rad) at which the bar hangs straight down.
+    pub vertical_at: f64,
+}
+
+impl CurrentTorquePlan {
+    /// Steps of `max_current_a / steps` from 0 up to `max_current_a` and back to 0.
+    ///
+    /// # Errors
+    /// [`IdentError::ExceedsStaticLimit`] if `max_current_a` is above the static limit;
+    /// [`IdentError::LoadTooLight`] if the slope bound × `max_current_a` is more than the
+    /// bar holds at `max_angle_rad`; [`IdentError::InvalidValue`] for bad settings
+    /// (`steps` < 4, non-positive values). Nothing moves before a plan exists.
+    pub fn new(
+        load: BarLoad,
+        limits: StaticLimits,
+        max_current_a: f64,
+        steps: usize,
+    ) -> Result<Self, IdentError> {
+        let i_max = positive("max_current_a", max_current_a)?;
+        let limit = positive("static_current_a", limits.static_current_a)?;
+        let max_angle = positive("max_angle_rad", limits.max_angle_rad)?;
+        if max_angle >= std::f64::consts::FRAC_PI_2 {
+            return Err(IdentError::InvalidValue {
+                what: "max_angle_rad",
+                value: max_angle,
+                reason: "must be below pi/2 (the bar would go over the top)",
+            });
+        }
+        if steps < 4 {
+            return Err(IdentError::InvalidValue {
+                what: "steps",
+                value: steps as f64,
+                reason: "at least 4 steps are needed for a fit",
+            });
+        }
+        if i_max > limit {
+            return Err(IdentError::ExceedsStaticLimit {
+                requested_a: i_max,
+                limit_a: limit,
+            });
+        }
+        if let Some(k) = limits.slope_bound_nm_per_a {
+            let k = positive("slope_bound_nm_per_a", k)?;
+            let holding = load.moment() * max_angle.sin();
+            if k * i_max > holding {
+                return Err(IdentError::LoadTooLight {
+                    torque_nm: k * i_max,
+                    holding_nm: holding,
+                    max_angle_rad: max_angle,
+                });
+            }
+        }
+        let up = (0..=steps).map(|s| i_max * s as f64 / steps as f64);
+        let down = (0..steps).rev().map(|s| i_max * s as f64 / steps as f64);
+        Ok(Self {
+            load,
+            limits,
+            currents: up.chain(down).collect(),
+            settle: Settle::default(),
+            vertical_at: 0.0,
+        })
+    }
+
+    /// The same plan with other settle criteria.
+    pub fn with_settle(mut self, settle: Settle) -> Self {
+        self.settle = settle;
+        self
+    }
+
+    /// The currents in the order they are applied, A.
+    pub fn currents(&self) -> &[f64] {
+        &self.currents
+    }
+
+    /// The load.
+    pub fn load(&self) -> &BarLoad {
+        &self.load
+    }
+
+    /// The limits.
+    pub fn limits(&self) -> &StaticLimits {
+        &self.limits
+    }
+}
+
+/// Which way the current was going when a point was taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sweep {
+    /// Rising current.
+    Up,
+    /// Falling current.
+    Down,
+}
+
+/// One settled point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurrentTorquePoint {
+    /// The current applied, A.
+    pub current_a: f64,
+    /// The settled angle from vertical (mean of the still reads), rad.
+    pub angle_rad: f64,
+    /// The gravity torque at that angle, N·m.
+    pub torque_nm: f64,
+    /// Up or down.
+    pub sweep: Sweep,
+}
+
+/// Runs `plan` on `joint` (effort = current in A; see the module docs), waiting on
+/// `pacer`, and returns the settled points; the joint is left at zero current.
+///
+/// # Errors
+/// [`IdentError::AngleExceeded`] (the joint is halted), [`IdentError::NotSettled`],
+/// [`IdentError::Device`].
+pub fn run_current_torque<J, P>(
+    joint: &mut J,
+    pacer: &mut P,
+    plan: &CurrentTorquePlan,
+) -> Result<Vec<CurrentTorquePoint>, IdentError>
+where
+    J: JointModule,
+    P: Pacer,
+{
+    let result = sweep(joint, pacer, plan);
+    match &result {
+        Ok(_) => {
+            let zero = JointCommand::effort(0.0).map_err(|e| device("zero current", e))?;
+            joint.command(zero).map_err(|e| device("zero current", e))?;
+        }
+        Err(_) => {
+            let _ = joint.halt();
+        }
+    }
+    result
+}
+
+fn sweep<J: JointModule, P: Pacer>(
+    joint: &mut J,
+    pacer: &mut P,
+    plan: &CurrentTorquePlan,
+) -> Result<Vec<CurrentTorquePoint>, IdentError> {
+    let s = plan.settle;
+    let top = plan.currents.len() / 2;
+    let mut points = Vec::with_capacity(plan.currents.len());
+    for (n, &i) in plan.currents.iter().enumerate() {
+        let cmd = JointCommand::effort(i).map_err(|e| device("current step", e))?;
+        joint.command(cmd).map_err(|e| device("current step", e))?;
+        let start = pacer.now();
+        let mut still = 0usize;
+        let mut sum = 0.0;
+        loop {
+            let t = pacer.now() + s.poll;
+            pacer.wait_until(t).map_err(|e| device("settle wait", e))?;
+            let st = joint.state().map_err(|e| device("read angle", e))?;
+            let angle = st.position - plan.vertical_at;
+            if angle.abs() > plan.limits.max_angle_rad {
+                return Err(IdentError::AngleExceeded {
+                    angle_rad: angle,
+                    current_a: i,
+                    limit_rad: plan.limits.max_angle_rad,
+                });
+            }
+            if st.velocity.abs() < s.still_velocity {
+                still += 1;
+                sum += angle;
+            } else {
+                still = 0;
+                sum = 0.0;
+            }
+            if still >= s.still_reads {
+                let angle = sum / still as f64;
+                points.push(CurrentTorquePoint {
+                    current_a: i,
+                    angle_rad: angle,
+                    torque_nm: plan.load.torque_at(angle),
+                    sweep: if n <= top { Sweep::Up } else { Sweep::Down },
+                });
+                break;
+            }
+            if pacer.now().saturating_duration_since(start) > s.timeout {
+                return Err(IdentError::NotSettled {
+                    current_a: i,
+                    timeout_s: s.timeout.as_secs_f64(),
+                });
+            }
+        }
+    }
+    Ok(points)
+}
+
+/// The fitted map and its quality.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurrentTorqueFit {
+    /// Dead band `i₀`, A.
+    #[serde(rename = "dead_band_A")]
+    pub dead_band_a: f64,
+    /// Slope `k`, N·m/A.
+    #[serde(rename = "slope_Nm_per_A")]
+    pub slope_nm_per_a: f64,
+    /// Intercept of the linear part, `−k i₀`, N·m.
+    #[serde(rename = "offset_Nm")]
+    pub offset_nm: f64,
+    /// Coefficient of determination of the piecewise-linear fit over every point.
+    pub r2: f64,
+    /// Root-mean-square residual, N·m.
+    #[serde(rename = "rms_residual_Nm")]
+    pub rms_residual_nm: f64,
+    /// Residual of each point (measured − fitted), N·m, in the order of the points.
+    #[serde(rename = "residuals_Nm")]
+    pub residuals_nm: Vec<f64>,
+    /// Mean of (down − up) torque at the currents both sweeps visited, N·m: the
+    /// hysteresis (about twice the friction torque).
+    #[serde(rename = "hysteresis_mean_Nm")]
+    pub hysteresis_mean_nm: f64,
+    /// Largest |down − up| at one current, N·m.
+    #[serde(rename = "hysteresis_max_Nm")]
+    pub hysteresis_max_nm: f64,
+}
+
+fn hinge_ssr(points: &[CurrentTorquePoint], i0: f64) -> (f64, f64) {
+    let (mut hh, mut ht) = (0.0, 0.0);
+    for p in points {
+        let h = (p.current_a.abs() - i0).max(0.0) * p.current_a.signum();
+        hh += h * h;
+        ht += h * p.torque_nm;
+    }
+    if hh == 0.0 {
+        return (0.0, f64::INFINITY);
+    }
+    let k = ht / hh;
+    let ssr = points
+        .iter()
+        .map(|p| {
+            let h = (p.current_a.abs() - i0).max(0.0) * p.current_a.signum();
+            (p.torque_nm - k * h).powi(2)
+        })
+        .sum();
+    (k, ssr)
+}
+
+/// Least-squares fit of `τ = k sgn i max(|i| − i₀, 0)` to `points`: for each `i₀` the
+/// slope is linear least squares, and `i₀` minimises the residual (a grid over
+/// [0, max |i|) refined by golden-section search).
+///
+/// # Errors
+/// [`IdentError::Fit`] with fewer than 4 points or no torque above the dead band.
+pub fn fit_current_torque(points: &[CurrentTorquePoint]) -> Result<CurrentTorqueFit, IdentError> {
+    if points.len() < 4 {
+        return Err(IdentError::Fit("at least 4 points are needed"));
+    }
+    let i_max = points.iter().map(|p| p.current_a.abs()).fold(0.0, f64::max);
+    if i_max == 0.0 {
+        return Err(IdentError::Fit("no current above zero"));
+    }
+    let n = 400;
+    let mut best = (0.0, f64::INFINITY);
+    for g in 0..n {
+        let i0 = i_max * g as f64 / n as f64;
+        let (_, ssr) = hinge_ssr(points, i0);
+        if ssr < best.1 {
+            best = (i0, ssr);
+        }
+    }
+    let h = i_max / n as f64;
+    let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(i_max));
+    let phi = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..60 {
+        let c = b - phi * (b - a);
+        let d = a + phi * (b - a);
+        if hinge_ssr(points, c).1 < hinge_ssr(points, d).1 {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let i0 = (a + b) / 2.0;
+    let (k, ssr) = hinge_ssr(points, i0);
+    if !(k.is_finite() && k > 0.0) {
+        return Err(IdentError::Fit("no torque above the dead band"));
+    }
+    let mean = points.iter().map(|p| p.torque_nm).sum::<f64>() / points.len() as f64;
+    let sst: f64 = points.iter().map(|p| (p.torque_nm - mean).powi(2)).sum();
+    let residuals: Vec<f64> = points
+        .iter()
+        .map(|p| {
+            let h = (p.current_a.abs() - i0).max(0.0) * p.current_a.signum();
+            p.torque_nm - k * h
+        })
+        .collect();
+    let (mut hsum, mut hmax, mut hn) = (0.0, 0.0f64, 0usize);
+    for up in points.iter().filter(|p| p.sweep == Sweep::Up) {
+        if let Some(down) = points
+            .iter()
+            .find(|p| p.sweep == Sweep::Down && (p.current_a - up.current_a).abs() < 1e-9)
+        {
+            let d = down.torque_nm - up.torque_nm;
+            hsum += d;
+            hmax = hmax.max(d.abs());
+            hn += 1;
+        }
+    }
+    Ok(CurrentTorqueFit {
+        dead_band_a: i0,
+        slope_nm_per_a: k,
+        offset_nm: -k * i0,
+        r2: if sst > 0.0 { 1.0 - ssr / sst } else { 0.0 },
+        rms_residual_nm: (ssr / points.len() as f64).sqrt(),
+        residuals_nm: residuals,
+        hysteresis_mean_nm: if hn > 0 { hsum / hn as f64 } else { 0.0 },
+        hysteresis_max_nm: hmax,
+    })
+}
+
+/// A module's current–torque map file: what `fmc ident current-torque --out` writes and
+/// the effort command's driver loads (the two numbers are
+/// `fmc_powercube::CurrentTorqueMap`'s `dead_band` and `torque_per_amp`; the rest is
+/// provenance). TOML, SI:
+///
+/// ```toml
+/// module = "PR 090"        # optional: what the module called itself
+/// dead_band = 0.55         # A
+/// torque_per_amp = 4.0     # N*m/A, output side
+/// r2 = 0.995               # of the fit
+/// source = "fmc ident current-torque (thesis 3.1.1.1)"
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentTorqueMapFile {
+    /// The module's name, if known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub module: Option<String>,
+    /// Dead band `i₀`, A.
+    pub dead_band: f64,
+    /// Slope `k`, N·m/A.
+    pub torque_per_amp: f64,
+    /// r² of the fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r2: Option<f64>,
+    /// Where the numbers come from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+}
+
+impl CurrentTorqueMapFile {
+    /// The map of `fit`.
+    pub fn from_fit(fit: &CurrentTorqueFit, module: Option<String>) -> Self {
+        Self {
+            module,
+            dead_band: fit.dead_band_a,
+            torque_per_amp: fit.slope_nm_per_a,
+            r2: Some(fit.r2),
+            source: Some("fmc ident current-torque (thesis section 3.1.1.1)".into()),
+        }
+    }
+
+    /// Reads a map file.
+    ///
+    /// # Errors
+    /// [`IdentError::File`] (unreadable, bad TOML, unknown key);
+    /// [`IdentError::InvalidValue`] for a negative dead band or a non-positive slope.
+    pub fn load(path: &Path) -> Result<Self, IdentError> {
+        let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
+        let m: Self = toml::from_str(&text).map_err(|e| file_err(path, e))?;
+        non_negative("dead_band", m.dead_band)?;
+        positive("torque_per_amp", m.torque_per_amp)?;
+        Ok(m)
+    }
+
+    /// Writes the file atomically: a temporary file next to it, then a rename.
+    ///
+    /// # Errors
+    /// [`IdentError::File`].
+    pub fn write_atomic(&self, path: &Path) -> Result<(), IdentError> {
+        let text = toml::to_string(self).map_err(|e| file_err(path, e))?;
+        let text = format!(
+            "# Current-torque map (SI: A, N*m/A), fitted by the procedure of thesis section \
+             3.1.1.1.\n# tau = torque_per_amp * sgn(i) * max(|i| - dead_band, 0)\n{text}"
+        );
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = std::path::PathBuf::from(tmp);
+        std::fs::write(&tmp, text).map_err(|e| file_err(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| file_err(path, e))
+    }
+}
+
+fn file_err(path: &Path, e: impl std::fmt::Display) -> IdentError {
+    IdentError::File {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}

@@ -1,0 +1,523 @@
+//! Estimating the base parameters by weighted least squares, turning them into a robot
+//! model, checking it physically and validating it on a held-out trajectory.
+//!
+//! With the base regressor stacked over `S` samples, `W β = y` (`S N` rows),
+//!
+//! 1. ordinary least squares `β₀ = argmin ‖W β − y‖`, residual `ρ = y − W β₀`;
+//! 2. each joint's noise `σ_j² = ‖ρ_j‖² · N / (S N − r)` (Gautier 1997: the rows of joint
+//!    `j` share one variance);
+//! 3. weighted least squares `β̂ = argmin ‖Σ^{-1/2}(W β − y)‖` and its covariance
+//!    `Cov(β̂) = s² (Wᵀ Σ⁻¹ W)⁻¹`, `s²` the weighted residual variance, giving the standard
+//!    deviations reported.
+//!
+//! The robot model: among all full parameter vectors with `Π θ = β̂` the one closest (in
+//! the Euclidean norm) to the prior model's `θ₀`,
+//! `θ̂ = θ₀ + Πᵀ (Π Πᵀ)⁻¹ (β̂ − Π θ₀)`. Its inverse dynamics equal `Y_B β̂` at every state,
+//! since only `Π θ` enters them. Each link is then checked for positive mass and a
+//! positive semi-definite pseudo-inertia.
+
+use fmc_dynamics::{DynamicsData, Friction, rnea};
+use fmc_kinematics::Chain;
+use fmc_math::dense;
+use fmc_model::RobotModel;
+use nalgebra::{DMatrix, DVector};
+
+use crate::base::BaseParameters;
+use crate::excitation::FourierTrajectory;
+use crate::regressor::{
+    FrictionTerms, LINK_PARAMETERS, RegressorData, chain_parameters, joint_torque_regressor,
+    link_from_parameters, physical_inconsistency,
+};
+
+/// Errors of the arm's dynamic identification.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DynamicsIdentError {
+    /// A decomposition failed or disagreed with another.
+    #[error("numerical failure: {0}")]
+    Numeric(String),
+    /// No usable excitation trajectory.
+    #[error("excitation: {0}")]
+    Excitation(String),
+    /// The data cannot be used (too few samples, wrong columns).
+    #[error("data: {0}")]
+    Data(String),
+    /// The identified model is not physical or not a valid robot model.
+    #[error("identified model: {0}")]
+    Model(String),
+}
+
+/// Samples of joint positions, velocities, accelerations and torques (sample-major,
+/// `N` values per sample each).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Dataset {
+    /// Joints per sample.
+    pub n: usize,
+    /// Joint values, rad.
+    pub q: Vec<f64>,
+    /// Joint speeds, rad/s.
+    pub qd: Vec<f64>,
+    /// Joint accelerations, rad/s².
+    pub qdd: Vec<f64>,
+    /// Joint torques, N·m.
+    pub tau: Vec<f64>,
+}
+
+impl Dataset {
+    /// An empty dataset for `n` joints.
+    pub fn new(n: usize) -> Dataset {
+        Dataset {
+            n,
+            ..Dataset::default()
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.q.len() / self.n.max(1)
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.q.is_empty()
+    }
+
+    /// Appends a sample.
+    ///
+    /// # Panics
+    /// If a slice does not have `n` values.
+    pub fn push(&mut self, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]) {
+        let n = self.n;
+        assert!(q.len() == n && qd.len() == n && qdd.len() == n && tau.len() == n);
+        self.q.extend_from_slice(q);
+        self.qd.extend_from_slice(qd);
+        self.qdd.extend_from_slice(qdd);
+        self.tau.extend_from_slice(tau);
+    }
+
+    /// Sample `k`'s `(q, q̇, q̈, τ)`.
+    pub fn sample(&self, k: usize) -> (&[f64], &[f64], &[f64], &[f64]) {
+        let r = k * self.n..(k + 1) * self.n;
+        (
+            &self.q[r.clone()],
+            &self.qd[r.clone()],
+            &self.qdd[r.clone()],
+            &self.tau[r],
+        )
+    }
+
+    /// Samples of `trajectory` at `count` evenly spaced times over `duration` with the
+    /// torques of `model` (RNEA plus each joint's friction): exact data.
+    pub fn from_model(
+        model: &IdentifiedArm,
+        trajectory: &FourierTrajectory,
+        duration: f64,
+        count: usize,
+    ) -> Dataset {
+        let n = trajectory.dof();
+        let mut data = Dataset::new(n);
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut tau = vec![0.0; n];
+        let mut dynamics = DynamicsData::new(&model.chain);
+        for k in 0..count {
+            let t = duration * k as f64 / count as f64;
+            trajectory.evaluate(t, &mut q, &mut qd, &mut qdd);
+            model.torques(&mut dynamics, &q, &qd, &qdd, &mut tau);
+            data.push(&q, &qd, &qdd, &tau);
+        }
+        data
+    }
+}
+
+/// A rigid-body chain with a friction model per joint: what the identification
+/// produces and what it is compared against.
+#[derive(Debug, Clone)]
+pub struct IdentifiedArm {
+    /// The robot model (links hold the identified inertial parameters).
+    pub model: RobotModel,
+    /// The chain of `model`.
+    pub chain: Chain,
+    /// One friction model per joint.
+    pub friction: Vec<Friction>,
+}
+
+impl IdentifiedArm {
+    /// An arm of a model and its friction.
+    pub fn new(model: RobotModel, friction: Vec<Friction>) -> IdentifiedArm {
+        let chain = Chain::from_model(&model);
+        IdentifiedArm {
+            model,
+            chain,
+            friction,
+        }
+    }
+
+    /// Joint torques (RNEA plus friction) into `tau`.
+    pub fn torques(
+        &self,
+        dynamics: &mut DynamicsData,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) {
+        let r = rnea(&self.chain, dynamics, q, qd, qdd);
+        for i in 0..tau.len() {
+            tau[i] = r[i] + self.friction[i].torque(qd[i]);
+        }
+    }
+}
+
+/// The estimate of the base parameters.
+#[derive(Debug, Clone)]
+pub struct Estimate {
+    /// `β̂`, one per base parameter.
+    pub beta: DVector<f64>,
+    /// Standard deviation of each `β̂` entry.
+    pub std_dev: DVector<f64>,
+    /// The noise standard deviation estimated for each joint's torque, N·m.
+    pub joint_sigma: Vec<f64>,
+    /// 2-norm condition number of the stacked base regressor.
+    pub condition_number: f64,
+    /// RMS of each joint's residual after the weighted fit, N·m.
+    pub residual_rms: Vec<f64>,
+    /// Samples used.
+    pub samples: usize,
+}
+
+/// The stacked base regressor and torque vector of a dataset.
+pub fn stack(
+    chain: &Chain,
+    base: &BaseParameters,
+    terms: FrictionTerms,
+    data: &Dataset,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let n = chain.dof();
+    let s = data.len();
+    let mut reg = RegressorData::new(chain, terms);
+    let mut w = DMatrix::zeros(s * n, base.len());
+    let mut y = DVector::zeros(s * n);
+    for k in 0..s {
+        let (q, qd, qdd, tau) = data.sample(k);
+        let yk = joint_torque_regressor(chain, &mut reg, q, qd, qdd);
+        base.select_into(yk, &mut w, k * n);
+        for i in 0..n {
+            y[k * n + i] = tau[i];
+        }
+    }
+    (w, y)
+}
+
+fn numeric(e: fmc_math::LinalgError) -> DynamicsIdentError {
+    DynamicsIdentError::Numeric(e.to_string())
+}
+
+/// Weighted least-squares estimate of the base parameters (see the module documentation).
+///
+/// # Errors
+/// [`DynamicsIdentError::Data`] with fewer equations than parameters or a dataset of another
+/// DOF; [`DynamicsIdentError::Numeric`] if the regressor is rank deficient on the data.
+pub fn estimate(
+    chain: &Chain,
+    base: &BaseParameters,
+    terms: FrictionTerms,
+    data: &Dataset,
+) -> Result<Estimate, DynamicsIdentError> {
+    let n = chain.dof();
+    if data.n != n {
+        return Err(DynamicsIdentError::Data(format!(
+            "the data has {} joints, the robot {n}",
+            data.n
+        )));
+    }
+    let r = base.len();
+    let s = data.len();
+    if s * n <= r {
+        return Err(DynamicsIdentError::Data(format!(
+            "{s} samples give {} equations for {r} base parameters",
+            s * n
+        )));
+    }
+    let (w, y) = stack(chain, base, terms, data);
+    let condition_number = dense::condition_number(&w).map_err(numeric)?;
+    let beta0 = dense::least_squares(&w, &y).map_err(numeric)?;
+    let rho = &y - &w * &beta0;
+    let dof = (s * n - r) as f64;
+    let scale: Vec<f64> = (0..n)
+        .map(|i| ((0..s).map(|k| y[k * n + i].powi(2)).sum::<f64>() / s as f64).sqrt())
+        .collect();
+    let joint_sigma: Vec<f64> = (0..n)
+        .map(|i| {
+            let ss: f64 = (0..s).map(|k| rho[k * n + i].powi(2)).sum();
+            (ss * n as f64 / dof).sqrt()
+        })
+        .collect();
+    // A floor keeps exact data (zero residual) well posed: the weights then only matter
+    // to rounding.
+    let floor: Vec<f64> = (0..n)
+        .map(|i| joint_sigma[i].max(1e-9 * scale[i]).max(1e-300))
+        .collect();
+    let mut ww = w.clone();
+    let mut yw = y.clone();
+    for k in 0..s {
+        for i in 0..n {
+            let row = k * n + i;
+            let f = 1.0 / floor[i];
+            ww.row_mut(row).scale_mut(f);
+            yw[row] *= f;
+        }
+    }
+    let beta = dense::least_squares(&ww, &yw).map_err(numeric)?;
+    let rw = &yw - &ww * &beta;
+    let s2 = rw.norm_squared() / dof;
+    let info = ww.transpose() * &ww;
+    let cov = dense::pseudo_inverse(&info, 1e-15).map_err(numeric)? * s2;
+    let std_dev = DVector::from_iterator(r, (0..r).map(|j| cov[(j, j)].max(0.0).sqrt()));
+    let res = &y - &w * &beta;
+    let residual_rms = (0..n)
+        .map(|i| ((0..s).map(|k| res[k * n + i].powi(2)).sum::<f64>() / s as f64).sqrt())
+        .collect();
+    Ok(Estimate {
+        beta,
+        std_dev,
+        joint_sigma,
+        condition_number,
+        residual_rms,
+        samples: s,
+    })
+}
+
+/// The full parameters closest to the prior's with the base parameters `beta`, in the
+/// metric that scales each link's parameters by its prior mass `m₀` (mass by `m₀`,
+/// first moments by `0.1 m · m₀`, inertias by `(0.1 m)² · m₀`; friction by 1):
+/// `θ̂ = θ₀ + D² Πᵀ (Π D² Πᵀ)⁻¹ (β̂ − Π θ₀)`.
+///
+/// # Errors
+/// [`DynamicsIdentError::Numeric`] if `Π D² Πᵀ` cannot be factored (it is positive
+/// definite, since `Π` contains the identity on the base columns).
+pub fn closest_full_parameters(
+    base: &BaseParameters,
+    prior: &[f64],
+    links: usize,
+    beta: &DVector<f64>,
+) -> Result<DVector<f64>, DynamicsIdentError> {
+    let pi = base.projection_matrix();
+    let p = prior.len();
+    let d2 = DVector::from_iterator(
+        p,
+        (0..p).map(|k| {
+            let link = k / LINK_PARAMETERS;
+            let scale = if link < links {
+                let m0 = prior[link * LINK_PARAMETERS].abs().max(0.1);
+                match k % LINK_PARAMETERS {
+                    0 => m0,
+                    1..=3 => 0.1 * m0,
+                    _ => 0.01 * m0,
+                }
+            } else {
+                1.0
+            };
+            scale * scale
+        }),
+    );
+    let theta0 = DVector::from_column_slice(prior);
+    let gap = beta - &pi * &theta0;
+    let pd = DMatrix::from_fn(pi.nrows(), p, |r, c| pi[(r, c)] * d2[c]);
+    let ppt = &pd * pi.transpose();
+    let chol = ppt
+        .cholesky()
+        .ok_or_else(|| DynamicsIdentError::Numeric("Π D² Πᵀ is not positive definite".into()))?;
+    Ok(theta0 + pd.transpose() * chol.solve(&gap))
+}
+
+/// The physical-consistency check of every link of a full parameter vector: for each
+/// link whose parameters are not those of a body, its index and why.
+pub fn inconsistent_links(theta: &[f64], n: usize) -> Vec<(usize, String)> {
+    (0..n)
+        .filter_map(|j| {
+            physical_inconsistency(&theta[j * LINK_PARAMETERS..(j + 1) * LINK_PARAMETERS], 1e-9)
+                .map(|why| (j, why))
+        })
+        .collect()
+}
+
+/// The identified arm of a full parameter vector on the prior model's geometry.
+///
+/// # Errors
+/// [`DynamicsIdentError::Model`] when a link is not physical (non-positive mass, pseudo-inertia
+/// not positive semi-definite), a friction coefficient is negative, or the model does
+/// not validate.
+pub fn realise(
+    prior: &RobotModel,
+    terms: FrictionTerms,
+    theta: &[f64],
+) -> Result<IdentifiedArm, DynamicsIdentError> {
+    let n = prior.dof();
+    let bad = inconsistent_links(theta, n);
+    if let Some((j, why)) = bad.first() {
+        return Err(DynamicsIdentError::Model(format!(
+            "link {} ({}) is not physically consistent: {why}",
+            j + 1,
+            prior.links[*j].name
+        )));
+    }
+    let mut model = prior.clone();
+    for (j, link) in model.links.iter_mut().enumerate() {
+        *link = link_from_parameters(
+            &link.name,
+            &theta[j * LINK_PARAMETERS..(j + 1) * LINK_PARAMETERS],
+        );
+    }
+    model.validate().map_err(|e| {
+        DynamicsIdentError::Model(format!("the identified model does not validate: {e}"))
+    })?;
+    let nf = terms.count();
+    let off = n * LINK_PARAMETERS;
+    let friction = (0..n)
+        .map(|i| {
+            terms
+                .friction(&theta[off + i * nf..off + (i + 1) * nf])
+                .map_err(|e| DynamicsIdentError::Model(format!("joint {} friction: {e}", i + 1)))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(IdentifiedArm::new(model, friction))
+}
+
+/// [`realise`] without the physical-consistency check and model validation: the arm's
+/// rigid-body inverse dynamics are still exactly those of `theta`; negative friction
+/// coefficients are clamped to zero.
+///
+/// # Errors
+/// [`DynamicsIdentError::Model`] for a negative friction coefficient.
+pub fn realise_unchecked(
+    prior: &RobotModel,
+    terms: FrictionTerms,
+    theta: &[f64],
+) -> Result<IdentifiedArm, DynamicsIdentError> {
+    let n = prior.dof();
+    let mut model = prior.clone();
+    for (j, link) in model.links.iter_mut().enumerate() {
+        *link = link_from_parameters(
+            &link.name,
+            &theta[j * LINK_PARAMETERS..(j + 1) * LINK_PARAMETERS],
+        );
+    }
+    let nf = terms.count();
+    let off = n * LINK_PARAMETERS;
+    let friction = (0..n)
+        .map(|i| {
+            terms
+                .friction(
+                    &theta[off + i * nf..off + (i + 1) * nf]
+                        .iter()
+                        .map(|c| c.max(0.0))
+                        .collect::<Vec<f64>>(),
+                )
+                .map_err(|e| DynamicsIdentError::Model(format!("joint {} friction: {e}", i + 1)))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(IdentifiedArm::new(model, friction))
+}
+
+/// The whole fit: estimate, closest full parameters to `prior` (with `prior_friction`,
+/// `terms.count()` per joint), the identified arm.
+#[derive(Debug, Clone)]
+pub struct Identification {
+    /// The base parameters used.
+    pub base: BaseParameters,
+    /// The estimate.
+    pub estimate: Estimate,
+    /// The full parameters of the identified arm.
+    pub theta: DVector<f64>,
+    /// The identified arm (its links are the full parameters as they are, even when
+    /// [`Identification::inconsistent`] lists some).
+    pub arm: IdentifiedArm,
+    /// Links that fail the physical-consistency check, with why (empty when the model is
+    /// a physical one and a valid robot file).
+    pub inconsistent: Vec<(usize, String)>,
+}
+
+/// Runs [`estimate`], [`closest_full_parameters`] and [`realise`].
+///
+/// # Errors
+/// Those of the three steps.
+pub fn identify(
+    prior: &RobotModel,
+    prior_friction: &[f64],
+    base: BaseParameters,
+    terms: FrictionTerms,
+    data: &Dataset,
+) -> Result<Identification, DynamicsIdentError> {
+    let chain = Chain::from_model(prior);
+    let estimate = estimate(&chain, &base, terms, data)?;
+    let theta0 = chain_parameters(&chain, &terms, prior_friction);
+    let theta = closest_full_parameters(&base, &theta0, chain.dof(), &estimate.beta)?;
+    let inconsistent = inconsistent_links(theta.as_slice(), chain.dof());
+    let arm = match realise(prior, terms, theta.as_slice()) {
+        Ok(arm) => arm,
+        Err(e) if !inconsistent.is_empty() => {
+            let _ = e;
+            realise_unchecked(prior, terms, theta.as_slice())?
+        }
+        Err(e) => return Err(e),
+    };
+    Ok(Identification {
+        base,
+        estimate,
+        theta,
+        arm,
+        inconsistent,
+    })
+}
+
+/// The torque error of `model` against `reference` on a trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Validation {
+    /// `‖τ_model − τ_ref‖_RMS / ‖τ_ref‖_RMS` over all joints and samples.
+    pub relative_rms: f64,
+    /// The same ratio joint by joint.
+    pub joint_relative_rms: Vec<f64>,
+    /// Largest absolute torque difference, N·m.
+    pub max_abs: f64,
+}
+
+/// Compares two arms' torques over `count` samples of `trajectory` spanning `duration`.
+pub fn validate(
+    model: &IdentifiedArm,
+    reference: &IdentifiedArm,
+    trajectory: &FourierTrajectory,
+    duration: f64,
+    count: usize,
+) -> Validation {
+    let want = Dataset::from_model(reference, trajectory, duration, count);
+    compare_torques(model, &want)
+}
+
+/// Compares an arm's torques with a dataset's (measured or reference) torques.
+pub fn compare_torques(model: &IdentifiedArm, data: &Dataset) -> Validation {
+    let n = data.n;
+    let mut dynamics = DynamicsData::new(&model.chain);
+    let mut tau = vec![0.0; n];
+    let (mut err, mut refs) = (vec![0.0; n], vec![0.0; n]);
+    let mut max_abs = 0.0_f64;
+    for k in 0..data.len() {
+        let (q, qd, qdd, want) = data.sample(k);
+        model.torques(&mut dynamics, q, qd, qdd, &mut tau);
+        for i in 0..n {
+            let e = tau[i] - want[i];
+            err[i] += e * e;
+            refs[i] += want[i] * want[i];
+            max_abs = max_abs.max(e.abs());
+        }
+    }
+    let total = (err.iter().sum::<f64>() / refs.iter().sum::<f64>().max(f64::MIN_POSITIVE)).sqrt();
+    Validation {
+        relative_rms: total,
+        joint_relative_rms: err
+            .iter()
+            .zip(&refs)
+            .map(|(e, r)| (e / r.max(f64::MIN_POSITIVE)).sqrt())
+            .collect(),
+        max_abs,
+    }
+}

@@ -1,0 +1,152 @@
+//! Trifilar pendulum (thesis 3.1.1.2, eq. 3-4, 3-5, appendix B, D) and knife edge.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::print_stderr
+)] // helpers outside #[test] fns; results printed with --no-capture
+
+use std::path::PathBuf;
+
+use fmc_ident::{InertiaCorrection, Shape, TrifilarPendulum, knife_edge_com};
+use fmc_math::units::STANDARD_GRAVITY;
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/ident")
+        .join(name)
+}
+
+fn simple() -> TrifilarPendulum {
+    TrifilarPendulum {
+        string_length_m: 1.0,
+        string_radius_m: 0.5,
+        plate_mass_kg: 1.0,
+        plate_inertia_kgm2: 0.1,
+        period_resolution_s: 0.1,
+        string_length_uncertainty_m: 0.0,
+        string_radius_uncertainty_m: 0.0,
+        mass_uncertainty_kg: 0.0,
+    }
+}
+
+#[test]
+fn the_formula_gives_the_hand_computed_inertia() {
+    let p = simple();
+    // J = M g r^2 T^2 / (4 pi^2 L) = 2 * 9.80665 * 0.25 * 4 / (4 pi^2) with M = 2 kg, T = 2 s.
+    let want = 2.0 * STANDARD_GRAVITY * 0.25 * 4.0 / (4.0 * std::f64::consts::PI.powi(2));
+    let r = p.measure(1.0, 2.0, 1, None).unwrap();
+    assert!((r.total_kgm2 - want).abs() < 1e-12);
+    assert!((r.object_kgm2 - (want - 0.1)).abs() < 1e-12);
+    assert!((p.period_of(2.0, want) - 2.0).abs() < 1e-12);
+    // eq. 3-5: a period to 0.1 s (dT = 0.05 s) gives dJ/J = 2 dT / T = 5 % at T = 2 s;
+    // ten cycles timed make it ten times smaller.
+    assert!((r.period_term - 0.05).abs() < 1e-12);
+    assert!((r.total_relative_uncertainty - 0.05).abs() < 1e-12);
+    let r10 = p.measure(1.0, 2.0, 10, None).unwrap();
+    assert!((r10.period_term - 0.005).abs() < 1e-12);
+    assert!(p.measure(-1.0, 2.0, 1, None).is_err());
+    assert!(p.measure(1.0, f64::NAN, 1, None).is_err());
+}
+
+#[test]
+fn appendix_b_loads_and_its_reading_is_consistent() {
+    let p = TrifilarPendulum::load(&fixture("trifilar-appendix-b.toml")).unwrap();
+    assert_eq!(p.string_length_m, 1.8288);
+    assert_eq!(p.plate_mass_kg, 3.671);
+    // The theoretical plate inertia as a solid disc gives the diameter the fixture reads.
+    let d = (8.0 * p.plate_inertia_kgm2 / p.plate_mass_kg).sqrt();
+    assert!((d - 0.7651).abs() < 1e-3, "{d}");
+    // A 12.954 mm "diameter" would be 3500 times too small an inertia.
+    let tiny = p.plate_mass_kg * 0.012954f64.powi(2) / 8.0;
+    assert!(p.plate_inertia_kgm2 / tiny > 3000.0);
+}
+
+#[test]
+fn the_appendix_d_correction_fitted_on_standard_shapes_removes_the_error() {
+    let p = TrifilarPendulum::load(&fixture("trifilar-appendix-b.toml")).unwrap();
+    let runs = InertiaCorrection::load_runs(&fixture("trifilar-calibration.toml")).unwrap();
+    assert_eq!(runs.len(), 8);
+    let (c, pts) = InertiaCorrection::fit(&p, &runs).unwrap();
+    eprintln!(
+        "e(x) = {:.4} + {:.4}/x, rms {:.4}",
+        c.a, c.b, c.rms_residual
+    );
+    // The error grows as the ratio falls (thesis 3.1.1.2.2): b > 0.
+    assert!(c.b > 0.05 && c.a > 0.0, "{c:?}");
+    let small = pts
+        .iter()
+        .cloned()
+        .fold((f64::INFINITY, 0.0), |m, q| if q.0 < m.0 { q } else { m });
+    let large = pts
+        .iter()
+        .cloned()
+        .fold((0.0, 0.0), |m, q| if q.0 > m.0 { q } else { m });
+    assert!(small.1 > large.1);
+    // A held-out object, made like the fixture's runs (k = 1.11581 over-reading, the
+    // calculated plate inertia subtracted): a PR 090-sized block of 2.9 kg with the
+    // appendix-C inertia 0.014914532 kg*m^2.
+    let k = 0.299744 / 0.268634;
+    let (m, j_true) = (2.9, 0.014914532);
+    let t = p.period_of(p.plate_mass_kg + m, k * (p.plate_inertia_kgm2 + j_true));
+    let t = (t * 100.0).round() / 100.0; // ten cycles to 0.1 s
+    let raw = p.measure(m, t, 10, None).unwrap();
+    let fixed = p.measure(m, t, 10, Some(&c)).unwrap();
+    let raw_err = (raw.object_kgm2 - j_true).abs() / j_true;
+    let fixed_err = (fixed.corrected_kgm2 - j_true).abs() / j_true;
+    eprintln!(
+        "held out: raw {:.6} ({:.1} %), corrected {:.6} ({:.1} %), +- {:.6}",
+        raw.object_kgm2,
+        raw_err * 100.0,
+        fixed.corrected_kgm2,
+        fixed_err * 100.0,
+        fixed.object_uncertainty_kgm2
+    );
+    assert!(raw_err > 1.0, "uncorrected error only {raw_err}");
+    assert!(fixed_err < raw_err / 4.0, "corrected error {fixed_err}");
+    // And every calibration shape comes back close to its calculated inertia.
+    for r in &runs {
+        let got = p
+            .measure(r.mass_kg, r.period_s, r.cycles, Some(&c))
+            .unwrap();
+        let calc = r.shape.inertia(r.mass_kg);
+        assert!(
+            (got.corrected_kgm2 - calc).abs() / calc < 0.05,
+            "{}: {} vs {calc}",
+            r.name,
+            got.corrected_kgm2
+        );
+    }
+}
+
+#[test]
+fn shapes_have_their_textbook_inertias() {
+    assert!((Shape::Cylinder { radius_m: 0.1 }.inertia(2.0) - 0.01).abs() < 1e-15);
+    let tube = Shape::Tube {
+        outer_radius_m: 0.1,
+        inner_radius_m: 0.1,
+    };
+    assert!((tube.inertia(2.0) - 0.02).abs() < 1e-15);
+    let plate = Shape::Plate {
+        length_m: 0.3,
+        width_m: 0.4,
+    };
+    assert!((plate.inertia(12.0) - 0.25).abs() < 1e-15);
+}
+
+#[test]
+fn knife_edge_gives_the_mean_balance_point_and_its_standard_error() {
+    let k = knife_edge_com(&[
+        [0.050, 0.055, 0.040],
+        [0.052, 0.055, 0.042],
+        [0.054, 0.055, 0.044],
+    ])
+    .unwrap();
+    assert!((k.com_m[0] - 0.052).abs() < 1e-12);
+    assert!((k.com_m[1] - 0.055).abs() < 1e-12);
+    // sd 0.002, n 3: se = 0.002 / sqrt 3.
+    assert!((k.standard_error_m[0] - 0.002 / 3f64.sqrt()).abs() < 1e-12);
+    assert_eq!(k.standard_error_m[1], 0.0);
+    assert!(knife_edge_com(&[]).is_err());
+    assert!(knife_edge_com(&[[f64::NAN, 0.0, 0.0]]).is_err());
+}
