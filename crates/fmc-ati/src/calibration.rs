@@ -380,6 +380,23 @@ impl SensorConfig {
         Ok(c)
     }
 
+    /// The largest sensor configuration file [`SensorConfig::load`] reads: 64 KiB (a
+    /// configuration is a few hundred bytes).
+    pub const MAX_FILE_BYTES: u64 = 64 * 1024;
+
+    /// Reads and validates a configuration file through the bounded reader
+    /// ([`fmc_math::files::read_to_string_bounded`], at most
+    /// [`SensorConfig::MAX_FILE_BYTES`]).
+    ///
+    /// # Errors
+    /// [`AtiError::Config`] naming the file: unreadable, larger than the limit (named),
+    /// or invalid as [`SensorConfig::from_toml`].
+    pub fn load(path: &std::path::Path) -> Result<Self, AtiError> {
+        let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES)
+            .map_err(|e| AtiError::Config(format!("{}: cannot read: {e}", path.display())))?;
+        Self::from_toml(&text).map_err(|e| AtiError::Config(format!("{}: {}", path.display(), e)))
+    }
+
     /// The TOML text.
     ///
     /// # Errors
@@ -392,6 +409,19 @@ impl SensorConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_config_file_over_the_limit_is_refused_naming_file_and_limit() {
+        let path = std::env::temp_dir().join(format!("fmc-ati-big-{}.toml", std::process::id()));
+        std::fs::write(&path, vec![b'#'; 64 * 1024 + 1]).unwrap();
+        let e = SensorConfig::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains(&path.display().to_string())
+                && e.contains("larger than the input limit of 64 KiB (65536 bytes)"),
+            "{e}"
+        );
+        std::fs::remove_file(&path).unwrap();
+    }
 
     #[test]
     fn counts_convert_to_si() {

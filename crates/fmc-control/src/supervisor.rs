@@ -3,7 +3,7 @@
 
 use core::fmt;
 
-use fmc_devices::{ErrorKind, WrenchSample};
+use fmc_devices::{ErrorKind, StatusFlags, WrenchSample};
 use fmc_math::Pose;
 use fmc_math::nalgebra::{Vector3, Vector6};
 
@@ -23,8 +23,51 @@ pub enum StopReason {
         /// The limit.
         limit: f64,
     },
-    /// The sensor reported saturation.
-    SensorSaturated,
+    /// The sensor reported saturation (its status word, or a reading at its rated
+    /// capacity): the value is not a measurement, the true load is at least `value`.
+    SensorSaturated {
+        /// Axis 0..6 (`Fx Fy Fz τx τy τz`, sensor frame); 6 when the device did not say.
+        axis: usize,
+        /// The reading on that axis (N or N·m; NaN when the device did not say).
+        value: f64,
+        /// The rated capacity of that axis (NaN when not configured).
+        limit: f64,
+    },
+    /// The force or the tool position oscillates with a growing amplitude (divergence):
+    /// `swings` consecutive half-swings each at least [`StabilityLimits::growth`] times the
+    /// one before, the last of `value`.
+    Oscillation {
+        /// Axis 0..3 of the tool position (`x y z`, m), or 6 for the force magnitude (N).
+        axis: usize,
+        /// The last half-swing, peak to peak (m or N).
+        value: f64,
+        /// The smallest last half-swing that stops ([`StabilityLimits::min_position_swing_m`]
+        /// or [`StabilityLimits::min_force_swing_n`]).
+        limit: f64,
+        /// Consecutive growing half-swings.
+        swings: u32,
+    },
+    /// Contact was lost and regained repeatedly in the contact phase (a limit cycle of
+    /// impacts): the force fell below [`StabilityLimits::release_n`] after exceeding
+    /// [`StabilityLimits::touch_n`] `losses` times.
+    ContactLost {
+        /// Losses of contact in the contact phase.
+        losses: u32,
+        /// The allowed number ([`StabilityLimits::max_contact_losses`]).
+        limit: u32,
+        /// The largest force magnitude seen in contact, N.
+        peak: f64,
+    },
+    /// The sensor was loaded when it was to be biased (the arm started in contact, or
+    /// something leans on the tool): the bias would hide that load.
+    LoadedAtBias {
+        /// Axis 0..6 (`Fx Fy Fz τx τy τz`, sensor frame).
+        axis: usize,
+        /// The mean reading beyond the tool's weight on that axis (N or N·m).
+        value: f64,
+        /// The threshold (a fraction of the rated capacity).
+        limit: f64,
+    },
     /// A value that must be finite was not.
     NonFinite {
         /// Which value (`"wrench"`, `"Δu"`, `"Δq"`, `"joint state"`).
@@ -50,6 +93,8 @@ pub enum StopReason {
         joint: usize,
         /// The commanded value, rad.
         value: f64,
+        /// The limit it passed (lower or upper, less the margin), rad.
+        limit: f64,
     },
     /// Measured and commanded joints differ by more than the following-error limit.
     FollowingError {
@@ -57,6 +102,8 @@ pub enum StopReason {
         joint: usize,
         /// The error, rad.
         error: f64,
+        /// The limit, rad.
+        limit: f64,
     },
     /// The Cartesian-to-joint resolution failed (singularity with an exact inverse).
     Resolution(ControlError),
@@ -73,17 +120,62 @@ impl fmt::Display for StopReason {
                     "force limit: axis {axis} read {value:.3} (limit {limit:.3})"
                 )
             }
-            Self::SensorSaturated => f.write_str("sensor saturated"),
+            Self::SensorSaturated { axis, value, limit } => write!(
+                f,
+                "sensor saturated: axis {} read {value:.3} (capacity {limit:.3})",
+                axis_name(*axis)
+            ),
+            Self::Oscillation {
+                axis,
+                value,
+                limit,
+                swings,
+            } => write!(
+                f,
+                "growing oscillation of {}: {swings} growing half-swings, the last {value:.4} (stops from {limit:.4})",
+                if *axis == 6 {
+                    "the force"
+                } else {
+                    ["x", "y", "z"][(*axis).min(2)]
+                }
+            ),
+            Self::ContactLost {
+                losses,
+                limit,
+                peak,
+            } => write!(
+                f,
+                "contact lost {losses} times in the contact phase (limit {limit}; impacts up to {peak:.1} N)"
+            ),
+            Self::LoadedAtBias { axis, value, limit } => write!(
+                f,
+                "sensor loaded at bias: axis {} read {value:.3} beyond the tool's weight (limit {limit:.3}); the arm may have started in contact",
+                axis_name(*axis)
+            ),
             Self::NonFinite { what } => write!(f, "non-finite {what}"),
             Self::StaleSensor { cycles } => write!(f, "stale sensor for {cycles} cycles"),
             Self::SensorFault(k) => write!(f, "sensor fault: {k}"),
             Self::ArmFault(k) => write!(f, "arm fault: {k}"),
             Self::Workspace { position } => write!(f, "workspace limit at {position:?}"),
-            Self::JointLimit { joint, value } => {
-                write!(f, "joint {joint} limit (commanded {value:.4} rad)")
+            Self::JointLimit {
+                joint,
+                value,
+                limit,
+            } => {
+                write!(
+                    f,
+                    "joint {joint} limit (commanded {value:.4} rad, limit {limit:.4} rad)"
+                )
             }
-            Self::FollowingError { joint, error } => {
-                write!(f, "following error on joint {joint}: {error:.4} rad")
+            Self::FollowingError {
+                joint,
+                error,
+                limit,
+            } => {
+                write!(
+                    f,
+                    "following error on joint {joint}: {error:.4} rad (limit {limit:.4} rad)"
+                )
             }
             Self::Resolution(e) => write!(f, "resolution: {e}"),
             Self::Requested => f.write_str("stop requested"),
@@ -91,12 +183,82 @@ impl fmt::Display for StopReason {
     }
 }
 
+/// The name of wrench axis `i` (`Fx Fy Fz τx τy τz`; `-` for any other index).
+fn axis_name(i: usize) -> &'static str {
+    ["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"]
+        .get(i)
+        .copied()
+        .unwrap_or("-")
+}
+
+/// What a stop names: the axis (or joint, or quantity), the value read and the limit it
+/// passed (`NaN` where there is no number: a device fault, a request).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StopDetail {
+    /// The axis, joint or quantity (`Fz`, `joint 2`, `z`, `force`, `wrench`, `sensor`, ...).
+    pub axis: &'static str,
+    /// The value read (N, N·m, m, rad, cycles, count).
+    pub value: f64,
+    /// The limit it passed, in the same unit.
+    pub limit: f64,
+}
+
 impl StopReason {
+    /// The axis, value and limit of the stop ([`StopDetail`]).
+    pub fn detail(&self) -> StopDetail {
+        const JOINT: [&str; 8] = [
+            "joint 0", "joint 1", "joint 2", "joint 3", "joint 4", "joint 5", "joint 6", "joint 7",
+        ];
+        let joint = |j: usize| JOINT.get(j).copied().unwrap_or("joint");
+        let d = |axis, value, limit| StopDetail { axis, value, limit };
+        match *self {
+            Self::ForceLimit { axis, value, limit } => d(axis_name(axis), value, limit),
+            Self::SensorSaturated { axis, value, limit } => d(axis_name(axis), value, limit),
+            Self::Oscillation {
+                axis, value, limit, ..
+            } => d(
+                ["x", "y", "z", "-", "-", "-", "force"][axis.min(6)],
+                value,
+                limit,
+            ),
+            Self::ContactLost { losses, limit, .. } => {
+                d("contact", f64::from(losses), f64::from(limit))
+            }
+            Self::LoadedAtBias { axis, value, limit } => d(axis_name(axis), value, limit),
+            Self::NonFinite { what } => d(what, f64::NAN, f64::NAN),
+            Self::StaleSensor { cycles } => d("sensor", f64::from(cycles), f64::from(cycles)),
+            Self::SensorFault(_) => d("sensor", f64::NAN, f64::NAN),
+            Self::ArmFault(_) => d("arm", f64::NAN, f64::NAN),
+            Self::Workspace { position } => d("position", position[0], f64::NAN),
+            Self::JointLimit {
+                joint: j,
+                value,
+                limit,
+            } => d(joint(j), value, limit),
+            Self::FollowingError {
+                joint: j,
+                error,
+                limit,
+            } => d(joint(j), error, limit),
+            Self::Resolution(_) => d("resolution", f64::NAN, f64::NAN),
+            Self::Requested => d("operator", f64::NAN, f64::NAN),
+        }
+    }
+
+    /// Whether the stop is the supervisor's judgement on the motion or the load (a force,
+    /// an oscillation, a limit) rather than a device that failed or a request.
+    pub fn is_safety(&self) -> bool {
+        !matches!(self, Self::Requested)
+    }
+
     /// A short stable identifier (`force-limit`, `stale-sensor`, ...) for reports.
     pub fn code(&self) -> &'static str {
         match self {
             Self::ForceLimit { .. } => "force-limit",
-            Self::SensorSaturated => "sensor-saturated",
+            Self::SensorSaturated { .. } => "sensor-saturated",
+            Self::Oscillation { .. } => "oscillation",
+            Self::ContactLost { .. } => "contact-lost",
+            Self::LoadedAtBias { .. } => "loaded-at-bias",
             Self::NonFinite { .. } => "non-finite",
             Self::StaleSensor { .. } => "stale-sensor",
             Self::SensorFault(_) => "sensor-fault",
@@ -107,6 +269,123 @@ impl StopReason {
             Self::Resolution(_) => "resolution",
             Self::Requested => "requested",
         }
+    }
+}
+
+/// The supervisor's view of the motion (what a person watching would call unstable):
+/// thresholds of [`Supervisor::observe`]. All forces are the magnitude of the processed
+/// force (N), positions the commanded tool position (m, base frame).
+///
+/// * **Contact lost** (only while [`Supervisor::set_contact_phase`] says the task is in its
+///   contact phase): contact is made when the force exceeds `touch_n` and lost when it
+///   falls below `release_n`; the `max_contact_losses`-th loss stops. A force law that
+///   keeps contact loses it never; a limit cycle of impacts loses it every period.
+/// * **Growing oscillation** (any phase): the force magnitude and each position axis are
+///   followed by a reversal detector with a hysteresis band (`force_band_n`,
+///   `position_band_m`: smaller reversals are noise); `growing_swings` consecutive
+///   half-swings (peak to peak), each at least `growth` times the one before, the last of
+///   at least `min_force_swing_n` / `min_position_swing_m`, stop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StabilityLimits {
+    /// Contact is made above this force, N.
+    pub touch_n: f64,
+    /// Contact is lost below this force, N (`< touch_n`).
+    pub release_n: f64,
+    /// Losses of contact in the contact phase that stop (`>= 1`).
+    pub max_contact_losses: u32,
+    /// Hysteresis of the force reversal detector, N.
+    pub force_band_n: f64,
+    /// Hysteresis of the position reversal detector, m.
+    pub position_band_m: f64,
+    /// Consecutive growing half-swings that stop (`>= 2`).
+    pub growing_swings: u32,
+    /// Growth factor of a half-swing over the one before (`> 1`).
+    pub growth: f64,
+    /// Smallest last force half-swing that stops, N.
+    pub min_force_swing_n: f64,
+    /// Smallest last position half-swing that stops, m.
+    pub min_position_swing_m: f64,
+}
+
+impl Default for StabilityLimits {
+    /// 5 N touch, 1 N release (above the processed noise of the thesis's sensor, 0.2 N),
+    /// the 3rd loss of contact stops; reversals beyond 5 N and 5 mm; 4 consecutive
+    /// half-swings each 1.25 times the one before, the last at least 40 N or 20 mm.
+    fn default() -> Self {
+        Self {
+            touch_n: 5.0,
+            release_n: 1.0,
+            max_contact_losses: 3,
+            force_band_n: 5.0,
+            position_band_m: 5e-3,
+            growing_swings: 4,
+            growth: 1.25,
+            min_force_swing_n: 40.0,
+            min_position_swing_m: 0.02,
+        }
+    }
+}
+
+/// A reversal detector with hysteresis that counts consecutive growing half-swings.
+#[derive(Debug, Clone, Copy, Default)]
+struct SwingMonitor {
+    /// The running extreme since the last reversal, and the direction (+1 rising, −1
+    /// falling, 0 unknown).
+    extreme: f64,
+    dir: i8,
+    /// The value at the last reversal.
+    last_turn: Option<f64>,
+    /// The last half-swing, peak to peak.
+    last_swing: f64,
+    growing: u32,
+    started: bool,
+}
+
+impl SwingMonitor {
+    /// Feeds one value; returns the last half-swing and the count of consecutive growing
+    /// ones when a reversal happened.
+    fn push(&mut self, x: f64, band: f64, growth: f64) -> Option<(f64, u32)> {
+        if !self.started {
+            self.started = true;
+            self.extreme = x;
+            self.last_turn = Some(x);
+            return None;
+        }
+        let turned = match self.dir {
+            1 if x > self.extreme => {
+                self.extreme = x;
+                false
+            }
+            -1 if x < self.extreme => {
+                self.extreme = x;
+                false
+            }
+            1 => x < self.extreme - band,
+            -1 => x > self.extreme + band,
+            _ => {
+                let from = self.last_turn.unwrap_or(x);
+                if (x - from).abs() > band {
+                    self.dir = if x > from { 1 } else { -1 };
+                    self.extreme = x;
+                }
+                false
+            }
+        };
+        if !turned {
+            return None;
+        }
+        let turn = self.extreme;
+        let swing = (turn - self.last_turn.unwrap_or(turn)).abs();
+        if self.last_swing > 0.0 && swing >= growth * self.last_swing {
+            self.growing += 1;
+        } else {
+            self.growing = 0;
+        }
+        self.last_swing = swing;
+        self.last_turn = Some(turn);
+        self.dir = -self.dir;
+        self.extreme = x;
+        Some((swing, self.growing + 1))
     }
 }
 
@@ -144,13 +423,15 @@ pub struct SafetyLimits {
     pub stale_cycles: u32,
     /// Largest |measured − commanded| joint error, rad (`None`: unchecked).
     pub following_error: Option<f64>,
+    /// Divergence and limit-cycle detection ([`Supervisor::observe`]; `None`: off).
+    pub stability: Option<StabilityLimits>,
 }
 
 impl SafetyLimits {
     /// Defaults for the thesis's testbed: the Gamma 30/100 capacity (150 / 150 / 300 lbf,
     /// 600 in-lb), 50 mm/s, 0.5 rad/s, no workspace box, the given joint limits with a
     /// 1° margin and [`JointLimitPolicy::Clamp`], 1 rad/s per joint, stop after 3 stale
-    /// cycles.
+    /// cycles, the default [`StabilityLimits`].
     pub fn thesis_defaults(joint_limits: Vec<(f64, f64)>) -> Self {
         use fmc_math::units::{inlb_to_nm, lbf_to_n};
         let (t, a, m) = (lbf_to_n(150.0), lbf_to_n(300.0), inlb_to_nm(600.0));
@@ -165,6 +446,7 @@ impl SafetyLimits {
             max_joint_speed: 1.0,
             stale_cycles: 3,
             following_error: None,
+            stability: Some(StabilityLimits::default()),
         }
     }
 }
@@ -178,6 +460,22 @@ pub enum SensorVerdict {
     Hold,
 }
 
+/// The saturation stop of a sample whose status says saturated: the axis with the largest
+/// reading relative to `capacity` (or in absolute value when there is none).
+pub fn saturated(s: &WrenchSample, capacity: Option<&Vector6<f64>>) -> StopReason {
+    let v = s.wrench.to_vector();
+    let score = |i: usize| match capacity {
+        Some(c) if c[i] > 0.0 => v[i].abs() / c[i],
+        _ => v[i].abs(),
+    };
+    let axis = (0..6).fold(0, |b, i| if score(i) > score(b) { i } else { b });
+    StopReason::SensorSaturated {
+        axis,
+        value: v[axis],
+        limit: capacity.map_or(f64::NAN, |c| c[axis]),
+    }
+}
+
 /// The safety supervisor. Allocation-free after construction.
 #[derive(Debug, Clone)]
 pub struct Supervisor {
@@ -187,6 +485,12 @@ pub struct Supervisor {
     stale: u32,
     clamped_cartesian: u64,
     clamped_joint: u64,
+    contact_phase: bool,
+    in_contact: bool,
+    contact_losses: u32,
+    contact_peak: f64,
+    force_swings: SwingMonitor,
+    position_swings: [SwingMonitor; 3],
 }
 
 impl Supervisor {
@@ -201,11 +505,23 @@ impl Supervisor {
             && pos(limits.max_joint_speed)
             && limits.stale_cycles > 0
             && limits.wrench.iter().all(|x| *x > 0.0)
-            && limits.joint_margin >= 0.0;
+            && limits.joint_margin >= 0.0
+            && limits.stability.is_none_or(|s| {
+                pos(s.touch_n)
+                    && s.release_n >= 0.0
+                    && s.release_n < s.touch_n
+                    && s.max_contact_losses >= 1
+                    && pos(s.force_band_n)
+                    && pos(s.position_band_m)
+                    && s.growing_swings >= 2
+                    && s.growth > 1.0
+                    && pos(s.min_force_swing_n)
+                    && pos(s.min_position_swing_m)
+            });
         if !valid {
             return Err(ControlError::InvalidParameter {
                 what: "safety limits",
-                reason: "speeds and wrench limits must be > 0, stale_cycles >= 1",
+                reason: "speeds and wrench limits must be > 0, stale_cycles >= 1, stability thresholds > 0 (release < touch, growth > 1)",
             });
         }
         Ok(Self {
@@ -215,6 +531,12 @@ impl Supervisor {
             stale: 0,
             clamped_cartesian: 0,
             clamped_joint: 0,
+            contact_phase: false,
+            in_contact: false,
+            contact_losses: 0,
+            contact_peak: 0.0,
+            force_swings: SwingMonitor::default(),
+            position_swings: [SwingMonitor::default(); 3],
         })
     }
 
@@ -242,6 +564,90 @@ impl Supervisor {
         self.stopped = None;
         self.stale = 0;
         self.last_sequence = None;
+        self.in_contact = false;
+        self.contact_losses = 0;
+        self.contact_peak = 0.0;
+        self.force_swings = SwingMonitor::default();
+        self.position_swings = [SwingMonitor::default(); 3];
+    }
+
+    /// Says whether the task is in its contact phase (a force-controlled axis along the
+    /// contact normal, after the first contact): losses of contact count only then.
+    pub fn set_contact_phase(&mut self, on: bool) {
+        self.contact_phase = on;
+    }
+
+    /// Losses of contact counted in the contact phase so far.
+    pub fn contact_losses(&self) -> u32 {
+        self.contact_losses
+    }
+
+    /// Watches the motion of one fresh cycle ([`StabilityLimits`]): the processed wrench
+    /// and the commanded tool position. Does nothing when [`SafetyLimits::stability`] is
+    /// `None`.
+    ///
+    /// # Errors
+    /// [`StopReason::ContactLost`], [`StopReason::Oscillation`] (latched).
+    pub fn observe(
+        &mut self,
+        wrench: &Vector6<f64>,
+        position: &Vector3<f64>,
+    ) -> Result<(), StopReason> {
+        if let Some(r) = self.stopped {
+            return Err(r);
+        }
+        let Some(st) = self.limits.stability else {
+            return Ok(());
+        };
+        let f = wrench.fixed_rows::<3>(0).norm();
+        if !f.is_finite() {
+            return Err(self.stop(StopReason::NonFinite { what: "wrench" }));
+        }
+        if self.in_contact {
+            self.contact_peak = self.contact_peak.max(f);
+            if f < st.release_n {
+                self.in_contact = false;
+                if self.contact_phase {
+                    self.contact_losses += 1;
+                    if self.contact_losses >= st.max_contact_losses {
+                        return Err(self.stop(StopReason::ContactLost {
+                            losses: self.contact_losses,
+                            limit: st.max_contact_losses,
+                            peak: self.contact_peak,
+                        }));
+                    }
+                }
+            }
+        } else if f > st.touch_n {
+            self.in_contact = true;
+            self.contact_peak = self.contact_peak.max(f);
+        }
+        if let Some((swing, n)) = self.force_swings.push(f, st.force_band_n, st.growth)
+            && n >= st.growing_swings
+            && swing >= st.min_force_swing_n
+        {
+            return Err(self.stop(StopReason::Oscillation {
+                axis: 6,
+                value: swing,
+                limit: st.min_force_swing_n,
+                swings: n,
+            }));
+        }
+        for axis in 0..3 {
+            if let Some((swing, n)) =
+                self.position_swings[axis].push(position[axis], st.position_band_m, st.growth)
+                && n >= st.growing_swings
+                && swing >= st.min_position_swing_m
+            {
+                return Err(self.stop(StopReason::Oscillation {
+                    axis,
+                    value: swing,
+                    limit: st.min_position_swing_m,
+                    swings: n,
+                }));
+            }
+        }
+        Ok(())
     }
 
     /// Cartesian commands scaled down by the speed limits so far.
@@ -275,11 +681,18 @@ impl Supervisor {
         }
         match raw {
             Err(ErrorKind::Timeout | ErrorKind::Stale) => self.stale_tick().map(|_| ()),
-            Err(ErrorKind::Saturated) => Err(self.stop(StopReason::SensorSaturated)),
+            Err(ErrorKind::Saturated) => Err(self.stop(StopReason::SensorSaturated {
+                axis: 6,
+                value: f64::NAN,
+                limit: f64::NAN,
+            })),
             Err(k) => Err(self.stop(StopReason::SensorFault(k))),
             Ok(s) => {
                 if !s.wrench.to_vector().iter().all(|x| x.is_finite()) {
                     return Err(self.stop(StopReason::NonFinite { what: "wrench" }));
+                }
+                if s.status.contains(StatusFlags::SATURATED) {
+                    return Err(self.stop(saturated(s, None)));
                 }
                 if s.status.is_error() {
                     return Err(self.stop(StopReason::SensorFault(ErrorKind::DeviceFault)));
@@ -405,9 +818,11 @@ impl Supervisor {
                         self.clamped_joint += 1;
                     }
                     JointLimitPolicy::Refuse => {
+                        let limit = if *v < lo { lo } else { hi };
                         return Err(self.stop(StopReason::JointLimit {
                             joint: i,
                             value: *v,
+                            limit,
                         }));
                     }
                 }
@@ -436,6 +851,7 @@ impl Supervisor {
                     return Err(self.stop(StopReason::FollowingError {
                         joint: i,
                         error: m - c,
+                        limit,
                     }));
                 }
             }

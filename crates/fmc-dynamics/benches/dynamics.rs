@@ -24,7 +24,7 @@ fn powercube() -> Chain {
 
 fn benches(c: &mut Criterion) {
     let chain = powercube();
-    let mut data = DynamicsData::new(&chain);
+    let mut data = DynamicsData::with_influence_coefficients(&chain);
     let q = [0.3, -0.4, 0.9, 0.2, 0.7, -0.5];
     let qd = [0.5, -0.2, 0.3, 1.0, -0.4, 0.8];
     let qdd = [1.0, 0.5, -0.5, 0.2, 0.1, -1.0];

@@ -7,6 +7,14 @@ use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Vector3};
 /// every buffer RNEA, CRBA, forward dynamics and the influence-coefficient form need. Sized
 /// once by [`DynamicsData::new`]; no algorithm allocates after that.
 ///
+/// Memory: [`DynamicsData::new`] grows as N² (the mass matrix, the g-functions of every
+/// link: about 0.5 MB at [`fmc_model::MAX_JOINTS`] = 64 joints) and serves RNEA, CRBA,
+/// forward dynamics, energies and the effective inertia `I*`. The h-functions of every
+/// link and the inertia power array `P*` grow as N³ (6N³ + N³ numbers: 13 MB at 64
+/// joints, 380 MB at 200) and are built only when asked for, by
+/// [`DynamicsData::with_influence_coefficients`]; [`crate::inertia_power`],
+/// [`crate::coriolis_matrix`] and [`crate::gkic_torque`] need them.
+///
 /// Vectors and matrices are in the base frame and SI units; per-body arrays are indexed
 /// by body `1..=N` at `[body − 1]`.
 #[derive(Debug, Clone)]
@@ -50,9 +58,92 @@ pub struct DynamicsData {
 }
 
 impl DynamicsData {
-    /// A workspace sized for `chain`.
+    /// A workspace sized for `chain`, without the N³ influence-coefficient arrays (see
+    /// [`DynamicsData::with_influence_coefficients`]).
     pub fn new(chain: &Chain) -> DynamicsData {
+        Self::sized(chain, false)
+    }
+
+    /// A workspace sized for `chain` with the N³ arrays of the influence-coefficient
+    /// form too: the h-functions of every link's centre of mass and the inertia power
+    /// array `P*`, which [`crate::inertia_power`], [`crate::coriolis_matrix`] and
+    /// [`crate::gkic_torque`] fill.
+    ///
+    /// ```
+    /// use fmc_dynamics::{DynamicsData, inertia_power};
+    /// let model = fmc_model::load(std::path::Path::new("../../fixtures/robots/powercube.toml"))?;
+    /// let chain = fmc_kinematics::Chain::from_model(&model);
+    /// assert!(!DynamicsData::new(&chain).has_influence_coefficients());
+    /// let mut data = DynamicsData::with_influence_coefficients(&chain);
+    /// inertia_power(&chain, &mut data, &[0.1; 6]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn with_influence_coefficients(chain: &Chain) -> DynamicsData {
+        Self::sized(chain, true)
+    }
+
+    /// The heap memory of this workspace's own buffers, bytes (the kinematic workspace,
+    /// which grows as N², is not counted): about 6N² · 8 bytes plus, with
+    /// [`DynamicsData::with_influence_coefficients`], 7N³ · 8 bytes.
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let v3 = size_of::<Vector3<f64>>();
+        let m3 = size_of::<Matrix3<f64>>();
+        let f = size_of::<f64>();
+        let per_body = [
+            &self.omega,
+            &self.omega_dot,
+            &self.acc_origin,
+            &self.force,
+            &self.moment,
+            &self.com_world,
+            &self.comp_h,
+        ]
+        .iter()
+        .map(|v| v.capacity() * v3)
+        .sum::<usize>()
+            + (self.inertia_world.capacity() + self.comp_inertia.capacity()) * m3
+            + self.comp_mass.capacity() * f;
+        let vectors = [
+            &self.tau,
+            &self.gravity,
+            &self.coriolis,
+            &self.qdd,
+            &self.zeros,
+        ]
+        .iter()
+        .map(|v| v.len() * f)
+        .sum::<usize>();
+        let matrices = [
+            &self.mass,
+            &self.chol,
+            &self.effective_inertia,
+            &self.coriolis_matrix,
+        ]
+        .iter()
+        .map(|m| m.len() * f)
+        .sum::<usize>()
+            + (self.g_com.iter().map(Matrix6xX::len).sum::<usize>()
+                + self.g_scratch.len()
+                + self.gdot.len())
+                * f;
+        let cubed = self
+            .h_com
+            .iter()
+            .map(|h| h.dof() * h.dof() * size_of::<nalgebra::Vector6<f64>>())
+            .sum::<usize>()
+            + self.power.capacity() * f;
+        per_body + vectors + matrices + cubed
+    }
+
+    /// Whether the N³ arrays of [`DynamicsData::with_influence_coefficients`] are there.
+    pub fn has_influence_coefficients(&self) -> bool {
+        self.power.len() == self.n * self.n * self.n
+    }
+
+    fn sized(chain: &Chain, influence: bool) -> DynamicsData {
         let n = chain.dof();
+        let cubed = if influence { n } else { 0 };
         DynamicsData {
             n,
             kinematics: ChainData::new(chain),
@@ -74,10 +165,10 @@ impl DynamicsData {
             comp_h: vec![Vector3::zeros(); n],
             comp_inertia: vec![Matrix3::zeros(); n],
             g_com: vec![Matrix6xX::zeros(n); n],
-            h_com: (0..n).map(|_| Hessian::zeros(n)).collect(),
+            h_com: (0..cubed).map(|_| Hessian::zeros(n)).collect(),
             g_scratch: Matrix6xX::zeros(n),
             effective_inertia: DMatrix::zeros(n, n),
-            power: vec![0.0; n * n * n],
+            power: vec![0.0; cubed * n * n],
             coriolis_matrix: DMatrix::zeros(n, n),
             gdot: Matrix6xX::zeros(n),
         }
@@ -110,7 +201,12 @@ impl DynamicsData {
 
     /// The inertia power array `P*` of the last [`crate::inertia_power`] (eq. 2-14):
     /// `P*[i][j][k]`, with `c_i = Σ_jk P*_ijk q̇_j q̇_k`.
+    ///
+    /// # Panics
+    /// If an index is out of range, or the workspace was made without
+    /// [`DynamicsData::with_influence_coefficients`].
     pub fn inertia_power(&self, i: usize, j: usize, k: usize) -> f64 {
+        self.check_influence();
         let n = self.n;
         assert!(i < n && j < n && k < n, "P* index out of range");
         self.power[(i * n + j) * n + k]
@@ -119,6 +215,16 @@ impl DynamicsData {
     /// The Coriolis matrix of the last [`crate::coriolis_matrix`].
     pub fn coriolis_matrix(&self) -> &DMatrix<f64> {
         &self.coriolis_matrix
+    }
+
+    #[track_caller]
+    pub(crate) fn check_influence(&self) {
+        assert!(
+            self.has_influence_coefficients(),
+            "the h-functions and P* need a workspace made by \
+             DynamicsData::with_influence_coefficients (DynamicsData::new leaves out their \
+             N^3 arrays)"
+        );
     }
 
     #[track_caller]

@@ -33,6 +33,9 @@ pub struct PointLoad {
 /// Fills the g- and h-functions of every link's centre of mass.
 fn com_coefficients(chain: &Chain, data: &mut DynamicsData, q: &[f64], with_hessians: bool) {
     data.check(chain);
+    if with_hessians {
+        data.check_influence();
+    }
     let n = chain.dof();
     assert_eq!(q.len(), n, "q must have one value per joint");
     forward_kinematics(chain, &mut data.kinematics, q);
@@ -96,6 +99,9 @@ fn fill_effective_inertia(chain: &Chain, data: &mut DynamicsData) {
 /// The inertia power array `P*` of eq. 2-14 (N × N × N, read with
 /// [`DynamicsData::inertia_power`]) from the g- and h-functions of every link; also
 /// fills `I*`. Allocates nothing.
+///
+/// # Panics
+/// If `data` was made without [`DynamicsData::with_influence_coefficients`].
 #[track_caller]
 pub fn inertia_power(chain: &Chain, data: &mut DynamicsData, q: &[f64]) {
     com_coefficients(chain, data, q, true);
@@ -130,6 +136,9 @@ pub fn inertia_power(chain: &Chain, data: &mut DynamicsData, q: &[f64]) {
 ///
 /// `C = Σ_b M_b G^cᵀ Ġ^c + G^ωᵀ Π Ġ^ω + G^ωᵀ [ω_b]× Π G^ω`, with `Ġ = Σ_k H(·, k) q̇_k`
 /// from the h-functions and `ω_b = G^ω q̇`. Allocates nothing.
+///
+/// # Panics
+/// If `data` was made without [`DynamicsData::with_influence_coefficients`].
 #[track_caller]
 pub fn coriolis_matrix<'a>(
     chain: &Chain,
@@ -178,7 +187,8 @@ pub fn coriolis_matrix<'a>(
 /// any number of point loads. Written into `tau`; allocates nothing.
 ///
 /// This is an independent cross-check of [`crate::rnea`], not a fast path: it costs
-/// `O(N⁴)` for the power array.
+/// `O(N⁴)` for the power array, and needs a workspace made by
+/// [`DynamicsData::with_influence_coefficients`] (it panics otherwise).
 #[track_caller]
 pub fn gkic_torque(
     chain: &Chain,

@@ -20,7 +20,7 @@ fn tol(x: f64) -> f64 {
 
 fn check_all(chain: &Chain, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), TestCaseError> {
     let n = chain.dof();
-    let mut data = DynamicsData::new(chain);
+    let mut data = DynamicsData::with_influence_coefficients(chain);
     let tau = rnea(chain, &mut data, q, qd, qdd).clone();
     let m = mass_matrix(chain, &mut data, q).clone();
     let c = coriolis_centrifugal(chain, &mut data, q, qd).clone();
@@ -109,7 +109,7 @@ fn check_loads(
     w: [f64; 6],
 ) -> Result<(), TestCaseError> {
     let n = chain.dof();
-    let mut data = DynamicsData::new(chain);
+    let mut data = DynamicsData::with_influence_coefficients(chain);
     let wrench = Wrench::new(
         Vector3::new(w[0], w[1], w[2]),
         Vector3::new(w[3], w[4], w[5]),

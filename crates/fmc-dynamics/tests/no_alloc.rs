@@ -19,7 +19,7 @@ fn dynamics_hot_path_allocates_nothing() {
     fmc_testkit::assert_counting();
     for chain in [common::powercube(), common::redundant7()] {
         let n = chain.dof();
-        let mut data = DynamicsData::new(&chain);
+        let mut data = DynamicsData::with_influence_coefficients(&chain);
         let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.2).collect();
         let qd: Vec<f64> = (0..n).map(|i| 0.3 - 0.05 * i as f64).collect();
         let qdd: Vec<f64> = (0..n).map(|i| 0.2 * i as f64).collect();

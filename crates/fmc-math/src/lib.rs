@@ -17,6 +17,9 @@
 //!   squares, and projection onto the span of given vectors (eq. 4-6..4-8).
 //! * [`dense`]: dynamic-size decompositions (SVD, pseudo-inverse, least squares) on faer,
 //!   for work off the control loop.
+//! * [`files`]: the bounded read every loader uses ([`files::read_bounded`], 16 MiB by
+//!   default) and the atomic write (temporary file and rename) of every report, figure,
+//!   CSV and recording.
 //!
 //! Fixed-size routines here never allocate; the dynamic-size routines in [`linalg`] that
 //! take an output argument do not allocate either, so they may run in a control cycle.
@@ -37,6 +40,7 @@
 
 pub mod dense;
 mod error;
+pub mod files;
 pub mod linalg;
 mod pose;
 mod spatial;

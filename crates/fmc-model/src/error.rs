@@ -193,6 +193,23 @@ pub enum Problem {
     },
     /// A model without joints.
     NoJoints,
+    /// More items than fmc accepts (joints on a chain: [`MAX_JOINTS`](crate::MAX_JOINTS);
+    /// URDF links and joints: [`MAX_URDF_ELEMENTS`](crate::MAX_URDF_ELEMENTS)).
+    TooMany {
+        /// What is counted (`joints`, `links`).
+        what: String,
+        /// How many the description has.
+        count: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A name given to two joints (or two links).
+    Duplicate {
+        /// The name.
+        name: String,
+        /// Line of its first use (TOML), when known.
+        first_line: Option<usize>,
+    },
     /// The numbers of joints and links differ.
     CountMismatch {
         /// How many joints.
@@ -263,6 +280,17 @@ impl fmt::Display for Problem {
             ),
             Problem::Requires { other } => write!(f, "needs `{other}` to be given too"),
             Problem::NoJoints => f.write_str("the model has no joints"),
+            Problem::TooMany { what, count, limit } => write!(
+                f,
+                "{count} {what}, more than the limit of {limit} (docs/model-format.md, Limits)"
+            ),
+            Problem::Duplicate { name, first_line } => {
+                write!(f, "name {name:?} is used twice")?;
+                if let Some(l) = first_line {
+                    write!(f, " (first on line {l})")?;
+                }
+                f.write_str("; names must be unique")
+            }
             Problem::CountMismatch { joints, links } => write!(
                 f,
                 "{joints} joint{} but {links} link{} (each joint moves exactly one link)",

@@ -77,6 +77,38 @@ pub use options::{
 pub use toml_format::load_toml;
 pub use urdf::load_urdf;
 
+/// The most joints a model may have: 64. Every real serial arm has at most a dozen (the
+/// thesis's PowerCube 6, redundant arms 7, the longest published descriptions in
+/// `cargo xtask models` — humanoids read as one chain from the root to a hand or a foot —
+/// stay below 20), and snake or continuum robots modelled joint by joint reach a few
+/// dozen; 64 covers all of them with room to spare. The bound keeps every algorithm a
+/// command can reach small: the dynamics workspace grows as N² (about 0.5 MB at 64
+/// joints), and the opt-in N³ influence-coefficient arrays stay below 13 MB. A longer
+/// description is refused at load with an error naming the file and this limit.
+pub const MAX_JOINTS: usize = 64;
+
+/// The largest robot file the loaders read: 16 MiB ([`fmc_math::files::MAX_INPUT_BYTES`]);
+/// the largest published URDF in `cargo xtask models` is well under 1 MiB.
+pub const MAX_FILE_BYTES: u64 = fmc_math::files::MAX_INPUT_BYTES;
+
+/// The deepest XML element nesting a URDF may have: 64. A URDF nests at most five or six
+/// levels (`robot` / `link` / `visual` / `geometry` / `mesh`, vendor extensions a few
+/// more); the limit keeps the recursive XML parser far from the end of the stack.
+pub const MAX_URDF_DEPTH: usize = 64;
+
+/// The most `<link>` and the most `<joint>` elements a URDF may have: 1024 each. The
+/// largest published descriptions (humanoids with hands and sensors) have a few hundred;
+/// the limit bounds the work of building the kinematic tree and following mimic joints.
+pub const MAX_URDF_ELEMENTS: usize = 1024;
+
+/// Reads a robot file through the one bounded reader: at most [`MAX_FILE_BYTES`], UTF-8.
+pub(crate) fn read_model_file(path: &Path) -> Result<String, ModelError> {
+    fmc_math::files::read_to_string_bounded(path, MAX_FILE_BYTES).map_err(|error| ModelError::Io {
+        path: path.to_path_buf(),
+        error,
+    })
+}
+
 /// Loads a robot model from a file, choosing the loader by the file's extension:
 /// `.toml` ([`load_toml`]) or `.urdf` ([`load_urdf`], with the default tip: the tree's
 /// single leaf, and every movable joint off the chain locked at 0). Any other extension

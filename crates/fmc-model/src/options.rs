@@ -213,10 +213,7 @@ pub fn load_with_report(path: &Path, options: &LoadOptions) -> Result<Loaded, Mo
                 .map_err(|e| e.in_file(Some(path)))
         }
         Some("urdf") => {
-            let text = std::fs::read_to_string(path).map_err(|error| ModelError::Io {
-                path: path.to_path_buf(),
-                error,
-            })?;
+            let text = crate::read_model_file(path)?;
             crate::urdf::from_str_with(&text, Some(path), options)
         }
         _ => Err(ModelError::UnknownFormat {

@@ -202,10 +202,7 @@ impl RobotModel {
 /// # Ok::<(), fmc_model::ModelError>(())
 /// ```
 pub fn load_toml(path: &Path) -> Result<RobotModel, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ModelError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let text = crate::read_model_file(path)?;
     RobotModel::from_toml_str(&text, Some(path))
 }
 
@@ -320,6 +317,28 @@ type Chosen<'r, T> = Option<(&'static str, &'r Spanned<T>, bool)>;
 /// The span of an optional value.
 fn span_of<T>(v: &Option<Spanned<T>>) -> Option<Range<usize>> {
     v.as_ref().map(Spanned::span)
+}
+
+/// Where a joint's or link's name is written: its `name` value, or the table itself.
+fn name_span<T: HasName>(t: &Spanned<T>) -> Range<usize> {
+    t.get_ref().name().map_or_else(|| t.span(), Spanned::span)
+}
+
+/// The tables with an optional `name`.
+trait HasName {
+    fn name(&self) -> Option<&Spanned<String>>;
+}
+
+impl HasName for RawJoint {
+    fn name(&self) -> Option<&Spanned<String>> {
+        self.name.as_ref()
+    }
+}
+
+impl HasName for RawLink {
+    fn name(&self) -> Option<&Spanned<String>> {
+        self.name.as_ref()
+    }
 }
 
 /// A 3x3 matrix from its rows.
@@ -498,6 +517,18 @@ impl Cx<'_> {
             Some(g) => self.vec3(g, &top, "gravity")?,
             None => Vector3::from(DEFAULT_GRAVITY),
         };
+        if let Some(extra) = raw.joint.get(crate::MAX_JOINTS) {
+            return Err(self.invalid(
+                Some(extra.span()),
+                &top,
+                "joint",
+                Problem::TooMany {
+                    what: "joints".into(),
+                    count: raw.joint.len(),
+                    limit: crate::MAX_JOINTS,
+                },
+            ));
+        }
         let joints = raw
             .joint
             .iter()
@@ -530,6 +561,16 @@ impl Cx<'_> {
                 },
             ));
         }
+        self.unique(
+            raw.joint.iter().map(name_span),
+            joints.iter().map(|j| j.name.as_str()),
+            Item::joint,
+        )?;
+        self.unique(
+            raw.link.iter().map(name_span),
+            links.iter().map(|l| l.name.as_str()),
+            Item::link,
+        )?;
         let tool = raw.tool.as_ref().map(|t| self.tool(t)).transpose()?;
         let ft_sensor = raw
             .ft_sensor
@@ -544,6 +585,35 @@ impl Cx<'_> {
             tool,
             ft_sensor,
         })
+    }
+
+    /// An error at the second use of a name among joints (or links): `spans` locate each
+    /// item's name (or its table, for a default name), `names` are the names in the model
+    /// (a default `joint<i>` counts too, so `name = "joint2"` on joint 1 clashes with
+    /// joint 2).
+    fn unique<'r>(
+        &self,
+        spans: impl Iterator<Item = Range<usize>>,
+        names: impl Iterator<Item = &'r str>,
+        item: fn(usize, Option<String>) -> Item,
+    ) -> Result<(), ModelError> {
+        let spans: Vec<_> = spans.collect();
+        let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+        for (i, name) in names.enumerate() {
+            if let Some(&first) = seen.get(name) {
+                return Err(self.invalid(
+                    spans.get(i).cloned(),
+                    &item(i + 1, Some(name.to_owned())),
+                    "name",
+                    Problem::Duplicate {
+                        name: name.to_owned(),
+                        first_line: spans.get(first).map(|s| line_col(self.text, s.start).0),
+                    },
+                ));
+            }
+            seen.insert(name, i);
+        }
+        Ok(())
     }
 
     fn joint(&self, index: usize, raw: &Spanned<RawJoint>) -> Result<Joint, ModelError> {

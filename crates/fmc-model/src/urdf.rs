@@ -130,6 +130,22 @@
 //!   values, a negative mass, an inertia that is not symmetric, not positive definite for a
 //!   positive mass, or whose principal moments violate the triangle inequality, as no
 //!   physical body's do.
+//!
+//! ## Limits
+//!
+//! Every loader refuses, with an error naming the file and the limit:
+//!
+//! | limit | value | why |
+//! | --- | --- | --- |
+//! | file size (`fmc_model::MAX_FILE_BYTES`) | 16 MiB | the largest published URDF in `cargo xtask models` is well under 1 MiB; read through `fmc_math::files::read_bounded`, so an endless file (a FIFO, `/dev/zero`) stops at the limit too |
+//! | joints on the chain (`fmc_model::MAX_JOINTS`) | 64 | real serial arms have 6–7 joints, a humanoid read as one chain from the root to a hand stays under 20, snake robots a few dozen; at 64 the dynamics workspace is about 0.5 MB (it grows as N²; the N³ influence-coefficient arrays are built only by `DynamicsData::with_influence_coefficients`, 13 MB at 64) |
+//! | XML nesting of a URDF (`fmc_model::MAX_URDF_DEPTH`) | 64 elements | a URDF nests five or six levels; checked before the recursive XML parser runs, so a deeply nested file is an error, not a stack overflow |
+//! | `<link>` and `<joint>` elements of a URDF (`fmc_model::MAX_URDF_ELEMENTS`) | 1024 each | the largest published descriptions have a few hundred |
+//!
+//! Joint names and link names must each be unique in a TOML model (as in URDF): a second
+//! use is an error at its line, naming the line of the first (a default name such as
+//! `joint2` counts). Task, cell and environment files are limited to 1 MiB, PowerCube
+//! module files and ATI sensor configurations to 64 KiB.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -225,12 +241,16 @@ pub fn from_str_with(
     file: Option<&Path>,
     options: &LoadOptions,
 ) -> Result<Loaded, ModelError> {
-    let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf {
-        file: None,
-        joint: None,
-        link: None,
-        message: one_line(&e.to_string()),
-    });
+    let robot = check_nesting(text)
+        .and_then(|()| {
+            urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf {
+                file: None,
+                joint: None,
+                link: None,
+                message: one_line(&e.to_string()),
+            })
+        })
+        .and_then(|r| check_counts(&r).map(|()| r));
     robot
         .and_then(|r| chain(&r, options))
         .and_then(|l| l.model.validate().map(|()| l))
@@ -246,11 +266,90 @@ pub fn from_str_with(
 /// # Ok::<(), fmc_model::ModelError>(())
 /// ```
 pub fn load_urdf(path: &Path, tip: Option<&str>) -> Result<RobotModel, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ModelError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let text = crate::read_model_file(path)?;
     RobotModel::from_urdf_str(&text, Some(path), tip)
+}
+
+/// Refuses XML nested deeper than [`MAX_URDF_DEPTH`](crate::MAX_URDF_DEPTH) elements
+/// before the (recursive) XML parser sees it, naming the line where the limit is passed.
+/// A scan of tags only: comments, CDATA, processing instructions and declarations are
+/// skipped, quoted attribute values may hold `>` and `/`; malformed XML is left to the
+/// parser to report.
+fn check_nesting(text: &str) -> Result<(), ModelError> {
+    let bytes = text.as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    let skip_to = |from: usize, end: &[u8]| {
+        bytes[from..]
+            .windows(end.len())
+            .position(|w| w == end)
+            .map_or(bytes.len(), |p| from + p + end.len())
+    };
+    while let Some(p) = bytes[i..].iter().position(|&b| b == b'<') {
+        let start = i + p;
+        let rest = &bytes[start..];
+        if rest.starts_with(b"<!--") {
+            i = skip_to(start + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_to(start + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = skip_to(start + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            i = skip_to(start + 2, b">");
+        } else {
+            // A start, end or empty-element tag: find its `>` outside quotes.
+            let mut j = start + 1;
+            let mut quote = None;
+            while j < bytes.len() {
+                match (quote, bytes[j]) {
+                    (None, b'"' | b'\'') => quote = Some(bytes[j]),
+                    (Some(q), b) if b == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            let closing = rest.get(1) == Some(&b'/');
+            let empty = j > start + 1 && bytes.get(j - 1) == Some(&b'/');
+            if closing {
+                depth = depth.saturating_sub(1);
+            } else if !empty {
+                depth += 1;
+                if depth > crate::MAX_URDF_DEPTH {
+                    let line = crate::toml_format::line_col(text, start).0;
+                    return Err(urdf_error(
+                        None,
+                        None,
+                        format!(
+                            "line {line}: XML elements nested more than {} deep, the limit \
+                             (docs/model-format.md, Limits)",
+                            crate::MAX_URDF_DEPTH
+                        ),
+                    ));
+                }
+            }
+            i = (j + 1).min(bytes.len());
+        }
+    }
+    Ok(())
+}
+
+/// Refuses more than [`MAX_URDF_ELEMENTS`](crate::MAX_URDF_ELEMENTS) links or joints.
+fn check_counts(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
+    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
+        if count > crate::MAX_URDF_ELEMENTS {
+            return Err(invalid(
+                Item::Robot,
+                what,
+                Problem::TooMany {
+                    what: format!("URDF {what}"),
+                    count,
+                    limit: crate::MAX_URDF_ELEMENTS,
+                },
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The message made one line.

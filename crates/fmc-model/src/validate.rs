@@ -271,6 +271,17 @@ impl RobotModel {
         if self.joints.is_empty() {
             return Err(invalid(Item::Robot, "joints", Problem::NoJoints));
         }
+        if self.joints.len() > crate::MAX_JOINTS {
+            return Err(invalid(
+                Item::Robot,
+                "joints",
+                Problem::TooMany {
+                    what: "joints".into(),
+                    count: self.joints.len(),
+                    limit: crate::MAX_JOINTS,
+                },
+            ));
+        }
         if self.links.len() != self.joints.len() {
             return Err(invalid(
                 Item::Robot,

@@ -277,16 +277,23 @@ fn model() -> impl Strategy<Value = RobotModel> {
             proptest::option::of((rotation(), vector(0.5)).prop_map(|(r, t)| Pose::new(r, t))),
             proptest::option::of(sensor()),
         )
-            .prop_map(
-                |(name, gravity, joints, links, tool, ft_sensor)| RobotModel {
+            .prop_map(|(name, gravity, mut joints, mut links, tool, ft_sensor)| {
+                // Names are unique in a valid model: suffix each with its position.
+                for (i, j) in joints.iter_mut().enumerate() {
+                    j.name = format!("{}_{}", j.name, i + 1);
+                }
+                for (i, l) in links.iter_mut().enumerate() {
+                    l.name = format!("{}_{}", l.name, i + 1);
+                }
+                RobotModel {
                     name,
                     gravity,
                     joints,
                     links,
                     tool,
                     ft_sensor,
-                },
-            )
+                }
+            })
     })
 }
 

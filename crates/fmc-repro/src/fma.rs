@@ -870,7 +870,10 @@ pub fn write_into(
         let mut csv = Vec::new();
         run.write_csv(&mut csv)
             .map_err(|e| crate::io_error("writing", &path, &e))?;
-        std::fs::write(&path, csv).map_err(|e| crate::io_error("writing", &path, &e))?;
+        let csv = String::from_utf8(csv).map_err(|e| {
+            crate::io_error("writing", &path, &std::io::Error::other(e.to_string()))
+        })?;
+        crate::write_file(&path, &csv)?;
     }
     let docs = match docs {
         None => DocsCopy::NotAsked,

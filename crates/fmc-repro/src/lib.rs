@@ -108,6 +108,9 @@ fn create_dir(dir: &Path) -> Result<(), ReproError> {
     std::fs::create_dir_all(dir).map_err(|e| io_error("creating", dir, &e))
 }
 
+/// Every report, table and figure is written through this: a temporary file in the same
+/// directory renamed into place ([`fmc_math::files::write_atomic`]), so an interrupted or
+/// failed run leaves the previous file or none, never a partial one.
 fn write_file(path: &Path, text: &str) -> Result<(), ReproError> {
-    std::fs::write(path, text).map_err(|e| io_error("writing", path, &e))
+    fmc_math::files::write_atomic(path, text.as_bytes()).map_err(|e| io_error("writing", path, &e))
 }

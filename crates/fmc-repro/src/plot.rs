@@ -263,7 +263,10 @@ pub fn chart(path: &Path, spec: &ChartSpec) -> Result<(), ReproError> {
     if let Some((a, b)) = spec.x_range {
         (x0, x1) = (a, b);
     }
-    let root = SVGBackend::new(path, (960, 520)).into_drawing_area();
+    // Drawn in memory and written atomically (temporary file, rename): a killed or
+    // failed run never leaves a truncated figure.
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (960, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| out(path, e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(&spec.title, ("sans-serif", 18))
@@ -362,7 +365,9 @@ pub fn chart(path: &Path, spec: &ChartSpec) -> Result<(), ReproError> {
         .draw()
         .map_err(|e| out(path, e))?;
     root.present().map_err(|e| out(path, e))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    crate::write_file(path, &svg)
 }
 
 /// A line chart of several curves, written as SVG ([`chart`] with every series a line).
@@ -400,7 +405,10 @@ pub fn envelope_chart(
 ) -> Result<(), ReproError> {
     let (s0, s1) = grid.speed_bounds();
     let (t0, t1) = grid.torque_bounds();
-    let root = SVGBackend::new(path, (900, 640)).into_drawing_area();
+    // Drawn in memory and written atomically (temporary file, rename): a killed or
+    // failed run never leaves a truncated figure.
+    let mut svg = String::new();
+    let root = SVGBackend::with_string(&mut svg, (900, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| out(path, e))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
@@ -473,7 +481,9 @@ pub fn envelope_chart(
         .draw()
         .map_err(|e| out(path, e))?;
     root.present().map_err(|e| out(path, e))?;
-    Ok(())
+    drop(chart);
+    drop(root);
+    crate::write_file(path, &svg)
 }
 
 /// The figures of section 5.4.4 for one or more runs (labels name the runs), written into

@@ -237,12 +237,16 @@ impl EnvironmentFile {
         Ok(e)
     }
 
-    /// Reads a file.
+    /// The largest environment file [`EnvironmentFile::load`] reads: 1 MiB.
+    pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
+
+    /// Reads a file (at most [`EnvironmentFile::MAX_FILE_BYTES`]).
     ///
     /// # Errors
-    /// [`SimError::Io`], [`SimError::Parse`].
+    /// [`SimError::Io`] (also for a file over the limit, naming it), [`SimError::Parse`].
     pub fn load(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path)
+        // The one bounded reader: at most MAX_FILE_BYTES; the error names the limit.
+        let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES)
             .map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
         Self::parse(&text).map_err(|e| SimError::Parse(format!("{}: {e}", path.display())))
     }

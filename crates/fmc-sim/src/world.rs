@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use fmc_devices::{
     Arm, Clock, ErrorKind, ErrorType, ForceTorqueSensor, JointCommands, JointSetpoint, JointStates,
-    Pacer, SimClock, Timestamp, ToolLoad, WrenchSample,
+    Pacer, SimClock, StatusFlags, Timestamp, ToolLoad, WrenchSample,
 };
 use fmc_kinematics::{Chain, ChainData, compute_jacobian, forward_kinematics};
 use fmc_math::nalgebra::{Vector3, Vector6};
@@ -50,9 +50,29 @@ pub struct SensorModel {
     pub noise_floor: f64,
     /// Noise seed.
     pub seed: u64,
+    /// Rated capacity per axis, sensor frame (`Fx Fy Fz τx τy τz`, N and N·m; `None`: an
+    /// ideal transducer that never saturates). As a real transducer does, a reading
+    /// whose magnitude reaches the capacity on any axis is clipped to it on that axis and
+    /// flagged [`fmc_devices::StatusFlags::SATURATED`] (the ATI drivers' decoding of the
+    /// controller's saturation bits); the value is then not a measurement.
+    pub capacity: Option<Vector6<f64>>,
 }
 
 impl SensorModel {
+    /// The same sensor with a rated capacity: transverse force on x and y, axial on z,
+    /// the same torque on every axis (a robot file's `[ft_sensor] capacity`).
+    pub fn with_capacity(mut self, transverse_n: f64, axial_n: f64, torque_nm: f64) -> Self {
+        self.capacity = Some(Vector6::new(
+            transverse_n,
+            transverse_n,
+            axial_n,
+            torque_nm,
+            torque_nm,
+            torque_nm,
+        ));
+        self
+    }
+
     /// The thesis's Gamma 30/100 as mounted (appendix E rotation from the robot file when
     /// given), SNR 75 on the signal, a 0.05 lbf floor, a 2 N / 0.1 N·m offset, a 0.5 kg tool
     /// 5 cm beyond the sensor — the last three are documented choices.
@@ -65,6 +85,7 @@ impl SensorModel {
             snr: 75.0,
             noise_floor: fmc_math::units::lbf_to_n(0.05),
             seed,
+            capacity: None,
         }
     }
 
@@ -89,6 +110,7 @@ impl SensorModel {
             snr: f64::INFINITY,
             noise_floor: 0.0,
             seed: 0,
+            capacity: None,
         }
     }
 }
@@ -104,6 +126,9 @@ pub struct Faults {
     pub sensor_fault_from: Option<u64>,
     /// From this arm read on, the arm reports a device fault.
     pub arm_fault_from: Option<u64>,
+    /// This sensor read is garbled (a record that does not decode): the read fails with
+    /// [`ErrorKind::Protocol`].
+    pub sensor_garbled_at: Option<u64>,
 }
 
 /// An external force on the tool (a hand pushing, section 4.2): the wrench (N, N·m, base
@@ -354,6 +379,27 @@ impl World {
         self.stream.push_back(s);
     }
 
+    /// The scheduled faults.
+    pub fn faults(&self) -> Faults {
+        self.faults
+    }
+
+    /// Replaces the scheduled faults (read counts go on: schedule from
+    /// [`World::sensor_reads`] / [`World::arm_reads`] for "from now").
+    pub fn set_faults(&mut self, faults: Faults) {
+        self.faults = faults;
+    }
+
+    /// Sensor readings taken so far (the fault schedule's count).
+    pub fn sensor_reads(&self) -> u64 {
+        self.sensor_reads
+    }
+
+    /// Arm reads so far (the fault schedule's count).
+    pub fn arm_reads(&self) -> u64 {
+        self.arm_reads
+    }
+
     /// Readings dropped from a full stream queue.
     pub fn stream_overruns(&self) -> u64 {
         self.stream_overruns
@@ -405,6 +451,9 @@ impl World {
         {
             return Ok(s);
         }
+        if self.faults.sensor_garbled_at == Some(n) {
+            return Err(ErrorKind::Protocol);
+        }
         if self.faults.sensor_nan_at == Some(n) {
             return Ok(
                 WrenchSample::new(Wrench::from_vector(&Vector6::repeat(f64::NAN)), n)
@@ -440,7 +489,16 @@ impl World {
                 v[i] += sigma * self.rng.gaussian();
             }
         }
-        let s = WrenchSample::new(Wrench::from_vector(&v), n).at(self.clock.now());
+        let mut s = WrenchSample::new(Wrench::from_vector(&v), n).at(self.clock.now());
+        if let Some(cap) = self.sensor.capacity {
+            for i in 0..6 {
+                if v[i].abs() >= cap[i] {
+                    v[i] = cap[i].copysign(v[i]);
+                    s.status.insert(StatusFlags::SATURATED);
+                }
+            }
+            s.wrench = Wrench::from_vector(&v);
+        }
         self.last_sample = Some(s);
         Ok(s)
     }
@@ -660,6 +718,32 @@ mod tests {
             "{} vs {sigma}",
             var.sqrt()
         );
+    }
+
+    #[test]
+    fn a_load_beyond_capacity_is_clipped_and_flagged_saturated() {
+        let cap = 1334.0;
+        let mut w = world(
+            SensorModel::ideal(Pose::IDENTITY).with_capacity(667.0, cap, 34.0),
+            vec![],
+        );
+        // 3.2 kN up on the tool (a surface above it), 2.4 times the axial capacity.
+        w.set_hand(Some(Box::new(|_: f64, _: &Pose| {
+            Vector6::new(0.0, 0.0, 3200.0, 0.0, 0.0, 0.0)
+        })));
+        let s = w.sensor_reading().unwrap();
+        let v = s.wrench.to_vector();
+        let worst = (0..3).map(|i| v[i].abs()).fold(0.0, f64::max);
+        assert_eq!(worst, cap, "clipped at the axial capacity: {v}");
+        assert!(s.status.contains(StatusFlags::SATURATED));
+        assert!(!s.is_healthy());
+        // Within capacity: unflagged, unclipped.
+        w.set_hand(Some(Box::new(|_: f64, _: &Pose| {
+            Vector6::new(0.0, 0.0, 100.0, 0.0, 0.0, 0.0)
+        })));
+        let s = w.sensor_reading().unwrap();
+        assert!(s.status.is_empty());
+        assert!((s.wrench.to_vector().fixed_rows::<3>(0).norm() - 100.0).abs() < 1e-9);
     }
 
     #[test]

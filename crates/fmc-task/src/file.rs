@@ -75,13 +75,18 @@ pub struct Task {
 }
 
 impl Task {
-    /// Reads a task file.
+    /// The largest task file [`Task::load`] reads: 1 MiB (a task file is a few
+    /// kilobytes).
+    pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
+
+    /// Reads a task file (at most [`Task::MAX_FILE_BYTES`]).
     ///
     /// # Errors
     /// [`TaskError::Io`]; [`TaskError::Parse`] for malformed TOML or an unknown key, and
     /// [`TaskError::Invalid`] for a bad value, both naming `file:line: key`.
     pub fn load(path: &Path) -> Result<Self, TaskError> {
-        let text = std::fs::read_to_string(path)
+        // The one bounded reader: at most MAX_FILE_BYTES; the error names file and limit.
+        let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES)
             .map_err(|e| TaskError::Io(format!("{}: {e}", path.display())))?;
         let base = path.parent().unwrap_or(Path::new("."));
         Self::parse_named(&text, base, &path.display().to_string())
@@ -620,6 +625,15 @@ const GAIN_MOMENT: GainKeys = GainKeys {
     ],
 };
 
+/// The largest per-cycle gain a task may give, per unit of force (m/N per cycle) and of
+/// moment (rad/(N·m) per cycle). A per-cycle gain `K` on a contact of stiffness `k` has the
+/// loop gain `K k`; beyond 2 the force loop diverges even on a perfect servo. The softest
+/// surface a force task plausibly presses on is taken at 1 kN/m (translation) and 10
+/// N·m/rad (rotation): a gain above `2 / k` diverges on it and on every stiffer one.
+pub const MAX_FORCE_GAIN_PER_CYCLE: f64 = 2.0 / 1.0e3;
+/// See [`MAX_FORCE_GAIN_PER_CYCLE`].
+pub const MAX_MOMENT_GAIN_PER_CYCLE: f64 = 2.0 / 10.0;
+
 /// Reads a gain family as per-cycle values (`n` = 1: a scalar; 3: a scalar or three).
 fn gain(t: &mut Tbl<'_>, g: &GainKeys, dt: f64, n: usize) -> Result<Option<Vec<f64>>, TaskError> {
     let units: Vec<(&'static str, f64)> = g
@@ -637,10 +651,27 @@ fn gain(t: &mut Tbl<'_>, g: &GainKeys, dt: f64, n: usize) -> Result<Option<Vec<f
     } else {
         t.nums(g.base, q, n, true)?
     };
+    let moment = g.units.iter().any(|(s, _, _)| s.contains("rad"));
+    let bound = if moment {
+        MAX_MOMENT_GAIN_PER_CYCLE
+    } else {
+        MAX_FORCE_GAIN_PER_CYCLE
+    };
     match r {
         None => Ok(None),
-        Some(r) if r.value.iter().all(|x| *x >= 0.0) => Ok(Some(r.value)),
-        Some(r) => Err(t.err(&r.span, &r.key, "a gain must be >= 0")),
+        Some(r) if !r.value.iter().all(|x| *x >= 0.0) => {
+            Err(t.err(&r.span, &r.key, "a gain must be >= 0"))
+        }
+        Some(r) if !r.value.iter().all(|x| x.is_finite() && *x <= bound) => Err(t.err(
+            &r.span,
+            &r.key,
+            if moment {
+                "a gain must be finite and at most 0.2 rad/(N·m) per control cycle (loop gain 2 on a 10 N·m/rad contact: beyond it the loop diverges)"
+            } else {
+                "a gain must be finite and at most 2 mm/N per control cycle (loop gain 2 on a 1 kN/m contact: beyond it the loop diverges)"
+            },
+        )),
+        Some(r) => Ok(Some(r.value)),
     }
 }
 
@@ -1402,3 +1433,33 @@ const STIFFNESS: Quantity<'static> = Quantity {
 const ROT_STIFFNESS: Quantity<'static> = Quantity {
     units: &[("nm_per_rad", 1.0)],
 };
+
+#[cfg(test)]
+mod gain_bound_tests {
+    use super::*;
+
+    fn regulation(kp: &str) -> Result<Task, TaskError> {
+        let text = std::fs::read_to_string("../../fixtures/tasks/force-regulation.toml")
+            .unwrap_or_default()
+            .replace("kp_mm_per_lbf = 0.1", kp);
+        Task::parse(&text, Path::new("../../fixtures/tasks"))
+    }
+
+    #[test]
+    fn absurd_and_non_finite_gains_are_refused_at_load() {
+        assert!(regulation("kp_mm_per_lbf = 0.1").is_ok());
+        // 2 mm/N per cycle: loop gain 2 on a 1 kN/m surface, the edge of divergence.
+        assert!(regulation("kp_mm_per_n_per_cycle = 2.0").is_ok());
+        for bad in [
+            "kp_mm_per_n_per_cycle = 2.5",
+            "kp_m_per_n_per_cycle = 1e300",
+            "kp_m_per_n_per_cycle = inf",
+        ] {
+            let e = regulation(bad).expect_err(bad).to_string();
+            assert!(
+                e.contains("at most 2 mm/N per control cycle") || e.contains("must be finite"),
+                "{bad}: {e}"
+            );
+        }
+    }
+}

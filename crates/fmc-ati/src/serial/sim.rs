@@ -28,7 +28,8 @@ pub struct SerialSimConfig {
     /// Rated capacity (SI): beyond it the axis saturates (full-scale counts, non-zero
     /// status).
     pub capacity: SensorCapacity,
-    /// Signal-to-noise ratio: noise σ = capacity / snr per axis (thesis: 75).
+    /// Signal-to-noise ratio: noise σ = capacity / snr per axis (thesis: 75; at least
+    /// [`NoiseModel::MIN_SNR`], or `f64::INFINITY` for none).
     pub snr: f64,
     /// Noise seed.
     pub seed: u64,
@@ -88,11 +89,13 @@ impl SerialSimulator {
     /// Opens a pseudo-terminal pair and starts serving it.
     ///
     /// # Errors
-    /// [`AtiError::Io`] if the OS gives no pseudo-terminal.
+    /// [`AtiError::Io`] if the OS gives no pseudo-terminal; [`AtiError::Config`] for a
+    /// signal-to-noise ratio [`NoiseModel::check_snr`] refuses.
     pub fn spawn(
         config: SerialSimConfig,
         source: impl WrenchSource + 'static,
     ) -> Result<Self, AtiError> {
+        NoiseModel::check_snr(config.snr)?;
         let (mut master, slave) = TTYPort::pair().map_err(|e| AtiError::Io {
             context: "opening a pseudo-terminal",
             source: e.into(),

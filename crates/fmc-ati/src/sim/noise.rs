@@ -20,7 +20,40 @@ impl NoiseModel {
     /// The thesis's signal-to-noise ratio.
     pub const THESIS_SNR: f64 = 75.0;
 
-    /// Noise of `capacity / snr` per axis (`snr = ∞` gives none), seeded.
+    /// The lowest signal-to-noise ratio a simulator accepts: 3. With σ = capacity / SNR,
+    /// at SNR 3 the noise alone passes the rated capacity in 0.3 % of the samples of an
+    /// unloaded axis (3σ); below it the simulated sensor streams mostly saturated counts,
+    /// which is a misconfiguration, not a noise level.
+    pub const MIN_SNR: f64 = 3.0;
+
+    /// Checks a signal-to-noise ratio for a simulator: finite and at least
+    /// [`NoiseModel::MIN_SNR`], or `+∞` for no noise (set in code; the CLI spells it
+    /// `--no-noise`). Zero, negative and NaN are refused, never read as "no noise".
+    ///
+    /// # Errors
+    /// [`AtiError::Config`] naming the value and the floor.
+    pub fn check_snr(snr: f64) -> Result<(), crate::AtiError> {
+        if snr == f64::INFINITY || (snr.is_finite() && snr >= Self::MIN_SNR) {
+            return Ok(());
+        }
+        let why = if snr.is_nan() || snr <= 0.0 {
+            "it must be a positive number (noise σ = rated capacity / SNR)".to_string()
+        } else {
+            format!(
+                "below {} the noise alone saturates the simulated sensor (σ = rated capacity / \
+                 SNR = {:.3} × capacity)",
+                Self::MIN_SNR,
+                1.0 / snr
+            )
+        };
+        Err(crate::AtiError::Config(format!(
+            "signal-to-noise ratio {snr}: {why}"
+        )))
+    }
+
+    /// Noise of `capacity / snr` per axis (`snr = ∞` gives none), seeded. Check `snr`
+    /// with [`NoiseModel::check_snr`] first; the simulators do. A value it refuses gives
+    /// no noise here.
     pub fn from_snr(capacity: &SensorCapacity, snr: f64, seed: u64) -> Self {
         let sigma = if snr.is_finite() && snr > 0.0 {
             capacity.as_vector() / snr
@@ -83,6 +116,21 @@ mod tests {
         assert!(mean.abs() < 0.03, "{mean}");
         assert!((var - 1.0).abs() < 0.05, "{var}");
         assert_eq!(SplitMix64::new(7).next_u64(), SplitMix64::new(7).next_u64());
+    }
+
+    #[test]
+    fn snr_is_checked_against_its_floor() {
+        assert!(NoiseModel::check_snr(75.0).is_ok());
+        assert!(NoiseModel::check_snr(NoiseModel::MIN_SNR).is_ok());
+        assert!(NoiseModel::check_snr(f64::INFINITY).is_ok());
+        for bad in [0.0, -1.0, f64::NAN, f64::NEG_INFINITY] {
+            let e = NoiseModel::check_snr(bad).unwrap_err().to_string();
+            assert!(e.contains("must be a positive number"), "{e}");
+        }
+        let e = NoiseModel::check_snr(1e-300).unwrap_err().to_string();
+        assert!(e.contains("below 3 the noise alone saturates"), "{e}");
+        let e = NoiseModel::check_snr(2.0).unwrap_err().to_string();
+        assert!(e.contains("0.500 × capacity"), "{e}");
     }
 
     #[test]

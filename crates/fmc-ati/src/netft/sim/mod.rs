@@ -81,13 +81,14 @@ impl NetFtSimConfig {
         }
     }
 
-    /// Checks the rate and the buffer size.
+    /// Checks the rate, the buffer size and the signal-to-noise ratio.
     fn validate(&self) -> Result<(), AtiError> {
         if !(1..=7000).contains(&self.rate_hz) || !(1..=250).contains(&self.buffer_records) {
             return Err(AtiError::Config(
                 "simulator rate must be 1..=7000 Hz and buffer 1..=250 records".into(),
             ));
         }
+        NoiseModel::check_snr(self.snr)?;
         self.calibration.validate()
     }
 }
