@@ -17,16 +17,28 @@
 //!   random states (FK, tip Jacobian, RNEA, CRBA) to 1e-12; writes
 //!   `target/models-comparison.json` (`models.rs`, `docs/performance.md`). The last step of
 //!   `ci` (about 30 s on a fresh machine, most of it pip; under a second once installed).
+//! * `recording`: a run recorded with `fmc run --record` read back by Foxglove's Python
+//!   `mcap` reader (same virtual environment), checked against `docs/recording.md`
+//!   (`recording.rs`). Part of `ci`.
+//! * `rt-jitter [--seconds S] [--rounds R]`: a 1 kHz loop's wake-up lateness with fmc's
+//!   default pacer, with `fmc-rt`'s settings and pacer, and in a minimal C loop as the
+//!   floor (`rt_jitter.rs`, `docs/performance.md`). Not part of `ci`.
 //! * `hil [TASK]`: one contact task on the `sim` and `hil` cells (metrics compared, the
 //!   wire-level run on simulated time ≥ 20× faster than real time) and over the hardware
 //!   path against a served simulated cell (`hil.rs`). Part of `ci`.
+//! * `fuzz [--seconds N] [TARGET...]`: the fuzz targets of `fuzz/` (robot, task and cell
+//!   files, wire protocols) on the nightly toolchain, each for N seconds (default 30)
+//!   (`fuzz.rs`, `docs/reliability.md`). Not part of `ci`.
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 mod bench;
+mod fuzz;
 mod hil;
 mod models;
 mod pinocchio;
+mod recording;
+mod rt_jitter;
 mod tidy;
 
 use std::path::{Path, PathBuf};
@@ -40,7 +52,10 @@ fn main() -> std::process::ExitCode {
         Some("ci") => ci(),
         Some("bench") => bench::run(&args[1..]),
         Some("hil") => hil::run(&args[1..]),
+        Some("fuzz") => fuzz::run(&args[1..]),
         Some("models") => models::run(&args[1..]),
+        Some("recording") => recording::run(&args[1..]),
+        Some("rt-jitter") => rt_jitter::run(&args[1..]),
         Some("-h" | "--help" | "help") | None => {
             println!("{}", usage());
             Ok(())
@@ -73,7 +88,13 @@ fn usage() -> &'static str {
      \x20 models [--states N]    published URDFs (example-robot-data 6.0.0, same venv) in fmc\n\
      \x20                        (tip, locked joints) and in Pinocchio (buildReducedModel):\n\
      \x20                        FK, Jacobian, RNEA, CRBA agree to 1e-12 at N random states\n\
-     \x20                        per robot (default 20) -> target/models-comparison.json"
+     \x20                        per robot (default 20) -> target/models-comparison.json\n\
+     \x20 recording              a run recorded by `fmc run --record`, read back by Python's\n\
+     \x20                        mcap reader (same venv) as docs/recording.md says\n\
+     \x20 rt-jitter [--seconds S] [--rounds R]\n\
+     \x20                        1 kHz wake-up lateness: std sleep, fmc-rt (SCHED_FIFO,\n\
+     \x20                        mlockall, CPU 1, deadline sleep + spin), a C floor\n\
+     \x20                        -> target/rt-jitter.json (not in ci)"
 }
 
 /// The workspace root (the parent of this crate's directory).
@@ -164,6 +185,7 @@ fn ci() -> Result<()> {
     )?;
     hil::run(&[])?;
     models::run(&[])?;
+    recording::run(&[])?;
     eprintln!("xtask: ci passed");
     Ok(())
 }

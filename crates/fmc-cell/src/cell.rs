@@ -54,6 +54,69 @@ impl Backend {
     }
 }
 
+/// A fault injected into a simulated cell's devices during a run
+/// ([`Cell::schedule_fault`]; the fault matrix of `docs/reliability.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum InjectedFault {
+    /// The sensor stream stalls (sim: repeats its last sample; hil: the Net F/T stops sending).
+    SensorStale,
+    /// One sensor record does not decode.
+    SensorGarbled,
+    /// 3.2 kN on the tool: beyond the sensor's rated capacity.
+    SensorSaturated,
+    /// One sensor reading is NaN on every axis (sim only: RDT records are integer counts).
+    SensorNan,
+    /// The sensor reports an error in its status (hil: Net F/T status bit 20).
+    SensorFault,
+    /// A module fault (hil: over-temperature on joint 3, brake on; sim: the arm faults).
+    ModuleFault,
+    /// A joint held as by a brake (hil: joint 3 mechanically blocked).
+    Brake,
+    /// The module's comm watchdog expires (hil: joint 3; sim: the arm faults).
+    Watchdog,
+    /// A module stops answering (hil: joint 3 loses its next 3 replies).
+    DroppedFrames,
+    /// The work piece is taken away (every contact surface removed).
+    ContactLost,
+}
+
+impl InjectedFault {
+    /// Every fault, in the order of the matrix.
+    pub const ALL: [InjectedFault; 10] = [
+        Self::SensorStale,
+        Self::SensorGarbled,
+        Self::SensorSaturated,
+        Self::SensorNan,
+        Self::SensorFault,
+        Self::ModuleFault,
+        Self::Brake,
+        Self::Watchdog,
+        Self::DroppedFrames,
+        Self::ContactLost,
+    ];
+
+    /// A short stable name (`sensor-stale`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SensorStale => "sensor-stale",
+            Self::SensorGarbled => "sensor-garbled",
+            Self::SensorSaturated => "sensor-saturated",
+            Self::SensorNan => "sensor-nan",
+            Self::SensorFault => "sensor-fault",
+            Self::ModuleFault => "module-fault",
+            Self::Brake => "brake",
+            Self::Watchdog => "watchdog",
+            Self::DroppedFrames => "dropped-frames",
+            Self::ContactLost => "contact-lost",
+        }
+    }
+}
+
+/// The largest mean reading beyond the tool's weight that the bias accepts, as a fraction
+/// of the sensor's rated capacity on each axis (docs/control.md, "Loaded at bias").
+pub const BIAS_LOAD_FRACTION: f64 = 0.05;
+
 /// The simulated world of a simulated cell: what the contact environment is and the seed
 /// of the sensor's noise. Hardware cells ignore it (their world is physical).
 #[derive(Debug, Clone, Default)]
@@ -78,6 +141,8 @@ pub struct Cell {
     pub(crate) clock: AnyClock,
     pub(crate) truth: Option<Box<dyn GroundTruth>>,
     pub(crate) start_q: Vec<f64>,
+    pub(crate) inject: Option<crate::backend::Injector>,
+    pub(crate) scheduled: Vec<(u64, InjectedFault)>,
     /// Simulators and servers that must live as long as the cell.
     pub(crate) _keep: Vec<Box<dyn Any>>,
 }
@@ -152,6 +217,16 @@ impl Cell {
             .map_err(cfg)?;
         ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
         ft.set_stale_after(spec.processing.stale_after);
+        // The rated capacity: a reading at it is saturated, and the stop names the axis,
+        // the value and the capacity.
+        if let Some(c) = model.ft_sensor.as_ref().and_then(|s| s.capacity) {
+            let cap = fmc_devices::SensorCapacity::new(
+                Vector3::new(c.transverse_force, c.transverse_force, c.axial_force),
+                Vector3::repeat(c.torque),
+            )
+            .map_err(cfg)?;
+            ft.processor_mut().set_capacity(Some(cap));
+        }
         Ok(Cell {
             spec: spec.clone(),
             backend: parts.backend,
@@ -164,6 +239,8 @@ impl Cell {
             clock: parts.clock,
             truth: parts.truth,
             start_q,
+            inject: parts.inject,
+            scheduled: Vec::new(),
             _keep: parts.keep,
         })
     }
@@ -297,6 +374,29 @@ impl Cell {
         Ok(())
     }
 
+    /// Schedules `fault` at the start of control cycle `cycle` (0-based) of the next runs
+    /// of this cell (simulated cells; the faults each backend can inject are in
+    /// `docs/reliability.md`).
+    ///
+    /// # Errors
+    /// [`CellError::Invalid`] on a hardware cell.
+    pub fn schedule_fault(&mut self, cycle: u64, fault: InjectedFault) -> Result<(), CellError> {
+        if self.inject.is_none() {
+            return Err(CellError::Invalid(format!(
+                "cell `{}` ({}) cannot inject faults",
+                self.spec.name,
+                self.backend.name()
+            )));
+        }
+        self.scheduled.push((cycle, fault));
+        Ok(())
+    }
+
+    /// Injects `fault` now; `false` if this backend cannot inject it.
+    pub fn inject(&mut self, fault: InjectedFault) -> bool {
+        self.inject.as_mut().is_some_and(|f| f(fault))
+    }
+
     /// The safety limits of a run of `task` on this cell: the cell's, with every force and
     /// moment limit no higher than the sensor's rated capacity (the robot file's
     /// `[ft_sensor] capacity`: transverse on x and y, axial on z, as for a tool along ±z)
@@ -354,6 +454,20 @@ impl Cell {
     /// [`CellError::Device`] if the arm does not reach the start pose within
     /// `timeout` (on the cell's clock), or the sensor fails during the bias.
     pub fn prepare(&mut self, timeout: Duration) -> Result<(), CellError> {
+        match self.prepare_checked(timeout)? {
+            None => Ok(()),
+            Some(r) => Err(CellError::Invalid(format!(
+                "the sensor cannot be biased: {r}"
+            ))),
+        }
+    }
+
+    /// [`Cell::prepare`], with a sensor loaded at bias a safe stop rather than an error:
+    /// `Some(StopReason::LoadedAtBias | StopReason::SensorSaturated)` and the bias not set.
+    pub(crate) fn prepare_checked(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<fmc_control::StopReason>, CellError> {
         self.move_to_start(timeout)?;
         let mut kin = ChainData::new(&self.chain);
         let tool = *forward_kinematics(&self.chain, &mut kin, &self.start_q);
@@ -379,7 +493,9 @@ impl Cell {
             dropped += 1;
         }
         tracing::debug!(dropped, "readings queued during the move to the start pose");
-        self.bias(self.spec.processing.bias_samples)?;
+        if let Some(stop) = self.bias(self.spec.processing.bias_samples)? {
+            return Ok(Some(stop));
+        }
         let n = self.spec.processing.moving_average;
         if n > 1 {
             self.ft
@@ -387,7 +503,36 @@ impl Cell {
                 .set_smoothing(Smoothing::MovingAverage { points: n })
                 .map_err(|e| CellError::Invalid(e.to_string()))?;
         }
-        Ok(())
+        Ok(None)
+    }
+
+    /// Whether the mean reading of the bias window (sensor frame) is explained by the
+    /// tool's weight: a saturated reading, or a mean beyond the tool's gravity wrench by
+    /// more than [`BIAS_LOAD_FRACTION`] of the rated capacity on any axis, is a sensor
+    /// loaded by something else — the arm started in contact. What a real cell knows is
+    /// the sensor, the tool's load (the pipeline's gravity compensation) and the rated
+    /// capacity; the transducer's own offset is unknown, but an ATI transducer's is a
+    /// small fraction of its range, and the sensor's offset is what the bias removes.
+    fn bias_load(
+        &self,
+        mean: &fmc_math::nalgebra::Vector6<f64>,
+    ) -> Option<fmc_control::StopReason> {
+        let cap = self.ft.processor().capacity()?.as_vector();
+        let weight = self.ft.processor().tool_gravity_wrench().to_vector();
+        let beyond = mean - weight;
+        let axis = (0..6).fold(0, |b, i| {
+            if beyond[i].abs() / cap[i] > beyond[b].abs() / cap[b] {
+                i
+            } else {
+                b
+            }
+        });
+        let limit = BIAS_LOAD_FRACTION * cap[axis];
+        (beyond[axis].abs() > limit).then_some(fmc_control::StopReason::LoadedAtBias {
+            axis,
+            value: beyond[axis],
+            limit,
+        })
     }
 
     fn move_to_start(&mut self, timeout: Duration) -> Result<(), CellError> {
@@ -437,7 +582,7 @@ impl Cell {
 
     /// Sets the sensor bias from `samples` raw readings at rest (the thesis averages about
     /// 100), pacing the cell while a streaming sensor has none queued.
-    fn bias(&mut self, samples: usize) -> Result<(), CellError> {
+    fn bias(&mut self, samples: usize) -> Result<Option<fmc_control::StopReason>, CellError> {
         let mut est =
             BiasEstimator6::new(samples).map_err(|e| CellError::Invalid(e.to_string()))?;
         let dev = |e: crate::erased::DeviceError| CellError::Device {
@@ -467,6 +612,10 @@ impl Cell {
                 return Err(CellError::Invalid("no bias within 10 s of readings".into()));
             }
             let v = s.wrench.to_vector();
+            if s.status.contains(fmc_devices::StatusFlags::SATURATED) {
+                let cap = self.ft.processor().capacity().map(|c| c.as_vector());
+                return Ok(Some(fmc_control::saturated(&s, cap.as_ref())));
+            }
             if !v.iter().all(|x| x.is_finite()) {
                 return Err(CellError::Invalid(
                     "a sensor reading during the bias is not finite".into(),
@@ -474,12 +623,15 @@ impl Cell {
             }
             match est.push(v).map_err(|e| CellError::Invalid(e.to_string()))? {
                 BiasProgress::Complete(e) => {
+                    if let Some(stop) = self.bias_load(&e.mean) {
+                        return Ok(Some(stop));
+                    }
                     let bias = self
                         .ft
                         .set_bias_from_mean(fmc_math::Wrench::from_vector(&e.mean))
                         .map_err(|e| CellError::Invalid(e.to_string()))?;
                     tracing::info!(samples, ?bias, "sensor biased");
-                    return Ok(());
+                    return Ok(None);
                 }
                 BiasProgress::Collecting { .. } => {}
             }

@@ -253,16 +253,24 @@ impl CellSpec {
         !matches!(self.arm, ArmSpec::PowerCube { .. })
     }
 
-    /// Loads and checks a cell file.
+    /// The largest cell file [`CellSpec::load`] reads: 1 MiB (a cell file is a few
+    /// kilobytes).
+    pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
+
+    /// Loads and checks a cell file (at most [`CellSpec::MAX_FILE_BYTES`]).
     ///
     /// # Errors
     /// [`CellError::Io`] if it cannot be read; [`CellError::File`] naming the file, line
     /// and key of a malformed or invalid value.
     pub fn load(path: &Path) -> Result<CellSpec, CellError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CellError::Io {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        // The one bounded reader: at most MAX_FILE_BYTES; the error names the limit.
+        let text =
+            fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES).map_err(|e| {
+                CellError::Io {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                }
+            })?;
         CellSpec::parse(&text, path)
     }
 

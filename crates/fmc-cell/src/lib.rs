@@ -42,12 +42,12 @@ mod task;
 
 pub use backend::hil::ModuleWorld;
 pub use backend::sim::PlantPacer;
-pub use cell::{Backend, Cell, GroundTruth, SimWorld};
+pub use cell::{BIAS_LOAD_FRACTION, Backend, Cell, GroundTruth, InjectedFault, SimWorld};
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
 pub use error::CellError;
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
 pub use metrics::{ContactMetrics, contact_metrics, normal_series, task_metrics};
 pub use rig::{Record, Rig, RigConfig, RunRecord};
-pub use run::{CellRun, CycleRecord};
+pub use run::{CellRun, CycleRecord, RunOptions};
 pub use serve::{ServeConfig, SimulatedCell};
 pub use task::{TaskRun, run_task, run_task_in};

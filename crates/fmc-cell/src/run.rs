@@ -11,7 +11,7 @@ use fmc_control::{
     CycleStats, LoopRunner, PositionForceController, Resolver, SafetyLimits, StopReason,
     Supervisor, TaskLaw, TorqueTaskController,
 };
-use fmc_devices::{ErrorKind, PipelineStats};
+use fmc_devices::{Clock as _, ErrorKind, PipelineStats};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_task::Task;
 
@@ -55,8 +55,13 @@ pub struct CellRun {
     pub records: Vec<CycleRecord>,
     /// The metrics.
     pub metrics: ContactMetrics,
-    /// Why it stopped early, if it did.
+    /// Why it stopped early, if it did ([`StopReason::detail`]: the axis, the value and
+    /// the limit).
     pub stop: Option<StopReason>,
+    /// The control cycle (0-based) in which it stopped: `Some(0)` with no records for a
+    /// stop at the bias, before the first cycle.
+    pub stop_cycle: Option<u64>,
+
     /// Why the safe-stop hold failed, if it did (the arm may not be holding).
     pub hold_failed: Option<ErrorKind>,
     /// Loop statistics on the cell's clock.
@@ -65,6 +70,23 @@ pub struct CellRun {
     pub sensor_stats: PipelineStats,
     /// Wall time the run took, s.
     pub wall_s: f64,
+    /// The recording, when the run was recorded ([`RunOptions::record`]).
+    pub recording: Option<fmc_record::RecordingSummary>,
+    /// What the real-time settings did, when asked for ([`RunOptions::realtime`]).
+    pub realtime: Option<fmc_rt::RtReport>,
+}
+
+/// How to run a task beyond the task and the cell ([`Cell::run_with`]).
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Record every cycle to this MCAP file (`docs/recording.md`).
+    pub record: Option<std::path::PathBuf>,
+    /// The recorder's queue, cycles (0: 4096).
+    pub record_queue: usize,
+    /// Real-time settings for the loop's thread and its pacer (`fmc_rt`): on a hardware
+    /// cell, applied before the first cycle, and the cell's wall-clock pacer replaced by
+    /// [`fmc_rt::DeadlinePacer`]; on a simulated cell (simulated time) noted and ignored.
+    pub realtime: Option<fmc_rt::RtConfig>,
 }
 
 impl Cell {
@@ -75,11 +97,59 @@ impl Cell {
     /// [`CellError`] if the cell cannot be prepared, the task does not fit the cell, or
     /// time cannot advance; a safe stop is not an error (it is in [`CellRun::stop`]).
     pub fn run(&mut self, task: &Task) -> Result<CellRun, CellError> {
-        run_task(self, task)
+        run_task(self, task, &RunOptions::default())
+    }
+
+    /// As [`Cell::run`], recorded and paced as `options` says.
+    ///
+    /// # Errors
+    /// As [`Cell::run`]; [`CellError::Task`] when the recording cannot be written or a
+    /// real-time setting fails under [`fmc_rt::RtPolicy::Enforce`]. A run that fails
+    /// leaves no recording.
+    pub fn run_with(&mut self, task: &Task, options: &RunOptions) -> Result<CellRun, CellError> {
+        run_task(self, task, options)
     }
 }
 
-fn run_task(cell: &mut Cell, task: &Task) -> Result<CellRun, CellError> {
+/// One cycle as the recorder takes it.
+#[allow(clippy::too_many_arguments)]
+fn sample(
+    k: u64,
+    t: f64,
+    rep: &fmc_control::CycleReport,
+    raw: Option<&fmc_devices::WrenchSample>,
+    ctl: &Controller,
+    normal_force: f64,
+    truth: Option<Vector3<f64>>,
+    dt: f64,
+    busy_s: f64,
+) -> fmc_record::CycleSample {
+    let mut s = fmc_record::CycleSample::new(k, t);
+    s.phase = u16::try_from(ctl.phase()).unwrap_or(u16::MAX);
+    s.wrench = core::array::from_fn(|i| rep.wrench[i]);
+    if let Some(r) = raw {
+        let w = r.wrench.to_vector();
+        s.wrench_sensor = core::array::from_fn(|i| w[i]);
+    }
+    let p = rep.pose.translation;
+    s.position_m = [p.x, p.y, p.z];
+    let q = fmc_math::nalgebra::UnitQuaternion::from_rotation_matrix(&rep.pose.rotation);
+    s.orientation = [q.i, q.j, q.k, q.w];
+    s.du = core::array::from_fn(|i| rep.du[i]);
+    let tw = rep.du / dt;
+    s.twist = core::array::from_fn(|i| tw[i]);
+    s.reference_n = ctl.reference_now();
+    s.normal_force_n = normal_force;
+    if let Some(tp) = truth {
+        s.true_position_m = [tp.x, tp.y, tp.z];
+    }
+    s.set_joints(ctl.commanded(), ctl.measured());
+    s.held = rep.held;
+    s.busy_s = busy_s;
+    s
+}
+
+fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRun, CellError> {
     if task.rate_hz > cell.spec.max_rate_hz {
         return Err(CellError::Task(format!(
             "the task runs at {} Hz; cell `{}` runs at most {} Hz",
@@ -117,45 +187,159 @@ fn run_task(cell: &mut Cell, task: &Task) -> Result<CellRun, CellError> {
             dt,
         )?)
     };
-    cell.prepare(Duration::from_secs(60))?;
+    let mut phases: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
+    phases.push("done".into());
+    let d = task.approach_direction;
+    if let Some(r) = cell.prepare_checked(Duration::from_secs(60))? {
+        // Loaded at bias: nothing moves. The peak is the true load (simulated worlds) or
+        // the reading the stop names.
+        tracing::warn!(reason = %r, "safe stop at the bias");
+        let peak = match &cell.truth {
+            Some(w) => w.contact_force().norm().max(w.contact_force().dot(&-d)),
+            None => r.detail().value.abs(),
+        };
+        let mut metrics = task_metrics(task, &[], None, Some(r));
+        metrics.peak_force_n = metrics.peak_force_n.max(peak);
+        return Ok(CellRun {
+            backend: cell.backend.name(),
+            phases,
+            limits,
+            records: Vec::new(),
+            metrics,
+            stop: Some(r),
+            stop_cycle: Some(0),
+            hold_failed: None,
+            loop_stats: CycleStats::default(),
+            sensor_stats: cell.ft.stats(),
+            wall_s: wall.elapsed().as_secs_f64(),
+            recording: None,
+            realtime: None,
+        });
+    }
     if let Some(t) = cell.truth.as_mut() {
         t.begin_run();
     }
+    let realtime = match &options.realtime {
+        None => None,
+        Some(_) if cell.backend != crate::cell::Backend::Hardware => {
+            tracing::info!(
+                backend = cell.backend.name(),
+                "real-time settings apply to hardware cells; a simulated cell runs on simulated time"
+            );
+            None
+        }
+        Some(cfg) => {
+            let report = fmc_rt::apply(cfg).map_err(|e| CellError::Task(e.to_string()))?;
+            // The deadline pacer keeps the cell's wall clock (its origin), so the sensor's
+            // staleness and the loop's timestamps stay on one time base.
+            let wall = match &cell.clock {
+                fmc_devices::AnyClock::Wall(w) => *w,
+                other => fmc_devices::WallClock::with_origin(
+                    std::time::Instant::now() - other.now().as_duration(),
+                ),
+            };
+            cell.pacer = Box::new(crate::erased::Erased(fmc_rt::DeadlinePacer::new(
+                wall,
+                cfg.spin_margin,
+            )));
+            tracing::info!(?report, "real-time settings");
+            Some(report)
+        }
+    };
+    let recorder = match &options.record {
+        None => None,
+        Some(path) => Some(
+            fmc_record::Recorder::create(
+                path,
+                &fmc_record::RunInfo {
+                    task: task.name.clone(),
+                    backend: cell.backend.name().into(),
+                    phases: phases.clone(),
+                    rate_hz: task.rate_hz,
+                },
+                if options.record_queue == 0 {
+                    4096
+                } else {
+                    options.record_queue
+                },
+            )
+            .map_err(|e| CellError::Task(e.to_string()))?,
+        ),
+    };
     let mut runner = LoopRunner::new(task.rate_hz)?;
     let cycles = (task.duration * task.rate_hz).round() as u64;
     let mut records = Vec::with_capacity(cycles as usize);
-    let d = task.approach_direction;
     let mut stop = None;
+    let mut stop_cycle = None;
+    let mut stop_force: f64 = 0.0;
     let Cell {
         ft,
         arm,
         pacer,
         truth,
+        inject,
+        scheduled,
+        clock,
         ..
     } = cell;
-    let ran = runner.run(pacer, cycles, |_, t| match ctl.step(ft, arm) {
-        Ok(rep) => {
-            let (normal_force, position) = match truth {
-                Some(w) => (-w.contact_force().dot(&d), w.tool_position()),
-                None => (
-                    -Vector3::new(rep.wrench[0], rep.wrench[1], rep.wrench[2]).dot(&d),
-                    rep.pose.translation,
-                ),
-            };
-            records.push(CycleRecord {
-                t,
-                measured: rep.wrench,
-                normal_force,
-                reference: ctl.reference_now(),
-                position,
-                du: rep.du,
-                phase: ctl.phase(),
-            });
-            ControlFlow::Continue(())
+    let ran = runner.run(pacer, cycles, |k, t| {
+        for (_, f) in scheduled.iter().filter(|(c, _)| *c == k) {
+            if let Some(inj) = inject.as_mut()
+                && !inj(*f)
+            {
+                tracing::warn!(fault = f.name(), "this backend cannot inject the fault");
+            }
         }
-        Err(r) => {
-            stop = Some(r);
-            ControlFlow::Break(())
+        // Losses of contact count in the contact phase: after the first contact, while a
+        // force axis lies along the normal.
+        ctl.set_contact_phase();
+        let before = clock.now();
+        let stepped = ctl.step(ft, arm);
+        let busy_s = clock.now().saturating_duration_since(before).as_secs_f64();
+        match stepped {
+            Ok(rep) => {
+                let (normal_force, position) = match truth {
+                    Some(w) => (-w.contact_force().dot(&d), w.tool_position()),
+                    None => (
+                        -Vector3::new(rep.wrench[0], rep.wrench[1], rep.wrench[2]).dot(&d),
+                        rep.pose.translation,
+                    ),
+                };
+                if let Some(rec) = &recorder {
+                    let truth_p = truth.as_ref().map(|w| w.tool_position());
+                    rec.record(&sample(
+                        k,
+                        t,
+                        &rep,
+                        ft.last_raw(),
+                        &ctl,
+                        normal_force,
+                        truth_p,
+                        dt,
+                        busy_s,
+                    ));
+                }
+                records.push(CycleRecord {
+                    t,
+                    measured: rep.wrench,
+                    normal_force,
+                    reference: ctl.reference_now(),
+                    position,
+                    du: rep.du,
+                    phase: ctl.phase(),
+                });
+                ControlFlow::Continue(())
+            }
+            Err(r) => {
+                stop = Some(r);
+                stop_cycle = Some(k);
+                // The true normal force at the stop (the value that made it, on a simulated
+                // world), for the peak.
+                if let Some(w) = truth.as_ref() {
+                    stop_force = -w.contact_force().dot(&d);
+                }
+                ControlFlow::Break(())
+            }
         }
     });
     ran.map_err(|e| CellError::Device {
@@ -171,12 +355,18 @@ fn run_task(cell: &mut Cell, task: &Task) -> Result<CellRun, CellError> {
         .iter()
         .map(|r| (r.t, r.normal_force, r.reference))
         .collect();
-    let metrics = task_metrics(task, &series, ctl.contact_time(), stop);
+    let recording = match recorder {
+        Some(rec) => Some(
+            rec.finish(stop.map(|r| r.code()))
+                .map_err(|e| CellError::Task(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let mut metrics = task_metrics(task, &series, ctl.contact_time(), stop);
+    metrics.peak_force_n = metrics.peak_force_n.max(stop_force);
     if let Some(r) = stop {
         tracing::warn!(reason = %r.code(), "safe stop");
     }
-    let mut phases: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
-    phases.push("done".into());
     Ok(CellRun {
         backend: cell.backend.name(),
         phases,
@@ -184,10 +374,13 @@ fn run_task(cell: &mut Cell, task: &Task) -> Result<CellRun, CellError> {
         records,
         metrics,
         stop,
+        stop_cycle,
         hold_failed: ctl.safe_stop_error(),
         loop_stats: runner.stats(),
         sensor_stats: cell.ft.stats(),
         wall_s: wall.elapsed().as_secs_f64(),
+        recording,
+        realtime,
     })
 }
 
@@ -213,6 +406,12 @@ impl Controller {
             Self::Torque(c) => c.step(ft, arm),
         }
     }
+    fn set_contact_phase(&mut self) {
+        if let Self::Position(c) = self {
+            let on = c.law().contact_time().is_some() && c.law().reference_now() > 0.0;
+            c.supervisor_mut().set_contact_phase(on);
+        }
+    }
     fn phase(&self) -> usize {
         match self {
             Self::Position(c) => c.law().phase(),
@@ -235,6 +434,18 @@ impl Controller {
         match self {
             Self::Position(c) => c.law().contact_time(),
             Self::Torque(c) => c.contact_time(),
+        }
+    }
+    fn commanded(&self) -> &[f64] {
+        match self {
+            Self::Position(c) => c.commanded(),
+            Self::Torque(c) => c.measured(),
+        }
+    }
+    fn measured(&self) -> &[f64] {
+        match self {
+            Self::Position(c) => c.measured(),
+            Self::Torque(c) => c.measured(),
         }
     }
     fn safe_stop_error(&self) -> Option<ErrorKind> {

@@ -131,12 +131,67 @@ pub fn warn_outside_limits(model: &RobotModel, q: &[f64]) {
         if let Some(l) = j.limits
             && !l.contains(*v)
         {
-            eprintln!(
+            crate::note!(
                 "warning: joint `{}` value {v:.6} is outside its limits [{:.6}, {:.6}]",
-                j.name, l.min, l.max
+                j.name,
+                l.min,
+                l.max
             );
         }
     }
+}
+
+/// Fails unless every value is finite, naming the quantity: every number a command
+/// prints goes through this first, so a model or input far out of range (a mass of
+/// 1e308 kg, `--qd 1e200`) ends in an error instead of `NaN` (JSON `null`) and exit 0.
+pub fn finite<'a>(what: &str, values: impl IntoIterator<Item = &'a f64>) -> Result<()> {
+    if let Some((i, v)) = values.into_iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        bail!(
+            "{what} is not finite (entry {}: {v}): the model or the inputs are out of the \
+             range where the computation is meaningful",
+            i + 1
+        );
+    }
+    Ok(())
+}
+
+/// Fails if a serialized result holds a `null`, naming its key: serde turns a NaN or an
+/// infinity into `null`, so for a result without optional fields (run summaries, energy
+/// ledgers) a `null` is exactly a number that is not finite.
+pub fn finite_json(what: &str, value: &serde_json::Value) -> Result<()> {
+    fn walk(v: &serde_json::Value, at: &mut String) -> bool {
+        match v {
+            serde_json::Value::Null => false,
+            serde_json::Value::Number(n) => n.as_f64().is_none_or(f64::is_finite),
+            serde_json::Value::Array(a) => a.iter().enumerate().all(|(i, x)| {
+                let len = at.len();
+                at.push_str(&format!("[{i}]"));
+                let ok = walk(x, at);
+                if ok {
+                    at.truncate(len);
+                }
+                ok
+            }),
+            serde_json::Value::Object(o) => o.iter().all(|(k, x)| {
+                let len = at.len();
+                at.push('.');
+                at.push_str(k);
+                let ok = walk(x, at);
+                if ok {
+                    at.truncate(len);
+                }
+                ok
+            }),
+            _ => true,
+        }
+    }
+    let mut at = String::new();
+    if !walk(value, &mut at) {
+        bail!(
+            "{what}{at} is not finite: the inputs are out of the range where the computation is meaningful"
+        );
+    }
+    Ok(())
 }
 
 /// Writes a JSON value followed by a newline.

@@ -12,7 +12,7 @@ use fmc_dynamics::{
 use fmc_kinematics::Chain;
 use serde_json::json;
 
-use crate::args::{Numbers, RobotArgs, joint_values, number_list, write_json};
+use crate::args::{Numbers, RobotArgs, finite, joint_values, number_list, write_json};
 
 /// Arguments of `fmc dynamics`.
 #[derive(Debug, Args)]
@@ -124,6 +124,10 @@ pub fn dynamics(a: DynamicsArgs, out: &mut dyn Write) -> Result<()> {
         .iter()
         .copied()
         .collect();
+    finite("tau (joint torques)", &tau)?;
+    finite("M (mass matrix)", m.iter())?;
+    finite("g (gravity torques)", &g)?;
+    finite("c (Coriolis and centrifugal torques)", &c)?;
     let n = chain.dof();
     let rows: Vec<Vec<f64>> = (0..n)
         .map(|i| (0..n).map(|j| m[(i, j)]).collect())
@@ -182,19 +186,12 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     if a.friction == FrictionChoice::Eq529 {
         plant.set_friction(&vec![Friction::thesis_eq_5_29(); n]);
     }
-    let mut csv = match &a.csv {
-        Some(path) => {
-            let f = std::fs::File::create(path)
-                .with_context(|| format!("{}: cannot create", path.display()))?;
-            let mut w = std::io::BufWriter::new(f);
-            let mut header = vec!["t".to_string()];
-            header.extend((1..=n).map(|i| format!("q{i}")));
-            header.extend((1..=n).map(|i| format!("qd{i}")));
-            header.extend(["kinetic_J".into(), "potential_J".into(), "total_J".into()]);
-            writeln!(w, "{}", header.join(","))?;
-            Some(w)
-        }
-        None => None,
+    let header = {
+        let mut header = vec!["t".to_string()];
+        header.extend((1..=n).map(|i| format!("q{i}")));
+        header.extend((1..=n).map(|i| format!("qd{i}")));
+        header.extend(["kinetic_J".into(), "potential_J".into(), "total_J".into()]);
+        header.join(",")
     };
     let mut energies = DynamicsData::new(&chain);
     let mut energy = |q: &[f64], qd: &[f64]| {
@@ -202,46 +199,69 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
         let p = potential_energy(&chain, &mut energies, q);
         (k, p)
     };
-    let write_row = |w: &mut std::io::BufWriter<std::fs::File>,
-                     t: f64,
-                     q: &[f64],
-                     qd: &[f64],
-                     k: f64,
-                     p: f64|
-     -> Result<()> {
-        let mut row = format!("{t:.9}");
-        for v in q.iter().chain(qd) {
-            row += &format!(",{v:.12e}");
-        }
-        row += &format!(",{k:.12e},{p:.12e},{:.12e}", k + p);
-        writeln!(w, "{row}")?;
-        Ok(())
-    };
+    let write_row =
+        |w: &mut dyn Write, t: f64, q: &[f64], qd: &[f64], k: f64, p: f64| -> Result<()> {
+            let mut row = format!("{t:.9}");
+            for v in q.iter().chain(qd) {
+                row += &format!(",{v:.12e}");
+            }
+            row += &format!(",{k:.12e},{p:.12e},{:.12e}", k + p);
+            writeln!(w, "{row}")?;
+            Ok(())
+        };
     let (k0, p0) = energy(&q, &qd);
-    if let Some(w) = csv.as_mut() {
-        write_row(w, 0.0, &q, &qd, k0, p0)?;
-    }
+    finite("the initial energy", &[k0, p0])?;
     let mut rk = Rk4::new(2 * n);
     let mut eu = SemiImplicitEuler::new(n);
     let mut t = 0.0;
-    for k in 0..steps {
-        t = (k + 1) as f64 * a.dt;
-        match a.integrator {
-            Integrator::Rk4 => rk.step_mechanical(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?,
-            Integrator::Euler => eu.step(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?,
-        }
-        if q.iter().chain(&qd).any(|x| !x.is_finite()) {
-            bail!("the simulation diverged at t = {t:.6} s (non-finite state); try a smaller --dt");
-        }
+    // The whole run, writing each row to `csv` when there is one.
+    let mut integrate = |mut csv: Option<&mut dyn Write>| -> Result<()> {
         if let Some(w) = csv.as_mut() {
-            let (kk, pp) = energy(&q, &qd);
-            write_row(w, t, &q, &qd, kk, pp)?;
+            writeln!(w, "{header}")?;
+            write_row(*w, 0.0, &q, &qd, k0, p0)?;
         }
-    }
-    if let Some(mut w) = csv {
-        w.flush()?;
+        for k in 0..steps {
+            t = (k + 1) as f64 * a.dt;
+            match a.integrator {
+                Integrator::Rk4 => {
+                    rk.step_mechanical(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?;
+                }
+                Integrator::Euler => eu.step(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?,
+            }
+            if q.iter().chain(&qd).any(|x| !x.is_finite()) {
+                bail!(
+                    "the simulation diverged at t = {t:.6} s (non-finite state); try a smaller --dt"
+                );
+            }
+            if let Some(w) = csv.as_mut() {
+                let (kk, pp) = energy(&q, &qd);
+                finite(&format!("the energy at t = {t:.6} s"), &[kk, pp])?;
+                write_row(*w, t, &q, &qd, kk, pp)?;
+            }
+        }
+        Ok(())
+    };
+    match &a.csv {
+        // Written to a temporary file renamed into place: a failed or killed run leaves
+        // no CSV that looks complete.
+        Some(path) => {
+            let mut failure = None;
+            let written = fmc_math::files::write_atomic_with(path, |w| {
+                integrate(Some(w)).map_err(|e| {
+                    let io = std::io::Error::other(format!("{e:#}"));
+                    failure = Some(e);
+                    io
+                })
+            });
+            if let Some(e) = failure {
+                return Err(e);
+            }
+            written.with_context(|| format!("writing the trajectory to {}", path.display()))?;
+        }
+        None => integrate(None)?,
     }
     let (k1, p1) = energy(&q, &qd);
+    finite("the final energy", &[k1, p1])?;
     if a.json {
         return write_json(
             out,

@@ -16,7 +16,7 @@ use fmc_fma::sim::{AsBuilt, ModelKind, Run, SimConfig};
 use fmc_fma::task::{DeburringTask, NoiseEntry};
 use serde_json::json;
 
-use crate::args::write_json;
+use crate::args::{finite, finite_json, write_json};
 
 /// Subcommands of `fmc fma`.
 #[derive(Debug, Subcommand)]
@@ -176,6 +176,10 @@ fn gear(a: GearArgs, out: &mut dyn Write) -> Result<()> {
     let t = StarCompound::from_radii(a.r9, a.r10, a.r11, a.hypo)?;
     let c = t.closed_form();
     let tab = t.tabular();
+    finite(
+        "the gear-train ratios",
+        &[c.g1, c.g2, c.rho, tab.g1, tab.g2, tab.rho, t.r12],
+    )?;
     if a.json {
         return write_json(
             out,
@@ -282,13 +286,13 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
         &task,
         &cfg,
     )?;
+    finite_json("summary", &serde_json::to_value(run.summary)?)?;
+    finite_json("energy", &serde_json::to_value(run.ledger)?)?;
+    finite("the energy residual", &[run.ledger.residual()])?;
     if let Some(path) = &a.csv {
-        let f =
-            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mut w = std::io::BufWriter::new(f);
-        run.write_csv(&mut w)
+        // A temporary file renamed into place: never a CSV cut off mid-line.
+        fmc_math::files::write_atomic_with(path, |w| run.write_csv(w))
             .with_context(|| format!("writing {}", path.display()))?;
-        w.flush()?;
     }
     if let Some(dir) = &a.plots {
         let label = model.name();
@@ -394,6 +398,14 @@ fn compare(a: CompareArgs, out: &mut dyn Write) -> Result<()> {
             &task,
             &cfg,
         )?;
+        finite_json(
+            &format!("{} summary", class.name()),
+            &serde_json::to_value(run.summary)?,
+        )?;
+        finite_json(
+            &format!("{} energy", class.name()),
+            &serde_json::to_value(run.ledger)?,
+        )?;
         rows.push((class, run));
     }
     if a.json {
@@ -465,13 +477,13 @@ impl Progress {
         let done = self.done.fetch_add(n, Ordering::Relaxed) + n;
         let pct = (100 * done / self.total).min(100);
         if self.shown.swap(pct, Ordering::Relaxed) != pct {
-            eprint!("\r{} {:3} %", self.label, pct);
+            crate::note_inline!("\r{} {:3} %", self.label, pct);
         }
     }
 
     /// Ends the line.
     pub fn finish(&self) {
-        eprintln!("\r{} done  ", self.label);
+        crate::note!("\r{} done  ", self.label);
     }
 }
 
@@ -494,6 +506,9 @@ fn envelope(a: EnvelopeArgs, out: &mut dyn Write) -> Result<()> {
     let areas = Region::ATTAINABLE.map(|r| grid.area(r));
     let speeds = Region::ATTAINABLE.map(|r| grid.max_speed(r).unwrap_or(0.0));
     let stall = Region::ATTAINABLE.map(|r| grid.max_torque_at_rest(r).unwrap_or(0.0));
+    finite("the envelope areas", &areas)?;
+    finite("the envelope speeds", &speeds)?;
+    finite("the envelope stall torques", &stall)?;
     let mut coverage = None;
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -10,14 +10,14 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use fmc_ati::netft::SideChannel;
 use fmc_ati::serial::codec::Checksum;
-use fmc_ati::{AtiError, Calibration, NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
+use fmc_ati::{AtiError, NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
 use fmc_devices::{ForceTorqueSensor, FtPipeline, Smoothing, ToolObservation, identify_tool};
 use fmc_math::nalgebra::Vector3;
 use fmc_math::units::STANDARD_GRAVITY;
 use fmc_math::{Pose, Wrench};
 use serde_json::json;
 
-use crate::args::{Numbers, number_list, write_json};
+use crate::args::{Numbers, finite, number_list, write_json};
 
 /// `fmc ft ...`
 #[derive(Debug, Subcommand)]
@@ -108,13 +108,8 @@ type Sensor = Box<dyn ForceTorqueSensor<Error = AtiError>>;
 fn load_config(path: &Option<PathBuf>) -> Result<Option<SensorConfig>> {
     match path {
         None => Ok(None),
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            Ok(Some(
-                SensorConfig::from_toml(&text).with_context(|| format!("in {}", p.display()))?,
-            ))
-        }
+        // Through the bounded reader (64 KiB); the error names the file.
+        Some(p) => Ok(Some(SensorConfig::load(p)?)),
     }
 }
 
@@ -161,7 +156,13 @@ fn open(d: &DeviceArgs) -> Result<(Sensor, Option<SensorConfig>)> {
     };
     nc.calibration = config.map(|c| c.calibration);
     if d.http_port == 0 && nc.calibration.is_none() {
-        nc.calibration = Some(Calibration::netft_default());
+        // Without the side channel and a configuration there is no calibration: assuming
+        // the default would turn counts into wrong forces silently.
+        bail!(
+            "--http-port 0 (do not ask the Net F/T for its calibration) needs --config with \
+             the sensor's [calibration]; or give the HTTP port (default 80) to read it from \
+             the device"
+        );
     }
     let mut ft = NetFt::connect(nc).with_context(|| format!("Net F/T at {addr}"))?;
     ft.start_realtime(0)?;
@@ -196,6 +197,10 @@ fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
         let s = p.read().context("reading")?;
         let f = s.wrench.force;
         let t = s.wrench.torque;
+        finite(
+            &format!("the wrench of sample {}", s.sequence),
+            s.wrench.to_vector().iter(),
+        )?;
         if a.json {
             write_json(
                 out,
@@ -239,9 +244,13 @@ fn orientation(deg: &[f64]) -> Result<fmc_math::nalgebra::Rotation3<f64>> {
     .rotation)
 }
 
-fn read_observations(path: &PathBuf) -> Result<Vec<ToolObservation>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+/// The largest observations file `fmc ft calibrate-tool --observations` reads: 1 MiB
+/// (a calibration has tens of lines).
+const OBSERVATIONS_MAX_BYTES: u64 = 1024 * 1024;
+
+fn read_observations(path: &std::path::Path) -> Result<Vec<ToolObservation>> {
+    let text = fmc_math::files::read_to_string_bounded(path, OBSERVATIONS_MAX_BYTES)
+        .with_context(|| format!("reading {}", path.display()))?;
     let mut obs = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
@@ -284,7 +293,7 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
         for (k, o) in a.orientations.iter().enumerate() {
             p.processor_mut().set_tool_orientation(orientation(&o.0)?)?;
             if !a.no_wait {
-                eprintln!(
+                crate::note!(
                     "pose {}: hold the tool still at rx,ry,rz = {:?} deg, then press Enter",
                     k + 1,
                     o.0
@@ -302,6 +311,10 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
     let g = Vector3::new(0.0, 0.0, -STANDARD_GRAVITY);
     let id = identify_tool(&obs, &g)?;
     let (c, f0, t0) = (id.load.com, id.offset.force, id.offset.torque);
+    finite("the tool mass", &[id.load.mass])?;
+    finite("the tool centre of mass", c.iter())?;
+    finite("the sensor offset", f0.iter().chain(t0.iter()))?;
+    finite("the residual", id.residual_rms.to_vector().iter())?;
     if a.json {
         write_json(
             out,

@@ -11,7 +11,9 @@ use fmc_kinematics::{
 use fmc_math::Pose;
 use serde_json::json;
 
-use crate::args::{Numbers, RobotArgs, joint_values, number_list, warn_outside_limits, write_json};
+use crate::args::{
+    Numbers, RobotArgs, finite, joint_values, number_list, warn_outside_limits, write_json,
+};
 
 /// Arguments of `fmc fk`.
 #[derive(Debug, Args)]
@@ -101,6 +103,7 @@ pub fn fk(a: FkArgs, out: &mut dyn Write) -> Result<()> {
     let mut data = ChainData::new(&chain);
     let t = *forward_kinematics(&chain, &mut data, &q);
     let m = t.to_homogeneous();
+    finite("the end-effector pose", m.iter())?;
     if a.json {
         let rows: Vec<Vec<f64>> = (0..4)
             .map(|r| (0..4).map(|c| m[(r, c)]).collect())
@@ -150,6 +153,7 @@ pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
     let (_model, chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
     let mut data = ChainData::new(&chain);
     let j = compute_jacobian(&chain, &mut data, &q).clone();
+    finite("the Jacobian", j.iter())?;
     if a.json {
         let rows: Vec<Vec<f64>> = (0..6)
             .map(|r| (0..j.ncols()).map(|c| j[(r, c)]).collect())
@@ -174,6 +178,8 @@ pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
         "  manipulability sqrt(det(J J^T)) = {:.6e}",
         manipulability(&j)
     )?;
+    // The condition number is infinite at a singular pose, by definition; that is printed
+    // as `inf`, a meaningful value, not a failure.
     writeln!(out, "  condition number = {:.6e}", condition_number(&j))?;
     Ok(())
 }
@@ -225,6 +231,8 @@ pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
     let reached = *forward_kinematics(&chain, &mut data, &q);
     let e = reached.error_to(&target);
     let (ep, eo) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+    finite("the joint solution", &q)?;
+    finite("the IK residual", &[ep, eo])?;
     let shown: Vec<f64> = q
         .iter()
         .zip(&model.joints)

@@ -6,11 +6,34 @@
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
+/// Writes one line to standard error, ignoring a failure (a closed or broken stderr must
+/// not turn into a panic; the exit status says what happened).
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
+/// As [`note!`] without the newline (progress lines that rewrite themselves).
+#[macro_export]
+macro_rules! note_inline {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut e = std::io::stderr().lock();
+        let _ = write!(e, $($arg)*);
+        let _ = e.flush();
+    }};
+}
+
 mod args;
 mod dynamics;
 mod fma;
 mod ft;
+mod ident;
 mod kinematics;
+mod log;
 mod model;
 mod powercube;
 mod reproduce;
@@ -62,6 +85,9 @@ enum Command {
     /// Task files: check one and print it in SI (docs/task-format.md).
     #[command(subcommand)]
     Task(task::TaskCommand),
+    /// Recordings of runs (`fmc run TASK --record FILE.mcap`): topics, and a topic as CSV.
+    #[command(subcommand)]
+    Log(log::LogCommand),
     /// Multi-input actuators: the force/motion actuator's gear train, simulation,
     /// comparison of actuator classes, performance envelopes.
     #[command(subcommand)]
@@ -69,6 +95,10 @@ enum Command {
     /// Reproduce the thesis's experiments on the simulated testbed (all of them when no
     /// subcommand is given, into `--out`, default `target/fmc-report/`).
     Reproduce(reproduce::ReproduceArgs),
+    /// Identify the testbed (thesis 3.1.1): a PowerCube module's current–torque map,
+    /// trifilar-pendulum inertias and knife-edge centres of mass, the payload.
+    #[command(subcommand)]
+    Ident(ident::IdentCommand),
 }
 
 fn main() -> ExitCode {
@@ -99,11 +129,14 @@ fn main() -> ExitCode {
                 .map(str::trim)
                 .collect::<Vec<_>>()
                 .join(" ");
-            eprintln!("{line} (see fmc --help)");
+            note!("{line} (see fmc --help)");
             return ExitCode::from(2);
         }
     };
-    let mut out = std::io::stdout().lock();
+    let mut out = Stdout {
+        inner: std::io::stdout().lock(),
+        broken: false,
+    };
     let result = match cli.command {
         Command::Model(cmd) => model::run(cmd, &mut out),
         Command::Fk(a) => kinematics::fk(a, &mut out),
@@ -116,16 +149,58 @@ fn main() -> ExitCode {
         Command::Powercube(cmd) => powercube::run(cmd, &mut out),
         Command::Run(a) => run::run(a, &mut out),
         Command::Task(cmd) => task::run(cmd, &mut out),
+        Command::Log(cmd) => log::run(cmd, &mut out),
         Command::Fma(cmd) => fma::run(cmd, &mut out),
         Command::Reproduce(cmd) => reproduce::run(cmd, &mut out),
+        Command::Ident(cmd) => ident::run(cmd, &mut out),
     };
     let flushed = out.flush();
+    if out.broken {
+        // The reader of standard output has gone (`fmc ... | head`): what it wanted it
+        // has; end quietly, as the Unix tools do.
+        return ExitCode::SUCCESS;
+    }
     match result.and_then(|()| flushed.map_err(anyhow::Error::from)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             // `{:#}` joins the error chain into one line.
-            eprintln!("error: {e:#}");
+            note!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Standard output, remembering whether a write found the pipe closed (so that a broken
+/// pipe on stdout — and only on stdout, not on a socket a command uses — ends quietly).
+struct Stdout {
+    inner: std::io::StdoutLock<'static>,
+    broken: bool,
+}
+
+impl Stdout {
+    fn seen<T>(&mut self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r
+            && e.kind() == std::io::ErrorKind::BrokenPipe
+        {
+            self.broken = true;
+        }
+        r
+    }
+}
+
+impl Write for Stdout {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.inner.write(buf);
+        self.seen(r)
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        let r = self.inner.write_all(buf);
+        self.seen(r)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.inner.flush();
+        self.seen(r)
     }
 }

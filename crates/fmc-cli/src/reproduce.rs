@@ -88,7 +88,7 @@ pub struct AllArgs {
 
 /// Tells what a long reproduction is running, on standard error.
 fn progress(name: &str) -> impl Fn(&str) + Sync + '_ {
-    move |s: &str| eprintln!("  {name}: {s}")
+    move |s: &str| crate::note!("  {name}: {s}")
 }
 
 /// Runs `fmc reproduce`.
@@ -112,7 +112,7 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
                 Some(&say),
             )?;
             if let DocsCopy::MissingFolder { folder, file } = &written.docs {
-                eprintln!(
+                crate::note!(
                     "  fma: {} does not exist; not writing {}",
                     folder.display(),
                     file.display()
@@ -122,7 +122,7 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
         }
         ReproduceCommand::All(a) => {
             for e in fmc_repro::ALL {
-                eprintln!("reproduce {}: {}", e.name, e.about);
+                crate::note!("reproduce {}: {}", e.name, e.about);
                 let say = progress(e.name);
                 let summary = (e.run)(&a.out.join(e.name), Some(&say))
                     .with_context(|| format!("experiment `{}`", e.name))?;

@@ -29,8 +29,14 @@ impl Backend {
     }
 }
 
+/// The exit status of `fmc run` after a safety stop (the run itself worked).
+pub const SAFETY_STOP_EXIT: i32 = 3;
+
 /// Arguments of `fmc run`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Exit status: 0 the task completed; 3 a safety stop (the stop, its axis, value, limit and cycle are printed); 1 an error (a file, a device, a cell that cannot be built); 2 bad arguments."
+)]
 pub struct RunArgs {
     /// The task file (fixtures/tasks/*.toml).
     pub task: PathBuf,
@@ -50,6 +56,30 @@ pub struct RunArgs {
     /// Print the metrics as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Record every control cycle to this MCAP file (docs/recording.md; `fmc log info`).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// The recorder's queue in cycles: a full queue drops samples and counts them.
+    #[arg(long, value_name = "N", default_value_t = 4096, requires = "record")]
+    pub record_queue: usize,
+    /// Real-time loop on a hardware cell: SCHED_FIFO priority 80, locked memory,
+    /// absolute-deadline sleep with a 100 µs spin. `enforce` refuses to start without
+    /// them, `ignore` warns and goes on (simulated cells run on simulated time and
+    /// ignore it).
+    #[arg(long, value_name = "POLICY")]
+    pub rt: Option<RtArg>,
+    /// With --rt: pin the loop to this CPU.
+    #[arg(long, value_name = "CPU", requires = "rt")]
+    pub rt_cpu: Option<usize>,
+}
+
+/// `--rt` policies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RtArg {
+    /// Refuse to start without every setting.
+    Enforce,
+    /// Warn and go on without what cannot be applied.
+    Ignore,
 }
 
 /// JSON object of the metrics (plus `stopped`).
@@ -106,13 +136,41 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     };
     let mut cell = Cell::build(&spec, &task.robot, &world)
         .with_context(|| format!("building cell `{}`", spec.name))?;
+    let options = fmc_cell::RunOptions {
+        record: args.record.clone(),
+        record_queue: args.record_queue,
+        realtime: args.rt.map(|p| fmc_rt::RtConfig {
+            priority: Some(80),
+            lock_memory: true,
+            cpu: args.rt_cpu,
+            spin_margin: std::time::Duration::from_micros(100),
+            policy: match p {
+                RtArg::Enforce => fmc_rt::RtPolicy::Enforce,
+                RtArg::Ignore => fmc_rt::RtPolicy::Ignore,
+            },
+        }),
+    };
     let run = cell
-        .run(&task)
+        .run_with(&task, &options)
         .with_context(|| format!("running {} on `{}`", task.name, spec.name))?;
+    if let Some(r) = &run.recording {
+        eprintln!(
+            "recorded {} cycles ({} dropped) to {}",
+            r.cycles,
+            r.dropped,
+            r.path.display()
+        );
+    }
     if let Some(p) = &args.csv {
         write_csv(p, &run)?;
     }
-    print_run(&task, &spec, &run, args.json, out)
+    print_run(&task, &spec, &run, args.json, out)?;
+    if run.stop.is_some_and(|r| r.is_safety()) {
+        // A safety stop is a result, not an error: its own exit status, after the output.
+        out.flush()?;
+        std::process::exit(SAFETY_STOP_EXIT);
+    }
+    Ok(())
 }
 
 fn print_run(
@@ -130,6 +188,17 @@ fn print_run(
             "cell": spec.name,
             "metrics": metrics_json(m),
             "stop_detail": run.stop.map(|r| format!("{r:?}")),
+            "stop": run.stop.map(|r| {
+                let d = r.detail();
+                serde_json::json!({
+                    "code": r.code(),
+                    "message": r.to_string(),
+                    "axis": d.axis,
+                    "value": d.value.is_finite().then_some(d.value),
+                    "limit": d.limit.is_finite().then_some(d.limit),
+                    "cycle": run.stop_cycle,
+                })
+            }),
             "hold_failed": run.hold_failed.map(|k| k.to_string()),
             "loop": {
                 "cycles": run.loop_stats.cycles,
@@ -147,6 +216,12 @@ fn print_run(
                 "sensor_errors": run.sensor_stats.sensor_errors,
             },
             "wall_s": run.wall_s,
+            "recording": run.recording.as_ref().map(|r| serde_json::json!({
+                "file": r.path.display().to_string(),
+                "cycles": r.cycles,
+                "dropped": r.dropped,
+                "messages": r.messages,
+            })),
         });
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
@@ -164,7 +239,17 @@ fn print_run(
     }
     writeln!(out, "  {:<20} {}", "stopped", m.stopped)?;
     if let Some(r) = run.stop {
-        writeln!(out, "  {:<20} {r:?}", "stop_detail")?;
+        let d = r.detail();
+        writeln!(out, "  {:<20} {r}", "stop_reason")?;
+        writeln!(
+            out,
+            "  {:<20} axis {} value {:.4} limit {:.4} cycle {}",
+            "stop_detail",
+            d.axis,
+            d.value,
+            d.limit,
+            run.stop_cycle.map_or("-".into(), |k| k.to_string())
+        )?;
     }
     if let Some(k) = run.hold_failed {
         writeln!(

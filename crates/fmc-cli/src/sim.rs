@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
-use fmc_ati::sim::ConstantWrench;
+use fmc_ati::sim::{ConstantWrench, NoiseModel};
 use fmc_ati::{NetFtSimConfig, NetFtSimulator, SerialSimConfig, SerialSimulator};
 use fmc_math::Wrench;
 use fmc_math::nalgebra::Vector6;
@@ -70,15 +70,52 @@ pub struct CommonArgs {
     /// The constant true wrench, `fx,fy,fz,tx,ty,tz` in N and N·m (sensor frame).
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     wrench: Option<Numbers>,
-    /// Signal-to-noise ratio (noise σ = rated capacity / SNR; `inf` for none).
-    #[arg(long, default_value_t = 75.0)]
+    /// Signal-to-noise ratio: each axis gets Gaussian noise of σ = rated capacity / SNR
+    /// (the thesis's sensor: 75, 1.33 %). Finite and at least 3: below that the noise
+    /// alone saturates the simulated sensor. `--no-noise` for none.
+    #[arg(
+        long,
+        default_value_t = 75.0,
+        value_parser = snr_arg,
+        conflicts_with = "no_noise",
+        allow_negative_numbers = true
+    )]
     snr: f64,
+    /// No noise at all (instead of --snr).
+    #[arg(long)]
+    no_noise: bool,
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     duration: Option<f64>,
+}
+
+/// Parses `--snr`: a finite number of at least [`NoiseModel::MIN_SNR`].
+fn snr_arg(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!(
+            "`{s}` is not finite (for a noise-free sensor give --no-noise)"
+        ));
+    }
+    NoiseModel::check_snr(v).map_err(|e| e.to_string())?;
+    Ok(v)
+}
+
+impl CommonArgs {
+    /// The signal-to-noise ratio for the simulator (`∞` for `--no-noise`).
+    fn snr(&self) -> f64 {
+        if self.no_noise {
+            f64::INFINITY
+        } else {
+            self.snr
+        }
+    }
 }
 
 /// Arguments of `fmc sim ati-serial`.
@@ -168,7 +205,7 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
         }
         SimCommand::AtiSerial(a) => {
             let cfg = SerialSimConfig {
-                snr: a.common.snr,
+                snr: a.common.snr(),
                 seed: a.common.seed,
                 baud: a.baud,
                 ..SerialSimConfig::thesis()
@@ -184,7 +221,7 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
             cfg.buffer_records = a.buffer;
             cfg.http_bind = a.http;
             cfg.calinfo_bind = a.calinfo;
-            cfg.snr = a.common.snr;
+            cfg.snr = a.common.snr();
             cfg.seed = a.common.seed;
             let sim = NetFtSimulator::spawn(cfg, ConstantWrench(wrench(&a.common)?))?;
             writeln!(out, "rdt {}", sim.addr())?;

@@ -5,7 +5,7 @@
 
 use fmc_devices::{
     Arm, Error as _, ErrorKind, ForceTorqueSensor, FtPipeline, JointCommand, JointCommands,
-    JointStates, PipelineError, ProcessError, WrenchFrame,
+    JointStates, PipelineError, ProcessError, StatusFlags, WrenchFrame,
 };
 use fmc_kinematics::{Chain, ChainData, compute_jacobian};
 use fmc_math::Pose;
@@ -49,17 +49,28 @@ where
     }
     // The newest sample, the stream since the last cycle filtered.
     let verdict = match ft.read_latest() {
+        // A saturated reading is not a measurement: the load is at least the capacity.
+        Ok(s) if s.status.contains(StatusFlags::SATURATED) => {
+            Err(supervisor.stop(crate::supervisor::saturated(&s, None)))
+        }
         Ok(s) if s.status.is_error() => Err(StopReason::SensorFault(ErrorKind::DeviceFault)),
         Ok(s) => supervisor.check_wrench(s.sequence, &s.wrench.to_vector()),
         Err(PipelineError::Process(ProcessError::NonFinite { .. })) => {
             Err(StopReason::NonFinite { what: "wrench" })
+        }
+        Err(PipelineError::Process(ProcessError::Saturated { axis, value, limit })) => {
+            Err(supervisor.stop(StopReason::SensorSaturated { axis, value, limit }))
         }
         Err(e) => supervisor
             .check_raw(Err(e.kind()))
             .map(|()| SensorVerdict::Hold),
     };
     match verdict {
-        Ok(SensorVerdict::Fresh(w)) => Ok((w, false)),
+        Ok(SensorVerdict::Fresh(w)) => {
+            // What a person watching would see: growing oscillations, lost contact.
+            supervisor.observe(&w, &pose.translation)?;
+            Ok((w, false))
+        }
         Ok(SensorVerdict::Hold) => Ok((Vector6::zeros(), true)),
         Err(r) => Err(r),
     }
@@ -196,6 +207,11 @@ impl<L: CartesianLaw> PositionForceController<L> {
     /// The commanded configuration.
     pub fn commanded(&self) -> &[f64] {
         &self.q_cmd
+    }
+
+    /// The joints as last measured (read back by the cycle's exchange), rad.
+    pub fn measured(&self) -> &[f64] {
+        &self.q_meas
     }
 
     /// The chain.

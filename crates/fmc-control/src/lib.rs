@@ -60,6 +60,9 @@ pub use joint::{ActiveStiffness, ComputedTorquePd, Impedance};
 pub use null_space::{ArmCriterion, Goal, JointCriterion, Manipulability, joint_range_boxed};
 pub use resolve::{Resolution, Resolver};
 pub use runner::{CycleStats, LoopRunner, RATE_RANGE_HZ};
-pub use supervisor::{JointLimitPolicy, SafetyLimits, SensorVerdict, StopReason, Supervisor};
+pub use supervisor::{
+    JointLimitPolicy, SafetyLimits, SensorVerdict, StabilityLimits, StopDetail, StopReason,
+    Supervisor, saturated,
+};
 pub use task_law::TaskLaw;
 pub use torque::TorqueTaskController;

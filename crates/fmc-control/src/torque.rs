@@ -151,6 +151,11 @@ impl TorqueTaskController {
         &self.supervisor
     }
 
+    /// The joints as last measured, rad.
+    pub fn measured(&self) -> &[f64] {
+        &self.q
+    }
+
     /// The torques of the last cycle, N·m (N for prismatic joints).
     pub fn torques(&self) -> &[f64] {
         &self.tau
@@ -226,7 +231,20 @@ impl TorqueTaskController {
             let (lo, hi) = limits.joint_limits[i];
             *v < lo + margin || *v > hi - margin
         }) {
-            return Err(self.fail(arm, StopReason::JointLimit { joint: i, value: v }));
+            let (lo, hi) = limits.joint_limits[i];
+            let limit = if v < lo + margin {
+                lo + margin
+            } else {
+                hi - margin
+            };
+            return Err(self.fail(
+                arm,
+                StopReason::JointLimit {
+                    joint: i,
+                    value: v,
+                    limit,
+                },
+            ));
         }
         compute_jacobian(&self.chain, &mut self.data, &self.q);
         let pose = *self.data.tool_pose();

@@ -98,6 +98,7 @@ pub struct FtPipeline<S> {
     stale_after: Option<Duration>,
     last_sequence: Option<u64>,
     last_fresh: Timestamp,
+    last_raw: Option<WrenchSample>,
     stats: PipelineStats,
 }
 
@@ -139,6 +140,7 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
             stale_after: None,
             last_sequence: None,
             last_fresh,
+            last_raw: None,
             stats: PipelineStats::default(),
         }
     }
@@ -232,6 +234,7 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
                 if self.is_fresh(&s) {
                     self.last_sequence = Some(s.sequence);
                     self.last_fresh = self.clock.now();
+                    self.last_raw = Some(s);
                 } else {
                     self.stats.repeated += 1;
                     if let Some(e) = self.stale_check() {
@@ -273,6 +276,12 @@ impl<S: ForceTorqueSensor> FtPipeline<S> {
                 Err(e.into())
             }
         }
+    }
+
+    /// The newest fresh sample as the sensor sent it (sensor frame, before bias, filters
+    /// and transform), for recordings; `None` before the first.
+    pub fn last_raw(&self) -> Option<&WrenchSample> {
+        self.last_raw.as_ref()
     }
 
     /// The newest processed sample, with every sample queued since the last call passed

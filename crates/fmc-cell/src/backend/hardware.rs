@@ -102,5 +102,6 @@ pub(crate) fn build(arm: &ArmSpec, sensor_spec: &SensorSpec) -> Result<Parts, Ce
         clock: AnyClock::Wall(clock),
         truth: None,
         keep: Vec::new(),
+        inject: None,
     })
 }

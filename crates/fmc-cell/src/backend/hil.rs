@@ -121,6 +121,29 @@ impl ModuleWorld {
     }
 }
 
+impl ModuleWorld {
+    /// Injects a fault into simulated module `joint` (0-based); `false` if there is none.
+    pub fn inject_module(&self, joint: usize, what: fmc_powercube::sim::Injection) -> bool {
+        match self.modules.get(joint) {
+            Some(m) => {
+                lock(m).inject(what);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Sets (or clears) an external force on the tool of the world.
+    pub fn set_hand(&self, hand: Option<Box<dyn fmc_sim::ExternalForce>>) {
+        lock(&self.world).set_hand(hand);
+    }
+
+    /// Removes every contact surface (the work piece taken away).
+    pub fn clear_contacts(&self) {
+        lock(&self.world).contacts_mut().clear();
+    }
+}
+
 impl GroundTruth for ModuleWorld {
     fn contact_force(&self) -> Vector3<f64> {
         lock(&self.world).contact_force()
@@ -250,6 +273,31 @@ pub(crate) fn build(
     // The world starts where the modules are.
     let w0 = mw.sample(origin);
     lock(&pacer.readings).push(origin, w0);
+    let inject = {
+        use crate::cell::InjectedFault as F;
+        use fmc_powercube::sim::Injection;
+        let faults = box_.faults();
+        let mw = mw.clone();
+        let wrist = chain.dof().saturating_sub(1).min(2);
+        Box::new(move |f| {
+            match f {
+                // The box stops sending: the driver times out, as a stalled stream.
+                F::SensorStale => faults.stall(Duration::from_secs(3600)),
+                F::SensorGarbled => faults.garble_next(1),
+                // The Net F/T's status word bit 17 without saturation: an A/D error.
+                F::SensorFault => faults.status_next(1, 1 << 20),
+                F::SensorSaturated => mw.set_hand(Some(Box::new(super::overload))),
+                F::ModuleFault => return mw.inject_module(wrist, Injection::OverTemperature),
+                F::Brake => return mw.inject_module(wrist, Injection::Jam(true)),
+                F::Watchdog => return mw.inject_module(wrist, Injection::WatchdogTimeout),
+                F::DroppedFrames => return mw.inject_module(wrist, Injection::LoseReplies(3)),
+                F::ContactLost => mw.clear_contacts(),
+                // RDT records are integer counts: a NaN cannot cross the wire.
+                _ => return false,
+            }
+            true
+        }) as super::Injector
+    };
     Ok(Parts {
         backend: Backend::Hil,
         sensor: Box::new(Erased(driver)),
@@ -260,5 +308,6 @@ pub(crate) fn build(
         // Dropped after the arm and the sensor (fields drop in order): the driver says
         // goodbye to modules that still run.
         keep: vec![Box::new(box_), Box::new(modules), Box::new(bus)],
+        inject: Some(inject),
     })
 }

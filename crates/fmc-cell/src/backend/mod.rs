@@ -25,6 +25,18 @@ pub(crate) struct Parts {
     pub clock: AnyClock,
     pub truth: Option<Box<dyn GroundTruth>>,
     pub keep: Vec<Box<dyn Any>>,
+    /// Injects a fault into the simulated devices (`false`: this backend cannot).
+    pub inject: Option<Injector>,
+}
+
+/// A backend's fault injector ([`crate::InjectedFault`]).
+pub(crate) type Injector = Box<dyn FnMut(crate::cell::InjectedFault) -> bool>;
+
+/// The external wrench that overloads the sensor in [`crate::InjectedFault::SensorSaturated`]:
+/// 3.2 kN upward on the tool (2.4 times the Gamma's 1,334 N axial capacity), as a surface
+/// above the tool would push.
+pub(crate) fn overload(_: f64, _: &fmc_math::Pose) -> fmc_math::nalgebra::Vector6<f64> {
+    fmc_math::nalgebra::Vector6::new(0.0, 0.0, 3200.0, 0.0, 0.0, 0.0)
 }
 
 /// Builds the backend of `spec`.

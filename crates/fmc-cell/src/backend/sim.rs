@@ -131,12 +131,45 @@ pub(crate) fn planes(
 }
 
 /// The simulated sensor of the thesis's testbed for this robot.
+/// The sensor saturates at the robot file's `[ft_sensor] capacity` (none given: never).
 pub(crate) fn sensor_model(model: &RobotModel, seed: u64) -> SensorModel {
     let mount = model
         .ft_sensor
         .as_ref()
         .map_or(Pose::IDENTITY, |s| s.tool_from_sensor);
-    SensorModel::thesis(mount, seed)
+    let s = SensorModel::thesis(mount, seed);
+    match model.ft_sensor.as_ref().and_then(|s| s.capacity) {
+        Some(c) => s.with_capacity(c.transverse_force, c.axial_force, c.torque),
+        None => s,
+    }
+}
+
+/// The fault injector of a simulated world (the faults fmc-sim models).
+pub(crate) fn injector(bed: Testbed) -> super::Injector {
+    use crate::cell::InjectedFault as F;
+    Box::new(move |f| {
+        let mut w = bed.world.borrow_mut();
+        let mut faults = w.faults();
+        let next = w.sensor_reads() + 1;
+        let arm_next = w.arm_reads() + 1;
+        match f {
+            F::SensorStale => faults.sensor_stale_from = Some(next),
+            F::SensorGarbled => faults.sensor_garbled_at = Some(next),
+            F::SensorNan => faults.sensor_nan_at = Some(next),
+            F::SensorSaturated => {
+                w.set_hand(Some(Box::new(super::overload)));
+                return true;
+            }
+            F::ModuleFault | F::Watchdog => faults.arm_fault_from = Some(arm_next),
+            F::ContactLost => {
+                w.contacts_mut().clear();
+                return true;
+            }
+            _ => return false,
+        }
+        w.set_faults(faults);
+        true
+    })
 }
 
 /// Builds the `sim` backend.
@@ -161,6 +194,7 @@ pub(crate) fn build(
     )?;
     let bed = Testbed::new(w);
     let clock = AnyClock::Sim(bed.clock());
+    let inject = Some(injector(bed.clone()));
     Ok(Parts {
         backend: Backend::Sim,
         sensor: Box::new(Erased(bed.sensor())),
@@ -169,6 +203,7 @@ pub(crate) fn build(
         clock,
         truth: Some(Box::new(WorldTruth(bed, hands(world)))),
         keep: Vec::new(),
+        inject,
     })
 }
 

@@ -174,16 +174,43 @@ impl ModuleSpec {
         Ok(spec)
     }
 
-    /// Loads a module file.
+    /// The largest module file [`ModuleSpec::load`] reads: 64 KiB (a module file is
+    /// about one kilobyte).
+    pub const MAX_FILE_BYTES: u64 = 64 * 1024;
+
+    /// Loads a module file (at most [`ModuleSpec::MAX_FILE_BYTES`]).
     ///
     /// # Errors
     /// [`SpecError`].
     pub fn load(path: &Path) -> Result<ModuleSpec, SpecError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
-            path: p.clone(),
-            source,
-        })?;
+        // Bounded as every fmc loader (fmc_math::files::read_bounded, which this crate
+        // does not depend on): at most MAX_FILE_BYTES, an endless file included.
+        let text = {
+            use std::io::Read as _;
+            let mut text = String::new();
+            std::fs::File::open(path)
+                .and_then(|f| f.take(Self::MAX_FILE_BYTES + 1).read_to_string(&mut text))
+                .and_then(|n| {
+                    if n as u64 > Self::MAX_FILE_BYTES {
+                        Err(std::io::Error::new(
+                            std::io::ErrorKind::FileTooLarge,
+                            format!(
+                                "larger than the input limit of {} KiB ({} bytes)",
+                                Self::MAX_FILE_BYTES / 1024,
+                                Self::MAX_FILE_BYTES
+                            ),
+                        ))
+                    } else {
+                        Ok(())
+                    }
+                })
+                .map_err(|source| SpecError::Io {
+                    path: p.clone(),
+                    source,
+                })?;
+            text
+        };
         ModuleSpec::from_toml(&text, &p)
     }
 

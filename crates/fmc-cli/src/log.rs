@@ -1,0 +1,118 @@
+//! `fmc log info FILE` and `fmc log export FILE --topic T --csv`: recordings of runs
+//! (`fmc run TASK --record FILE.mcap`; `docs/recording.md`).
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+use fmc_record::Recording;
+
+/// Recordings (MCAP).
+#[derive(Debug, Subcommand)]
+pub enum LogCommand {
+    /// Topics, message counts, duration and the run's metadata of a recording.
+    Info(InfoArgs),
+    /// One topic of a recording as CSV (unit-suffixed headers).
+    Export(ExportArgs),
+}
+
+/// Arguments of `fmc log info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The recording (.mcap).
+    pub file: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `fmc log export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The recording (.mcap).
+    pub file: PathBuf,
+    /// The topic (`fmc log info` lists them), e.g. `/fmc/wrench`.
+    #[arg(long)]
+    pub topic: String,
+    /// Write CSV (the only export format).
+    #[arg(long)]
+    pub csv: bool,
+    /// Write into this file (whole or not at all) instead of standard output.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs the command.
+pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
+    match cmd {
+        LogCommand::Info(a) => {
+            let r = Recording::open(&a.file)?;
+            if a.json {
+                let topics: Vec<_> = r
+                    .topics()
+                    .iter()
+                    .map(|t| {
+                        serde_json::json!({
+                            "topic": t.topic, "schema": t.schema, "encoding": t.encoding,
+                            "messages": t.messages,
+                            "first_s": t.first_ns as f64 * 1e-9, "last_s": t.last_ns as f64 * 1e-9,
+                        })
+                    })
+                    .collect();
+                let v = serde_json::json!({
+                    "file": a.file.display().to_string(),
+                    "duration_s": r.duration_s(),
+                    "metadata": r.metadata(),
+                    "topics": topics,
+                });
+                writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+                return Ok(());
+            }
+            writeln!(out, "{}: {:.3} s", a.file.display(), r.duration_s())?;
+            for (k, v) in r.metadata() {
+                writeln!(out, "  {k:<22} {v}")?;
+            }
+            writeln!(
+                out,
+                "  {:<22} {:>9}  {:<22} schema",
+                "topic", "messages", "first .. last (s)"
+            )?;
+            for t in r.topics() {
+                writeln!(
+                    out,
+                    "  {:<22} {:>9}  {:<22} {}",
+                    t.topic,
+                    t.messages,
+                    format!(
+                        "{:.3} .. {:.3}",
+                        t.first_ns as f64 * 1e-9,
+                        t.last_ns as f64 * 1e-9
+                    ),
+                    t.schema
+                )?;
+            }
+            Ok(())
+        }
+        LogCommand::Export(a) => {
+            if !a.csv {
+                anyhow::bail!("say the format: --csv (the only one)");
+            }
+            let r = Recording::open(&a.file)?;
+            let csv = r.csv(&a.topic)?;
+            match &a.out {
+                Some(p) => {
+                    let name = p
+                        .file_name()
+                        .map_or_else(|| "export".into(), |n| n.to_string_lossy().into_owned());
+                    let tmp = p.with_file_name(format!(".{name}.partial"));
+                    std::fs::write(&tmp, &csv)
+                        .with_context(|| format!("writing {}", tmp.display()))?;
+                    std::fs::rename(&tmp, p).with_context(|| format!("writing {}", p.display()))?;
+                }
+                None => out.write_all(csv.as_bytes())?,
+            }
+            Ok(())
+        }
+    }
+}
