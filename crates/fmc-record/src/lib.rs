@@ -41,7 +41,7 @@ mod schema;
 mod writer;
 
 pub use error::RecordError;
-pub use reader::{Recording, TopicInfo};
+pub use reader::{MAX_RECORDING_BYTES, Recording, TopicInfo};
 pub use sample::{CycleSample, MAX_JOINTS};
 pub use schema::TOPICS;
 pub use writer::{Recorder, RecordingSummary, RunInfo};

@@ -31,7 +31,7 @@ impl NoiseModel {
     /// `--no-noise`). Zero, negative and NaN are refused, never read as "no noise".
     ///
     /// # Errors
-    /// [`AtiError::Config`] naming the value and the floor.
+    /// [`crate::AtiError::Config`] naming the value and the floor.
     pub fn check_snr(snr: f64) -> Result<(), crate::AtiError> {
         if snr == f64::INFINITY || (snr.is_finite() && snr >= Self::MIN_SNR) {
             return Ok(());
