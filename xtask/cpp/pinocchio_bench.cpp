@@ -36,6 +36,7 @@
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
 namespace pin = pinocchio;
@@ -270,6 +271,9 @@ int main(int argc, char** argv) {
     pin::cholesky::solve(model, data, qdd);
     print_check("crba_cholesky", qdd);
   }
+  // Joint-torque regressor: nv x 10 nbodies, link parameters [m, m c, I about the joint
+  // frame origin] in each joint frame (Inertia::toDynamicParameters order).
+  print_check("regressor", pin::computeJointTorqueRegressor(model, data, in.q, in.qd, in.qdd));
   std::fflush(stdout);
   if (check_only) return 0;
 
@@ -346,6 +350,12 @@ int main(int argc, char** argv) {
               qdd_out = taus[k] - data.nle;
               pin::cholesky::solve(model, data, qdd_out);
               do_not_optimize(qdd_out[0]);
+              clobber_memory();
+            }, quick));
+  print_row("regressor", "computeJointTorqueRegressor(q, v, a)", time_row([&](long i) {
+              const int k = static_cast<int>(i & (kStates - 1));
+              const auto& y = pin::computeJointTorqueRegressor(model, data, qs[k], qds[k], qdds[k]);
+              do_not_optimize(y(0, 0));
               clobber_memory();
             }, quick));
   return 0;

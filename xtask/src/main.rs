@@ -83,7 +83,7 @@ fn usage() -> &'static str {
      \x20 bench --vs pinocchio [--quick] [F]\n\
      \x20                        the same PowerCube in Pinocchio 4.1.0 (pip wheel in\n\
      \x20                        target/pinocchio-venv, needs python3 and g++): checks both\n\
-     \x20                        agree, times both (fmc: kinematics + dynamics benches,\n\
+     \x20                        agree, times both (fmc: kinematics, dynamics, regressor benches,\n\
      \x20                        filter F) -> target/pinocchio-comparison.json\n\
      \x20 models [--states N]    published URDFs (example-robot-data 6.0.0, same venv) in fmc\n\
      \x20                        (tip, locked joints) and in Pinocchio (buildReducedModel):\n\

@@ -16,6 +16,7 @@ use std::time::SystemTime;
 
 use anyhow::{Context, Result, bail};
 use fmc_dynamics::{DynamicsData, forward_dynamics, mass_matrix, rnea};
+use fmc_ident::{FrictionTerms, LINK_PARAMETERS, RegressorData, joint_torque_regressor};
 use fmc_kinematics::{Chain, ChainData, compute_jacobian, forward_kinematics};
 use fmc_math::Pose;
 use fmc_model::JointKind;
@@ -106,6 +107,11 @@ const ROWS: &[Row] = &[
         pinocchio: "crba_cholesky",
         fmc: "dynamics/forward_dynamics_powercube",
     },
+    Row {
+        label: "joint-torque regressor (6x60)",
+        pinocchio: "regressor",
+        fmc: "ident/regressor_powercube",
+    },
 ];
 
 /// Where the build and its inputs live.
@@ -154,7 +160,7 @@ pub fn run(quick: bool, filter: Option<&str>) -> Result<()> {
         errors.iter().map(|e| e.1).fold(0.0, f64::max)
     );
 
-    // fmc: the kinematics and dynamics criterion benchmarks, summary as `cargo xtask bench`.
+    // fmc: the kinematics, dynamics and identification criterion benchmarks, summary as `cargo xtask bench`.
     let started = SystemTime::now();
     let mut cmd: Vec<&str> = vec![
         "bench",
@@ -162,10 +168,14 @@ pub fn run(quick: bool, filter: Option<&str>) -> Result<()> {
         "fmc-kinematics",
         "-p",
         "fmc-dynamics",
+        "-p",
+        "fmc-ident",
         "--bench",
         "kinematics",
         "--bench",
         "dynamics",
+        "--bench",
+        "ident",
         "--locked",
         "--",
     ];
@@ -459,6 +469,22 @@ fn fmc_values(chain: &Chain) -> Result<Vec<(&'static str, Values)>> {
         .iter()
         .copied()
         .collect();
+    // The regressor's inertial block (the first 10 N columns; friction columns, if any,
+    // come after them and have no Pinocchio counterpart).
+    let mut ident = RegressorData::new(chain, FrictionTerms::none());
+    let y = joint_torque_regressor(chain, &mut ident, &Q, &QD, &QDD);
+    let cols = n * LINK_PARAMETERS;
+    if y.nrows() != n || y.ncols() < cols {
+        bail!(
+            "fmc's regressor is {}x{}, expected {n} rows and at least {cols} columns",
+            y.nrows(),
+            y.ncols()
+        );
+    }
+    let regressor: Vec<f64> = (0..n)
+        .flat_map(|i| (0..cols).map(move |j| (i, j)))
+        .map(|(i, j)| y[(i, j)])
+        .collect();
     let v = |rows, cols, data: Vec<f64>| Values { rows, cols, data };
     Ok(vec![
         ("pose", v(3, 4, pose)),
@@ -468,6 +494,7 @@ fn fmc_values(chain: &Chain) -> Result<Vec<(&'static str, Values)>> {
         ("crba", v(n, n, mass)),
         ("aba", v(n, 1, qdd.clone())),
         ("crba_cholesky", v(n, 1, qdd)),
+        ("regressor", v(n, cols, regressor)),
     ])
 }
 
@@ -706,6 +733,38 @@ mod tests {
             .collect();
         assert_eq!(v.len(), 28);
         assert!(v[0].abs() < 1e-15 && (v[1] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn fmc_values_include_the_inertial_block_of_the_regressor() {
+        let model = fmc_model::load(&root().join("fixtures/robots/powercube.toml"))
+            .expect("powercube fixture");
+        let chain = Chain::from_model(&model);
+        let values = fmc_values(&chain).expect("fmc values");
+        let (_, y) = values
+            .iter()
+            .find(|(name, _)| *name == "regressor")
+            .expect("a regressor check");
+        assert_eq!((y.rows, y.cols, y.data.len()), (6, 60, 360));
+        // Y θ with Pinocchio-ordered link parameters is fmc's RNEA torque.
+        let theta: Vec<f64> = chain
+            .links()
+            .iter()
+            .flat_map(fmc_ident::link_parameters)
+            .collect();
+        let (_, tau) = values
+            .iter()
+            .find(|(name, _)| *name == "rnea")
+            .expect("rnea");
+        for i in 0..6 {
+            let row = &y.data[i * 60..(i + 1) * 60];
+            let t: f64 = row.iter().zip(&theta).map(|(a, b)| a * b).sum();
+            assert!(
+                (t - tau.data[i]).abs() < 1e-9,
+                "joint {i}: {t} vs {}",
+                tau.data[i]
+            );
+        }
     }
 
     #[test]

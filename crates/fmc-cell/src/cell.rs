@@ -145,6 +145,10 @@ pub struct Cell {
     pub(crate) scheduled: Vec<(u64, InjectedFault)>,
     /// Simulators and servers that must live as long as the cell.
     pub(crate) _keep: Vec<Box<dyn Any>>,
+    /// A hardware cell's chain, for the motion guard of its runs (`None`: simulated).
+    pub(crate) guarded: Option<crate::backend::hardware::SharedChain>,
+    /// Raised: the hardware run in progress stops ([`Cell::stop_signal`]).
+    pub(crate) stop: fmc_powercube::guard::StopSignal,
 }
 
 impl core::fmt::Debug for Cell {
@@ -204,7 +208,7 @@ impl Cell {
                 )));
             }
         }
-        let parts = crate::backend::build(spec, &model, &chain, &start_q, world)?;
+        let (parts, guarded) = crate::backend::build(spec, &model, &chain, &start_q, world)?;
         let mut ft =
             FtPipeline::with_clock(parts.sensor, WrenchProcessor::new(), parts.clock.clone());
         let mount = model
@@ -242,7 +246,18 @@ impl Cell {
             inject: parts.inject,
             scheduled: Vec::new(),
             _keep: parts.keep,
+            guarded,
+            stop: fmc_powercube::guard::StopSignal::new(),
         })
+    }
+
+    /// A handle that stops this cell's hardware runs: raised (from any thread), the run in
+    /// progress ends at its next cycle with [`fmc_control::StopReason::Requested`] — as
+    /// SIGINT / SIGTERM do — and the modules are stopped by the run's motion guard. It
+    /// stays raised: every later run of the cell stops at its first cycle. Simulated cells
+    /// ignore it (their runs are unguarded, on simulated time).
+    pub fn stop_signal(&self) -> fmc_powercube::guard::StopSignal {
+        self.stop.clone()
     }
 
     /// The cell's description.

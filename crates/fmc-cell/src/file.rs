@@ -199,6 +199,8 @@ pub struct CellSpec {
     pub safety: SafetySpec,
     /// The highest loop rate this cell runs, Hz (a task asking more is refused).
     pub max_rate_hz: f64,
+    /// Real-time settings of the loop on a hardware cell (`[realtime]`; `None`: none).
+    pub realtime: Option<fmc_rt::RtConfig>,
 }
 
 /// The names of the built-in presets.
@@ -245,6 +247,7 @@ impl CellSpec {
             environment: None,
             safety: SafetySpec::default(),
             max_rate_hz: 1000.0,
+            realtime: None,
         })
     }
 
@@ -566,6 +569,48 @@ impl CellSpec {
             environment: raw.environment.map(|e| resolve(e.get_ref())),
             safety,
             max_rate_hz: positive(raw.max_rate_hz, 1000.0, "max_rate_hz", &bad)?,
+            realtime: match raw.realtime {
+                None => None,
+                Some(r) => {
+                    let span = r.span();
+                    let r = r.into_inner();
+                    if let Some(p) = &r.priority
+                        && !(1..=99).contains(p.get_ref())
+                    {
+                        return Err(bad(
+                            p.span(),
+                            "realtime.priority",
+                            format!("{} is outside 1..=99 (SCHED_FIFO)", p.get_ref()),
+                        ));
+                    }
+                    let policy = match r.policy.as_ref().map(|p| p.get_ref().as_str()) {
+                        None | Some("enforce") => fmc_rt::RtPolicy::Enforce,
+                        Some("ignore") => fmc_rt::RtPolicy::Ignore,
+                        Some(other) => {
+                            return Err(bad(
+                                r.policy.as_ref().map_or(span.clone(), Spanned::span),
+                                "realtime.policy",
+                                format!("`{other}`: expected `enforce` or `ignore`"),
+                            ));
+                        }
+                    };
+                    let spin = r.spin_us.as_ref().map_or(100, |s| *s.get_ref());
+                    if spin > 10_000 {
+                        return Err(bad(
+                            r.spin_us.as_ref().map_or(span, Spanned::span),
+                            "realtime.spin_us",
+                            format!("{spin} µs of spin is more than 10 ms"),
+                        ));
+                    }
+                    Some(fmc_rt::RtConfig {
+                        priority: r.priority.map(Spanned::into_inner),
+                        lock_memory: r.lock_memory,
+                        cpu: r.cpu,
+                        spin_margin: Duration::from_micros(spin),
+                        policy,
+                    })
+                }
+            },
         };
         spec.check_pairing()
             .map_err(|m| CellError::in_file(path, text, Some(arm_span), "arm.kind", m))?;
@@ -663,6 +708,19 @@ struct RawCell {
     sensor: Spanned<RawSensor>,
     arm: Spanned<RawArm>,
     safety: Option<RawSafety>,
+    realtime: Option<Spanned<RawRealtime>>,
+}
+
+/// `[realtime]`: the loop's real-time settings on a hardware cell (`fmc_rt`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRealtime {
+    priority: Option<Spanned<u8>>,
+    #[serde(default)]
+    lock_memory: bool,
+    cpu: Option<usize>,
+    spin_us: Option<Spanned<u64>>,
+    policy: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -750,6 +808,39 @@ following_error_deg = 5.0
         let l = c.safety.limits(vec![(-1.0, 1.0)]);
         assert_eq!(l.wrench[2], 200.0);
         assert!((l.following_error.unwrap() - 5f64.to_radians()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_realtime_table_sets_the_loops_settings_and_bad_values_name_their_key() {
+        let text = format!(
+            "{NETFT}\n[realtime]\npriority = 80\nlock_memory = true\ncpu = 1\nspin_us = 150\npolicy = \"ignore\"\n"
+        );
+        let c = CellSpec::parse(&text, Path::new("x.toml")).unwrap();
+        let rt = c.realtime.unwrap();
+        assert_eq!(rt.priority, Some(80));
+        assert!(rt.lock_memory);
+        assert_eq!(rt.cpu, Some(1));
+        assert_eq!(rt.spin_margin, Duration::from_micros(150));
+        assert_eq!(rt.policy, fmc_rt::RtPolicy::Ignore);
+        assert!(
+            CellSpec::parse(NETFT, Path::new("x.toml"))
+                .unwrap()
+                .realtime
+                .is_none()
+        );
+        let bad = text.replace("priority = 80", "priority = 0");
+        let e = CellSpec::parse(&bad, Path::new("x.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("realtime.priority") && e.contains("1..=99"),
+            "{e}"
+        );
+        let bad = text.replace("\"ignore\"", "\"maybe\"");
+        let e = CellSpec::parse(&bad, Path::new("x.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("realtime.policy"), "{e}");
     }
 
     #[test]

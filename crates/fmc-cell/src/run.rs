@@ -219,7 +219,7 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
     if let Some(t) = cell.truth.as_mut() {
         t.begin_run();
     }
-    let realtime = match &options.realtime {
+    let realtime = match options.realtime.as_ref().or(cell.spec.realtime.as_ref()) {
         None => None,
         Some(_) if cell.backend != crate::cell::Backend::Hardware => {
             tracing::info!(
@@ -272,6 +272,19 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
     let mut stop = None;
     let mut stop_cycle = None;
     let mut stop_force: f64 = 0.0;
+    // A hardware cell's loop runs under a motion guard: the modules' comm watchdog armed
+    // (the loop's exchanges refresh it), a stop signal polled each cycle, the joints held
+    // at the end, halted if the loop fails or panics (the guard dropped unfinished).
+    let mut guard = match &cell.guarded {
+        Some(chain) => Some(
+            fmc_powercube::guard::MotionGuard::new(chain.clone())
+                .map_err(|e| CellError::device("arming the modules' watchdog", e))?,
+        ),
+        None => None,
+    };
+    if guard.is_some() {
+        crate::backend::hardware::termination();
+    }
     let Cell {
         ft,
         arm,
@@ -280,9 +293,20 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         inject,
         scheduled,
         clock,
+        stop: stop_signal,
         ..
     } = cell;
     let ran = runner.run(pacer, cycles, |k, t| {
+        if let Some(g) = guard.as_mut() {
+            if let Some(cause) = crate::backend::hardware::stop_requested(stop_signal) {
+                tracing::warn!(%cause, "stop requested");
+                ctl.request_stop();
+            }
+            // Between exchanges (a cycle longer than the refresh period).
+            if let Err(e) = g.keep_alive() {
+                tracing::warn!(error = %e, "watchdog refresh failed");
+            }
+        }
         for (_, f) in scheduled.iter().filter(|(c, _)| *c == k) {
             if let Some(inj) = inject.as_mut()
                 && !inj(*f)
@@ -346,6 +370,16 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         what: "pacing the loop".into(),
         source: e,
     })?;
+    if let Some(g) = guard.take() {
+        // Velocity 0 (the servos hold), then the watchdog off; a module that refuses is
+        // halted, and a run that completed then fails.
+        if let Err(e) = g.finish() {
+            tracing::error!(error = %e, "stopping the modules at the end of the run");
+            if stop.is_none() {
+                return Err(CellError::device("stopping the modules", e));
+            }
+        }
+    }
     // The reference as the law defines it at each cycle's time (known only once the
     // contact time is).
     for r in &mut records {
@@ -404,6 +438,16 @@ impl Controller {
         match self {
             Self::Position(c) => c.step(ft, arm),
             Self::Torque(c) => c.step(ft, arm),
+        }
+    }
+    /// Latches [`StopReason::Requested`]: the next step holds the arm and returns it.
+    fn request_stop(&mut self) {
+        match self {
+            Self::Position(c) => {
+                c.supervisor_mut().stop(StopReason::Requested);
+            }
+            // Torque-level tasks run on simulated plants only, which are not guarded.
+            Self::Torque(_) => {}
         }
     }
     fn set_contact_phase(&mut self) {

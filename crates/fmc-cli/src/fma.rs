@@ -453,12 +453,14 @@ fn compare(a: CompareArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-/// A progress line on standard error: `label  42 %`, redrawn in place.
+/// A progress line on standard error: `label  42 %`, redrawn in place when standard error
+/// is a terminal; otherwise (a log file, a pipe) nothing but the final line.
 pub struct Progress {
     label: String,
     total: usize,
     done: AtomicUsize,
     shown: AtomicUsize,
+    live: bool,
 }
 
 impl Progress {
@@ -469,6 +471,7 @@ impl Progress {
             total: total.max(1),
             done: AtomicUsize::new(0),
             shown: AtomicUsize::new(usize::MAX),
+            live: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         }
     }
 
@@ -476,14 +479,18 @@ impl Progress {
     pub fn add(&self, n: usize) {
         let done = self.done.fetch_add(n, Ordering::Relaxed) + n;
         let pct = (100 * done / self.total).min(100);
-        if self.shown.swap(pct, Ordering::Relaxed) != pct {
+        if self.live && self.shown.swap(pct, Ordering::Relaxed) != pct {
             crate::note_inline!("\r{} {:3} %", self.label, pct);
         }
     }
 
-    /// Ends the line.
+    /// Ends the line (the only line when standard error is not a terminal).
     pub fn finish(&self) {
-        crate::note!("\r{} done  ", self.label);
+        if self.live {
+            crate::note!("\r{} done  ", self.label);
+        } else {
+            crate::note!("{} done", self.label);
+        }
     }
 }
 

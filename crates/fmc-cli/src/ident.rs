@@ -36,7 +36,10 @@ pub enum IdentCommand {
     /// A tool's mass, centre of mass and the F/T sensor offset (the same procedure as
     /// `fmc ft calibrate-tool`: fmc_devices::identify_tool).
     Payload(crate::ft::CalibrateArgs),
-    // The arm's dynamic parameters (`dynamics`) go here.
+    /// The arm's dynamic parameters (base parameters by weighted least squares on the
+    /// joint-torque regressor) from a recorded run or a simulated one; writes the
+    /// identified robot file when the estimate is physically consistent.
+    Dynamics(Box<crate::ident_dynamics::DynamicsIdentArgs>),
 }
 
 /// `fmc ident current-torque`.
@@ -129,6 +132,7 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
         IdentCommand::CurrentTorque(a) => current_torque(a, out),
         IdentCommand::Trifilar(a) => trifilar(a, out),
         IdentCommand::Payload(a) => crate::ft::run(crate::ft::FtCommand::CalibrateTool(a), out),
+        IdentCommand::Dynamics(a) => crate::ident_dynamics::run(*a, out),
     }
 }
 

@@ -32,6 +32,7 @@ mod dynamics;
 mod fma;
 mod ft;
 mod ident;
+mod ident_dynamics;
 mod kinematics;
 mod log;
 mod model;
@@ -52,6 +53,52 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// More log events on stderr: -v info, -vv debug, -vvv trace (default: warnings).
+    /// `RUST_LOG` (e.g. `fmc_cell=debug`) overrides both flags.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    /// Errors only on stderr.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// The log events' format on stderr.
+    #[arg(long, global = true, value_enum, default_value_t = LogFormat::Text)]
+    log_format: LogFormat,
+}
+
+/// `--log-format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum LogFormat {
+    /// One line per event.
+    Text,
+    /// One JSON object per event (for log collectors).
+    Json,
+}
+
+/// Installs the tracing subscriber: the libraries' events (supervisor stops, dropped URDF
+/// branches, device warnings) on stderr, at the level the flags or `RUST_LOG` say. A
+/// stderr that cannot be written loses the events, never the command.
+fn init_logging(cli: &Cli) {
+    use tracing_subscriber::EnvFilter;
+    let level = if cli.quiet {
+        "error"
+    } else {
+        match cli.verbose {
+            0 => "warn",
+            1 => "info",
+            2 => "debug",
+            _ => "trace",
+        }
+    };
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .with_target(true);
+    let _ = match cli.log_format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().try_init(),
+    };
 }
 
 #[derive(Debug, Subcommand)]
@@ -133,6 +180,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    init_logging(&cli);
     let mut out = Stdout {
         inner: std::io::stdout().lock(),
         broken: false,

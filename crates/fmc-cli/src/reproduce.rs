@@ -70,9 +70,10 @@ pub struct FmaArgs {
     /// Report directory (the experiment writes into `<out>/fma/`).
     #[arg(long, default_value = DEFAULT_OUT)]
     out: PathBuf,
-    /// Also write the report here (figures beside it in `fma/`); `-` to skip.
-    #[arg(long, default_value = "docs/fma.md")]
-    docs: String,
+    /// Also write the report here (figures beside it in `fma/`), e.g. `docs/fma.md` to
+    /// refresh the project's copy. Without it, only `--out` is written.
+    #[arg(long, value_name = "FILE")]
+    docs: Option<String>,
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -99,7 +100,7 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
     match cmd {
         ReproduceCommand::ForceControl(a) => force_control(a, out)?,
         ReproduceCommand::Fma(a) => {
-            let docs = (a.docs != "-").then(|| PathBuf::from(&a.docs));
+            let docs = a.docs.as_deref().filter(|d| *d != "-").map(PathBuf::from);
             let say = progress("fma");
             let options = ReproduceOptions {
                 seed: a.seed,

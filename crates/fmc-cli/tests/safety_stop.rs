@@ -19,11 +19,20 @@ fn a_force_limit_stop_exits_3_and_names_axis_value_limit_and_cycle() {
         .unwrap()
         .replace(
             "robot = \"../robots/powercube.toml\"",
-            &format!("robot = {:?}", fixtures.join("robots/powercube.toml").display().to_string()),
+            &format!(
+                "robot = {:?}",
+                fixtures.join("robots/powercube.toml").display().to_string()
+            ),
         )
         .replace(
             "environment = \"../environments/ramp.toml\"",
-            &format!("environment = {:?}", fixtures.join("environments/ramp.toml").display().to_string()),
+            &format!(
+                "environment = {:?}",
+                fixtures
+                    .join("environments/ramp.toml")
+                    .display()
+                    .to_string()
+            ),
         )
         .replace("max_force_n = 25.0", "max_force_n = 6.0");
     let task = dir.join("limited.toml");
@@ -32,7 +41,12 @@ fn a_force_limit_stop_exits_3_and_names_axis_value_limit_and_cycle() {
         .args(["run", task.to_str().unwrap(), "--json"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["metrics"]["stopped"], "force-limit");
     assert_eq!(v["stop"]["code"], "force-limit");
@@ -46,6 +60,11 @@ fn a_force_limit_stop_exits_3_and_names_axis_value_limit_and_cycle() {
         .args(["run", "fixtures/tasks/deburring-pass.toml"])
         .output()
         .unwrap();
-    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stderr));
+    assert_eq!(
+        ok.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,6 +1,6 @@
 //! The joint-torque regressor of the 6-DOF PowerCube (the row compared with Pinocchio's
-//! `computeJointTorqueRegressor` by `cargo xtask bench --vs pinocchio`). The baseline (six
-//! pose compositions) is repeated here so this bench binary carries its own reference.
+//! `computeJointTorqueRegressor` by `cargo xtask bench --vs pinocchio`). Its ratio is taken
+//! against the same-run baseline of the dynamics bench (six pose compositions).
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,

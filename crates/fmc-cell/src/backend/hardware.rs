@@ -1,20 +1,114 @@
 //! The hardware backend: PowerCube modules on a CAN bus (SocketCAN or socketcand) and an
 //! ATI sensor (Net F/T over UDP or the serial controller), on the host's monotonic clock.
 //! The same code serves a simulated cell served as hardware (`fmc sim cell`).
+//!
+//! The chain is shared ([`SharedChain`]) between the arm the cell drives and the motion
+//! guard ([`fmc_powercube::guard::MotionGuard`]) a run holds around its control loop
+//! (`run.rs`): the modules' comm watchdog is armed for the loop, and the loop is stopped
+//! on a [`StopSignal`] (SIGINT / SIGTERM / SIGHUP, or [`crate::Cell::stop_signal`]).
 
 use std::path::Path;
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 use fmc_ati::netft::SideChannel;
 use fmc_ati::{NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
+use fmc_can::AnyBus;
 use fmc_can::BusSpec;
-use fmc_devices::{AnyClock, WallClock};
-use fmc_powercube::{ChainConfig, PowerCubeChain};
+use fmc_devices::{AnyClock, Arm, ErrorType, JointCommands, JointStates, Timestamp, WallClock};
+use fmc_powercube::guard::{Guarded, StopCause, StopSignal};
+use fmc_powercube::{ChainConfig, PowerCubeChain, PowerCubeError};
 
 use super::Parts;
 use crate::cell::Backend;
 use crate::erased::{DynSensor, Erased};
 use crate::error::CellError;
 use crate::file::{ArmSpec, CalibrationSource, SensorSpec};
+
+/// A hardware cell's PowerCube chain, shared between the cell's arm (every [`Arm`] call
+/// locks it; nothing else holds the lock between calls) and the run's motion guard
+/// ([`Guarded`]).
+#[derive(Debug, Clone)]
+pub(crate) struct SharedChain(Arc<Mutex<PowerCubeChain<AnyBus>>>);
+
+impl SharedChain {
+    fn lock(&self) -> MutexGuard<'_, PowerCubeChain<AnyBus>> {
+        // A panic while the chain was locked (in a driver call) leaves it usable: the
+        // guard that is dropped on that panic still needs it to stop the modules.
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+impl ErrorType for SharedChain {
+    type Error = PowerCubeError;
+}
+
+impl Arm for SharedChain {
+    fn dof(&self) -> usize {
+        self.lock().dof()
+    }
+    fn read(&mut self, states: &mut JointStates) -> Result<(), PowerCubeError> {
+        self.lock().read(states)
+    }
+    fn write(&mut self, commands: &JointCommands) -> Result<(), PowerCubeError> {
+        self.lock().write(commands)
+    }
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), PowerCubeError> {
+        self.lock().exchange(commands, states)
+    }
+}
+
+impl Guarded for SharedChain {
+    fn arm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        Guarded::arm_watchdog(&mut *self.lock())
+    }
+    fn disarm_watchdog(&mut self) -> Result<(), PowerCubeError> {
+        Guarded::disarm_watchdog(&mut *self.lock())
+    }
+    fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
+        Guarded::keep_alive(&mut *self.lock())
+    }
+    fn hold_still(&mut self) -> Result<(), PowerCubeError> {
+        Guarded::hold_still(&mut *self.lock())
+    }
+    fn emergency_stop(&mut self) -> Result<(), PowerCubeError> {
+        Guarded::emergency_stop(&mut *self.lock())
+    }
+    fn pause(&mut self, d: std::time::Duration) -> Result<(), PowerCubeError> {
+        Guarded::pause(&mut *self.lock(), d)
+    }
+    fn time(&self) -> Timestamp {
+        Guarded::time(&*self.lock())
+    }
+}
+
+/// The process's SIGINT / SIGTERM / SIGHUP signal ([`StopSignal::on_termination`]),
+/// installed by the first hardware run; `None` if the handlers could not be installed.
+/// Once raised it stays raised: the runs after it stop at their first cycle, and a
+/// second signal ends the process (the modules' watchdog then stops them).
+pub(crate) fn termination() -> Option<&'static StopSignal> {
+    static SIGNAL: OnceLock<Option<StopSignal>> = OnceLock::new();
+    SIGNAL
+        .get_or_init(|| match StopSignal::on_termination() {
+            Ok(s) => Some(s),
+            Err(e) => {
+                tracing::warn!(error = %e, "no SIGINT / SIGTERM handling for hardware runs");
+                None
+            }
+        })
+        .as_ref()
+}
+
+/// Why a hardware run is to stop: the cell's own signal, then the process's.
+pub(crate) fn stop_requested(cell: &StopSignal) -> Option<StopCause> {
+    cell.raised()
+        .or_else(|| termination().and_then(StopSignal::raised))
+}
 
 fn sensor_config(path: &Path) -> Result<SensorConfig, CellError> {
     let text = std::fs::read_to_string(path).map_err(|e| CellError::Io {
@@ -65,8 +159,11 @@ fn sensor(spec: &SensorSpec, clock: WallClock) -> Result<DynSensor, CellError> {
     }
 }
 
-/// Builds the hardware backend.
-pub(crate) fn build(arm: &ArmSpec, sensor_spec: &SensorSpec) -> Result<Parts, CellError> {
+/// Builds the hardware backend; the chain is also given back shared, for the run's guard.
+pub(crate) fn build(
+    arm: &ArmSpec,
+    sensor_spec: &SensorSpec,
+) -> Result<(Parts, SharedChain), CellError> {
     let ArmSpec::PowerCube {
         bus,
         home,
@@ -94,14 +191,16 @@ pub(crate) fn build(arm: &ArmSpec, sensor_spec: &SensorSpec) -> Result<Parts, Ce
             .map_err(|e| CellError::device("homing", e))?;
     }
     let sensor = sensor(sensor_spec, clock)?;
-    Ok(Parts {
+    let shared = SharedChain(Arc::new(Mutex::new(chain)));
+    let parts = Parts {
         backend: Backend::Hardware,
         sensor,
-        arm: Box::new(Erased(chain)),
+        arm: Box::new(Erased(shared.clone())),
         pacer: Box::new(Erased(clock)),
         clock: AnyClock::Wall(clock),
         truth: None,
         keep: Vec::new(),
         inject: None,
-    })
+    };
+    Ok((parts, shared))
 }

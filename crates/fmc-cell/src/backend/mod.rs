@@ -39,33 +39,42 @@ pub(crate) fn overload(_: f64, _: &fmc_math::Pose) -> fmc_math::nalgebra::Vector
     fmc_math::nalgebra::Vector6::new(0.0, 0.0, 3200.0, 0.0, 0.0, 0.0)
 }
 
-/// Builds the backend of `spec`.
+/// Builds the backend of `spec`, with a hardware cell's chain shared for the run's
+/// motion guard (`None`: a simulated backend, unguarded).
 pub(crate) fn build(
     spec: &CellSpec,
     model: &RobotModel,
     chain: &Chain,
     start_q: &[f64],
     world: &SimWorld,
-) -> Result<Parts, CellError> {
+) -> Result<(Parts, Option<hardware::SharedChain>), CellError> {
+    let simulated = |p: Result<Parts, CellError>| p.map(|p| (p, None));
     match (&spec.arm, &spec.sensor) {
-        (ArmSpec::ServoPlant, SensorSpec::Simulated { rate_hz }) => {
-            sim::build(model, chain, start_q, sim::servo(), *rate_hz, world)
-        }
-        (ArmSpec::RigidPlant { omega_rad_per_s }, SensorSpec::Simulated { rate_hz }) => sim::build(
+        (ArmSpec::ServoPlant, SensorSpec::Simulated { rate_hz }) => simulated(sim::build(
             model,
             chain,
             start_q,
-            fmc_sim::Fidelity::RigidBody {
-                omega: *omega_rad_per_s,
-            },
+            sim::servo(),
             *rate_hz,
             world,
-        ),
+        )),
+        (ArmSpec::RigidPlant { omega_rad_per_s }, SensorSpec::Simulated { rate_hz }) => {
+            simulated(sim::build(
+                model,
+                chain,
+                start_q,
+                fmc_sim::Fidelity::RigidBody {
+                    omega: *omega_rad_per_s,
+                },
+                *rate_hz,
+                world,
+            ))
+        }
         (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { rate_hz }) => {
-            hil::build(model, chain, start_q, *rate_hz, world)
+            simulated(hil::build(model, chain, start_q, *rate_hz, world))
         }
         (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
-            hardware::build(&spec.arm, &spec.sensor)
+            hardware::build(&spec.arm, &spec.sensor).map(|(p, c)| (p, Some(c)))
         }
         _ => Err(CellError::Invalid(format!(
             "cell `{}`: this arm and sensor do not make a cell",
