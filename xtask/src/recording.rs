@@ -3,7 +3,9 @@
 //! code: the topics, JSON-schema channels, keys named by their schemas, increasing log
 //! times and the end-of-run message that `docs/recording.md` promises. Uses the Python
 //! virtual environment of `bench --vs pinocchio` (`target/pinocchio-venv`), into which it
-//! installs the `mcap` package ([`MCAP_PY_VERSION`]).
+//! installs the `mcap` package ([`MCAP_PY_VERSION`]). Then a PowerCube command's bus,
+//! logged with `--log-can` in candump `-L` format, read back by python-can's
+//! `CanutilsLogReader` (`xtask/python/read_can_log.py`, [`PYTHON_CAN_VERSION`]).
 
 use std::path::Path;
 use std::process::Command;
@@ -14,6 +16,9 @@ use crate::root;
 
 /// The Python `mcap` reader's version.
 pub const MCAP_PY_VERSION: &str = "1.6.0";
+
+/// python-can's version (its candump `-L` reader checks `--log-can`).
+pub const PYTHON_CAN_VERSION: &str = "4.6.1";
 
 fn venv_python(venv: &Path) -> Result<std::path::PathBuf> {
     let python = venv.join("bin").join("python");
@@ -31,26 +36,33 @@ fn venv_python(venv: &Path) -> Result<std::path::PathBuf> {
             );
         }
     }
-    let have = crate::pinocchio::site_packages(venv).is_some_and(|sp| {
-        sp.join(format!("mcap-{MCAP_PY_VERSION}.dist-info"))
-            .is_dir()
-    });
-    if !have {
-        let spec = format!("mcap=={MCAP_PY_VERSION}");
-        eprintln!("xtask: pip install {spec}");
-        let status = Command::new(&python)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--disable-pip-version-check",
-                "-q",
-                &spec,
-            ])
-            .status()
-            .with_context(|| format!("running {}", python.display()))?;
-        if !status.success() {
-            bail!("`pip install {spec}` failed ({status}): PyPI unreachable?");
+    for (dist, spec) in [
+        (
+            format!("mcap-{MCAP_PY_VERSION}.dist-info"),
+            format!("mcap=={MCAP_PY_VERSION}"),
+        ),
+        (
+            format!("python_can-{PYTHON_CAN_VERSION}.dist-info"),
+            format!("python-can=={PYTHON_CAN_VERSION}"),
+        ),
+    ] {
+        let have = crate::pinocchio::site_packages(venv).is_some_and(|sp| sp.join(&dist).is_dir());
+        if !have {
+            eprintln!("xtask: pip install {spec}");
+            let status = Command::new(&python)
+                .args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--disable-pip-version-check",
+                    "-q",
+                    &spec,
+                ])
+                .status()
+                .with_context(|| format!("running {}", python.display()))?;
+            if !status.success() {
+                bail!("`pip install {spec}` failed ({status}): PyPI unreachable?");
+            }
         }
     }
     Ok(python)
@@ -100,6 +112,45 @@ pub fn run(_args: &[String]) -> Result<()> {
     if !out.status.success() {
         bail!(
             "the recording did not read back as docs/recording.md says: {}{}",
+            text.trim(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    // The bus of a PowerCube command, logged in candump -L, read by python-can.
+    let log = target.join("can-check.log");
+    let status = Command::new(env!("CARGO"))
+        .current_dir(root())
+        .args([
+            "run",
+            "--quiet",
+            "--release",
+            "--locked",
+            "-p",
+            "fmc-cli",
+            "--",
+            "powercube",
+            "status",
+            "--bus",
+            "sim",
+            "--log-can",
+        ])
+        .arg(&log)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .context("running fmc powercube status")?;
+    if !status.success() {
+        bail!("fmc powercube status --log-can failed ({status})");
+    }
+    let out = Command::new(&python)
+        .arg(root().join("xtask/python/read_can_log.py"))
+        .arg(&log)
+        .output()
+        .with_context(|| format!("running {}", python.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("xtask: python-can's candump reader: {}", text.trim());
+    if !out.status.success() {
+        bail!(
+            "the CAN log did not read back: {}{}",
             text.trim(),
             String::from_utf8_lossy(&out.stderr)
         );

@@ -52,14 +52,50 @@ pub enum AnyBus {
     Socketcand(SocketcandClient),
     /// A node on an in-process virtual bus.
     Virtual(VirtualNode),
+    /// Any of these with every frame sent and received logged in candump `-L` format
+    /// ([`AnyBus::logged`]).
+    Logged(Box<LoggedBus>),
+}
+
+/// A bus whose frames are logged ([`AnyBus::Logged`]).
+#[derive(Debug)]
+pub struct LoggedBus {
+    inner: AnyBus,
+    log: crate::candump::CanLog,
+}
+
+impl LoggedBus {
+    fn note(&mut self, f: &CanFrame) {
+        if let Err(e) = self.log.log(f) {
+            tracing::warn!(error = %e, "CAN log write failed; the frame was not logged");
+        }
+    }
+
+    /// Frames logged so far.
+    pub fn frames(&self) -> u64 {
+        self.log.frames()
+    }
 }
 
 impl AnyBus {
+    /// This bus with every frame it sends and receives logged to `path` in candump `-L`
+    /// format, the lines naming `iface` ([`crate::candump`]).
+    ///
+    /// # Errors
+    /// The log file cannot be created.
+    pub fn logged(self, path: &std::path::Path, iface: &str) -> std::io::Result<AnyBus> {
+        Ok(AnyBus::Logged(Box::new(LoggedBus {
+            inner: self,
+            log: crate::candump::CanLog::create(path, iface)?,
+        })))
+    }
+
     /// The virtual bus this endpoint is on, if it is a virtual-bus node (to attach
     /// simulated devices, read statistics or share its clock).
     pub fn virtual_bus(&self) -> Option<VirtualBus> {
         match self {
             AnyBus::Virtual(n) => Some(n.bus()),
+            AnyBus::Logged(l) => l.inner.virtual_bus(),
             _ => None,
         }
     }
@@ -80,6 +116,13 @@ impl AnyBus {
                 .map(|frame| Timestamped { frame, at: b.now() }),
             AnyBus::Socketcand(b) => b.recv_timestamped(timeout)?,
             AnyBus::Virtual(b) => b.recv_timestamped(timeout)?,
+            AnyBus::Logged(l) => {
+                let r = l.inner.recv_timestamped(timeout)?;
+                if let Some(t) = &r {
+                    l.note(&t.frame);
+                }
+                r
+            }
         })
     }
 }
@@ -114,6 +157,11 @@ impl CanBus for AnyBus {
             AnyBus::SocketCan(b) => Ok(b.send(f)?),
             AnyBus::Socketcand(b) => Ok(b.send(f)?),
             AnyBus::Virtual(b) => Ok(b.send(f)?),
+            AnyBus::Logged(l) => {
+                l.inner.send(f)?;
+                l.note(f);
+                Ok(())
+            }
         }
     }
 
@@ -123,6 +171,13 @@ impl CanBus for AnyBus {
             AnyBus::SocketCan(b) => Ok(b.recv(t)?),
             AnyBus::Socketcand(b) => Ok(b.recv(t)?),
             AnyBus::Virtual(b) => Ok(b.recv(t)?),
+            AnyBus::Logged(l) => {
+                let r = l.inner.recv(t)?;
+                if let Some(f) = &r {
+                    l.note(f);
+                }
+                Ok(r)
+            }
         }
     }
 }
@@ -134,6 +189,7 @@ impl AcceptanceFilter for AnyBus {
             AnyBus::SocketCan(b) => Ok(b.set_filters(filters)?),
             AnyBus::Socketcand(b) => Ok(b.set_filters(filters)?),
             AnyBus::Virtual(b) => Ok(b.set_filters(filters)?),
+            AnyBus::Logged(l) => l.inner.set_filters(filters),
         }
     }
 }
@@ -145,6 +201,7 @@ impl Clock for AnyBus {
             AnyBus::SocketCan(b) => b.now(),
             AnyBus::Socketcand(b) => b.now(),
             AnyBus::Virtual(b) => b.now(),
+            AnyBus::Logged(l) => l.inner.now(),
         }
     }
 }
@@ -158,6 +215,13 @@ impl Pacer for AnyBus {
     fn wait_until(&mut self, deadline: Timestamp) -> Result<(), AnyBusError> {
         if let AnyBus::Virtual(n) = self {
             return Ok(n.wait_until(deadline)?);
+        }
+        // A logged virtual node paces on simulated time as the node does (the frames it
+        // drops meanwhile are not logged).
+        if let AnyBus::Logged(l) = self
+            && matches!(l.inner, AnyBus::Virtual(_))
+        {
+            return l.inner.wait_until(deadline);
         }
         loop {
             let now = self.now();

@@ -49,6 +49,7 @@
 use fmc_devices::{CanBus, CanFrame, Timestamp};
 
 mod any;
+pub mod candump;
 #[cfg(all(target_os = "linux", feature = "socketcan"))]
 pub mod socketcan;
 pub mod socketcand;
@@ -56,7 +57,8 @@ mod spec;
 pub mod timing;
 pub mod virtual_bus;
 
-pub use any::{AnyBus, AnyBusError};
+pub use any::{AnyBus, AnyBusError, LoggedBus};
+pub use candump::CanLog;
 #[cfg(all(target_os = "linux", feature = "socketcan"))]
 pub use socketcan::{SocketCanBus, SocketCanError};
 pub use socketcand::{

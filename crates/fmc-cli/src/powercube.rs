@@ -62,6 +62,10 @@ pub struct BusArgs {
     /// Reply time-out, ms (1..=60000; also each scan round's, at least 50).
     #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=60_000))]
     timeout_ms: u64,
+    /// Log every frame sent and received to this file in candump `-L` format (what
+    /// `canplayer` and python-can read); whole lines, renamed into place at the end.
+    #[arg(long, value_name = "FILE")]
+    log_can: Option<std::path::PathBuf>,
 }
 
 /// `fmc powercube status`.
@@ -203,14 +207,28 @@ pub struct OpenBus {
     _sim: Option<SimArm>,
 }
 
-/// Opens the bus of a `--bus` spec (the library's `fmc_powercube::sim::open_bus`) and
-/// installs the filter that passes module replies only.
-pub fn open_bus(spec: &BusSpec) -> Result<OpenBus> {
-    let (mut bus, sim) = fmc_powercube::sim::open_bus(spec).map_err(|e| match e {
+/// Opens the bus of `--bus` (the library's `fmc_powercube::sim::open_bus`), logging its
+/// frames when `--log-can` says so, and installs the filter that passes module replies
+/// only.
+pub fn open_bus(args: &BusArgs) -> Result<OpenBus> {
+    let spec = &args.bus;
+    let (bus, sim) = fmc_powercube::sim::open_bus(spec).map_err(|e| match e {
         // Names the interface or server already.
         SimError::Open(e) => anyhow::Error::new(e),
         e => anyhow::Error::new(e).context("starting the simulated modules"),
     })?;
+    let mut bus = match &args.log_can {
+        Some(path) => {
+            let iface = match spec {
+                BusSpec::SocketCan { interface } => interface.clone(),
+                BusSpec::Socketcand { bus, .. } => bus.clone(),
+                _ => "vcan0".to_string(),
+            };
+            bus.logged(path, &iface)
+                .with_context(|| format!("creating the CAN log {}", path.display()))?
+        }
+        None => bus,
+    };
     install_ack_filter(&mut bus).context("setting CAN filters")?;
     Ok(OpenBus { bus, _sim: sim })
 }
@@ -382,7 +400,7 @@ fn stream(
     start: impl Fn(&mut Guard<'_>) -> Result<()>,
 ) -> Result<()> {
     let stop = stop_signal()?;
-    let mut bus = open_bus(&bus_args.bus)?;
+    let mut bus = open_bus(bus_args)?;
     for id in targets(&mut bus, bus_args)? {
         not_interrupted(&stop)?;
         let m = open_module(&mut bus, id, bus_args)?;
@@ -421,7 +439,7 @@ fn stream(
 pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
         PowercubeCommand::Scan(a) => {
-            let mut bus = open_bus(&a.bus.bus)?;
+            let mut bus = open_bus(&a.bus)?;
             let found = match a.bus.id {
                 Some(_) => targets(&mut bus, &a.bus)?,
                 None => {
@@ -476,7 +494,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             }
         }
         PowercubeCommand::Status(a) => {
-            let mut bus = open_bus(&a.bus.bus)?;
+            let mut bus = open_bus(&a.bus)?;
             let mut rows = Vec::new();
             for id in targets(&mut bus, &a.bus)? {
                 let mut m = open_module(&mut bus, id, &a.bus)?;
@@ -494,7 +512,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
         PowercubeCommand::Home(a) => {
             let wait = secs(a.wait, "--wait")?;
             let stop = stop_signal()?;
-            let mut bus = open_bus(&a.bus.bus)?;
+            let mut bus = open_bus(&a.bus)?;
             for id in targets(&mut bus, &a.bus)? {
                 not_interrupted(&stop)?;
                 let m = open_module(&mut bus, id, &a.bus)?;
@@ -526,7 +544,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 })
                 .transpose()?;
             let stop = stop_signal()?;
-            let mut bus = open_bus(&a.bus.bus)?;
+            let mut bus = open_bus(&a.bus)?;
             for id in targets(&mut bus, &a.bus)? {
                 not_interrupted(&stop)?;
                 let m = open_module(&mut bus, id, &a.bus)?;
@@ -587,7 +605,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             })?;
         }
         PowercubeCommand::Halt(a) => {
-            let mut bus = open_bus(&a.bus)?;
+            let mut bus = open_bus(&a)?;
             for id in targets(&mut bus, &a)? {
                 let mut m = open_module(&mut bus, id, &a)?;
                 m.halt_module()?;
@@ -596,7 +614,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             }
         }
         PowercubeCommand::Reset(a) => {
-            let mut bus = open_bus(&a.bus)?;
+            let mut bus = open_bus(&a)?;
             for id in targets(&mut bus, &a)? {
                 let mut m = open_module(&mut bus, id, &a)?;
                 // No one refreshes the watchdog after this command: a module left armed
@@ -619,7 +637,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 inset: a.inset,
                 ..RecoverOptions::default()
             };
-            let mut bus = open_bus(&a.bus.bus)?;
+            let mut bus = open_bus(&a.bus)?;
             for id in targets(&mut bus, &a.bus)? {
                 let mut m = open_module(&mut bus, id, &a.bus)?;
                 let r = m
