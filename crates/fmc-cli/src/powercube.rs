@@ -62,6 +62,11 @@ pub struct BusArgs {
     /// Reply time-out, ms (1..=60000; also each scan round's, at least 50).
     #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=60_000))]
     timeout_ms: u64,
+    /// Act on every module a scan finds. On a real bus (`socketcan:`, `socketcand:`)
+    /// `move`, `vel` and `cur` need `--id N` or `--all`: a motion command never reaches
+    /// every module by default.
+    #[arg(long, conflicts_with = "id")]
+    all: bool,
     /// Log every frame sent and received to this file in candump `-L` format (what
     /// `canplayer` and python-can read); whole lines, renamed into place at the end.
     #[arg(long, value_name = "FILE")]
@@ -205,6 +210,21 @@ pub enum PowercubeCommand {
 pub struct OpenBus {
     bus: AnyBus,
     _sim: Option<SimArm>,
+}
+
+/// Refuses a motion command on a real bus that names neither `--id` nor `--all`.
+fn motion_targets_named(args: &BusArgs, what: &str) -> Result<()> {
+    let real = matches!(
+        args.bus,
+        BusSpec::SocketCan { .. } | BusSpec::Socketcand { .. }
+    );
+    if real && args.id.is_none() && !args.all {
+        bail!(
+            "`{what}` on {} moves modules: say which with --id N, or --all for every module",
+            args.bus
+        );
+    }
+    Ok(())
 }
 
 /// Opens the bus of `--bus` (the library's `fmc_powercube::sim::open_bus`), logging its
@@ -532,6 +552,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             }
         }
         PowercubeCommand::Move(a) => {
+            motion_targets_named(&a.bus, "move")?;
             let k = scale(a.deg);
             let pos = wire(a.pos * k, "--pos")?;
             let vel = a.vel.map(|v| positive(v * k, "--vel")).transpose()?;
@@ -589,6 +610,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             }
         }
         PowercubeCommand::Vel(a) => {
+            motion_targets_named(&a.bus, "vel")?;
             let v = wire(a.vel * scale(a.deg), "--vel")?;
             let run = run_of(a.duration, a.hold)?;
             stream(&a.bus, a.home, run, out, "velocity", |g| {
@@ -597,6 +619,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             })?;
         }
         PowercubeCommand::Cur(a) => {
+            motion_targets_named(&a.bus, "cur")?;
             let amps = wire(a.amps, "--amps")?;
             let run = run_of(a.duration, a.hold)?;
             stream(&a.bus, a.home, run, out, "current", |g| {

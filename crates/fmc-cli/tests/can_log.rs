@@ -61,3 +61,40 @@ fn a_status_command_logs_its_frames_in_candump_l_format() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn motion_on_a_real_bus_needs_an_id_or_all() {
+    // A socketcand address nobody serves: the refusal comes before the bus is opened.
+    for cmd in [
+        vec!["powercube", "move", "--pos", "0.1"],
+        vec!["powercube", "vel", "--vel", "0.1", "--duration", "1"],
+        vec!["powercube", "cur", "--amps", "0.1", "--duration", "1"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_fmc"))
+            .args(&cmd)
+            .args(["--bus", "socketcand:127.0.0.1:9/can0"])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--id N, or --all"), "{cmd:?}: {err}");
+    }
+    // On the simulated bus the default (every module) stays.
+    let out = Command::new(env!("CARGO_BIN_EXE_fmc"))
+        .args([
+            "powercube",
+            "move",
+            "--bus",
+            "sim:2",
+            "--home",
+            "--pos",
+            "0.05",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
