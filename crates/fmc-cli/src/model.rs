@@ -18,14 +18,23 @@ pub enum ModelCommand {
     Show {
         #[command(flatten)]
         robot: RobotArgs,
+        /// Print JSON (`"schema": "fmc/model-show/v1"`; joints and links counted from 1,
+        /// every number's unit in its key).
+        #[arg(long)]
+        json: bool,
     },
 }
 
 /// Runs an `fmc model` subcommand.
 pub fn run(cmd: ModelCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
-        ModelCommand::Show { robot } => {
+        ModelCommand::Show { robot, json } => {
             let loaded = robot.load_with_report()?;
+            if json {
+                let v = show_json(&loaded.model, &loaded.report);
+                writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+                return Ok(());
+            }
             show(&loaded.model, out)?;
             show_report(&loaded.report, out)
         }
@@ -108,6 +117,94 @@ fn fmt_value(kind: JointKind, v: f64) -> String {
         JointKind::Revolute => format!("{:.2} deg", v.to_degrees()),
         JointKind::Prismatic => format!("{:.4} m", v),
     }
+}
+
+/// `model show --json`: the model and the load report, counted from 1, units in the keys.
+fn show_json(m: &RobotModel, r: &LoadReport) -> serde_json::Value {
+    use serde_json::{Value, json};
+    let joints: Vec<Value> = m
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            let (kind, u) = match j.kind {
+                JointKind::Revolute => ("revolute", "rad"),
+                JointKind::Prismatic => ("prismatic", "m"),
+            };
+            let mut o = serde_json::Map::new();
+            o.insert("joint".into(), json!(i + 1));
+            o.insert("name".into(), json!(j.name));
+            o.insert("kind".into(), json!(kind));
+            o.insert(format!("offset_{u}"), json!(j.offset));
+            if let Some(l) = j.limits {
+                o.insert(format!("min_{u}"), json!(l.min));
+                o.insert(format!("max_{u}"), json!(l.max));
+                if let Some(v) = l.max_velocity {
+                    o.insert(format!("max_velocity_{u}_per_s"), json!(v));
+                }
+                if let Some(e) = l.max_effort {
+                    let eu = if j.kind == JointKind::Revolute {
+                        "Nm"
+                    } else {
+                        "N"
+                    };
+                    o.insert(format!("max_effort_{eu}"), json!(e));
+                }
+            }
+            if let Some(module) = &j.module {
+                o.insert("module".into(), json!(module));
+            }
+            Value::Object(o)
+        })
+        .collect();
+    let links: Vec<Value> = m
+        .links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let inertia: Vec<Vec<f64>> = (0..3)
+                .map(|r| (0..3).map(|c| l.inertia[(r, c)]).collect())
+                .collect();
+            json!({
+                "link": i + 1,
+                "name": l.name,
+                "mass_kg": l.mass,
+                "com_m": [l.com.x, l.com.y, l.com.z],
+                "inertia_kg_m2": inertia,
+            })
+        })
+        .collect();
+    let tool = m.tool.map(|t| {
+        let u = t.to_fixed_angles();
+        json!({"xyz_m": [u[0], u[1], u[2]], "rpy_rad": [u[3], u[4], u[5]], "frame": m.dof()})
+    });
+    let sensor = m.ft_sensor.as_ref().map(|s| {
+        json!({
+            "model": s.model,
+            "capacity": s.capacity.map(|c| json!({
+                "axial_N": c.axial_force, "transverse_N": c.transverse_force, "torque_Nm": c.torque,
+            })),
+            "max_rate_Hz": s.max_rate_hz,
+        })
+    });
+    json!({
+        "schema": "fmc/model-show/v1",
+        "name": m.name,
+        "dof": m.dof(),
+        "total_mass_kg": m.total_mass(),
+        "gravity_m_per_s2": [m.gravity.x, m.gravity.y, m.gravity.z],
+        "joints": joints,
+        "links": links,
+        "tool": tool,
+        "ft_sensor": sensor,
+        "chain": {
+            "root": r.root,
+            "tip": r.tip,
+            "candidate_tips": r.candidate_tips.iter().map(|c| json!({"link": c.link, "movable_joints": c.movable_joints})).collect::<Vec<_>>(),
+            "merged": r.merged.iter().map(|g| json!({"link": g.link, "into": g.into, "mass_kg": g.mass})).collect::<Vec<_>>(),
+            "locked": r.locked.iter().map(|l| json!({"joint": l.name, "value": l.value, "source": format!("{:?}", l.source)})).collect::<Vec<_>>(),
+        },
+    })
 }
 
 fn show(m: &RobotModel, out: &mut dyn Write) -> Result<()> {

@@ -318,3 +318,30 @@ fn the_tip_chooses_the_end_effector() {
     // The flange sits behind the tool: another pose.
     assert_ne!(fk(None), fk(Some("flange")));
 }
+
+#[test]
+fn model_show_json_counts_from_one_and_names_units() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/robots");
+    for (file, dof) in [("powercube.toml", 6), ("redundant7.urdf", 7)] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fmc"))
+            .args(["model", "show", "--json"])
+            .arg(root.join(file))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["schema"], "fmc/model-show/v1");
+        assert_eq!(v["dof"], dof);
+        let joints = v["joints"].as_array().unwrap();
+        assert_eq!(joints.len(), dof);
+        assert_eq!(joints[0]["joint"], 1, "joints are counted from 1");
+        assert!(joints[0]["min_rad"].is_number() && joints[0]["max_rad"].is_number());
+        assert!(v["links"][0]["mass_kg"].is_number());
+        assert!(v["total_mass_kg"].as_f64().unwrap() > 0.0);
+        assert!(v["chain"]["tip"].is_string());
+    }
+}
