@@ -49,11 +49,20 @@ pub enum IkError {
 #[non_exhaustive]
 pub enum AnalyticIkError {
     /// The chain's structure differs from the one the closed form needs.
-    #[error("closed-form IK does not apply (joint {joint}): {reason}")]
+    #[error("closed-form IK does not apply{}: {reason}", at_joint(*joint))]
     NotApplicable {
         /// The first joint (1-based; 0 for the whole chain) that breaks the structure.
         joint: usize,
         /// What differs.
         reason: &'static str,
     },
+}
+
+/// ` (joint N)` (1-based), or nothing for 0 (the whole chain).
+fn at_joint(joint: usize) -> String {
+    if joint == 0 {
+        String::new()
+    } else {
+        format!(" (joint {joint})")
+    }
 }
