@@ -77,11 +77,26 @@ pub fn run(_args: &[String]) -> Result<()> {
     let python = venv_python(&target.join("pinocchio-venv"))?;
     let file = target.join("recording-check.mcap");
     let task = root().join("fixtures/tasks/surface-following.toml");
-    eprintln!(
-        "xtask: fmc run {} --record {}",
-        task.display(),
-        file.display()
-    );
+    let task = task.to_string_lossy();
+    let file_s = file.to_string_lossy();
+    fmc(&["run", &task, "--record", &file_s])?;
+    read_back(&python, "read_recording.py", &file, "Python's mcap reader")?;
+    // The bus of a PowerCube command, logged in candump -L, read by python-can.
+    let log = target.join("can-check.log");
+    let log_s = log.to_string_lossy();
+    fmc(&["powercube", "status", "--bus", "sim", "--log-can", &log_s])?;
+    read_back(
+        &python,
+        "read_can_log.py",
+        &log,
+        "python-can's candump reader",
+    )?;
+    Ok(())
+}
+
+/// Runs the release `fmc` with `args` (its output not shown).
+fn fmc(args: &[&str]) -> Result<()> {
+    eprintln!("xtask: fmc {}", args.join(" "));
     let status = Command::new(env!("CARGO"))
         .current_dir(root())
         .args([
@@ -92,65 +107,31 @@ pub fn run(_args: &[String]) -> Result<()> {
             "-p",
             "fmc-cli",
             "--",
-            "run",
         ])
-        .arg(&task)
-        .arg("--record")
-        .arg(&file)
+        .args(args)
+        .stdout(std::process::Stdio::null())
         .status()
         .context("running fmc")?;
     if !status.success() {
-        bail!("fmc run --record failed ({status})");
+        bail!("fmc {} failed ({status})", args.join(" "));
     }
-    let out = Command::new(&python)
-        .arg(root().join("xtask/python/read_recording.py"))
-        .arg(&file)
+    Ok(())
+}
+
+/// Reads `file` back with `xtask/python/SCRIPT` (a reader that is not fmc's code) and
+/// fails with what it found wrong.
+fn read_back(python: &Path, script: &str, file: &Path, reader: &str) -> Result<()> {
+    let out = Command::new(python)
+        .arg(root().join("xtask/python").join(script))
+        .arg(file)
         .output()
         .with_context(|| format!("running {}", python.display()))?;
     let text = String::from_utf8_lossy(&out.stdout);
-    eprintln!("xtask: Python's mcap reader: {}", text.trim());
+    eprintln!("xtask: {reader}: {}", text.trim());
     if !out.status.success() {
         bail!(
-            "the recording did not read back as docs/recording.md says: {}{}",
-            text.trim(),
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    // The bus of a PowerCube command, logged in candump -L, read by python-can.
-    let log = target.join("can-check.log");
-    let status = Command::new(env!("CARGO"))
-        .current_dir(root())
-        .args([
-            "run",
-            "--quiet",
-            "--release",
-            "--locked",
-            "-p",
-            "fmc-cli",
-            "--",
-            "powercube",
-            "status",
-            "--bus",
-            "sim",
-            "--log-can",
-        ])
-        .arg(&log)
-        .stdout(std::process::Stdio::null())
-        .status()
-        .context("running fmc powercube status")?;
-    if !status.success() {
-        bail!("fmc powercube status --log-can failed ({status})");
-    }
-    let out = Command::new(&python)
-        .arg(root().join("xtask/python/read_can_log.py"))
-        .arg(&log)
-        .output()
-        .with_context(|| format!("running {}", python.display()))?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    eprintln!("xtask: python-can's candump reader: {}", text.trim());
-    if !out.status.success() {
-        bail!(
-            "the CAN log did not read back: {}{}",
+            "{} did not read back as docs/recording.md says: {}{}",
+            file.display(),
             text.trim(),
             String::from_utf8_lossy(&out.stderr)
         );

@@ -71,8 +71,8 @@ pub struct CommonArgs {
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     wrench: Option<Numbers>,
     /// Signal-to-noise ratio: each axis gets Gaussian noise of σ = rated capacity / SNR
-    /// (the thesis's sensor: 75, 1.33 %). Finite and at least 3: below that the noise
-    /// alone saturates the simulated sensor. `--no-noise` for none.
+    /// (the thesis's sensor: 75, 1.33 %). At least 3: below that the noise alone saturates
+    /// the simulated sensor. `inf` (or `--no-noise`) for none.
     #[arg(
         long,
         default_value_t = 75.0,
@@ -92,12 +92,16 @@ pub struct CommonArgs {
     duration: Option<f64>,
 }
 
-/// Parses `--snr`: a finite number of at least [`NoiseModel::MIN_SNR`].
+/// Parses `--snr`: a number of at least [`NoiseModel::MIN_SNR`], or `inf` (no noise, as
+/// `--no-noise`).
 fn snr_arg(s: &str) -> Result<f64, String> {
     let v: f64 = s
         .trim()
         .parse()
         .map_err(|_| format!("`{s}` is not a number"))?;
+    if v == f64::INFINITY {
+        return Ok(v);
+    }
     if !v.is_finite() {
         return Err(format!(
             "`{s}` is not finite (for a noise-free sensor give --no-noise)"

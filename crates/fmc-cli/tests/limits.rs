@@ -153,7 +153,7 @@ fn results_that_are_not_finite_fail_naming_the_quantity() {
 
 #[test]
 fn snr_has_a_floor_and_zero_is_not_no_noise() {
-    for bad in ["0", "1e-300", "-5", "inf", "NaN"] {
+    for bad in ["0", "1e-300", "-5", "NaN"] {
         let out = fmc(&["sim", "ati-serial", "--snr", bad, "--duration", "0.1"]);
         assert_eq!(out.status.code(), Some(2), "--snr {bad}: {out:?}");
         let e = String::from_utf8_lossy(&out.stderr);
@@ -164,6 +164,9 @@ fn snr_has_a_floor_and_zero_is_not_no_noise() {
     )
     .into_owned();
     assert!(e.contains("saturates"), "{e}");
+    // `inf` keeps its meaning from before the floor: no noise, as --no-noise.
+    let out = fmc(&["sim", "ati-serial", "--snr", "inf", "--duration", "0.1"]);
+    assert!(out.status.success(), "{out:?}");
 }
 
 #[test]
