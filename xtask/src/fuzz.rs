@@ -1,11 +1,16 @@
-//! `cargo xtask fuzz [--seconds N] [TARGET...]`: builds the fuzz targets in `fuzz/` with
-//! the nightly toolchain and runs each for a short time (default 30 s), printing the
-//! executions and whether a crash was found. With `cargo-fuzz` installed it uses
-//! `cargo +nightly fuzz run`; without it, it builds the targets itself with the
-//! sanitizer-coverage flags cargo-fuzz passes and runs the libFuzzer binaries directly.
-//! Not part of `ci` (it needs nightly and takes minutes). Results are recorded in
-//! `docs/reliability.md`, section Fuzzing.
+//! `cargo xtask fuzz [--seconds N] [TARGET...]`: runs the fuzz targets of `fuzz/` with
+//! cargo-fuzz (libFuzzer with coverage feedback and AddressSanitizer, nightly toolchain)
+//! for a short time each (default 30 s), printing the executions, the coverage reached and
+//! how far the corpus grew, and whether a crash was found.
+//!
+//! cargo-fuzz is used from `PATH` when installed; otherwise it is installed from crates.io
+//! (`cargo install cargo-fuzz --locked`) into `target/tools`, once. Each target's corpus
+//! (`fuzz/corpus/TARGET`, not committed) is seeded from the repository's fixtures of that
+//! format, so the fuzzer starts from valid robots, tasks and cells. Not part of `ci` (it
+//! needs nightly and takes minutes). Results are recorded in `docs/reliability.md`,
+//! section Fuzzing.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, Result, bail};
@@ -22,13 +27,16 @@ pub const TARGETS: &[&str] = &[
     "socketcand_parser",
 ];
 
-/// The flags cargo-fuzz gives rustc for libFuzzer's coverage feedback.
-const COVERAGE_FLAGS: &str = "-Cpasses=sancov-module \
-    -Cllvm-args=-sanitizer-coverage-level=4 \
-    -Cllvm-args=-sanitizer-coverage-inline-8bit-counters \
-    -Cllvm-args=-sanitizer-coverage-pc-table \
-    -Cllvm-args=-sanitizer-coverage-trace-compares \
-    --cfg fuzzing -Cdebug-assertions -Coverflow-checks";
+/// The fixtures a target's corpus starts from: (directory under `fixtures/`, extension).
+fn seeds(target: &str) -> &'static [(&'static str, &'static str)] {
+    match target {
+        "model_toml" => &[("robots", "toml")],
+        "model_urdf" => &[("robots", "urdf")],
+        "task_file" => &[("tasks", "toml")],
+        "cell_file" => &[("cells", "toml")],
+        _ => &[],
+    }
+}
 
 /// Runs the subcommand.
 pub fn run(args: &[String]) -> Result<()> {
@@ -51,50 +59,33 @@ pub fn run(args: &[String]) -> Result<()> {
     if targets.is_empty() {
         targets = TARGETS.iter().map(|t| (*t).to_string()).collect();
     }
-    let dir = crate::root().join("fuzz");
-    let cargo_fuzz = Command::new("cargo")
-        .args(["+nightly", "fuzz", "--version"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !cargo_fuzz {
-        let mut build = Command::new("cargo");
-        build
-            .current_dir(&dir)
-            .args(["+nightly", "build", "--release"])
-            .env("RUSTFLAGS", COVERAGE_FLAGS);
-        for t in &targets {
-            build.args(["--bin", t]);
-        }
-        let status = build
-            .status()
-            .context("running cargo +nightly build in fuzz/")?;
-        if !status.success() {
-            bail!("building the fuzz targets failed");
-        }
-    }
+    let root = crate::root();
+    let dir = root.join("fuzz");
+    let cargo_fuzz = cargo_fuzz()?;
     let mut crashed = Vec::new();
     for t in &targets {
         let corpus = dir.join("corpus").join(t);
         std::fs::create_dir_all(&corpus)?;
+        let seeded = seed(&root, &corpus, seeds(t))?;
+        let before = count_files(&corpus)?;
         let max_time = format!("-max_total_time={seconds}");
-        let output = if cargo_fuzz {
-            Command::new("cargo")
-                .current_dir(&dir)
-                .args(["+nightly", "fuzz", "run", t, "--", &max_time])
-                .output()
-        } else {
-            Command::new(dir.join("target/release").join(t))
-                .current_dir(&dir)
-                .arg(&corpus)
-                .args([&max_time, "-rss_limit_mb=2048", "-max_len=65536"])
-                .output()
-        }
-        .with_context(|| format!("running fuzz target {t}"))?;
+        let output = Command::new(&cargo_fuzz)
+            .current_dir(&dir)
+            // cargo-fuzz runs cargo itself; rustup's proxy picks the toolchain from this.
+            .env("RUSTUP_TOOLCHAIN", "nightly")
+            .args(["fuzz", "run", t])
+            .arg(&corpus)
+            .args(["--", &max_time, "-rss_limit_mb=2048", "-max_len=65536"])
+            .output()
+            .with_context(|| format!("running fuzz target {t}"))?;
         let log = String::from_utf8_lossy(&output.stderr);
         let executions = executions(&log).unwrap_or_default();
+        let coverage = coverage(&log).unwrap_or_default();
+        let after = count_files(&corpus)?;
         let ok = output.status.success();
         println!(
-            "{t}: {seconds} s, {executions} executions, {}",
+            "{t}: {seconds} s, {executions} executions, cov {coverage}, corpus {before} -> {after} \
+             ({seeded} seeds), {}",
             if ok {
                 "no crash"
             } else {
@@ -115,6 +106,66 @@ pub fn run(args: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// The cargo-fuzz binary: from `PATH`, or installed into `target/tools` when missing.
+fn cargo_fuzz() -> Result<PathBuf> {
+    let works = |p: &Path| {
+        Command::new(p)
+            .args(["fuzz", "--version"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    let on_path = PathBuf::from("cargo-fuzz");
+    if works(&on_path) {
+        return Ok(on_path);
+    }
+    let tools = crate::target_dir().join("tools");
+    let local = tools.join("bin").join("cargo-fuzz");
+    if !works(&local) {
+        eprintln!("xtask: installing cargo-fuzz into {}", tools.display());
+        let status = Command::new("cargo")
+            .args(["install", "cargo-fuzz", "--locked", "--root"])
+            .arg(&tools)
+            .status()
+            .context("running cargo install cargo-fuzz")?;
+        if !status.success() || !works(&local) {
+            bail!("installing cargo-fuzz failed");
+        }
+    }
+    Ok(local)
+}
+
+/// Copies the fixtures named by `from` into the corpus (once; existing entries are kept)
+/// and returns how many seeds the corpus holds.
+fn seed(root: &Path, corpus: &Path, from: &[(&str, &str)]) -> Result<usize> {
+    let mut n = 0;
+    for (sub, ext) in from {
+        let fixtures = root.join("fixtures").join(sub);
+        for entry in std::fs::read_dir(&fixtures)
+            .with_context(|| format!("reading {}", fixtures.display()))?
+        {
+            let path = entry?.path();
+            if path.extension().and_then(|e| e.to_str()) != Some(*ext) {
+                continue;
+            }
+            let name = format!(
+                "seed-{}",
+                path.file_name().and_then(|f| f.to_str()).unwrap_or("fixture")
+            );
+            let dest = corpus.join(name);
+            if !dest.exists() {
+                std::fs::copy(&path, &dest)
+                    .with_context(|| format!("seeding {}", dest.display()))?;
+            }
+            n += 1;
+        }
+    }
+    Ok(n)
+}
+
+fn count_files(dir: &Path) -> Result<usize> {
+    Ok(std::fs::read_dir(dir)?.filter(|e| e.is_ok()).count())
+}
+
 /// The executions libFuzzer reports in its last status line (`Done N runs` or `#N`).
 fn executions(log: &str) -> Option<u64> {
     log.lines().rev().find_map(|l| {
@@ -123,6 +174,14 @@ fn executions(log: &str) -> Option<u64> {
             return rest.split_whitespace().next()?.parse().ok();
         }
         let rest = l.strip_prefix('#')?;
+        rest.split_whitespace().next()?.parse().ok()
+    })
+}
+
+/// The coverage (`cov: N`, edges) of libFuzzer's last status line that reports it.
+fn coverage(log: &str) -> Option<u64> {
+    log.lines().rev().find_map(|l| {
+        let rest = &l[l.find("cov: ")? + 5..];
         rest.split_whitespace().next()?.parse().ok()
     })
 }

@@ -58,7 +58,9 @@ fn hardware_cell(served: &SimulatedCell) -> Cell {
     spec.arm = ArmSpec::PowerCube {
         bus: format!("socketcand:{}/can0", served.can_addr()),
         home: true,
-        cycle_deadline: Duration::from_millis(20),
+        // The whole read of six modules over TCP loopback: generous, below the task's
+        // 66.7 ms period, so a loaded test machine does not miss it.
+        cycle_deadline: Duration::from_millis(60),
     };
     spec.sensor = SensorSpec::NetFt {
         address: served.netft_addr(),
