@@ -140,8 +140,12 @@ pub fn ik_step(
 /// Inverse kinematics: joint values within the limits that put the tool frame at
 /// `target` (pose in the base frame), starting from `seed`.
 ///
-/// Damped least squares ([`ik_step`]) from the seed; when an attempt stalls it restarts
-/// from pseudo-random joint values within the limits, up to [`IkOptions::restarts`] times.
+/// Damped least squares ([`ik_step`]) from the seed. When that attempt stalls and the
+/// chain has the PowerCube's structure ([`crate::PowerCubeIk`]), the next attempt starts
+/// from the closed-form solution nearest the seed (found in microseconds, it reaches poses
+/// near several joint limits at once, where damped least squares can stall); further
+/// attempts restart from pseudo-random joint values within the limits, up to
+/// [`IkOptions::restarts`] attempts after the first.
 /// Returns [`IkError::Unreachable`] with the best residual found when no attempt meets the
 /// tolerances (the pose is out of reach, or only reachable outside the limits).
 ///
@@ -206,7 +210,18 @@ pub fn solve_ik(
         orientation_error: f64::INFINITY,
     };
     for attempt in 0..=options.restarts {
-        if attempt > 0 {
+        // The first restart starts from the closed form's solution nearest the seed, when
+        // the chain admits a closed form.
+        let closed_form = (attempt == 1)
+            .then(|| crate::analytic::PowerCubeIk::new(chain).ok())
+            .flatten()
+            .and_then(|ik| {
+                let seed6: [f64; 6] = core::array::from_fn(|i| seed[i]);
+                ik.solve_nearest(target, &seed6).ok()
+            });
+        if let Some(qc) = &closed_form {
+            q.as_mut_slice().copy_from_slice(qc);
+        } else if attempt > 0 {
             for i in 0..n {
                 let (lo, hi) = chain.limits_of(i);
                 let (lo, hi) = (

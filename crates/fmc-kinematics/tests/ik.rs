@@ -17,7 +17,8 @@ fn reached_error(chain: &fmc_kinematics::Chain, q: &[f64], target: &Pose) -> (f6
 
 /// A pose reached with three joints near their limits (shoulder pitch 0.05 rad, forearm
 /// roll 0.08 rad, wrist pitch 0.19 rad inside): damped least squares from the generic seed
-/// and its restarts stall 2.7 cm away; the closed form reaches it (and other solutions).
+/// stalls 2.7 cm away, and so did its 30 random restarts before `solve_ik` restarted from
+/// the closed form; the closed form reaches it (and other solutions).
 #[test]
 fn near_joint_limits_the_closed_form_reaches_what_dls_may_miss() {
     let chain = common::powercube();
@@ -38,16 +39,22 @@ fn near_joint_limits_the_closed_form_reaches_what_dls_may_miss() {
     let (ep, eo) = reached_error(&chain, &sol, &target);
     assert!(ep < 1e-9 && eo < 1e-9, "residual {ep} m {eo} rad");
     assert!(chain.within_limits(&sol));
+    // `solve_ik` restarts from the closed form when its first attempt stalls: it reaches
+    // the pose too, to its own tolerance.
+    let seed = [0.0, -0.3, 0.6, 0.0, 0.5, 0.0];
+    let dls = solve_ik(&chain, &mut data, &target, &seed, &IkOptions::default()).unwrap();
+    let (ep, eo) = reached_error(&chain, dls.q.as_slice(), &target);
+    assert!(ep < 1e-9 && eo < 1e-9, "residual {ep} m {eo} rad");
+    assert!(dls.attempts <= 2, "{} attempts", dls.attempts);
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    // Poses whose joints lie 0.25 rad inside their limits: with the joints near several
-    // limits at once the damped least squares and its 30 random restarts can miss the
-    // one basin that reaches the pose (the case below); the closed form does not.
+    // Poses whose joints lie anywhere up to 0.01 rad inside their limits: the first attempt
+    // may stall near several limits at once, the restart from the closed form does not.
     #[test]
-    fn dls_reproduces_random_reachable_powercube_poses(q in common::joints_within_limits(&common::powercube(), 0.25)) {
+    fn dls_reproduces_random_reachable_powercube_poses(q in common::joints_within_limits(&common::powercube(), 0.01)) {
         let chain = common::powercube();
         let mut data = ChainData::new(&chain);
         let target = *forward_kinematics(&chain, &mut data, &q);
