@@ -149,7 +149,9 @@ fn seed(root: &Path, corpus: &Path, from: &[(&str, &str)]) -> Result<usize> {
             }
             let name = format!(
                 "seed-{}",
-                path.file_name().and_then(|f| f.to_str()).unwrap_or("fixture")
+                path.file_name()
+                    .and_then(|f| f.to_str())
+                    .unwrap_or("fixture")
             );
             let dest = corpus.join(name);
             if !dest.exists() {

@@ -5,10 +5,13 @@
 //! virtual environment of `bench --vs pinocchio` (`target/pinocchio-venv`), into which it
 //! installs the `mcap` package ([`MCAP_PY_VERSION`]). Then a PowerCube command's bus,
 //! logged with `--log-can` in candump `-L` format, read back by python-can's
-//! `CanutilsLogReader` (`xtask/python/read_can_log.py`, [`PYTHON_CAN_VERSION`]).
+//! `CanutilsLogReader` (`xtask/python/read_can_log.py`, [`PYTHON_CAN_VERSION`]). Then the
+//! live view: `fmc run --live` watched by the `websockets` package
+//! (`xtask/python/live_view.py`, [`WEBSOCKETS_VERSION`]) as a Foxglove WebSocket client.
 
-use std::path::Path;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 
@@ -19,6 +22,12 @@ pub const MCAP_PY_VERSION: &str = "1.6.0";
 
 /// python-can's version (its candump `-L` reader checks `--log-can`).
 pub const PYTHON_CAN_VERSION: &str = "4.6.1";
+
+/// The Python `websockets` client's version (it watches `fmc run --live`).
+pub const WEBSOCKETS_VERSION: &str = "17.4";
+
+/// The task the live view is checked on (100 Hz for 8 s: served at wall-clock speed).
+const LIVE_TASK: &str = "fixtures/tasks/pcb-insertion.toml";
 
 fn venv_python(venv: &Path) -> Result<std::path::PathBuf> {
     let python = venv.join("bin").join("python");
@@ -44,6 +53,10 @@ fn venv_python(venv: &Path) -> Result<std::path::PathBuf> {
         (
             format!("python_can-{PYTHON_CAN_VERSION}.dist-info"),
             format!("python-can=={PYTHON_CAN_VERSION}"),
+        ),
+        (
+            format!("websockets-{WEBSOCKETS_VERSION}.dist-info"),
+            format!("websockets=={WEBSOCKETS_VERSION}"),
         ),
     ] {
         let have = crate::pinocchio::site_packages(venv).is_some_and(|sp| sp.join(&dist).is_dir());
@@ -91,7 +104,67 @@ pub fn run(_args: &[String]) -> Result<()> {
         &log,
         "python-can's candump reader",
     )?;
+    // The live view, watched by a Foxglove WebSocket client that is not fmc's.
+    live_view(&python)?;
     Ok(())
+}
+
+/// Runs `fmc run LIVE_TASK --live 127.0.0.1:PORT --live-wait 10` (the release binary the
+/// runs above built) and watches it with `xtask/python/live_view.py`; every step has a
+/// time-out, and the run is killed if it outlives its own.
+fn live_view(python: &Path) -> Result<()> {
+    // A free port: the system's choice, released for fmc to take.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .context("finding a free port")?
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let target =
+        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), PathBuf::from);
+    let bin = target.join("release").join("fmc");
+    let task = root().join(LIVE_TASK);
+    let task = task.to_string_lossy();
+    eprintln!("xtask: fmc run {task} --live {addr} --live-wait 10");
+    let mut run = Command::new(&bin)
+        .current_dir(root())
+        .args(["run", &task, "--live", &addr, "--live-wait", "10"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .with_context(|| format!("running {}", bin.display()))?;
+    let watched = Command::new(python)
+        .arg(root().join("xtask/python/live_view.py"))
+        .arg(format!("ws://{addr}"))
+        .arg("40")
+        .output();
+    // The run: 10 s at most waiting for the client, 8 s of task, the close.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        match run.try_wait().context("waiting for fmc run --live")? {
+            Some(status) => break Some(status),
+            None if Instant::now() > deadline => {
+                let _ = run.kill();
+                let _ = run.wait();
+                break None;
+            }
+            None => std::thread::sleep(Duration::from_millis(50)),
+        }
+    };
+    let out = watched.with_context(|| format!("running {}", python.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("xtask: Python's websockets client: {}", text.trim());
+    if !out.status.success() {
+        bail!(
+            "the live view did not serve as docs/recording.md says: {}{}",
+            text.trim(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    match status {
+        Some(s) if s.success() => Ok(()),
+        Some(s) => bail!("fmc run --live failed ({s})"),
+        None => bail!("fmc run --live did not end within 60 s: killed"),
+    }
 }
 
 /// Runs the release `fmc` with `args` (its output not shown).

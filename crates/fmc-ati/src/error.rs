@@ -36,6 +36,15 @@ pub enum AtiError {
     /// An RDT datagram or side-channel reply failed validation.
     #[error("RDT: {0}")]
     Rdt(#[from] RdtError),
+    /// The stream no longer decodes: this many datagrams in a row were undecodable, at or
+    /// beyond the driver's limit (`NetFtConfig::max_garbled`).
+    #[error("{datagrams} undecodable RDT datagrams in a row (limit {limit})")]
+    Garbled {
+        /// Undecodable datagrams in a row.
+        datagrams: u32,
+        /// The limit.
+        limit: u32,
+    },
     /// The controller answered a command with text other than its echo and prompt.
     #[error("controller answered `{command}` with `{reply}`")]
     Reply {
@@ -82,9 +91,11 @@ impl Error for AtiError {
         match self {
             Self::Io { .. } => ErrorKind::Disconnected,
             Self::Timeout { .. } => ErrorKind::Timeout,
-            Self::Record(_) | Self::Rdt(_) | Self::Reply { .. } | Self::SideChannel { .. } => {
-                ErrorKind::Protocol
-            }
+            Self::Record(_)
+            | Self::Rdt(_)
+            | Self::Garbled { .. }
+            | Self::Reply { .. }
+            | Self::SideChannel { .. } => ErrorKind::Protocol,
             Self::Status { sample } => {
                 if sample.status.contains(StatusFlags::SATURATED) {
                     ErrorKind::Saturated

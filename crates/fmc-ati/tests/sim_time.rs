@@ -335,3 +335,47 @@ fn saturation_and_errors_are_typed_as_on_the_wire() {
     }
     assert_eq!(ft.read().unwrap_err().kind(), ErrorKind::Saturated);
 }
+
+#[test]
+fn a_stream_that_no_longer_decodes_is_an_error_and_a_few_bad_datagrams_are_not() {
+    let (clock, sim, mut ft) = pair(config(1000, f64::INFINITY));
+    ft.start_realtime(0).unwrap();
+    let f = sim.faults();
+    let read_all = |ft: &mut NetFt<InProcessLink>, to_ms: u64| {
+        clock.advance_to(Timestamp::from_millis(to_ms));
+        let mut n = 0;
+        loop {
+            match ft.try_read() {
+                Ok(Some(_)) => n += 1,
+                Ok(None) => return Ok(n),
+                Err(e) => return Err(e),
+            }
+        }
+    };
+    assert!(read_all(&mut ft, 10).unwrap() > 0);
+    // Two in a row: dropped and counted, the stream goes on.
+    f.garble_next(2);
+    assert!(read_all(&mut ft, 20).unwrap() > 0);
+    assert_eq!(ft.stats().bad_length, 2);
+    assert_eq!(ft.stats().garbled_run, 0);
+    // Every datagram: the third in a row is an error, a protocol error.
+    f.garble_next(1000);
+    let e = read_all(&mut ft, 30).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            AtiError::Garbled {
+                datagrams: 3,
+                limit: 3
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(e.kind(), ErrorKind::Protocol);
+    assert_eq!(
+        ft.config().max_garbled,
+        fmc_ati::NetFtConfig::DEFAULT_MAX_GARBLED
+    );
+    // And stays one while the stream does not decode.
+    assert!(read_all(&mut ft, 40).is_err());
+}

@@ -219,12 +219,24 @@ struct InFlight {
     end: u64,
 }
 
+/// A flooding ("babbling") node ([`VirtualBus::flood`]): it has a frame queued at every
+/// arbitration until `until` (bus time, ns).
+struct Flood {
+    frame: CanFrame,
+    until: u64,
+}
+
+/// The group of a flooding node's frames: no node belongs to it, so every node whose
+/// filters pass receives them.
+const FLOOD_GROUP: usize = usize::MAX;
+
 struct State {
     now: u64,
     slots: Vec<Option<Slot>>,
     inflight: Option<InFlight>,
     stats: BusStats,
     next_group: usize,
+    flood: Option<Flood>,
 }
 
 struct Shared {
@@ -277,7 +289,7 @@ impl Shared {
     }
 
     /// Starts the next frame at `st.now` if the bus is idle (arbitration: the lowest
-    /// identifier among the queue heads).
+    /// identifier among the queue heads, a flooding node's frame included; it wins a tie).
     fn start_next(&self, st: &mut State) {
         if st.inflight.is_some() {
             return;
@@ -288,6 +300,21 @@ impl Shared {
             .enumerate()
             .filter_map(|(i, s)| s.as_ref().and_then(|s| s.tx.front()).map(|f| (f.id(), i)))
             .min();
+        if st.flood.as_ref().is_some_and(|f| st.now >= f.until) {
+            st.flood = None;
+        }
+        if let Some(flood) = &st.flood
+            && winner.is_none_or(|(id, _)| flood.frame.id() <= id)
+        {
+            let frame = flood.frame;
+            let end = st.now.saturating_add(self.frame_ns(&frame));
+            st.inflight = Some(InFlight {
+                frame,
+                group: FLOOD_GROUP,
+                end,
+            });
+            return;
+        }
         if let Some((_, i)) = winner
             && let Some(slot) = st.slots[i].as_mut()
             && let Some(frame) = slot.tx.pop_front()
@@ -450,6 +477,7 @@ impl VirtualBus {
                     inflight: None,
                     stats: BusStats::default(),
                     next_group: 0,
+                    flood: None,
                 }),
                 rate,
                 mode,
@@ -586,6 +614,39 @@ impl VirtualBus {
             elapsed: self.now() - t0,
             rate: self.shared.rate,
         })
+    }
+
+    /// Floods the bus (a "babbling" node, a fault to inject): from bus time now until
+    /// `duration` later (`None`: until [`VirtualBus::stop_flood`]), `frame` is queued again
+    /// at every arbitration, so it takes the bus back to back and every frame with a
+    /// higher identifier waits — with identifier 0, every other frame waits for the whole
+    /// flood. Its frames take their bit time, count in [`BusStats`] and are delivered to
+    /// every node whose filters pass, as any other frame.
+    pub fn flood(&self, frame: CanFrame, duration: Option<Duration>) {
+        let mut st = self.shared.lock();
+        self.shared.catch_up(&mut st);
+        let now = self.shared.now_ns(&st);
+        let until = duration.map_or(u64::MAX, |d| {
+            now.saturating_add(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+        });
+        st.flood = Some(Flood { frame, until });
+        self.shared.start_next(&mut st);
+        Shared::notify_waiting(&mut st);
+    }
+
+    /// Ends a flood ([`VirtualBus::flood`]); the frame on the bus completes.
+    pub fn stop_flood(&self) {
+        let mut st = self.shared.lock();
+        st.flood = None;
+        Shared::notify_waiting(&mut st);
+    }
+
+    /// Whether the bus is being flooded ([`VirtualBus::flood`]).
+    pub fn is_flooded(&self) -> bool {
+        let st = self.shared.lock();
+        st.flood
+            .as_ref()
+            .is_some_and(|f| self.shared.now_ns(&st) < f.until)
     }
 
     /// Number of attached nodes.
@@ -899,6 +960,38 @@ mod tests {
         assert_eq!(s.frames, 3);
         assert_eq!(s.bits, 135 + 135 + 65);
         assert!((s.load() - 670.0 / 5670.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_flooding_node_takes_the_bus_until_it_stops() {
+        let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+        let mut a = bus.unclocked_node();
+        let mut rx = bus.node();
+        rx.set_filters(&[CanFilter::new(0x0a0, 0x7ff)]).unwrap();
+        bus.flood(f(0x000, 8), Some(Duration::from_millis(10)));
+        assert!(bus.is_flooded());
+        a.send(&f(0x0a0, 2)).unwrap();
+        // The frame waits for the whole flood: it ends within a frame of 10 ms.
+        let got = rx
+            .recv_timestamped(Duration::from_secs(1))
+            .unwrap()
+            .unwrap();
+        assert_eq!(got.frame.id().raw(), 0x0a0);
+        let at = got.at.as_nanos();
+        assert!(
+            (10_000_000..10_000_000 + 135_000 + 75_000).contains(&at),
+            "{at}"
+        );
+        assert!(!bus.is_flooded());
+        // 135-bit frames back to back at 1 µs a bit, then the 75-bit one.
+        let s = bus.stats();
+        assert_eq!(s.frames, 10_000 / 135 + 1 + 1, "{s:?}");
+        // Until stopped.
+        bus.flood(f(0x000, 0), None);
+        a.send(&f(0x0a0, 2)).unwrap();
+        assert!(rx.recv(Duration::from_millis(50)).unwrap().is_none());
+        bus.stop_flood();
+        assert!(rx.recv(Duration::from_millis(1)).unwrap().is_some());
     }
 
     #[test]

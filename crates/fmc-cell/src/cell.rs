@@ -61,7 +61,8 @@ impl Backend {
 pub enum InjectedFault {
     /// The sensor stream stalls (sim: repeats its last sample; hil: the Net F/T stops sending).
     SensorStale,
-    /// One sensor record does not decode.
+    /// From now on no sensor record decodes (sim: every read fails as undecodable; hil:
+    /// every Net F/T datagram has a wrong length).
     SensorGarbled,
     /// 3.2 kN on the tool: beyond the sensor's rated capacity.
     SensorSaturated,
@@ -79,11 +80,14 @@ pub enum InjectedFault {
     DroppedFrames,
     /// The work piece is taken away (every contact surface removed).
     ContactLost,
+    /// A node floods the CAN bus (hil: frames of identifier 0 with 8 data bytes back to
+    /// back from now on; they win every arbitration, so no command or reply gets through).
+    BusFlood,
 }
 
 impl InjectedFault {
     /// Every fault, in the order of the matrix.
-    pub const ALL: [InjectedFault; 10] = [
+    pub const ALL: [InjectedFault; 11] = [
         Self::SensorStale,
         Self::SensorGarbled,
         Self::SensorSaturated,
@@ -94,6 +98,7 @@ impl InjectedFault {
         Self::Watchdog,
         Self::DroppedFrames,
         Self::ContactLost,
+        Self::BusFlood,
     ];
 
     /// A short stable name (`sensor-stale`, ...).
@@ -109,6 +114,7 @@ impl InjectedFault {
             Self::Watchdog => "watchdog",
             Self::DroppedFrames => "dropped-frames",
             Self::ContactLost => "contact-lost",
+            Self::BusFlood => "bus-flood",
         }
     }
 }

@@ -74,6 +74,8 @@ pub struct CellRun {
     pub recording: Option<fmc_record::RecordingSummary>,
     /// What the real-time settings did, when asked for ([`RunOptions::realtime`]).
     pub realtime: Option<fmc_rt::RtReport>,
+    /// What the live view served, when the run was live ([`RunOptions::live`]).
+    pub live: Option<fmc_live::LiveSummary>,
 }
 
 /// How to run a task beyond the task and the cell ([`Cell::run_with`]).
@@ -87,6 +89,12 @@ pub struct RunOptions {
     /// cell, applied before the first cycle, and the cell's wall-clock pacer replaced by
     /// [`fmc_rt::DeadlinePacer`]; on a simulated cell (simulated time) noted and ignored.
     pub realtime: Option<fmc_rt::RtConfig>,
+    /// Serve the run live over the Foxglove WebSocket protocol (`fmc_live`; the
+    /// recording's channels as they happen, `docs/recording.md`). The run first waits up
+    /// to [`fmc_live::LiveConfig::wait_for_client`] for a client to subscribe; a simulated
+    /// cell (sim, hil) is then paced in wall-clock time, one cycle per period, so that a
+    /// viewer sees it at its real speed.
+    pub live: Option<fmc_live::LiveConfig>,
 }
 
 impl Cell {
@@ -214,6 +222,7 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
             wall_s: wall.elapsed().as_secs_f64(),
             recording: None,
             realtime: None,
+            live: None,
         });
     }
     if let Some(t) = cell.truth.as_mut() {
@@ -266,6 +275,22 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
             .map_err(|e| CellError::Task(e.to_string()))?,
         ),
     };
+    let live = match &options.live {
+        None => None,
+        Some(cfg) => Some(start_live(
+            cfg,
+            &fmc_record::RunInfo {
+                task: task.name.clone(),
+                backend: cell.backend.name().into(),
+                phases: phases.clone(),
+                rate_hz: task.rate_hz,
+            },
+        )?),
+    };
+    // A simulated cell served live keeps to the wall clock: cycle k no earlier than k
+    // periods after the first.
+    let wall_start = (live.is_some() && cell.backend != crate::cell::Backend::Hardware)
+        .then(std::time::Instant::now);
     let mut runner = LoopRunner::new(task.rate_hz)?;
     let cycles = (task.duration * task.rate_hz).round() as u64;
     let mut records = Vec::with_capacity(cycles as usize);
@@ -297,6 +322,13 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         ..
     } = cell;
     let ran = runner.run(pacer, cycles, |k, t| {
+        if let Some(w) = wall_start {
+            let due = w + Duration::from_secs_f64(t);
+            let now = std::time::Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
         if let Some(g) = guard.as_mut() {
             if let Some(cause) = crate::backend::hardware::stop_requested(stop_signal) {
                 tracing::warn!(%cause, "stop requested");
@@ -329,9 +361,9 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
                         rep.pose.translation,
                     ),
                 };
-                if let Some(rec) = &recorder {
+                if recorder.is_some() || live.is_some() {
                     let truth_p = truth.as_ref().map(|w| w.tool_position());
-                    rec.record(&sample(
+                    let s = sample(
                         k,
                         t,
                         &rep,
@@ -341,7 +373,13 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
                         truth_p,
                         dt,
                         busy_s,
-                    ));
+                    );
+                    if let Some(rec) = &recorder {
+                        rec.record(&s);
+                    }
+                    if let Some(l) = &live {
+                        l.publish(&s);
+                    }
                 }
                 records.push(CycleRecord {
                     t,
@@ -396,6 +434,13 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         ),
         None => None,
     };
+    let live = match live {
+        Some(l) => Some(
+            l.finish(stop.map(|r| r.code()))
+                .map_err(|e| CellError::Task(e.to_string()))?,
+        ),
+        None => None,
+    };
     let mut metrics = task_metrics(task, &series, ctl.contact_time(), stop);
     metrics.peak_force_n = metrics.peak_force_n.max(stop_force);
     if let Some(r) = stop {
@@ -415,7 +460,25 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         wall_s: wall.elapsed().as_secs_f64(),
         recording,
         realtime,
+        live,
     })
+}
+
+/// Starts the live view of a run and waits for a first subscriber as `config` says (a
+/// run with none still starts).
+fn start_live(
+    config: &fmc_live::LiveConfig,
+    info: &fmc_record::RunInfo,
+) -> Result<fmc_live::LiveServer, CellError> {
+    let live =
+        fmc_live::LiveServer::start(config, info).map_err(|e| CellError::Task(e.to_string()))?;
+    if !config.wait_for_client.is_zero() {
+        tracing::info!(url = %live.url(), wait = ?config.wait_for_client, "waiting for a live client");
+        if !live.wait_for_subscriber(config.wait_for_client) {
+            tracing::warn!(url = %live.url(), "no live client subscribed; the run starts");
+        }
+    }
+    Ok(live)
 }
 
 /// The controller a task runs in: the position-based one for displacement laws, the
@@ -453,7 +516,9 @@ impl Controller {
     fn set_contact_phase(&mut self) {
         if let Self::Position(c) = self {
             let on = c.law().contact_time().is_some() && c.law().reference_now() > 0.0;
+            let reference = c.law().reference_now();
             c.supervisor_mut().set_contact_phase(on);
+            c.supervisor_mut().set_contact_reference(reference);
         }
     }
     fn phase(&self) -> usize {

@@ -42,6 +42,8 @@ pub struct SimulatedCell {
     modules: SimArm,
     world: ModuleWorld,
     _bus: VirtualBus,
+    /// The module whose faults are injected (0-based joint).
+    wrist: usize,
 }
 
 impl core::fmt::Debug for SimulatedCell {
@@ -91,6 +93,7 @@ impl SimulatedCell {
             modules,
             world,
             _bus: bus,
+            wrist: chain.dof().saturating_sub(1).min(2),
         })
     }
 
@@ -112,6 +115,20 @@ impl SimulatedCell {
     /// Whether every simulated module still runs.
     pub fn is_running(&self) -> bool {
         self.modules.is_running()
+    }
+
+    /// Injects `fault` into the served simulators now, as the `hil` backend does
+    /// ([`crate::Cell::schedule_fault`], `docs/reliability.md`): the Net F/T box's fault
+    /// handle, the modules (joint 3), the contact world, the bus. `false` if these devices
+    /// cannot have it (`sensor-nan`: RDT records are integer counts).
+    pub fn inject(&self, fault: crate::InjectedFault) -> bool {
+        crate::backend::hil::inject(
+            fault,
+            &self.netft.faults(),
+            &self.world,
+            &self._bus,
+            self.wrist,
+        )
     }
 
     /// The true contact force now, N, base frame (as of the last sensor record).

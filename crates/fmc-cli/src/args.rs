@@ -105,7 +105,7 @@ impl RobotArgs {
 /// `deg` is set, and checked against the model's DOF.
 pub fn joint_values(model: &RobotModel, values: &[f64], deg: bool, what: &str) -> Result<Vec<f64>> {
     if values.len() != model.dof() {
-        bail!(
+        crate::usage!(
             "{what} has {} values, the model `{}` has {} joints",
             values.len(),
             model.name,
@@ -165,7 +165,8 @@ pub fn finite_json(what: &str, value: &serde_json::Value) -> Result<()> {
             serde_json::Value::Number(n) => n.as_f64().is_none_or(f64::is_finite),
             serde_json::Value::Array(a) => a.iter().enumerate().all(|(i, x)| {
                 let len = at.len();
-                at.push_str(&format!("[{i}]"));
+                // Entries counted from 1, as every message counts them.
+                at.push_str(&format!(" entry {}", i + 1));
                 let ok = walk(x, at);
                 if ok {
                     at.truncate(len);
@@ -199,4 +200,33 @@ pub fn write_json(out: &mut dyn std::io::Write, value: &serde_json::Value) -> Re
     serde_json::to_writer(&mut *out, value).context("writing JSON")?;
     writeln!(out)?;
     Ok(())
+}
+
+/// Parses the `HOST:PORT` of `--live` (a name such as `localhost` is resolved; the port
+/// must be given, not 0, so that the URL printed is the one to connect to).
+pub fn live_addr(s: &str) -> Result<std::net::SocketAddr, String> {
+    use std::net::ToSocketAddrs;
+    let addr = s
+        .to_socket_addrs()
+        .map_err(|e| format!("`{s}` is not HOST:PORT ({e}); e.g. 127.0.0.1:8765"))?
+        .next()
+        .ok_or_else(|| format!("`{s}` resolves to no address"))?;
+    if addr.port() == 0 {
+        return Err(format!(
+            "`{s}`: give the port to listen on, e.g. 127.0.0.1:8765"
+        ));
+    }
+    Ok(addr)
+}
+
+/// Parses a duration in seconds: a finite number, not negative.
+pub fn seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if !(0.0..=86_400.0).contains(&v) {
+        return Err(format!("`{s}`: expected 0 to 86400 seconds"));
+    }
+    Ok(v)
 }

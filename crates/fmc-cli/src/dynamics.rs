@@ -13,6 +13,7 @@ use fmc_kinematics::Chain;
 use serde_json::json;
 
 use crate::args::{Numbers, RobotArgs, finite, joint_values, number_list, write_json};
+use crate::output::{num, with_schema};
 
 /// Arguments of `fmc dynamics`.
 #[derive(Debug, Args)]
@@ -31,7 +32,8 @@ pub struct DynamicsArgs {
     /// Revolute joint values are in degrees.
     #[arg(long)]
     deg: bool,
-    /// Print `{"tau": [..], "M": [[..]], "g": [..], "c": [..]}`.
+    /// Print `{"schema": "fmc/dynamics/v1", "tau_Nm": [..], "M_si": [[..]], "g_Nm": [..],
+    /// "c_Nm": [..]}` (N for prismatic joints; `M_si` in kg·m², kg·m or kg).
     #[arg(long)]
     json: bool,
 }
@@ -80,13 +82,15 @@ pub struct SimulateArgs {
     /// Joint friction.
     #[arg(long, value_enum, default_value_t = FrictionChoice::None)]
     friction: FrictionChoice,
-    /// Initial values are in degrees (revolute joints).
+    /// Initial values and the printed joint angles and rates (text, JSON, CSV) are in
+    /// degrees (revolute joints).
     #[arg(long)]
     deg: bool,
-    /// Write the trajectory (one row per step: t, q, qd, energies) to this CSV file.
+    /// Write the trajectory (one row per step: `t_s`, `q1_rad`.., `qd1_rad_per_s`..,
+    /// `kinetic_J`, `potential_J`, `total_J`; `_deg` with --deg) to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Print the summary as JSON.
+    /// Print the summary as JSON (`"schema": "fmc/simulate/v1"`).
     #[arg(long)]
     json: bool,
 }
@@ -133,7 +137,13 @@ pub fn dynamics(a: DynamicsArgs, out: &mut dyn Write) -> Result<()> {
         .map(|i| (0..n).map(|j| m[(i, j)]).collect())
         .collect();
     if a.json {
-        return write_json(out, &json!({ "tau": tau, "M": rows, "g": g, "c": c }));
+        return write_json(
+            out,
+            &with_schema(
+                "dynamics",
+                json!({ "tau_Nm": tau, "M_si": rows, "g_Nm": g, "c_Nm": c }),
+            ),
+        );
     }
     let list = |v: &[f64]| {
         v.iter()
@@ -159,20 +169,20 @@ pub fn dynamics(a: DynamicsArgs, out: &mut dyn Write) -> Result<()> {
 /// `fmc simulate`.
 pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
-        bail!(
+        crate::usage!(
             "--duration must be a positive number of seconds, got {}",
             a.duration
         );
     }
     if !(a.dt.is_finite() && a.dt > 0.0 && a.dt <= a.duration) {
-        bail!(
+        crate::usage!(
             "--dt must be positive and no longer than --duration, got {}",
             a.dt
         );
     }
     let steps = (a.duration / a.dt).round();
     if steps > 1e8 {
-        bail!("--duration / --dt gives {steps:.0} steps; at most 1e8 are allowed");
+        crate::usage!("--duration / --dt gives {steps:.0} steps; at most 1e8 are allowed");
     }
     let steps = steps as usize;
     let model = a.robot.load()?;
@@ -186,10 +196,33 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     if a.friction == FrictionChoice::Eq529 {
         plant.set_friction(&vec![Friction::thesis_eq_5_29(); n]);
     }
+    // Shown in degrees with --deg (revolute joints; prismatic ones in m, m/s).
+    let revolute: Vec<bool> = model
+        .joints
+        .iter()
+        .map(|j| j.kind == fmc_model::JointKind::Revolute)
+        .collect();
+    let show = |v: &[f64]| -> Vec<f64> {
+        v.iter()
+            .zip(&revolute)
+            .map(|(x, r)| if a.deg && *r { x.to_degrees() } else { *x })
+            .collect()
+    };
+    let (qu, qdu) = if a.deg {
+        ("deg", "deg_per_s")
+    } else {
+        ("rad", "rad_per_s")
+    };
     let header = {
-        let mut header = vec!["t".to_string()];
-        header.extend((1..=n).map(|i| format!("q{i}")));
-        header.extend((1..=n).map(|i| format!("qd{i}")));
+        let mut header = vec!["t_s".to_string()];
+        header.extend((1..=n).map(|i| {
+            let u = if revolute[i - 1] { qu } else { "m" };
+            format!("q{i}_{u}")
+        }));
+        header.extend((1..=n).map(|i| {
+            let u = if revolute[i - 1] { qdu } else { "m_per_s" };
+            format!("qd{i}_{u}")
+        }));
         header.extend(["kinetic_J".into(), "potential_J".into(), "total_J".into()]);
         header.join(",")
     };
@@ -201,11 +234,12 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     };
     let write_row =
         |w: &mut dyn Write, t: f64, q: &[f64], qd: &[f64], k: f64, p: f64| -> Result<()> {
-            let mut row = format!("{t:.9}");
-            for v in q.iter().chain(qd) {
-                row += &format!(",{v:.12e}");
+            let mut row = num(t);
+            for v in show(q).iter().chain(&show(qd)) {
+                row += ",";
+                row += &num(*v);
             }
-            row += &format!(",{k:.12e},{p:.12e},{:.12e}", k + p);
+            row += &format!(",{},{},{}", num(k), num(p), num(k + p));
             writeln!(w, "{row}")?;
             Ok(())
         };
@@ -265,14 +299,17 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     if a.json {
         return write_json(
             out,
-            &json!({
-                "steps": steps,
-                "t_end_s": t,
-                "q": q,
-                "qd": qd,
-                "energy_start_J": k0 + p0,
-                "energy_end_J": k1 + p1,
-            }),
+            &with_schema(
+                "simulate",
+                json!({
+                    "steps": steps,
+                    "t_end_s": t,
+                    format!("q_{qu}"): show(&q),
+                    format!("qd_{qdu}"): show(&qd),
+                    "energy_start_J": k0 + p0,
+                    "energy_end_J": k1 + p1,
+                }),
+            ),
         );
     }
     writeln!(
@@ -289,8 +326,27 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
             .collect::<Vec<_>>()
             .join(" ")
     };
-    writeln!(out, "  final q  [{}]", list(&q))?;
-    writeln!(out, "  final qd [{}]", list(&qd))?;
+    let (qt, qdt) = if a.deg {
+        ("deg", "deg/s")
+    } else {
+        ("rad", "rad/s")
+    };
+    let prismatic = if revolute.iter().all(|r| *r) {
+        ""
+    } else {
+        ", prismatic joints m"
+    };
+    writeln!(out, "  final q  [{}] {qt}{prismatic}", list(&show(&q)))?;
+    writeln!(
+        out,
+        "  final qd [{}] {qdt}{}",
+        list(&show(&qd)),
+        if prismatic.is_empty() {
+            ""
+        } else {
+            ", prismatic joints m/s"
+        }
+    )?;
     writeln!(
         out,
         "  energy: start {:.6} J, end {:.6} J (kinetic {:.6} J, potential {:.6} J)",

@@ -3,9 +3,8 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use fmc_criteria::envelope::Region;
 use fmc_fma::classes::ActuatorClass;
@@ -17,6 +16,8 @@ use fmc_fma::task::{DeburringTask, NoiseEntry};
 use serde_json::json;
 
 use crate::args::{finite, finite_json, write_json};
+use crate::output::{num, with_schema};
+use crate::progress::Progress;
 
 /// Subcommands of `fmc fma`.
 #[derive(Debug, Subcommand)]
@@ -47,7 +48,8 @@ pub struct GearArgs {
     /// Reduction of the hypocyclic stage, N:1.
     #[arg(long, default_value_t = 150.0, allow_negative_numbers = true)]
     hypo: f64,
-    /// Print `{"g1": .., "g2": .., "rho": ..}`.
+    /// Print `{"schema": "fmc/fma-gear-train/v1", "g1": .., "g2": .., "rho": ..}` (ratios,
+    /// dimensionless; `r12` in the unit of the radii given).
     #[arg(long)]
     json: bool,
 }
@@ -119,11 +121,12 @@ pub struct SimulateArgs {
     /// Step and control period, s.
     #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     dt: f64,
-    /// Inject a fault: MOTOR:KIND:TIME, KIND one of locked, open, short (e.g. `0:locked:5`);
-    /// detected after 20 ms.
+    /// Inject a fault: MOTOR:KIND:TIME, MOTOR the prime mover counted from 1, KIND one of
+    /// locked, open, short, TIME in s (e.g. `1:locked:5`); detected after 20 ms.
     #[arg(long)]
     fault: Option<String>,
-    /// Write one CSV row per step.
+    /// Write one CSV row per step (`t_s,q_rad,qd_rad_per_s,...`; prime movers counted
+    /// from 1: `v1_V`, `i1_A`, ...).
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Write the figures (SVG) of section 5.4.4 into this directory.
@@ -183,7 +186,10 @@ fn gear(a: GearArgs, out: &mut dyn Write) -> Result<()> {
     if a.json {
         return write_json(
             out,
-            &json!({"g1": c.g1, "g2": c.g2, "rho": c.rho, "r12": t.r12, "tabular": {"g1": tab.g1, "g2": tab.g2, "rho": tab.rho}}),
+            &with_schema(
+                "fma-gear-train",
+                json!({"g1": c.g1, "g2": c.g2, "rho": c.rho, "r12": t.r12, "tabular": {"g1": tab.g1, "g2": tab.g2, "rho": tab.rho}}),
+            ),
         );
     }
     writeln!(
@@ -206,23 +212,26 @@ fn gear(a: GearArgs, out: &mut dyn Write) -> Result<()> {
 fn parse_fault(s: &str) -> Result<Fault> {
     let parts: Vec<&str> = s.split(':').collect();
     if parts.len() != 3 {
-        bail!("--fault expects MOTOR:KIND:TIME, e.g. 0:locked:5");
+        crate::usage!("--fault expects MOTOR:KIND:TIME, e.g. 1:locked:5");
     }
-    let motor: usize = parts[0]
-        .parse()
-        .with_context(|| format!("fault motor `{}`", parts[0]))?;
+    // Prime movers are counted from 1 on the command line, as in every output.
+    let motor = match parts[0].parse::<usize>() {
+        Ok(m) if m >= 1 => m - 1,
+        _ => crate::usage!(
+            "--fault motor `{}`: expected a prime mover counted from 1",
+            parts[0]
+        ),
+    };
     let kind = match parts[1] {
         "locked" => MotorStatus::Locked,
         "open" => MotorStatus::OpenCircuit,
         "short" => MotorStatus::ShortCircuit,
-        k => bail!("fault kind `{k}` (expected locked, open or short)"),
+        k => crate::usage!("fault kind `{k}` (expected locked, open or short)"),
     };
-    let at: f64 = parts[2]
-        .parse()
-        .with_context(|| format!("fault time `{}`", parts[2]))?;
-    if !at.is_finite() {
-        bail!("fault time must be finite");
-    }
+    let at = match parts[2].parse::<f64>() {
+        Ok(t) if t.is_finite() => t,
+        _ => crate::usage!("--fault time `{}`: expected a finite time, s", parts[2]),
+    };
     Ok(Fault {
         motor,
         kind,
@@ -245,7 +254,7 @@ fn control_for(class: ActuatorClass, a: &SimulateArgs) -> Result<ControlConfig> 
         }
     };
     if !(a.omega_n.is_finite() && a.omega_n >= 0.0) {
-        bail!("--omega-n must be finite and non-negative");
+        crate::usage!("--omega-n must be finite and non-negative");
     }
     c.gains = if a.omega_n == 0.0 {
         Gains::none()
@@ -291,7 +300,7 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     finite("the energy residual", &[run.ledger.residual()])?;
     if let Some(path) = &a.csv {
         // A temporary file renamed into place: never a CSV cut off mid-line.
-        fmc_math::files::write_atomic_with(path, |w| run.write_csv(w))
+        fmc_math::files::write_atomic_with(path, |w| write_csv(&run, w))
             .with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(dir) = &a.plots {
@@ -301,16 +310,95 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     if a.json {
         return write_json(
             out,
-            &json!({
-                "class": class.name(),
-                "model": model.name(),
-                "summary": serde_json::to_value(run.summary)?,
-                "energy": serde_json::to_value(run.ledger)?,
-                "energy_residual": run.ledger.residual(),
-            }),
+            &with_schema(
+                "fma-simulate",
+                json!({
+                    "class": class.name(),
+                    "model": model.name(),
+                    "summary": summary_json(&run.summary),
+                    "energy": ledger_json(&run.ledger),
+                    "energy_residual_J": run.ledger.residual(),
+                }),
+            ),
         );
     }
     print_run(class, &run, out)
+}
+
+/// The CSV of a run, one row per step: [`Run::csv_header`]'s `name_unit` columns, prime
+/// movers counted from 1, numbers as [`num`].
+fn write_csv(run: &Run, out: &mut dyn Write) -> std::io::Result<()> {
+    writeln!(out, "{}", run.csv_header())?;
+    let mut row = Vec::new();
+    for s in &run.samples {
+        run.csv_row(s, &mut row);
+        let text: Vec<String> = row.iter().copied().map(num).collect();
+        writeln!(out, "{}", text.join(","))?;
+    }
+    Ok(())
+}
+
+/// An error window of a run summary, units in the keys.
+fn window_json(w: &fmc_fma::sim::Window) -> serde_json::Value {
+    json!({
+        "samples": w.samples,
+        "pos_max_rad": w.pos_max,
+        "pos_rms_rad": w.pos_rms,
+        "vel_max_rad_per_s": w.vel_max,
+        "vel_rms_rad_per_s": w.vel_rms,
+    })
+}
+
+/// A run summary, units in the keys; prime-mover arrays hold `n_motors` entries.
+fn summary_json(s: &fmc_fma::sim::Summary) -> serde_json::Value {
+    let n = s.n_motors;
+    json!({
+        "n_motors": n,
+        "all": window_json(&s.all),
+        "small": window_json(&s.small),
+        "large": window_json(&s.large),
+        "after_fault": window_json(&s.after_fault),
+        "tracking_performance_small": s.tracking_performance_small,
+        "tracking_performance_large": s.tracking_performance_large,
+        "position_performance_small": s.position_performance_small,
+        "position_performance_large": s.position_performance_large,
+        "degraded_time_s": s.degraded_time,
+        "mean_speed_rad_per_s": &s.mean_speed[..n],
+        "velocity_ratio": s.velocity_ratio,
+        "mean_torque_Nm": &s.mean_torque[..n],
+        "torque_ratio": s.torque_ratio,
+        "mean_drive_torque_Nm": &s.mean_drive_torque[..n],
+        "drive_torque_ratio": s.drive_torque_ratio,
+        "peak_voltage_V": &s.peak_voltage[..n],
+        "peak_current_A": &s.peak_current[..n],
+        "rms_current_A": &s.rms_current[..n],
+        "pvke": s.pvke,
+        "pvke_time_mean": s.pvke_time_mean,
+        "pvke_min": s.pvke_min,
+        "pvke_max": s.pvke_max,
+        "weight_switches": s.weight_switches,
+        "final_q_rad": s.final_q,
+        "final_error_rad": s.final_error,
+        "final_voltage_V": &s.final_voltage[..n],
+    })
+}
+
+/// The energy ledger of a run, J.
+fn ledger_json(l: &fmc_fma::plant::EnergyLedger) -> serde_json::Value {
+    json!({
+        "electrical_in_J": l.electrical_in,
+        "copper_J": l.copper,
+        "motor_damping_J": l.motor_damping,
+        "motor_friction_J": l.motor_friction,
+        "conversion_defect_J": l.conversion_defect,
+        "joint_friction_J": l.joint_friction,
+        "burr_J": l.burr,
+        "constraint_loss_J": l.constraint_loss,
+        "kinetic_start_J": l.kinetic_start,
+        "kinetic_end_J": l.kinetic_end,
+        "potential_start_J": l.potential_start,
+        "potential_end_J": l.potential_end,
+    })
 }
 
 fn print_run(class: ActuatorClass, run: &Run, out: &mut dyn Write) -> Result<()> {
@@ -415,13 +503,13 @@ fn compare(a: CompareArgs, out: &mut dyn Write) -> Result<()> {
                 json!({
                     "class": c.name(),
                     "description": c.description(),
-                    "summary": serde_json::to_value(r.summary).unwrap_or_default(),
-                    "energy_in": r.ledger.electrical_in,
-                    "copper": r.ledger.copper,
+                    "summary": summary_json(&r.summary),
+                    "energy_in_J": r.ledger.electrical_in,
+                    "copper_J": r.ledger.copper,
                 })
             })
             .collect();
-        return write_json(out, &serde_json::Value::Array(v));
+        return write_json(out, &with_schema("fma-compare", json!({ "classes": v })));
     }
     writeln!(
         out,
@@ -453,51 +541,10 @@ fn compare(a: CompareArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-/// A progress line on standard error: `label  42 %`, redrawn in place when standard error
-/// is a terminal; otherwise (a log file, a pipe) nothing but the final line.
-pub struct Progress {
-    label: String,
-    total: usize,
-    done: AtomicUsize,
-    shown: AtomicUsize,
-    live: bool,
-}
-
-impl Progress {
-    /// A progress line for `total` units of work.
-    pub fn new(label: &str, total: usize) -> Progress {
-        Progress {
-            label: label.to_string(),
-            total: total.max(1),
-            done: AtomicUsize::new(0),
-            shown: AtomicUsize::new(usize::MAX),
-            live: std::io::IsTerminal::is_terminal(&std::io::stderr()),
-        }
-    }
-
-    /// Adds finished units (callable from worker threads).
-    pub fn add(&self, n: usize) {
-        let done = self.done.fetch_add(n, Ordering::Relaxed) + n;
-        let pct = (100 * done / self.total).min(100);
-        if self.live && self.shown.swap(pct, Ordering::Relaxed) != pct {
-            crate::note_inline!("\r{} {:3} %", self.label, pct);
-        }
-    }
-
-    /// Ends the line (the only line when standard error is not a terminal).
-    pub fn finish(&self) {
-        if self.live {
-            crate::note!("\r{} done  ", self.label);
-        } else {
-            crate::note!("{} done", self.label);
-        }
-    }
-}
-
 fn envelope(a: EnvelopeArgs, out: &mut dyn Write) -> Result<()> {
     let class = ActuatorClass::parse(&a.class)?;
     if a.nodes < 2 {
-        bail!("--nodes must be at least 2");
+        crate::usage!("--nodes must be at least 2");
     }
     let act = class.build()?;
     let spec = act.envelope_spec(a.nodes, a.nodes)?;
@@ -541,17 +588,20 @@ fn envelope(a: EnvelopeArgs, out: &mut dyn Write) -> Result<()> {
     if a.json {
         return write_json(
             out,
-            &json!({
-                "class": class.name(),
-                "nodes": a.nodes * a.nodes,
-                "seconds": elapsed,
-                "speed_range": [spec.speed.0, spec.speed.1],
-                "torque_range": [spec.torque.0, spec.torque.1],
-                "area": {"C": areas[0], "E": areas[1], "R": areas[2]},
-                "max_speed": {"C": speeds[0], "E": speeds[1], "R": speeds[2]},
-                "stall_torque": {"C": stall[0], "E": stall[1], "R": stall[2]},
-                "task_coverage": coverage.map(|(c, o)| json!({"C": c[0], "E": c[1], "R": c[2], "outside": o})),
-            }),
+            &with_schema(
+                "fma-envelope",
+                json!({
+                    "class": class.name(),
+                    "nodes": a.nodes * a.nodes,
+                    "elapsed_s": elapsed,
+                    "speed_range_rad_per_s": [spec.speed.0, spec.speed.1],
+                    "torque_range_Nm": [spec.torque.0, spec.torque.1],
+                    "area_Nm_rad_per_s": {"C": areas[0], "E": areas[1], "R": areas[2]},
+                    "max_speed_rad_per_s": {"C": speeds[0], "E": speeds[1], "R": speeds[2]},
+                    "stall_torque_Nm": {"C": stall[0], "E": stall[1], "R": stall[2]},
+                    "task_coverage": coverage.map(|(c, o)| json!({"C": c[0], "E": c[1], "R": c[2], "outside": o})),
+                }),
+            ),
         );
     }
     writeln!(

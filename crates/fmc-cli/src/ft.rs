@@ -18,6 +18,7 @@ use fmc_math::{Pose, Wrench};
 use serde_json::json;
 
 use crate::args::{Numbers, finite, number_list, write_json};
+use crate::output::{num, with_schema};
 
 /// `fmc ft ...`
 #[derive(Debug, Subcommand)]
@@ -70,10 +71,12 @@ pub struct ReadArgs {
     /// Moving average over N points (the thesis uses 16).
     #[arg(long, value_name = "N")]
     filter: Option<usize>,
-    /// One JSON object per sample.
+    /// One JSON object per sample (`"schema": "fmc/ft-read/v1"`, `t_s`, `force_N`,
+    /// `torque_Nm`).
     #[arg(long, conflicts_with = "csv")]
     json: bool,
-    /// CSV with a header line.
+    /// CSV with a header line: `t_s,sequence,fx_N,fy_N,fz_N,tx_Nm,ty_Nm,tz_Nm,status`
+    /// (`t_s`: the sample's time on the reading clock, s since the sensor was opened).
     #[arg(long)]
     csv: bool,
 }
@@ -98,9 +101,13 @@ pub struct CalibrateArgs {
     /// Do not wait for Enter before each pose.
     #[arg(long)]
     no_wait: bool,
-    /// Print JSON.
+    /// Print JSON (`"schema": "fmc/ft-calibrate-tool/v1"`, or `fmc/ident-payload/v1` as
+    /// `fmc ident payload`).
     #[arg(long)]
     json: bool,
+    /// The schema name of the JSON output (set by `fmc ident payload`).
+    #[arg(skip = "ft-calibrate-tool")]
+    pub schema: &'static str,
 }
 
 type Sensor = Box<dyn ForceTorqueSensor<Error = AtiError>>;
@@ -131,7 +138,9 @@ fn open(d: &DeviceArgs) -> Result<(Sensor, Option<SensorConfig>)> {
     let timeout = Duration::from_millis(d.timeout_ms.max(1));
     if let Some(path) = &d.serial {
         let Some(cfg) = config else {
-            bail!("--serial needs --config with the transducer's counts per unit ([calibration])");
+            crate::usage!(
+                "--serial needs --config with the transducer's counts per unit ([calibration])"
+            );
         };
         let mut sc = SerialConfig::new(cfg.calibration);
         if d.binary {
@@ -144,7 +153,7 @@ fn open(d: &DeviceArgs) -> Result<(Sensor, Option<SensorConfig>)> {
         return Ok((Box::new(stream), config));
     }
     let Some(host) = &d.netft else {
-        bail!("give --serial PATH or --netft HOST[:PORT]");
+        crate::usage!("give --serial PATH or --netft HOST[:PORT]");
     };
     let addr = netft_addr(host)?;
     let mut nc = NetFtConfig::new(addr);
@@ -158,7 +167,7 @@ fn open(d: &DeviceArgs) -> Result<(Sensor, Option<SensorConfig>)> {
     if d.http_port == 0 && nc.calibration.is_none() {
         // Without the side channel and a configuration there is no calibration: assuming
         // the default would turn counts into wrong forces silently.
-        bail!(
+        crate::usage!(
             "--http-port 0 (do not ask the Net F/T for its calibration) needs --config with \
              the sensor's [calibration]; or give the HTTP port (default 80) to read it from \
              the device"
@@ -191,12 +200,13 @@ fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
         p.auto_bias(100).context("bias")?;
     }
     if a.csv {
-        writeln!(out, "sequence,fx,fy,fz,tx,ty,tz,status")?;
+        writeln!(out, "t_s,sequence,fx_N,fy_N,fz_N,tx_Nm,ty_Nm,tz_Nm,status")?;
     }
     for _ in 0..a.count {
         let s = p.read().context("reading")?;
         let f = s.wrench.force;
         let t = s.wrench.torque;
+        let time = s.timestamp.as_secs_f64();
         finite(
             &format!("the wrench of sample {}", s.sequence),
             s.wrench.to_vector().iter(),
@@ -204,19 +214,30 @@ fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
         if a.json {
             write_json(
                 out,
-                &json!({
-                    "sequence": s.sequence,
-                    "force": [f.x, f.y, f.z],
-                    "torque": [t.x, t.y, t.z],
-                    "status": s.status.to_string(),
-                    "device_status": s.device_status,
-                }),
+                &with_schema(
+                    "ft-read",
+                    json!({
+                        "t_s": time,
+                        "sequence": s.sequence,
+                        "force_N": [f.x, f.y, f.z],
+                        "torque_Nm": [t.x, t.y, t.z],
+                        "status": s.status.to_string(),
+                        "device_status": s.device_status,
+                    }),
+                ),
             )?;
         } else if a.csv {
+            let w: Vec<String> = [f.x, f.y, f.z, t.x, t.y, t.z]
+                .into_iter()
+                .map(num)
+                .collect();
             writeln!(
                 out,
-                "{},{},{},{},{},{},{},{}",
-                s.sequence, f.x, f.y, f.z, t.x, t.y, t.z, s.status
+                "{},{},{},{}",
+                num(time),
+                s.sequence,
+                w.join(","),
+                s.status
             )?;
         } else {
             writeln!(
@@ -231,7 +252,7 @@ fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
 
 fn orientation(deg: &[f64]) -> Result<fmc_math::nalgebra::Rotation3<f64>> {
     if deg.len() != 3 {
-        bail!("an orientation is rx,ry,rz (3 values), got {}", deg.len());
+        crate::usage!("an orientation is rx,ry,rz (3 values), got {}", deg.len());
     }
     Ok(Pose::from_fixed_angles(
         0.0,
@@ -284,7 +305,7 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
         read_observations(path)?
     } else {
         if a.orientations.len() < 3 {
-            bail!("give --orientation at least three times (one per pose)");
+            crate::usage!("give --orientation at least three times (one per pose)");
         }
         let (sensor, _) = open(&a.device)?;
         let mut p = FtPipeline::new(sensor);
@@ -315,18 +336,23 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
     finite("the tool centre of mass", c.iter())?;
     finite("the sensor offset", f0.iter().chain(t0.iter()))?;
     finite("the residual", id.residual_rms.to_vector().iter())?;
+    let r = id.residual_rms;
     if a.json {
         write_json(
             out,
-            &json!({
-                "mass_kg": id.load.mass,
-                "com_m": [c.x, c.y, c.z],
-                "offset_force_n": [f0.x, f0.y, f0.z],
-                "offset_torque_nm": [t0.x, t0.y, t0.z],
-                "residual_rms": id.residual_rms.to_vector().as_slice(),
-                "observations": id.observations,
-                "distinct_orientations": id.distinct_orientations,
-            }),
+            &with_schema(
+                a.schema,
+                json!({
+                    "mass_kg": id.load.mass,
+                    "com_m": [c.x, c.y, c.z],
+                    "offset_force_N": [f0.x, f0.y, f0.z],
+                    "offset_torque_Nm": [t0.x, t0.y, t0.z],
+                    "residual_rms_force_N": [r.force.x, r.force.y, r.force.z],
+                    "residual_rms_torque_Nm": [r.torque.x, r.torque.y, r.torque.z],
+                    "observations": id.observations,
+                    "distinct_orientations": id.distinct_orientations,
+                }),
+            ),
         )?;
     } else {
         writeln!(out, "mass            {:.5} kg", id.load.mass)?;
@@ -347,8 +373,8 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
         )?;
         writeln!(
             out,
-            "residual rms    {:?}",
-            id.residual_rms.to_vector().as_slice()
+            "residual rms    [{:.4} {:.4} {:.4}] N  [{:.5} {:.5} {:.5}] N·m",
+            r.force.x, r.force.y, r.force.z, r.torque.x, r.torque.y, r.torque.z
         )?;
         writeln!(
             out,

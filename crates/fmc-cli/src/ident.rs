@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_devices::{ErrorType, JointCommand, JointModule, JointState, WallClock};
 use fmc_ident::{
@@ -23,6 +23,7 @@ use fmc_powercube::{CurrentTorqueMap, ModuleConfig, PowerCube, PowerCubeError};
 use serde_json::json;
 
 use crate::args::{Numbers, number_list};
+use crate::progress::Ticker;
 
 /// `fmc ident ...`
 #[derive(Debug, Subcommand)]
@@ -91,7 +92,7 @@ pub struct CurrentTorqueArgs {
     /// Reply time-out, ms.
     #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=60_000))]
     timeout_ms: u64,
-    /// Print JSON.
+    /// Print JSON (`"schema": "fmc/ident-current-torque/v1"`).
     #[arg(long)]
     json: bool,
 }
@@ -131,7 +132,10 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
         IdentCommand::CurrentTorque(a) => current_torque(a, out),
         IdentCommand::Trifilar(a) => trifilar(a, out),
-        IdentCommand::Payload(a) => crate::ft::run(crate::ft::FtCommand::CalibrateTool(a), out),
+        IdentCommand::Payload(mut a) => {
+            a.schema = "ident-payload";
+            crate::ft::run(crate::ft::FtCommand::CalibrateTool(a), out)
+        }
         IdentCommand::Dynamics(a) => crate::ident_dynamics::run(*a, out),
     }
 }
@@ -160,13 +164,13 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     // Everything checked before the bus is opened.
     let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
     if !(a.max_angle_deg.is_finite() && a.max_angle_deg > 0.0 && a.max_angle_deg < 90.0) {
-        bail!(
+        crate::usage!(
             "--max-angle-deg {}: expected 0 < angle < 90",
             a.max_angle_deg
         );
     }
     if !a.vertical_at.is_finite() {
-        bail!("--vertical-at must be finite");
+        crate::usage!("--vertical-at must be finite");
     }
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
     let (mut bus, sim) = fmc_powercube::sim::open_bus(&a.bus).context("opening the bus")?;
@@ -202,9 +206,12 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         a.steps,
     )?;
     plan.vertical_at = a.vertical_at;
+    let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
     if a.home || sim.is_some() {
+        ticker.stage("homing");
         m.home_and_wait(Duration::from_secs(60)).context("homing")?;
     }
+    ticker.stage(&format!("{} current steps up and down", a.steps));
     if let Some(arm) = &sim {
         // The simulated rig: the bar and weight hung on the module after homing.
         arm.inject(
@@ -225,11 +232,13 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     };
     guard.finish().context("stopping the module")?;
     let fit = fit_current_torque(&points)?;
+    ticker.finish(&format!("{} points", points.len()));
     if let Some(path) = &a.out {
         CurrentTorqueMapFile::from_fit(&fit, None).write_atomic(path)?;
     }
     if a.json {
         let v = json!({
+            "schema": "fmc/ident-current-torque/v1",
             "module": a.id,
             "moment_Nm": load.moment(),
             "static_current_A": static_current,
@@ -241,7 +250,15 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
             "hysteresis_mean_Nm": fit.hysteresis_mean_nm,
             "hysteresis_max_Nm": fit.hysteresis_max_nm,
             "residuals_Nm": fit.residuals_nm,
-            "points": points,
+            "points": points
+                .iter()
+                .map(|p| json!({
+                    "current_A": p.current_a,
+                    "angle_rad": p.angle_rad,
+                    "torque_Nm": p.torque_nm,
+                    "sweep": p.sweep,
+                }))
+                .collect::<Vec<_>>(),
             "map_file": a.out.as_ref().map(|p| p.display().to_string()),
         });
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
@@ -284,7 +301,7 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
     let mut p = TrifilarPendulum::load(&a.pendulum)?;
     if let Some(t0) = a.plate_period_s {
         if !(t0.is_finite() && t0 > 0.0) {
-            bail!("--plate-period-s {t0}: expected a positive period");
+            crate::usage!("--plate-period-s {t0}: expected a positive period");
         }
         p.plate_inertia_kgm2 = p.plate_inertia_from_period(t0);
     }
@@ -298,13 +315,13 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
     let measured = match (a.mass_kg, a.period_s) {
         (Some(m), Some(t)) => Some(p.measure(m, t, a.cycles, correction.as_ref().map(|c| &c.0))?),
         (None, None) => None,
-        _ => bail!("--mass-kg and --period-s go together"),
+        _ => crate::usage!("--mass-kg and --period-s go together"),
     };
     let mut trials = Vec::new();
     for k in &a.knife_edge {
         let v = &k.0;
         if v.len() != 3 {
-            bail!("--knife-edge takes x,y,z");
+            crate::usage!("--knife-edge takes x,y,z");
         }
         trials.push([v[0], v[1], v[2]]);
     }
@@ -315,6 +332,7 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
     };
     if a.json {
         let v = json!({
+            "schema": "fmc/ident-trifilar/v1",
             "pendulum": p,
             "plate_inertia_kgm2": p.plate_inertia_kgm2,
             "correction": correction.as_ref().map(|c| json!({

@@ -18,6 +18,7 @@ use fmc_kinematics::Chain;
 use serde_json::{Value, json};
 
 use crate::args::{RobotArgs, write_json};
+use crate::progress::Ticker;
 
 /// The friction columns of the regressor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -112,7 +113,7 @@ pub struct DynamicsIdentArgs {
 
 fn positive(name: &str, v: f64) -> Result<()> {
     if !(v.is_finite() && v > 0.0) {
-        bail!("{name} {v}: expected a positive number");
+        crate::usage!("{name} {v}: expected a positive number");
     }
     Ok(())
 }
@@ -157,19 +158,19 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
     positive("--cutoff-hz", a.cutoff_hz)?;
     positive("--friction-v-eps", a.friction_v_eps)?;
     if !(a.noise_nm.is_finite() && a.noise_nm >= 0.0) {
-        bail!("--noise-nm {}: expected a non-negative number", a.noise_nm);
+        crate::usage!("--noise-nm {}: expected a non-negative number", a.noise_nm);
     }
     let noise_rad = a
         .noise_rad
         .unwrap_or(if a.noise_nm == 0.0 { 0.0 } else { 1e-5 });
     if !(noise_rad.is_finite() && noise_rad >= 0.0) {
-        bail!("--noise-rad {noise_rad}: expected a non-negative number");
+        crate::usage!("--noise-rad {noise_rad}: expected a non-negative number");
     }
     if !(a.hold_out > 0.0 && a.hold_out < 0.9) {
-        bail!("--hold-out {}: expected 0 < fraction < 0.9", a.hold_out);
+        crate::usage!("--hold-out {}: expected 0 < fraction < 0.9", a.hold_out);
     }
     if a.harmonics == 0 || a.samples == 0 {
-        bail!("--harmonics and --samples must be positive");
+        crate::usage!("--harmonics and --samples must be positive");
     }
     let terms = match a.friction {
         FrictionChoice::None => FrictionTerms::none(),
@@ -188,6 +189,8 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
     let chain = Chain::from_model(&prior);
     let n = chain.dof();
     let nf = terms.count();
+    let ticker = Ticker::start("ident dynamics");
+    ticker.stage("base parameters");
     let base = BaseParameters::find(&chain, terms, 200, a.seed).context("base parameters")?;
     let theta0 = chain_parameters(&chain, &terms, &vec![0.0; n * nf]);
 
@@ -240,6 +243,7 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
             iterations: a.iterations,
             seed: a.seed,
         };
+        ticker.stage("optimising the excitation");
         let exc = optimise_excitation(&chain, &base, terms, &limits, &options)
             .context("optimising the excitation")?;
         let frictionless = FrictionTerms::none()
@@ -249,6 +253,7 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
         truth_beta = Some(base.project(&theta0));
         let period = exc.trajectory.period();
         let exact = a.noise_nm == 0.0 && noise_rad == 0.0;
+        ticker.stage("the simulated run");
         let data = if exact {
             Dataset::from_model(&truth, &exc.trajectory, period, 400)
         } else {
@@ -290,6 +295,7 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
     };
 
     // The fit.
+    ticker.stage("estimating");
     let est = estimate(&chain, &base, terms, &data).context("estimating")?;
     let theta = closest_full_parameters(&base, &theta0, n, &est.beta).context("estimating")?;
     let bad = inconsistent_links(theta.as_slice(), n);
@@ -311,6 +317,7 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
         (None, None) => unreachable!("either data or a simulation"),
     };
 
+    ticker.finish(&format!("{} samples", est.samples));
     let names = base.names();
     let friction_names = terms.names();
     let parameters: Vec<Value> = (0..base.len())
@@ -397,6 +404,7 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
 
     if a.json {
         let mut v = json!({
+            "schema": "fmc/ident-dynamics/v1",
             "robot": a.robot.file.display().to_string(),
             "friction_terms": friction_names,
             "samples": est.samples,

@@ -14,6 +14,7 @@ use serde_json::json;
 use crate::args::{
     Numbers, RobotArgs, finite, joint_values, number_list, warn_outside_limits, write_json,
 };
+use crate::output::with_schema;
 
 /// Arguments of `fmc fk`.
 #[derive(Debug, Args)]
@@ -26,7 +27,9 @@ pub struct FkArgs {
     /// Revolute joint values and printed angles are in degrees.
     #[arg(long)]
     deg: bool,
-    /// Print `{"T": [[...4 rows of 4...]]}` (row-major, metres).
+    /// Print `{"schema": "fmc/fk/v1", "T_si": [[...4 rows of 4...]], "xyz_m": [..],
+    /// "rpy_rad": [..]}` (the homogeneous transform row-major, translation in m; the fixed
+    /// X-Y-Z angles as `rpy_deg` with --deg).
     #[arg(long)]
     json: bool,
 }
@@ -39,10 +42,11 @@ pub struct JacobianArgs {
     /// Joint values, comma-separated: rad (or deg with --deg) and m.
     #[arg(long, value_parser = number_list, allow_hyphen_values = true)]
     q: Numbers,
-    /// Revolute joint values are in degrees.
+    /// Revolute joint values are in degrees (the Jacobian stays per rad/s of joint rate).
     #[arg(long)]
     deg: bool,
-    /// Print `{"J": [[...6 rows of N...]]}`.
+    /// Print `{"schema": "fmc/jacobian/v1", "J_si": [[...6 rows of N...]]}` (SI: m/s and
+    /// rad/s per rad/s or m/s of joint rate).
     #[arg(long)]
     json: bool,
 }
@@ -76,7 +80,8 @@ pub struct IkArgs {
     /// Solver.
     #[arg(long, value_enum, default_value_t = Solver::Auto)]
     solver: Solver,
-    /// Print the result as JSON.
+    /// Print the result as JSON (`"schema": "fmc/ik/v1"`; `q_rad`, or `q_deg` with --deg,
+    /// prismatic joints in m).
     #[arg(long)]
     json: bool,
 }
@@ -104,19 +109,26 @@ pub fn fk(a: FkArgs, out: &mut dyn Write) -> Result<()> {
     let t = *forward_kinematics(&chain, &mut data, &q);
     let m = t.to_homogeneous();
     finite("the end-effector pose", m.iter())?;
+    let u = t.to_fixed_angles();
+    let unit = if a.deg { "deg" } else { "rad" };
     if a.json {
         let rows: Vec<Vec<f64>> = (0..4)
             .map(|r| (0..4).map(|c| m[(r, c)]).collect())
             .collect();
-        return write_json(out, &json!({ "T": rows }));
+        let rpy: Vec<f64> = (3..6).map(|k| angle(u[k], a.deg)).collect();
+        return write_json(
+            out,
+            &with_schema(
+                "fk",
+                json!({ "T_si": rows, "xyz_m": [u[0], u[1], u[2]], format!("rpy_{unit}"): rpy }),
+            ),
+        );
     }
     let frame = if chain.has_tool() {
         "tool frame".to_string()
     } else {
         format!("frame {}", chain.dof())
     };
-    let u = t.to_fixed_angles();
-    let unit = if a.deg { "deg" } else { "rad" };
     writeln!(
         out,
         "{} end-effector ({frame}) in the base frame:",
@@ -158,7 +170,7 @@ pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
         let rows: Vec<Vec<f64>> = (0..6)
             .map(|r| (0..j.ncols()).map(|c| j[(r, c)]).collect())
             .collect();
-        return write_json(out, &json!({ "J": rows }));
+        return write_json(out, &with_schema("jacobian", json!({ "J_si": rows })));
     }
     writeln!(
         out,
@@ -189,7 +201,7 @@ pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
     let model = a.robot.load()?;
     let chain = Chain::from_model(&model);
     if a.pose.0.len() != 6 {
-        bail!(
+        crate::usage!(
             "--pose needs 6 values X,Y,Z,RX,RY,RZ, got {}",
             a.pose.0.len()
         );
@@ -244,19 +256,22 @@ pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
             }
         })
         .collect();
+    let unit = if a.deg { "deg" } else { "rad" };
     if a.json {
         return write_json(
             out,
-            &json!({
-                "q": shown,
-                "solver": solver,
-                "iterations": iterations,
-                "position_error_m": ep,
-                "orientation_error_rad": eo,
-            }),
+            &with_schema(
+                "ik",
+                json!({
+                    format!("q_{unit}"): shown,
+                    "solver": solver,
+                    "iterations": iterations,
+                    "position_error_m": ep,
+                    format!("orientation_error_{unit}"): angle(eo, a.deg),
+                }),
+            ),
         );
     }
-    let unit = if a.deg { "deg" } else { "rad" };
     writeln!(out, "{}: inverse kinematics ({solver})", chain.name())?;
     for (v, j) in shown.iter().zip(&model.joints) {
         let u = match j.kind {
@@ -267,7 +282,8 @@ pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
     }
     writeln!(
         out,
-        "  residual: {ep:.3e} m, {eo:.3e} rad{}",
+        "  residual: {ep:.3e} m, {:.3e} {unit}{}",
+        angle(eo, a.deg),
         if solver == "dls" {
             format!(" after {iterations} iterations")
         } else {

@@ -8,6 +8,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_record::Recording;
 
+use crate::output::num;
+
 /// Recordings (MCAP).
 #[derive(Debug, Subcommand)]
 pub enum LogCommand {
@@ -22,7 +24,7 @@ pub enum LogCommand {
 pub struct InfoArgs {
     /// The recording (.mcap).
     pub file: PathBuf,
-    /// Print JSON.
+    /// Print JSON (`"schema": "fmc/log-info/v1"`).
     #[arg(long)]
     pub json: bool,
 }
@@ -43,6 +45,53 @@ pub struct ExportArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The recording's CSV in the CSV convention of every command (`docs/cli.md`): an array
+/// column `name_unit_K` becomes `nameK_unit` (`commanded_rad_2` → `commanded2_rad`, joints
+/// counted from 1), nested keys `a.b` become `a_b`, and fractional numbers are [`num`]
+/// (integers, such as counts, are left as recorded).
+fn conventional_csv(csv: &str) -> String {
+    let mut lines = csv.lines();
+    let Some(header) = lines.next() else {
+        return String::new();
+    };
+    let mut s: String = header
+        .split(',')
+        .map(conventional_name)
+        .collect::<Vec<_>>()
+        .join(",");
+    s.push('\n');
+    for line in lines {
+        let cells: Vec<String> = line
+            .split(',')
+            .map(|c| {
+                // Integers (counts, indices) stay as they are; fractions are rounded.
+                let fraction = c.contains(['.', 'e', 'E']);
+                match c.parse::<f64>() {
+                    Ok(x) if fraction && x.is_finite() => num(x),
+                    _ => c.to_string(),
+                }
+            })
+            .collect();
+        s.push_str(&cells.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+/// One header of [`conventional_csv`].
+fn conventional_name(h: &str) -> String {
+    let h = h.replace('.', "_");
+    if let Some((stem, k)) = h.rsplit_once('_')
+        && !k.is_empty()
+        && k.bytes().all(|b| b.is_ascii_digit())
+        && let Some((name, unit)) = stem.rsplit_once('_')
+        && !name.is_empty()
+    {
+        return format!("{name}{k}_{unit}");
+    }
+    h
+}
+
 /// Runs the command.
 pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
     match cmd {
@@ -61,6 +110,7 @@ pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
                     })
                     .collect();
                 let v = serde_json::json!({
+                    "schema": "fmc/log-info/v1",
                     "file": a.file.display().to_string(),
                     "duration_s": r.duration_s(),
                     "metadata": r.metadata(),
@@ -96,10 +146,10 @@ pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
         }
         LogCommand::Export(a) => {
             if !a.csv {
-                anyhow::bail!("say the format: --csv (the only one)");
+                crate::usage!("say the format: --csv (the only one)");
             }
             let r = Recording::open(&a.file)?;
-            let csv = r.csv(&a.topic)?;
+            let csv = conventional_csv(&r.csv(&a.topic)?);
             match &a.out {
                 Some(p) => {
                     let name = p

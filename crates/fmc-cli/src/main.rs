@@ -1,8 +1,11 @@
 //! `fmc`: the command-line tool of the fmc force/motion control framework.
 //!
 //! Every command prints to standard output; errors are one line on standard error with a
-//! non-zero exit status (2 for bad arguments, 1 for failures such as an invalid model
-//! file or an unreachable pose). Run `fmc --help` for the list of commands.
+//! non-zero exit status: 2 for bad command-line usage (an unknown command or flag, a value
+//! that does not parse or is out of range), 1 for failures such as an invalid model file,
+//! an unreachable pose or a device that does not answer, 3 for a safety stop of `fmc run`.
+//! Output conventions (JSON schemas and units, CSV headers and numbers) are in
+//! `docs/cli.md`. Run `fmc --help` for the list of commands.
 #![warn(missing_docs)]
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
@@ -29,6 +32,7 @@ macro_rules! note_inline {
 
 mod args;
 mod dynamics;
+mod fixtures;
 mod fma;
 mod ft;
 mod ident;
@@ -36,7 +40,9 @@ mod ident_dynamics;
 mod kinematics;
 mod log;
 mod model;
+mod output;
 mod powercube;
+mod progress;
 mod reproduce;
 mod run;
 mod sim;
@@ -49,7 +55,20 @@ use clap::{Parser, Subcommand};
 
 /// fmc: force/motion control of robots and multi-input actuators.
 #[derive(Debug, Parser)]
-#[command(name = "fmc", version, about, long_about = None)]
+#[command(
+    name = "fmc",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit status: 0 success; 1 an error (a file that cannot be read or is invalid, \
+                  a device that does not answer or reports a fault, a computation that fails); \
+                  2 bad usage (an unknown command or flag, a value that does not parse or that \
+                  the command cannot accept); 3 a safety stop of `fmc run` (the run's output \
+                  is printed first).\n\nFixtures (default robot and environment files) are \
+                  looked for in --fixtures DIR, else $FMC_FIXTURES, else a `fixtures` directory \
+                  beside the binary or above it, else ./fixtures. JSON output carries \
+                  \"schema\": \"fmc/<command>/v1\" and units in its keys; see docs/cli.md."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -63,6 +82,10 @@ struct Cli {
     /// The log events' format on stderr.
     #[arg(long, global = true, value_enum, default_value_t = LogFormat::Text)]
     log_format: LogFormat,
+    /// The fixtures directory (default robot and environment files): overrides
+    /// `FMC_FIXTURES` and the search beside the binary and in the current directory.
+    #[arg(long, global = true, value_name = "DIR")]
+    fixtures: Option<std::path::PathBuf>,
 }
 
 /// `--log-format`.
@@ -168,19 +191,28 @@ fn main() -> ExitCode {
             }
             // One line: clap's first line names the argument and what is wrong with it.
             // Some messages continue on the next lines (e.g. the list of missing
-            // arguments): join everything before the usage block into one line.
+            // arguments) and a "tip:" may follow (a similar command or flag): join
+            // everything before the usage block into one line.
             let text = e.render().to_string();
-            let line = text
-                .lines()
-                .take_while(|l| !l.trim().is_empty())
-                .map(str::trim)
-                .collect::<Vec<_>>()
-                .join(" ");
+            let mut line = String::new();
+            for l in text.lines().map(str::trim) {
+                if l.starts_with("Usage:") || l.starts_with("For more information") {
+                    break;
+                }
+                if l.is_empty() {
+                    continue;
+                }
+                if !line.is_empty() {
+                    line.push_str(if l.starts_with("tip:") { "; " } else { " " });
+                }
+                line.push_str(l);
+            }
             note!("{line} (see fmc --help)");
             return ExitCode::from(2);
         }
     };
     init_logging(&cli);
+    fixtures::set_flag(cli.fixtures.clone());
     let mut out = Stdout {
         inner: std::io::stdout().lock(),
         broken: false,
@@ -209,11 +241,18 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     match result.and_then(|()| flushed.map_err(anyhow::Error::from)) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => {
+            progress::flush_final_lines();
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             // `{:#}` joins the error chain into one line.
             note!("error: {e:#}");
-            ExitCode::FAILURE
+            if e.chain().any(|c| c.is::<output::Usage>()) {
+                ExitCode::from(output::USAGE_EXIT)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

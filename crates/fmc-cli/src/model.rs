@@ -202,7 +202,10 @@ fn show_json(m: &RobotModel, r: &LoadReport) -> serde_json::Value {
             "tip": r.tip,
             "candidate_tips": r.candidate_tips.iter().map(|c| json!({"link": c.link, "movable_joints": c.movable_joints})).collect::<Vec<_>>(),
             "merged": r.merged.iter().map(|g| json!({"link": g.link, "into": g.into, "mass_kg": g.mass})).collect::<Vec<_>>(),
-            "locked": r.locked.iter().map(|l| json!({"joint": l.name, "value": l.value, "source": format!("{:?}", l.source)})).collect::<Vec<_>>(),
+            "locked": r.locked.iter().map(|l| {
+                let u = if l.kind == Some(JointKind::Prismatic) { "m" } else { "rad" };
+                json!({"joint": l.name, format!("value_{u}"): l.value, "source": format!("{:?}", l.source)})
+            }).collect::<Vec<_>>(),
         },
     })
 }

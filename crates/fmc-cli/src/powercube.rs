@@ -78,7 +78,8 @@ pub struct BusArgs {
 pub struct StatusArgs {
     #[command(flatten)]
     bus: BusArgs,
-    /// Print JSON.
+    /// Print JSON (`"schema": "fmc/powercube-scan/v1"` or `fmc/powercube-status/v1`, the
+    /// modules under `modules`).
     #[arg(long)]
     json: bool,
 }
@@ -110,7 +111,7 @@ pub struct MoveArgs {
     /// Step mode: reach the target in this many ms (1..=65535) instead of a ramp.
     #[arg(long)]
     step_ms: Option<u64>,
-    /// Values in degrees.
+    /// Values in degrees, and the printed position and velocity too.
     #[arg(long)]
     deg: bool,
     /// Home first (needed on a fresh `sim` bus).
@@ -131,7 +132,7 @@ pub struct VelArgs {
     /// Velocity (rad/s; deg/s with --deg).
     #[arg(long, allow_hyphen_values = true)]
     vel: f64,
-    /// Values in degrees.
+    /// Values in degrees, and the printed position and velocity too.
     #[arg(long)]
     deg: bool,
     /// Run for this many seconds (0..=86400), then velocity 0. Without --duration or
@@ -219,7 +220,7 @@ fn motion_targets_named(args: &BusArgs, what: &str) -> Result<()> {
         BusSpec::SocketCan { .. } | BusSpec::Socketcand { .. }
     );
     if real && args.id.is_none() && !args.all {
-        bail!(
+        crate::usage!(
             "`{what}` on {} moves modules: say which with --id N, or --all for every module",
             args.bus
         );
@@ -290,29 +291,67 @@ fn open_module<'a>(
     PowerCube::open(&mut bus.bus, id, cfg).with_context(|| format!("opening {id}"))
 }
 
-fn status_line(id: ModuleId, s: &ModuleStatus) -> String {
+/// The units a module's positions print in: m for a linear module, rad or (with
+/// `--deg`) degrees for a rotary one.
+#[derive(Debug, Clone, Copy)]
+struct Units {
+    linear: bool,
+    deg: bool,
+}
+
+impl Units {
+    /// The units of `m`'s positions, in degrees when `deg` says so (rotary modules).
+    fn of(m: &PowerCube<&mut AnyBus>, deg: bool) -> Units {
+        Units {
+            linear: m.info().is_linear(),
+            deg,
+        }
+    }
+
+    /// A position (rad or m) in these units.
+    fn show(self, x: f64) -> f64 {
+        if self.deg && !self.linear {
+            x.to_degrees()
+        } else {
+            x
+        }
+    }
+
+    /// The position unit's name in text.
+    fn text(self) -> &'static str {
+        match (self.linear, self.deg) {
+            (true, _) => "m",
+            (false, true) => "deg",
+            (false, false) => "rad",
+        }
+    }
+}
+
+fn status_line(id: ModuleId, s: &ModuleStatus, u: Units) -> String {
     format!(
-        "{:>2}  pos {:+.5} rad  vel {:+.5} rad/s  cur {:+.3} A  state 0x{:08x} {}",
+        "{:>2}  pos {:+.5} {p}  vel {:+.5} {p}/s  cur {:+.3} A  state 0x{:08x} {}",
         id.get(),
-        s.position,
-        s.velocity,
+        u.show(s.position),
+        u.show(s.velocity),
         s.current,
         s.state.0,
-        s.state
+        s.state,
+        p = u.text()
     )
 }
 
-fn status_json(id: ModuleId, s: &ModuleStatus) -> serde_json::Value {
+fn status_json(id: ModuleId, s: &ModuleStatus, u: Units) -> serde_json::Value {
     let flags: Vec<&str> = fmc_powercube::CubeState::NAMED
         .iter()
         .filter(|(_, f)| s.state.contains(*f))
         .map(|(n, _)| *n)
         .collect();
+    let k = u.text();
     serde_json::json!({
         "id": id.get(),
-        "position": s.position,
-        "velocity": s.velocity,
-        "current": s.current,
+        format!("position_{k}"): u.show(s.position),
+        format!("velocity_{k}_per_s"): u.show(s.velocity),
+        "current_A": s.current,
         "state": s.state.0,
         "flags": flags,
         "fault": s.state.fault().map(|f| f.to_string()),
@@ -330,7 +369,7 @@ fn scale(deg: bool) -> f64 {
 /// A time argument: finite, 0..=[`MAX_SECONDS`].
 fn secs(s: f64, what: &str) -> Result<Duration> {
     if !(s.is_finite() && (0.0..=MAX_SECONDS).contains(&s)) {
-        bail!("{what} {s:?}: expected a number of seconds from 0 to {MAX_SECONDS}");
+        crate::usage!("{what} {s:?}: expected a number of seconds from 0 to {MAX_SECONDS}");
     }
     Duration::try_from_secs_f64(s).map_err(|e| anyhow::anyhow!("{what} {s}: {e}"))
 }
@@ -339,7 +378,7 @@ fn secs(s: f64, what: &str) -> Result<Duration> {
 fn wire(v: f64, what: &str) -> Result<f64> {
     match WireF32::from_f64("value", v) {
         Ok(_) => Ok(v),
-        Err(_) => bail!(
+        Err(_) => crate::usage!(
             "{what} {v:?}: not a finite 32-bit float (the modules take |x| <= 3.4e38); nothing sent"
         ),
     }
@@ -349,7 +388,7 @@ fn wire(v: f64, what: &str) -> Result<f64> {
 fn positive(v: f64, what: &str) -> Result<f64> {
     let v = wire(v, what)?;
     if v <= 0.0 {
-        bail!("{what} {v:?}: must be positive");
+        crate::usage!("{what} {v:?}: must be positive");
     }
     Ok(v)
 }
@@ -413,6 +452,7 @@ fn home_guarded(
 /// guard keeps the watchdog fed and stops the module at the end.
 fn stream(
     bus_args: &BusArgs,
+    deg: bool,
     home: bool,
     run: Run,
     out: &mut dyn Write,
@@ -424,6 +464,7 @@ fn stream(
     for id in targets(&mut bus, bus_args)? {
         not_interrupted(&stop)?;
         let m = open_module(&mut bus, id, bus_args)?;
+        let u = Units::of(&m, deg);
         let mut g = MotionGuard::new(m).with_context(|| format!("arming {id}'s watchdog"))?;
         if home && home_guarded(&mut g, HOME_WAIT, &stop)?.is_none() {
             g.finish()?;
@@ -437,7 +478,7 @@ fn stream(
             Run::UntilStopped => g.supervise(None, &stop, |m| m.check_moving().map(|_| false))?,
         };
         let s = g.status()?;
-        writeln!(out, "{}", status_line(id, &s))?;
+        writeln!(out, "{}", status_line(id, &s, u))?;
         let ran = g.link().now().saturating_duration_since(t0);
         g.finish()
             .with_context(|| format!("stopping {id} (it was sent HALT)"))?;
@@ -487,28 +528,35 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 let v: Vec<_> = rows
                     .iter()
                     .map(|i| {
+                        let k = if i.is_linear() { "m" } else { "rad" };
                         serde_json::json!({
                             "id": i.id.get(), "version": format!("{:04x}", i.version),
                             "serial": i.serial, "gear_ratio": i.gear_ratio,
-                            "linear": i.is_linear(), "min_position": i.limits.0,
-                            "max_position": i.limits.1, "max_velocity": i.max_velocity,
-                            "max_current": i.max_current,
+                            "linear": i.is_linear(), format!("min_position_{k}"): i.limits.0,
+                            format!("max_position_{k}"): i.limits.1,
+                            format!("max_velocity_{k}_per_s"): i.max_velocity,
+                            "max_current_A": i.max_current,
                         })
                     })
                     .collect();
+                let v = serde_json::json!({
+                    "schema": "fmc/powercube-scan/v1",
+                    "modules": v,
+                });
                 writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
             } else {
                 for i in rows {
                     writeln!(
                         out,
-                        "{:>2}  version {:04x}  serial {:>8}  {}  gear {:.0}  limits [{:+.3}, {:+.3}] rad",
+                        "{:>2}  version {:04x}  serial {:>8}  {}  gear {:.0}  limits [{:+.3}, {:+.3}] {}",
                         i.id.get(),
                         i.version,
                         i.serial,
                         if i.is_linear() { "linear" } else { "rotary" },
                         i.gear_ratio,
                         i.limits.0,
-                        i.limits.1
+                        i.limits.1,
+                        if i.is_linear() { "m" } else { "rad" }
                     )?;
                 }
             }
@@ -518,14 +566,22 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             let mut rows = Vec::new();
             for id in targets(&mut bus, &a.bus)? {
                 let mut m = open_module(&mut bus, id, &a.bus)?;
-                rows.push((id, m.status()?));
+                let u = Units::of(&m, false);
+                rows.push((id, m.status()?, u));
             }
             if a.json {
-                let v: Vec<_> = rows.iter().map(|(i, s)| status_json(*i, s)).collect();
+                let v: Vec<_> = rows
+                    .iter()
+                    .map(|(i, s, u)| status_json(*i, s, *u))
+                    .collect();
+                let v = serde_json::json!({
+                    "schema": "fmc/powercube-status/v1",
+                    "modules": v,
+                });
                 writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
             } else {
-                for (i, s) in rows {
-                    writeln!(out, "{}", status_line(i, &s))?;
+                for (i, s, u) in rows {
+                    writeln!(out, "{}", status_line(i, &s, u))?;
                 }
             }
         }
@@ -536,11 +592,12 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             for id in targets(&mut bus, &a.bus)? {
                 not_interrupted(&stop)?;
                 let m = open_module(&mut bus, id, &a.bus)?;
+                let u = Units::of(&m, false);
                 let mut g = MotionGuard::new(m)?;
                 match home_guarded(&mut g, wait, &stop)? {
                     Some(s) => {
                         g.finish()?;
-                        writeln!(out, "{}", status_line(id, &s))?;
+                        writeln!(out, "{}", status_line(id, &s, u))?;
                     }
                     None => {
                         g.finish()?;
@@ -561,7 +618,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 .step_ms
                 .map(|ms| match u16::try_from(ms) {
                     Ok(t) if t >= 1 => Ok(Duration::from_millis(ms)),
-                    _ => bail!("--step-ms {ms}: expected 1 to 65535"),
+                    _ => crate::usage!("--step-ms {ms}: expected 1 to 65535"),
                 })
                 .transpose()?;
             let stop = stop_signal()?;
@@ -571,6 +628,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 let m = open_module(&mut bus, id, &a.bus)?;
                 // The target against this module's limits before anything moves.
                 m.check_position(pos)?;
+                let u = Units::of(&m, a.deg);
                 let mut g = MotionGuard::new(m)?;
                 if a.home && home_guarded(&mut g, HOME_WAIT, &stop)?.is_none() {
                     g.finish()?;
@@ -583,7 +641,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 if a.no_wait {
                     let s = g.status()?;
                     g.release()?;
-                    writeln!(out, "{}", status_line(id, &s))?;
+                    writeln!(out, "{}", status_line(id, &s, u))?;
                     continue;
                 }
                 let ended = g.supervise(Some(MOVE_WAIT), &stop, |m| {
@@ -595,7 +653,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                     Supervised::Done => {
                         let s = g.status()?;
                         g.finish()?;
-                        writeln!(out, "{}", status_line(id, &s))?;
+                        writeln!(out, "{}", status_line(id, &s, u))?;
                     }
                     Supervised::Elapsed => {
                         bail!("{id}: the move did not end within {MOVE_WAIT:?}; halted")
@@ -603,7 +661,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                     Supervised::Stopped(cause) => {
                         let s = g.status()?;
                         g.finish()?;
-                        writeln!(out, "{}", status_line(id, &s))?;
+                        writeln!(out, "{}", status_line(id, &s, u))?;
                         bail!("interrupted by {cause} during the move: {id} stopped (velocity 0)");
                     }
                 }
@@ -613,7 +671,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             motion_targets_named(&a.bus, "vel")?;
             let v = wire(a.vel * scale(a.deg), "--vel")?;
             let run = run_of(a.duration, a.hold)?;
-            stream(&a.bus, a.home, run, out, "velocity", |g| {
+            stream(&a.bus, a.deg, a.home, run, out, "velocity", |g| {
                 g.set_velocity(v)?;
                 Ok(())
             })?;
@@ -622,7 +680,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             motion_targets_named(&a.bus, "cur")?;
             let amps = wire(a.amps, "--amps")?;
             let run = run_of(a.duration, a.hold)?;
-            stream(&a.bus, a.home, run, out, "current", |g| {
+            stream(&a.bus, false, a.home, run, out, "current", |g| {
                 g.set_current(amps)?;
                 Ok(())
             })?;
@@ -631,15 +689,17 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             let mut bus = open_bus(&a)?;
             for id in targets(&mut bus, &a)? {
                 let mut m = open_module(&mut bus, id, &a)?;
+                let u = Units::of(&m, false);
                 m.halt_module()?;
                 let s = m.status()?;
-                writeln!(out, "{}", status_line(id, &s))?;
+                writeln!(out, "{}", status_line(id, &s, u))?;
             }
         }
         PowercubeCommand::Reset(a) => {
             let mut bus = open_bus(&a)?;
             for id in targets(&mut bus, &a)? {
                 let mut m = open_module(&mut bus, id, &a)?;
+                let u = Units::of(&m, false);
                 // No one refreshes the watchdog after this command: a module left armed
                 // (a killed `vel`) would halt again 100 ms after the RESET.
                 if m.watchdog_enabled() {
@@ -647,13 +707,13 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
                 }
                 m.reset()?;
                 let s = m.status()?;
-                writeln!(out, "{}", status_line(id, &s))?;
+                writeln!(out, "{}", status_line(id, &s, u))?;
             }
         }
         PowercubeCommand::Recover(a) => {
             let velocity = a.vel.map(|v| positive(v, "--vel")).transpose()?;
             if !(a.inset.is_finite() && a.inset >= 0.0) {
-                bail!("--inset {}: expected a distance >= 0 rad", a.inset);
+                crate::usage!("--inset {}: expected a distance >= 0 rad", a.inset);
             }
             let opts = RecoverOptions {
                 velocity,
@@ -663,21 +723,23 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             let mut bus = open_bus(&a.bus)?;
             for id in targets(&mut bus, &a.bus)? {
                 let mut m = open_module(&mut bus, id, &a.bus)?;
+                let u = Units::of(&m, false);
                 let r = m
                     .recover(opts)
                     .with_context(|| format!("{id} could not be recovered"))?;
-                writeln!(out, "{}  (before)", status_line(id, &r.before))?;
+                writeln!(out, "{}  (before)", status_line(id, &r.before, u))?;
                 if r.watchdog_disarmed {
                     writeln!(out, "{:>2}  comm watchdog turned off", id.get())?;
                 }
                 if let Some(t) = r.moved_back_to {
                     writeln!(
                         out,
-                        "{:>2}  moved back inside the soft limits to {t:+.5} rad",
-                        id.get()
+                        "{:>2}  moved back inside the soft limits to {t:+.5} {}",
+                        id.get(),
+                        u.text()
                     )?;
                 }
-                writeln!(out, "{}", status_line(id, &r.after))?;
+                writeln!(out, "{}", status_line(id, &r.after, u))?;
                 if !r.ready() {
                     writeln!(
                         out,
@@ -724,7 +786,7 @@ fn parse_rate(s: &str) -> Result<BitRate, String> {
 /// `fmc sim powercube`: a simulated arm on a paced virtual bus, served over socketcand.
 pub fn serve_sim(a: SimPowercubeArgs, out: &mut dyn Write) -> Result<()> {
     if !(1..=31).contains(&a.modules) {
-        bail!("--modules {} must be 1..=31", a.modules);
+        crate::usage!("--modules {} must be 1..=31", a.modules);
     }
     let end = match a.duration {
         Some(d) => Some(Instant::now() + secs(d, "--duration")?),

@@ -18,6 +18,9 @@ use clap::{Args, Subcommand};
 use fmc_repro::fma::{DocsCopy, ReproduceOptions};
 use fmc_repro::force_control;
 
+use crate::output::with_schema;
+use crate::progress::Ticker;
+
 /// Default report directory.
 pub const DEFAULT_OUT: &str = fmc_repro::DEFAULT_OUT;
 
@@ -48,18 +51,21 @@ pub enum ReproduceCommand {
 /// Arguments of `fmc reproduce force-control`.
 #[derive(Debug, Args)]
 pub struct ForceControlArgs {
-    /// The robot model.
-    #[arg(long, default_value = fmc_repro::DEFAULT_ROBOT)]
-    robot: PathBuf,
-    /// The folder with `compliant-scale.toml` and `cork-pad.toml`.
-    #[arg(long, default_value = fmc_repro::DEFAULT_ENVIRONMENTS)]
-    environments: PathBuf,
+    /// The robot model (default: `robots/powercube.toml` of the fixtures directory, found
+    /// from any directory: see `fmc --help`).
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// The folder with `compliant-scale.toml` and `cork-pad.toml` (default:
+    /// `environments` of the fixtures directory).
+    #[arg(long)]
+    environments: Option<PathBuf>,
     /// Also write the report (`report.md`, with table 6-3 under both readings and the
     /// figures), every experiment's series as CSV and `summary.json` into
     /// `<out>/force-control/`.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Print the experiments and their metrics as JSON.
+    /// Print the experiments and their metrics as JSON (`"schema":
+    /// "fmc/reproduce-force-control/v1"`).
     #[arg(long)]
     json: bool,
 }
@@ -87,10 +93,21 @@ pub struct AllArgs {
     out: PathBuf,
 }
 
-/// Tells what a long reproduction is running, on standard error.
-fn progress(name: &str) -> impl Fn(&str) + Sync + '_ {
-    move |s: &str| crate::note!("  {name}: {s}")
+/// The default robot and test surfaces of the chapter-4 experiments, from the fixtures
+/// directory when not given.
+fn force_control_inputs(
+    robot: Option<&std::path::Path>,
+    environments: Option<&std::path::Path>,
+) -> Result<(PathBuf, PathBuf)> {
+    let robot = crate::fixtures::or_default(robot, ROBOT_FIXTURE)?;
+    let environments = crate::fixtures::or_default(environments, ENVIRONMENTS_FIXTURE)?;
+    Ok((robot, environments))
 }
+
+/// [`fmc_repro::DEFAULT_ROBOT`] inside the fixtures directory.
+const ROBOT_FIXTURE: &str = "robots/powercube.toml";
+/// [`fmc_repro::DEFAULT_ENVIRONMENTS`] inside the fixtures directory.
+const ENVIRONMENTS_FIXTURE: &str = "environments";
 
 /// Runs `fmc reproduce`.
 pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
@@ -101,7 +118,7 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
         ReproduceCommand::ForceControl(a) => force_control(a, out)?,
         ReproduceCommand::Fma(a) => {
             let docs = a.docs.as_deref().filter(|d| *d != "-").map(PathBuf::from);
-            let say = progress("fma");
+            let ticker = Ticker::start("reproduce fma");
             let options = ReproduceOptions {
                 seed: a.seed,
                 ..ReproduceOptions::default()
@@ -110,11 +127,12 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
                 &a.out.join("fma"),
                 &options,
                 docs.as_deref(),
-                Some(&say),
+                Some(&ticker.say()),
             )?;
+            ticker.finish(&format!("written to {}", a.out.join("fma").display()));
             if let DocsCopy::MissingFolder { folder, file } = &written.docs {
                 crate::note!(
-                    "  fma: {} does not exist; not writing {}",
+                    "warning: {} does not exist; not writing {}",
                     folder.display(),
                     file.display()
                 );
@@ -122,13 +140,33 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
             writeln!(out, "{}", written.summary)?;
         }
         ReproduceCommand::All(a) => {
+            // The chapter-4 inputs found from any directory before anything runs.
+            let (robot, environments) = force_control_inputs(None, None)?;
+            let ticker = Ticker::start("reproduce");
             for e in fmc_repro::ALL {
-                crate::note!("reproduce {}: {}", e.name, e.about);
-                let say = progress(e.name);
-                let summary = (e.run)(&a.out.join(e.name), Some(&say))
-                    .with_context(|| format!("experiment `{}`", e.name))?;
+                let dir = a.out.join(e.name);
+                ticker.stage(e.name);
+                let say = |s: &str| ticker.stage(&format!("{}: {s}", e.name));
+                let summary = if e.name == "force-control" {
+                    // As the registry's entry, on the fixtures found here.
+                    let exps = force_control::run(&robot, &environments)
+                        .and_then(|exps| force_control::write_into(&dir, &exps).map(|()| exps))
+                        .with_context(|| format!("experiment `{}`", e.name))?;
+                    format!(
+                        "force-control: {} experiments, series in {}",
+                        exps.len(),
+                        dir.display()
+                    )
+                } else {
+                    (e.run)(&dir, Some(&say)).with_context(|| format!("experiment `{}`", e.name))?
+                };
                 writeln!(out, "{summary}")?;
             }
+            ticker.finish(&format!(
+                "{} experiments written to {}",
+                fmc_repro::ALL.len(),
+                a.out.display()
+            ));
             writeln!(out, "report written to {}", a.out.display())?;
         }
     }
@@ -136,13 +174,22 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
 }
 
 fn force_control(a: ForceControlArgs, out: &mut dyn Write) -> Result<()> {
-    let exps = force_control::run(&a.robot, &a.environments)
-        .with_context(|| format!("running the chapter-4 experiments on {}", a.robot.display()))?;
+    let (robot, environments) =
+        force_control_inputs(a.robot.as_deref(), a.environments.as_deref())?;
+    let ticker = Ticker::start("reproduce force-control");
+    ticker.stage("the chapter-4 experiments");
+    let exps = force_control::run(&robot, &environments)
+        .with_context(|| format!("running the chapter-4 experiments on {}", robot.display()))?;
     if let Some(o) = &a.out {
+        ticker.stage("writing the report");
         force_control::write_into(&o.join("force-control"), &exps)?;
     }
+    ticker.finish(&format!("{} experiments", exps.len()));
     if a.json {
-        let v = force_control::summary_json(&exps);
+        let v = with_schema(
+            "reproduce-force-control",
+            force_control::summary_json(&exps),
+        );
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }

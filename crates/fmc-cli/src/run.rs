@@ -50,10 +50,11 @@ pub struct RunArgs {
     /// first); a task that starts from a tool pose reaches it on any arm.
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Write the time series (t, force, reference, z) as CSV here.
+    /// Write the time series as CSV here (`t_s,force_N,reference_N,z_m`, numbers as
+    /// docs/cli.md says).
     #[arg(long)]
     pub csv: Option<PathBuf>,
-    /// Print the metrics as JSON.
+    /// Print the metrics as JSON (`"schema": "fmc/run/v1"`).
     #[arg(long)]
     pub json: bool,
     /// Record every control cycle to this MCAP file (docs/recording.md; `fmc log info`).
@@ -71,6 +72,16 @@ pub struct RunArgs {
     /// With --rt: pin the loop to this CPU.
     #[arg(long, value_name = "CPU", requires = "rt")]
     pub rt_cpu: Option<usize>,
+    /// Serve the run live on HOST:PORT over the Foxglove WebSocket protocol (subprotocol
+    /// foxglove.websocket.v1; in Foxglove: Open connection, Foxglove WebSocket,
+    /// ws://HOST:PORT): the recording's channels as they happen. A simulated cell then
+    /// runs at wall-clock speed. At most 8 clients; a slow client's messages are dropped
+    /// (docs/recording.md, "Live view").
+    #[arg(long, value_name = "HOST:PORT", value_parser = crate::args::live_addr)]
+    pub live: Option<std::net::SocketAddr>,
+    /// With --live: wait up to this long for a client to subscribe before the run starts.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0, requires = "live", value_parser = crate::args::seconds)]
+    pub live_wait: f64,
 }
 
 /// `--rt` policies.
@@ -103,11 +114,15 @@ fn write_whole(path: &Path, text: &str) -> Result<()> {
 }
 
 fn write_csv(path: &Path, run: &CellRun) -> Result<()> {
+    use crate::output::num;
     let mut s = String::from("t_s,force_N,reference_N,z_m\n");
     for r in &run.records {
         s.push_str(&format!(
-            "{:.4},{:.5},{:.5},{:.6}\n",
-            r.t, r.normal_force, r.reference, r.position.z
+            "{},{},{},{}\n",
+            num(r.t),
+            num(r.normal_force),
+            num(r.reference),
+            num(r.position.z)
         ));
     }
     write_whole(path, &s)
@@ -149,16 +164,41 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
                 RtArg::Ignore => fmc_rt::RtPolicy::Ignore,
             },
         }),
+        live: args.live.map(|addr| {
+            let mut c = fmc_live::LiveConfig::new(addr);
+            c.wait_for_client = std::time::Duration::from_secs_f64(args.live_wait);
+            c
+        }),
     };
+    if let Some(addr) = args.live {
+        eprintln!(
+            "live view: ws://{addr} (Foxglove WebSocket, {})",
+            fmc_live::SUBPROTOCOL
+        );
+    }
+    // Progress on standard error for runs through the wire-level simulators or hardware
+    // (the simulated testbed finishes in moments): redrawn on a terminal, else one line.
+    let ticker = (args.cell.is_some() || args.backend != Backend::Sim)
+        .then(|| crate::progress::Ticker::start(&format!("run {} on {}", task.name, spec.name)));
     let run = cell
         .run_with(&task, &options)
         .with_context(|| format!("running {} on `{}`", task.name, spec.name))?;
+    if let Some(t) = ticker {
+        t.finish(&run.metrics.stopped);
+    }
+    check_finite(&run)?;
     if let Some(r) = &run.recording {
         eprintln!(
             "recorded {} cycles ({} dropped) to {}",
             r.cycles,
             r.dropped,
             r.path.display()
+        );
+    }
+    if let Some(l) = &run.live {
+        eprintln!(
+            "live view: {} clients ({} refused), {} messages sent, {} dropped for slow clients, {} cycles dropped",
+            l.clients, l.refused, l.messages_sent, l.messages_dropped, l.queue_dropped
         );
     }
     if let Some(p) = &args.csv {
@@ -168,9 +208,41 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     if run.stop.is_some_and(|r| r.is_safety()) {
         // A safety stop is a result, not an error: its own exit status, after the output.
         out.flush()?;
+        crate::progress::flush_final_lines();
         std::process::exit(SAFETY_STOP_EXIT);
     }
     Ok(())
+}
+
+/// Fails unless every number [`print_run`] prints is finite, naming the quantity (a
+/// stop's value and limit are printed as `-` / `null` when they are not numbers: a device
+/// fault has none).
+fn check_finite(run: &CellRun) -> Result<()> {
+    for (k, v) in run.metrics.pairs() {
+        if let Some(v) = v {
+            crate::args::finite(&format!("the metric {k}"), &[v])?;
+        }
+    }
+    let l = &run.loop_stats;
+    for (k, v) in [
+        ("mean_period_s", l.mean_period_s),
+        ("max_jitter_s", l.max_jitter_s),
+        ("mean_busy_s", l.mean_busy_s),
+        ("max_busy_s", l.max_busy_s),
+        ("wall_s", run.wall_s),
+    ] {
+        crate::args::finite(&format!("the loop statistic {k}"), &[v])?;
+    }
+    Ok(())
+}
+
+/// A stop's value or limit as text: `-` when it is not a number.
+fn stop_number(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.4}")
+    } else {
+        "-".into()
+    }
 }
 
 fn print_run(
@@ -183,6 +255,7 @@ fn print_run(
     let m = &run.metrics;
     if json {
         let v = serde_json::json!({
+            "schema": "fmc/run/v1",
             "task": task.name,
             "backend": run.backend,
             "cell": spec.name,
@@ -243,11 +316,11 @@ fn print_run(
         writeln!(out, "  {:<20} {r}", "stop_reason")?;
         writeln!(
             out,
-            "  {:<20} axis {} value {:.4} limit {:.4} cycle {}",
+            "  {:<20} axis {} value {} limit {} cycle {}",
             "stop_detail",
             d.axis,
-            d.value,
-            d.limit,
+            stop_number(d.value),
+            stop_number(d.limit),
             run.stop_cycle.map_or("-".into(), |k| k.to_string())
         )?;
     }

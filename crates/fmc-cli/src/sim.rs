@@ -35,9 +35,10 @@ pub enum SimCommand {
 /// Arguments of `fmc sim cell`.
 #[derive(Debug, Args)]
 pub struct CellArgs {
-    /// The robot file (six PowerCube modules, ids 1..=6).
-    #[arg(long, default_value = "fixtures/robots/powercube.toml")]
-    robot: PathBuf,
+    /// The robot file (six PowerCube modules, ids 1..=6; default: `robots/powercube.toml`
+    /// of the fixtures directory, found from any directory: see `fmc --help`).
+    #[arg(long)]
+    robot: Option<PathBuf>,
     /// The contact environment (fixtures/environments/*.toml; default: free space).
     #[arg(long)]
     environment: Option<PathBuf>,
@@ -158,14 +159,14 @@ fn wrench(c: &CommonArgs) -> Result<Wrench> {
     match &c.wrench {
         None => Ok(Wrench::ZERO),
         Some(Numbers(v)) if v.len() == 6 => Ok(Wrench::from_vector(&Vector6::from_column_slice(v))),
-        Some(Numbers(v)) => bail!("--wrench needs 6 values, got {}", v.len()),
+        Some(Numbers(v)) => crate::usage!("--wrench needs 6 values, got {}", v.len()),
     }
 }
 
 fn serve(duration: Option<f64>, alive: impl Fn() -> bool) -> Result<()> {
     let end = match duration {
         Some(d) if d.is_finite() && d >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(d)),
-        Some(d) => bail!("--duration {d} must be finite and >= 0"),
+        Some(d) => crate::usage!("--duration {d} must be finite and >= 0"),
         None => None,
     };
     while end.is_none_or(|e| Instant::now() < e) {
@@ -188,7 +189,7 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
                 None => None,
             };
             let cell = fmc_cell::SimulatedCell::serve(&fmc_cell::ServeConfig {
-                robot: a.robot.clone(),
+                robot: crate::fixtures::or_default(a.robot.as_deref(), "robots/powercube.toml")?,
                 world: fmc_cell::SimWorld {
                     environment,
                     seed: a.seed,

@@ -45,7 +45,9 @@ fn one_line_error(out: &Output) -> String {
 fn fk_json_at_zero_is_the_folded_pose() {
     let pc = fixture("powercube.toml");
     let v = json(&fmc(&["fk", &pc, "--q", "0,0,0,0,0,0", "--json"]));
-    let t = v["T"].as_array().unwrap();
+    assert_eq!(v["schema"], "fmc/fk/v1");
+    assert!(v["rpy_rad"].is_array() && v["xyz_m"].is_array(), "{v}");
+    let t = v["T_si"].as_array().unwrap();
     assert_eq!(t.len(), 4);
     let at = |r: usize, c: usize| t[r][c].as_f64().unwrap();
     // Hand value (tests/fk_by_hand.rs of fmc-kinematics): R = diag(1, −1, −1), p = (0, 0, d4 − a2).
@@ -80,8 +82,8 @@ fn degrees_and_radians_agree() {
     for r in 0..4 {
         for c in 0..4 {
             let (x, y) = (
-                a["T"][r][c].as_f64().unwrap(),
-                b["T"][r][c].as_f64().unwrap(),
+                a["T_si"][r][c].as_f64().unwrap(),
+                b["T_si"][r][c].as_f64().unwrap(),
             );
             assert!((x - y).abs() < 1e-12);
         }
@@ -98,7 +100,8 @@ fn jacobian_json_has_six_rows_of_n() {
         "0.1,0.2,0.3,-1.2,0.4,0.5,0.6",
         "--json",
     ]));
-    let j = v["J"].as_array().unwrap();
+    assert_eq!(v["schema"], "fmc/jacobian/v1");
+    let j = v["J_si"].as_array().unwrap();
     assert_eq!(j.len(), 6);
     assert!(j.iter().all(|r| r.as_array().unwrap().len() == 7));
     // Joint 1 turns about the base z axis: its angular column is (0, 0, 1).
@@ -120,17 +123,19 @@ fn ik_reaches_the_pose_fk_reports() {
             "--json",
         ]));
         assert!(v["position_error_m"].as_f64().unwrap() < 1e-9);
-        assert!(v["orientation_error_rad"].as_f64().unwrap() < 1e-9);
-        let q: Vec<String> = v["q"]
+        assert_eq!(v["schema"], "fmc/ik/v1");
+        // --deg: the angles printed are degrees, and the keys say so.
+        assert!(v["orientation_error_deg"].as_f64().unwrap() < 1e-9);
+        let q: Vec<String> = v["q_deg"]
             .as_array()
             .unwrap()
             .iter()
             .map(|x| x.to_string())
             .collect();
         let t = json(&fmc(&["fk", &pc, "--q", &q.join(","), "--deg", "--json"]));
-        assert!((t["T"][0][3].as_f64().unwrap() - 0.35).abs() < 1e-9);
-        assert!((t["T"][1][3].as_f64().unwrap() - 0.1).abs() < 1e-9);
-        assert!((t["T"][2][3].as_f64().unwrap() - 0.05).abs() < 1e-9);
+        assert!((t["T_si"][0][3].as_f64().unwrap() - 0.35).abs() < 1e-9);
+        assert!((t["T_si"][1][3].as_f64().unwrap() - 0.1).abs() < 1e-9);
+        assert!((t["T_si"][2][3].as_f64().unwrap() - 0.05).abs() < 1e-9);
     }
 }
 
@@ -165,8 +170,9 @@ fn dynamics_json_keys_and_consistency() {
             .map(|x| x.as_f64().unwrap())
             .collect()
     };
-    let (tau, g, c) = (get("tau"), get("g"), get("c"));
-    let m: Vec<Vec<f64>> = v["M"]
+    assert_eq!(v["schema"], "fmc/dynamics/v1");
+    let (tau, g, c) = (get("tau_Nm"), get("g_Nm"), get("c_Nm"));
+    let m: Vec<Vec<f64>> = v["M_si"]
         .as_array()
         .unwrap()
         .iter()
@@ -206,7 +212,11 @@ fn simulate_writes_a_csv_trajectory_and_conserves_energy_without_torque() {
         csv.to_str().unwrap(),
         "--json",
     ]));
+    assert_eq!(v["schema"], "fmc/simulate/v1");
     assert_eq!(v["steps"].as_u64(), Some(500));
+    // --deg: the final joint values are in degrees, and the keys say so.
+    assert_eq!(v["q_deg"].as_array().unwrap().len(), 6, "{v}");
+    assert_eq!(v["qd_deg_per_s"].as_array().unwrap().len(), 6, "{v}");
     let (e0, e1) = (
         v["energy_start_J"].as_f64().unwrap(),
         v["energy_end_J"].as_f64().unwrap(),
@@ -215,8 +225,15 @@ fn simulate_writes_a_csv_trajectory_and_conserves_energy_without_torque() {
     let text = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 502);
-    assert!(lines[0].starts_with("t,q1,"));
+    assert!(lines[0].starts_with("t_s,q1_deg,q2_deg,"), "{}", lines[0]);
+    assert!(lines[0].contains(",qd1_deg_per_s,"), "{}", lines[0]);
+    assert!(lines[0].ends_with(",kinetic_J,potential_J,total_J"));
     assert_eq!(lines[1].split(',').count(), 1 + 12 + 3);
+    // The first row is the start: q2 = -30 deg, printed without float noise.
+    assert_eq!(lines[1].split(',').nth(2), Some("-30"), "{}", lines[1]);
+    for cell in lines[2].split(',') {
+        assert!(cell.len() <= 17, "{cell} in {}", lines[2]);
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -258,4 +275,36 @@ fn bad_input_gives_one_line_errors() {
     let e = one_line_error(&fmc(&["model", "show", bad.to_str().unwrap()]));
     assert!(e.contains("bad.toml:5") && e.contains("mass"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn exit_statuses_tell_usage_from_failure_and_keep_the_hints() {
+    let pc = fixture("powercube.toml");
+    let out = fmc(&["--help"]);
+    assert!(out.status.success());
+    let help = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        help.contains("Exit status: 0 success; 1 an error") && help.contains("3 a safety stop"),
+        "{help}"
+    );
+    // A typo: usage (2), with clap's suggestion on the one line.
+    let out = fmc(&["simulat"]);
+    assert_eq!(out.status.code(), Some(2));
+    let e = one_line_error(&out);
+    assert!(e.contains("tip:") && e.contains("'simulate'"), "{e}");
+    let out = fmc(&["fk", &pc, "--q", "0,0,0,0,0,0", "--jsn"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(one_line_error(&out).contains("'--json'"));
+    // A value the command cannot accept: usage (2).
+    let out = fmc(&["fk", &pc, "--q", "1,2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = fmc(&["simulate", &pc, "--tau", "0,0,0,0,0,0", "--duration", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    // A file that is not there, a pose out of reach: failures (1).
+    assert_eq!(
+        fmc(&["fk", "no-such-file.toml", "--q", "1"]).status.code(),
+        Some(1)
+    );
+    let out = fmc(&["ik", &pc, "--pose", "3,0,0,0,0,0"]);
+    assert_eq!(out.status.code(), Some(1));
 }

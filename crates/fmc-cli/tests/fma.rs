@@ -29,6 +29,7 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn gear_train_gives_the_thesis_coefficients() {
     let v = json(&fmc(&["fma", "gear-train", "--json"]));
+    assert_eq!(v["schema"], "fmc/fma-gear-train/v1");
     let g = |k: &str| v[k].as_f64().unwrap();
     assert!((g("g1") - 0.007341).abs() < 5e-7);
     assert!((g("g2") + 0.10111).abs() < 5e-6);
@@ -71,13 +72,19 @@ fn simulate_writes_the_csv_and_reports_json() {
         csv.to_str().unwrap(),
         "--json",
     ]));
+    assert_eq!(v["schema"], "fmc/fma-simulate/v1");
     assert_eq!(v["model"], "coupled");
-    assert!(v["summary"]["all"]["pos_max"].as_f64().unwrap() < 0.01);
-    assert!(v["energy_residual"].as_f64().unwrap().abs() < 1e-3);
+    assert!(v["summary"]["all"]["pos_max_rad"].as_f64().unwrap() < 0.01);
+    assert!(v["energy_residual_J"].as_f64().unwrap().abs() < 1e-3);
+    assert!(v["energy"]["electrical_in_J"].as_f64().unwrap() > 0.0);
     let text = std::fs::read_to_string(&csv).unwrap();
     let header = text.lines().next().unwrap();
     assert!(
-        header.starts_with("t,q,qd,q_des,qd_des,v1,v2,i1,i2,qd_m1,qd_m2,tau_m1,tau_m2,tau_ext")
+        header.starts_with(
+            "t_s,q_rad,qd_rad_per_s,q_des_rad,qd_des_rad_per_s,v1_V,v2_V,i1_A,i2_A,\
+             qd_m1_rad_per_s,qd_m2_rad_per_s,tau_m1_Nm,tau_m2_Nm,tau_ext_Nm"
+        ),
+        "{header}"
     );
     assert_eq!(text.lines().count(), 1002);
     let bad = fmc(&["fma", "simulate", "--criterion", "fastest"]);
@@ -89,13 +96,14 @@ fn simulate_writes_the_csv_and_reports_json() {
 #[test]
 fn compare_lists_every_class_and_envelope_regions_nest() {
     let v = json(&fmc(&["fma", "compare", "--json"]));
-    let rows = v.as_array().unwrap();
+    assert_eq!(v["schema"], "fmc/fma-compare/v1");
+    let rows = v["classes"].as_array().unwrap();
     assert_eq!(rows.len(), 7);
     assert!(rows.iter().any(|r| r["class"] == "FfA"));
     let e = json(&fmc(&[
         "fma", "envelope", "--class", "FVA", "--nodes", "120", "--json",
     ]));
-    let a = |k: &str| e["area"][k].as_f64().unwrap();
+    let a = |k: &str| e["area_Nm_rad_per_s"][k].as_f64().unwrap();
     assert!(a("C") < a("E") && a("E") < a("R"));
     let bad = fmc(&["fma", "envelope", "--class", "XYZ"]);
     assert!(!bad.status.success());

@@ -92,11 +92,11 @@ fn ft_read_from_the_serial_simulator_as_json() {
         assert_eq!(rows.len(), 5);
         for r in rows {
             assert!(
-                (r["force"][2].as_f64().unwrap() - 100.0).abs() < 0.06,
+                (r["force_N"][2].as_f64().unwrap() - 100.0).abs() < 0.06,
                 "{r}"
             );
             assert!(
-                (r["torque"][1].as_f64().unwrap() + 2.0).abs() < 0.006,
+                (r["torque_Nm"][1].as_f64().unwrap() + 2.0).abs() < 0.006,
                 "{r}"
             );
         }
@@ -140,8 +140,11 @@ fn ft_read_from_the_netft_simulator_as_csv_with_bias() {
     ]);
     assert!(ok, "{err}");
     let rows: Vec<&str> = out.lines().collect();
-    assert_eq!(rows[0], "sequence,fx,fy,fz,tx,ty,tz,status");
-    let fz: f64 = rows[1].split(',').nth(3).unwrap().parse().unwrap();
+    assert_eq!(
+        rows[0],
+        "t_s,sequence,fx_N,fy_N,fz_N,tx_Nm,ty_Nm,tz_Nm,status"
+    );
+    let fz: f64 = rows[1].split(',').nth(4).unwrap().parse().unwrap();
     assert!((fz - 3.0).abs() < 1e-5);
     let (ok, out, err) = fmc(&[
         "ft",
@@ -202,6 +205,13 @@ fn calibrate_tool_from_an_observation_file() {
     ]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["schema"], "fmc/ft-calibrate-tool/v1");
+    assert_eq!(v["offset_force_N"].as_array().unwrap().len(), 3, "{v}");
+    assert_eq!(
+        v["residual_rms_torque_Nm"].as_array().unwrap().len(),
+        3,
+        "{v}"
+    );
     assert!((v["mass_kg"].as_f64().unwrap() - 0.75).abs() < 1e-6, "{v}");
     assert!((v["com_m"][2].as_f64().unwrap() - 0.05).abs() < 1e-6, "{v}");
     // Two poses are not enough.

@@ -49,6 +49,16 @@ fn current_torque_on_the_simulated_pr090_finds_the_module_files_map() {
     assert!((k - 4.0).abs() / 4.0 < 0.05, "slope {k}");
     assert!(r2 > 0.97 && r2 < 1.0, "r2 {r2}");
     assert_eq!(v["points"].as_array().unwrap().len(), 41);
+    assert_eq!(v["schema"], "fmc/ident-current-torque/v1");
+    assert!(v["points"][0]["current_A"].is_number(), "{v}");
+    assert!(v["points"][0]["torque_Nm"].is_number(), "{v}");
+    // Standard error is a pipe: the procedure's progress is one final line.
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].starts_with("ident current-torque module 3 41 points in "),
+        "{err}"
+    );
     let text = std::fs::read_to_string(&map).unwrap();
     assert!(text.contains("dead_band = ") && text.contains("torque_per_amp = "));
     std::fs::remove_dir_all(&dir).ok();

@@ -46,7 +46,7 @@ fn torques(robot: &str) -> Vec<f64> {
     ]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    v["tau"]
+    v["tau_Nm"]
         .as_array()
         .unwrap()
         .iter()

@@ -51,6 +51,8 @@ fn scan_status_and_move_on_the_in_process_simulator() {
     );
     let out = ok(&["powercube", "status", "--bus", "sim", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["schema"], "fmc/powercube-status/v1");
+    let v = &v["modules"];
     assert_eq!(v.as_array().unwrap().len(), 6);
     assert!(
         v[0]["flags"]
@@ -92,7 +94,12 @@ fn scan_status_and_move_on_the_in_process_simulator() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!((pos - 20f64.to_radians()).abs() < 3e-3, "{out}");
+    // --deg: the printed position is in degrees too, and says so.
+    assert!((pos - 20.0).abs() < 3e-3f64.to_degrees(), "{out}");
+    assert!(
+        out.contains(" deg  vel ") && out.contains(" deg/s  cur "),
+        "{out}"
+    );
     let out = ok(&[
         "powercube",
         "vel",
@@ -161,7 +168,7 @@ fn the_served_simulated_arm_over_socketcand() {
     ]);
     let out = ok(&["powercube", "status", "--bus", b, "--id", "3", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let p = v[0]["position"].as_f64().unwrap();
+    let p = v["modules"][0]["position_rad"].as_f64().unwrap();
     assert!((p - 0.25).abs() < 3e-3, "{out}");
     ok(&[
         "powercube",

@@ -428,7 +428,8 @@ fn values_that_cannot_go_on_the_wire_are_refused_before_the_bus_is_opened() {
         all.extend(["--bus", &b, "--id", "3"]);
         let o = fmc(&all);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{all:?}: {err}");
+        // Values the command cannot accept are usage errors (exit status 2).
+        assert_eq!(o.status.code(), Some(2), "{all:?}: {err}");
         assert!(
             err.contains(says) && !err.contains("panicked"),
             "{all:?}: {err}"

@@ -221,8 +221,8 @@ fn locked_joints_move_as_the_same_joints_made_fixed() {
     let at_zero = run(&f.movable, &tip, "dynamics", &state);
     let locked = run(&f.movable, &LOCKS, "dynamics", &state);
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    numbers(&at_zero["tau"], &mut a);
-    numbers(&locked["tau"], &mut b);
+    numbers(&at_zero["tau_Nm"], &mut a);
+    numbers(&locked["tau_Nm"], &mut b);
     assert!(a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 1e-6));
     // The integrator sees the same model.
     let sim = ["--tau", "0,0", "--duration", "0.05", "--json"];
@@ -231,7 +231,7 @@ fn locked_joints_move_as_the_same_joints_made_fixed() {
     assert_close(&locked, &fixed, "simulate");
     // And inverse kinematics, to the pose FK gives at q = (0.3, -0.6).
     let t = run(&f.movable, &LOCKS, "fk", &["--q", "0.3,-0.6", "--json"]);
-    let at = |r: usize, c: usize| t["T"][r][c].as_f64().unwrap();
+    let at = |r: usize, c: usize| t["T_si"][r][c].as_f64().unwrap();
     let (rx, ry, rz) = (
         at(2, 1).atan2(at(2, 2)),
         (-at(2, 0)).atan2(at(0, 0).hypot(at(1, 0))),
@@ -249,9 +249,9 @@ fn locked_joints_move_as_the_same_joints_made_fixed() {
     ];
     let a = run(&f.movable, &LOCKS, "ik", &pose);
     let b = run(&f.fixed, &tip, "ik", &pose);
-    assert_close(&a["q"], &b["q"], "ik");
-    assert!((a["q"][0].as_f64().unwrap() - 0.3).abs() < 1e-6, "{a}");
-    assert!((a["q"][1].as_f64().unwrap() + 0.6).abs() < 1e-6, "{a}");
+    assert_close(&a["q_rad"], &b["q_rad"], "ik");
+    assert!((a["q_rad"][0].as_f64().unwrap() - 0.3).abs() < 1e-6, "{a}");
+    assert!((a["q_rad"][1].as_f64().unwrap() + 0.6).abs() < 1e-6, "{a}");
 }
 
 #[test]

@@ -165,6 +165,8 @@ impl<L: CartesianLaw> PositionForceController<L> {
             });
         }
         let n = chain.dof();
+        let mut supervisor = supervisor;
+        supervisor.set_period(dt);
         Ok(Self {
             data: ChainData::new(&chain),
             chain,

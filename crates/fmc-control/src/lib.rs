@@ -61,8 +61,8 @@ pub use null_space::{ArmCriterion, Goal, JointCriterion, Manipulability, joint_r
 pub use resolve::{Resolution, Resolver};
 pub use runner::{CycleStats, LoopRunner, RATE_RANGE_HZ};
 pub use supervisor::{
-    JointLimitPolicy, SafetyLimits, SensorVerdict, StabilityLimits, StopDetail, StopReason,
-    Supervisor, saturated,
+    DEFAULT_FOLLOWING_ERROR_RAD, JointLimitPolicy, SafetyLimits, SensorVerdict, StabilityLimits,
+    StopDetail, StopReason, Supervisor, saturated,
 };
 pub use task_law::TaskLaw;
 pub use torque::TorqueTaskController;

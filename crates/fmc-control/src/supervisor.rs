@@ -58,6 +58,18 @@ pub enum StopReason {
         /// The largest force magnitude seen in contact, N.
         peak: f64,
     },
+    /// Contact was lost in the contact phase and not regained within
+    /// [`StabilityLimits::regain_contact_s`] (the work piece taken away, a tool that
+    /// slipped off the edge): the force stayed below [`StabilityLimits::release_n`] for
+    /// `after_s`. Its code is `contact-lost`, as [`StopReason::ContactLost`]'s.
+    ContactNotRegained {
+        /// Time out of contact at the stop, s.
+        after_s: f64,
+        /// The allowed time ([`StabilityLimits::regain_contact_s`]), s.
+        limit_s: f64,
+        /// The largest force magnitude seen in contact, N.
+        peak: f64,
+    },
     /// The sensor was loaded when it was to be biased (the arm started in contact, or
     /// something leans on the tool): the bias would hide that load.
     LoadedAtBias {
@@ -89,7 +101,7 @@ pub enum StopReason {
     },
     /// A joint command reached its limit and the policy is [`JointLimitPolicy::Refuse`].
     JointLimit {
-        /// Joint index (0-based).
+        /// Joint index (0-based; messages and [`StopReason::detail`] count from 1).
         joint: usize,
         /// The commanded value, rad.
         value: f64,
@@ -98,7 +110,7 @@ pub enum StopReason {
     },
     /// Measured and commanded joints differ by more than the following-error limit.
     FollowingError {
-        /// Joint index.
+        /// Joint index (0-based; messages and [`StopReason::detail`] count from 1).
         joint: usize,
         /// The error, rad.
         error: f64,
@@ -147,6 +159,14 @@ impl fmt::Display for StopReason {
                 f,
                 "contact lost {losses} times in the contact phase (limit {limit}; impacts up to {peak:.1} N)"
             ),
+            Self::ContactNotRegained {
+                after_s,
+                limit_s,
+                peak,
+            } => write!(
+                f,
+                "contact lost in the contact phase and not regained for {after_s:.2} s (limit {limit_s:.2} s; contact up to {peak:.1} N)"
+            ),
             Self::LoadedAtBias { axis, value, limit } => write!(
                 f,
                 "sensor loaded at bias: axis {} read {value:.3} beyond the tool's weight (limit {limit:.3}); the arm may have started in contact",
@@ -164,7 +184,8 @@ impl fmt::Display for StopReason {
             } => {
                 write!(
                     f,
-                    "joint {joint} limit (commanded {value:.4} rad, limit {limit:.4} rad)"
+                    "joint {} limit (commanded {value:.4} rad, limit {limit:.4} rad)",
+                    joint + 1
                 )
             }
             Self::FollowingError {
@@ -174,7 +195,8 @@ impl fmt::Display for StopReason {
             } => {
                 write!(
                     f,
-                    "following error on joint {joint}: {error:.4} rad (limit {limit:.4} rad)"
+                    "following error on joint {}: {error:.4} rad (limit {limit:.4} rad)",
+                    joint + 1
                 )
             }
             Self::Resolution(e) => write!(f, "resolution: {e}"),
@@ -206,8 +228,17 @@ pub struct StopDetail {
 impl StopReason {
     /// The axis, value and limit of the stop ([`StopDetail`]).
     pub fn detail(&self) -> StopDetail {
-        const JOINT: [&str; 8] = [
-            "joint 0", "joint 1", "joint 2", "joint 3", "joint 4", "joint 5", "joint 6", "joint 7",
+        // Joints counted from 1, up to the model limit (fmc_model::MAX_JOINTS = 64).
+        const JOINT: [&str; 64] = [
+            "joint 1", "joint 2", "joint 3", "joint 4", "joint 5", "joint 6", "joint 7", "joint 8",
+            "joint 9", "joint 10", "joint 11", "joint 12", "joint 13", "joint 14", "joint 15",
+            "joint 16", "joint 17", "joint 18", "joint 19", "joint 20", "joint 21", "joint 22",
+            "joint 23", "joint 24", "joint 25", "joint 26", "joint 27", "joint 28", "joint 29",
+            "joint 30", "joint 31", "joint 32", "joint 33", "joint 34", "joint 35", "joint 36",
+            "joint 37", "joint 38", "joint 39", "joint 40", "joint 41", "joint 42", "joint 43",
+            "joint 44", "joint 45", "joint 46", "joint 47", "joint 48", "joint 49", "joint 50",
+            "joint 51", "joint 52", "joint 53", "joint 54", "joint 55", "joint 56", "joint 57",
+            "joint 58", "joint 59", "joint 60", "joint 61", "joint 62", "joint 63", "joint 64",
         ];
         let joint = |j: usize| JOINT.get(j).copied().unwrap_or("joint");
         let d = |axis, value, limit| StopDetail { axis, value, limit };
@@ -224,6 +255,9 @@ impl StopReason {
             Self::ContactLost { losses, limit, .. } => {
                 d("contact", f64::from(losses), f64::from(limit))
             }
+            Self::ContactNotRegained {
+                after_s, limit_s, ..
+            } => d("contact", after_s, limit_s),
             Self::LoadedAtBias { axis, value, limit } => d(axis_name(axis), value, limit),
             Self::NonFinite { what } => d(what, f64::NAN, f64::NAN),
             Self::StaleSensor { cycles } => d("sensor", f64::from(cycles), f64::from(cycles)),
@@ -257,7 +291,7 @@ impl StopReason {
             Self::ForceLimit { .. } => "force-limit",
             Self::SensorSaturated { .. } => "sensor-saturated",
             Self::Oscillation { .. } => "oscillation",
-            Self::ContactLost { .. } => "contact-lost",
+            Self::ContactLost { .. } | Self::ContactNotRegained { .. } => "contact-lost",
             Self::LoadedAtBias { .. } => "loaded-at-bias",
             Self::NonFinite { .. } => "non-finite",
             Self::StaleSensor { .. } => "stale-sensor",
@@ -280,6 +314,14 @@ impl StopReason {
 ///   contact phase): contact is made when the force exceeds `touch_n` and lost when it
 ///   falls below `release_n`; the `max_contact_losses`-th loss stops. A force law that
 ///   keeps contact loses it never; a limit cycle of impacts loses it every period.
+/// * **Contact not regained** (in the contact phase, while the task's force reference is at
+///   least `touch_n` — [`Supervisor::set_contact_reference`] — and once the supervisor has
+///   seen contact there): out of contact (below `release_n`) for longer than
+///   `regain_contact_s` stops — the work piece is gone and the force law would drive the
+///   tool on at its speed limit. Counted in fresh cycles of the controller's period
+///   ([`Supervisor::set_period`]; no period: not checked). Cycles outside the contact
+///   phase (an approach, a retract) or at a smaller reference (the trough of a tracked
+///   profile) do not count, and contact must be seen again before the time runs.
 /// * **Growing oscillation** (any phase): the force magnitude and each position axis are
 ///   followed by a reversal detector with a hysteresis band (`force_band_n`,
 ///   `position_band_m`: smaller reversals are noise); `growing_swings` consecutive
@@ -305,12 +347,18 @@ pub struct StabilityLimits {
     pub min_force_swing_n: f64,
     /// Smallest last position half-swing that stops, m.
     pub min_position_swing_m: f64,
+    /// Longest time out of contact in the contact phase before a stop, s (`> 0`;
+    /// infinite: never).
+    pub regain_contact_s: f64,
 }
 
 impl Default for StabilityLimits {
     /// 5 N touch, 1 N release (above the processed noise of the thesis's sensor, 0.2 N),
     /// the 3rd loss of contact stops; reversals beyond 5 N and 5 mm; 4 consecutive
-    /// half-swings each 1.25 times the one before, the last at least 40 N or 20 mm.
+    /// half-swings each 1.25 times the one before, the last at least 40 N or 20 mm;
+    /// contact not regained within 0.5 s stops (the tool travels at most 25 mm at the
+    /// default 50 mm/s speed limit meanwhile, and a bounce on touching, or a limit cycle
+    /// of impacts, regains contact well within it).
     fn default() -> Self {
         Self {
             touch_n: 5.0,
@@ -322,6 +370,7 @@ impl Default for StabilityLimits {
             growth: 1.25,
             min_force_swing_n: 40.0,
             min_position_swing_m: 0.02,
+            regain_contact_s: 0.5,
         }
     }
 }
@@ -421,7 +470,8 @@ pub struct SafetyLimits {
     pub max_joint_speed: f64,
     /// Consecutive stale cycles that stop the arm (`>= 1`).
     pub stale_cycles: u32,
-    /// Largest |measured − commanded| joint error, rad (`None`: unchecked).
+    /// Largest |measured − commanded| joint error, rad (`None`: unchecked). Default
+    /// [`DEFAULT_FOLLOWING_ERROR_RAD`].
     pub following_error: Option<f64>,
     /// Divergence and limit-cycle detection ([`Supervisor::observe`]; `None`: off).
     pub stability: Option<StabilityLimits>,
@@ -431,7 +481,8 @@ impl SafetyLimits {
     /// Defaults for the thesis's testbed: the Gamma 30/100 capacity (150 / 150 / 300 lbf,
     /// 600 in-lb), 50 mm/s, 0.5 rad/s, no workspace box, the given joint limits with a
     /// 1° margin and [`JointLimitPolicy::Clamp`], 1 rad/s per joint, stop after 3 stale
-    /// cycles, the default [`StabilityLimits`].
+    /// cycles, a following error beyond [`DEFAULT_FOLLOWING_ERROR_RAD`] (2°) stops, the
+    /// default [`StabilityLimits`].
     pub fn thesis_defaults(joint_limits: Vec<(f64, f64)>) -> Self {
         use fmc_math::units::{inlb_to_nm, lbf_to_n};
         let (t, a, m) = (lbf_to_n(150.0), lbf_to_n(300.0), inlb_to_nm(600.0));
@@ -445,11 +496,24 @@ impl SafetyLimits {
             joint_policy: JointLimitPolicy::Clamp,
             max_joint_speed: 1.0,
             stale_cycles: 3,
-            following_error: None,
+            following_error: Some(DEFAULT_FOLLOWING_ERROR_RAD),
             stability: Some(StabilityLimits::default()),
         }
     }
 }
+
+/// The default following-error limit of [`SafetyLimits::thesis_defaults`], rad: 2°.
+///
+/// The joints are checked against the command they had one period to follow. A servo
+/// that follows is a fraction of a degree behind it: the tasks of `fixtures/tasks/` stay
+/// below 0.6° on every simulated arm (the servo plant, the simulated PowerCube modules,
+/// the 7-joint arm), so 2° leaves a margin of more than three. It is a quarter of what a
+/// PowerCube itself allows (its `MaxDeltaPos`, 0.15 rad in `fixtures/modules/`), so a
+/// blocked joint stops the cell, with the joint and its error named, before the module
+/// faults. A blocked joint is found once the command has moved 2° past it: at once in a
+/// fast move, after a few seconds in steady contact (`docs/reliability.md`). A cell
+/// file's `[safety] following_error_deg` replaces it.
+pub const DEFAULT_FOLLOWING_ERROR_RAD: f64 = 2.0 * core::f64::consts::PI / 180.0;
 
 /// The verdict on one sensor reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -489,6 +553,14 @@ pub struct Supervisor {
     in_contact: bool,
     contact_losses: u32,
     contact_peak: f64,
+    /// Contact seen in the current contact phase (the time-out runs only after it).
+    contact_seen: bool,
+    /// Fresh cycles out of contact in the contact phase since contact was seen.
+    out_of_contact: u32,
+    /// The controller's period, s ([`Supervisor::set_period`]).
+    period_s: Option<f64>,
+    /// The task's force reference along the normal ([`Supervisor::set_contact_reference`]).
+    contact_reference: Option<f64>,
     force_swings: SwingMonitor,
     position_swings: [SwingMonitor; 3],
 }
@@ -517,11 +589,15 @@ impl Supervisor {
                     && s.growth > 1.0
                     && pos(s.min_force_swing_n)
                     && pos(s.min_position_swing_m)
-            });
+                    && s.regain_contact_s > 0.0
+            })
+            && limits
+                .following_error
+                .is_none_or(|e| e > 0.0 && !e.is_nan());
         if !valid {
             return Err(ControlError::InvalidParameter {
                 what: "safety limits",
-                reason: "speeds and wrench limits must be > 0, stale_cycles >= 1, stability thresholds > 0 (release < touch, growth > 1)",
+                reason: "speeds and wrench limits must be > 0, stale_cycles >= 1, stability thresholds > 0 (release < touch, growth > 1, regain time > 0), following error > 0",
             });
         }
         Ok(Self {
@@ -535,6 +611,10 @@ impl Supervisor {
             in_contact: false,
             contact_losses: 0,
             contact_peak: 0.0,
+            contact_seen: false,
+            out_of_contact: 0,
+            period_s: None,
+            contact_reference: None,
             force_swings: SwingMonitor::default(),
             position_swings: [SwingMonitor::default(); 3],
         })
@@ -567,6 +647,8 @@ impl Supervisor {
         self.in_contact = false;
         self.contact_losses = 0;
         self.contact_peak = 0.0;
+        self.contact_seen = false;
+        self.out_of_contact = 0;
         self.force_swings = SwingMonitor::default();
         self.position_swings = [SwingMonitor::default(); 3];
     }
@@ -574,7 +656,27 @@ impl Supervisor {
     /// Says whether the task is in its contact phase (a force-controlled axis along the
     /// contact normal, after the first contact): losses of contact count only then.
     pub fn set_contact_phase(&mut self, on: bool) {
+        if !on {
+            self.contact_seen = false;
+            self.out_of_contact = 0;
+        }
         self.contact_phase = on;
+    }
+
+    /// Says what force the task asks for along the contact normal now, N (the force
+    /// law's reference): the contact time-out ([`StabilityLimits::regain_contact_s`]) runs
+    /// only while it is at least [`StabilityLimits::touch_n`] — at a smaller reference (the
+    /// trough of a tracked profile, a phase that lets go) being out of contact is what the
+    /// task asks for. Never set: every contact phase counts.
+    pub fn set_contact_reference(&mut self, reference_n: f64) {
+        self.contact_reference = Some(reference_n);
+    }
+
+    /// Sets the period of the cycles [`Supervisor::observe`] sees, s (the controllers set
+    /// their own): the contact time-out ([`StabilityLimits::regain_contact_s`]) counts
+    /// cycles of it. A non-positive or non-finite period switches the time-out off.
+    pub fn set_period(&mut self, dt: f64) {
+        self.period_s = (dt.is_finite() && dt > 0.0).then_some(dt);
     }
 
     /// Losses of contact counted in the contact phase so far.
@@ -621,6 +723,26 @@ impl Supervisor {
         } else if f > st.touch_n {
             self.in_contact = true;
             self.contact_peak = self.contact_peak.max(f);
+        }
+        let demanded = self.contact_phase && self.contact_reference.is_none_or(|r| r >= st.touch_n);
+        if !demanded {
+            self.contact_seen = false;
+            self.out_of_contact = 0;
+        } else if self.in_contact {
+            self.contact_seen = true;
+            self.out_of_contact = 0;
+        } else if self.contact_seen {
+            self.out_of_contact = self.out_of_contact.saturating_add(1);
+            if let Some(dt) = self.period_s {
+                let after_s = f64::from(self.out_of_contact) * dt;
+                if after_s > st.regain_contact_s {
+                    return Err(self.stop(StopReason::ContactNotRegained {
+                        after_s,
+                        limit_s: st.regain_contact_s,
+                        peak: self.contact_peak,
+                    }));
+                }
+            }
         }
         if let Some((swing, n)) = self.force_swings.push(f, st.force_band_n, st.growth)
             && n >= st.growing_swings
@@ -907,6 +1029,88 @@ mod tests {
             Err(StopReason::SensorFault(ErrorKind::DeviceFault))
         );
         assert_eq!(s.stopped().map(|r| r.code()), Some("sensor-fault"));
+    }
+
+    #[test]
+    fn contact_not_regained_in_time_stops_and_other_phases_do_not_count() {
+        let p = Vector3::zeros();
+        let w = |f: f64| Vector6::new(0.0, 0.0, f, 0.0, 0.0, 0.0);
+        let run = |s: &mut Supervisor, f: f64, n: u32| -> Result<(), StopReason> {
+            for _ in 0..n {
+                s.observe(&w(f), &p)?;
+            }
+            Ok(())
+        };
+        // Many losses allowed: only the time-out stops here.
+        let sup = || {
+            let mut l = SafetyLimits::thesis_defaults(vec![]);
+            if let Some(st) = l.stability.as_mut() {
+                st.max_contact_losses = 100;
+            }
+            Supervisor::new(l).unwrap()
+        };
+        let mut s = sup();
+        s.set_period(0.1);
+        s.set_contact_phase(true);
+        s.set_contact_reference(20.0);
+        run(&mut s, 20.0, 5).unwrap();
+        // Out of contact for 0.5 s: still allowed; the 6th cycle (0.6 s) stops.
+        run(&mut s, 0.0, 5).unwrap();
+        let r = run(&mut s, 0.0, 1).unwrap_err();
+        assert_eq!(r.code(), "contact-lost");
+        let d = r.detail();
+        assert_eq!(d.axis, "contact");
+        assert!(
+            (d.value - 0.6).abs() < 1e-9 && (d.limit - 0.5).abs() < 1e-12,
+            "{d:?}"
+        );
+
+        // Regained in time: the time restarts.
+        let mut s = sup();
+        s.set_period(0.1);
+        s.set_contact_phase(true);
+        run(&mut s, 20.0, 2).unwrap();
+        run(&mut s, 0.0, 4).unwrap();
+        run(&mut s, 20.0, 1).unwrap();
+        run(&mut s, 0.0, 4).unwrap();
+        // Outside the contact phase, or at a reference below the touch force, out of
+        // contact is what the task asks for.
+        s.set_contact_phase(false);
+        run(&mut s, 0.0, 20).unwrap();
+        s.set_contact_phase(true);
+        run(&mut s, 20.0, 1).unwrap();
+        s.set_contact_reference(2.0);
+        run(&mut s, 0.0, 20).unwrap();
+        // Contact must be seen again before the time runs.
+        s.set_contact_reference(20.0);
+        run(&mut s, 0.0, 20).unwrap();
+        // Without a period the time-out is off (losses still count).
+        let mut s = sup();
+        s.set_contact_phase(true);
+        run(&mut s, 20.0, 1).unwrap();
+        run(&mut s, 0.0, 50).unwrap();
+    }
+
+    #[test]
+    fn the_default_following_error_limit_stops_a_joint_that_does_not_follow() {
+        let mut s = sup();
+        assert_eq!(
+            s.limits().following_error,
+            Some(DEFAULT_FOLLOWING_ERROR_RAD)
+        );
+        let lim = DEFAULT_FOLLOWING_ERROR_RAD;
+        s.check_joints(&[0.0, 0.5 * lim], &[0.0, 0.0]).unwrap();
+        assert_eq!(
+            s.check_joints(&[0.0, 0.0], &[0.0, 1.5 * lim]),
+            Err(StopReason::FollowingError {
+                joint: 1,
+                error: -1.5 * lim,
+                limit: lim
+            })
+        );
+        let mut l = SafetyLimits::thesis_defaults(vec![]);
+        l.following_error = Some(0.0);
+        assert!(Supervisor::new(l).is_err());
     }
 
     #[test]

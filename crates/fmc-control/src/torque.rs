@@ -86,6 +86,8 @@ impl TorqueTaskController {
                     .unwrap_or(f64::INFINITY)
             })
             .collect();
+        let mut supervisor = supervisor;
+        supervisor.set_period(task.period());
         Ok(Self {
             data: ChainData::new(&chain),
             phases: task.phases.clone(),

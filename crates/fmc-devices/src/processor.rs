@@ -176,7 +176,7 @@ pub enum ConfigError {
     #[error("filter parameter: {0}")]
     Signal(#[from] SignalError),
     /// A capacity limit is not finite and positive.
-    #[error("rated capacity axis {axis} must be finite and > 0")]
+    #[error("rated capacity axis {} must be finite and > 0", wrench_axis(*.axis))]
     Capacity {
         /// Axis index 0..6 (`[Fx Fy Fz τx τy τz]`).
         axis: usize,
@@ -198,12 +198,19 @@ impl Error for ConfigError {
     }
 }
 
+/// The name of wrench axis `i` (`[Fx Fy Fz Tx Ty Tz]`) in error messages.
+fn wrench_axis(i: usize) -> String {
+    ["Fx", "Fy", "Fz", "Tx", "Ty", "Tz"]
+        .get(i)
+        .map_or_else(|| format!("{}", i + 1), |n| (*n).to_string())
+}
+
 /// A sample could not be processed.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 #[non_exhaustive]
 pub enum ProcessError {
     /// The reading has a NaN or infinite component.
-    #[error("reading axis {axis} is not finite ({value})")]
+    #[error("reading axis {} is not finite ({value})", wrench_axis(*.axis))]
     NonFinite {
         /// Axis index 0..6.
         axis: usize,
@@ -212,7 +219,10 @@ pub enum ProcessError {
     },
     /// The reading reaches the rated capacity on an axis, or the device flagged
     /// saturation (then `limit` is NaN when no capacity is configured).
-    #[error("saturated: axis {axis} reads {value}, rated capacity {limit}")]
+    #[error(
+        "saturated: axis {} reads {value}, rated capacity {limit}",
+        wrench_axis(*.axis)
+    )]
     Saturated {
         /// Axis index 0..6 (`[Fx Fy Fz τx τy τz]`), 0 when only the device flagged it.
         axis: usize,

@@ -49,7 +49,7 @@ pub enum IdentificationError {
         distinct: usize,
     },
     /// An observation holds NaN or an infinity.
-    #[error("observation {index} is not finite")]
+    #[error("observation {} is not finite (counted from 1)", .index + 1)]
     NotFinite {
         /// Index of the observation.
         index: usize,

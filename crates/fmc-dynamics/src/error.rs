@@ -5,7 +5,7 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum DynamicsError {
     /// An input holds NaN or an infinity.
-    #[error("{what}[{index}] is not finite")]
+    #[error("{what} entry {} is not finite (counted from 1)", .index + 1)]
     NotFinite {
         /// Which input.
         what: &'static str,
@@ -14,7 +14,10 @@ pub enum DynamicsError {
     },
     /// The mass matrix is not positive definite (the factorisation failed at `joint`,
     /// 0-based): the links beyond that joint carry no mass or inertia about its axis.
-    #[error("mass matrix is not positive definite (pivot of joint {joint} is not positive)")]
+    #[error(
+        "mass matrix is not positive definite (pivot of joint {} is not positive; joints counted from 1)",
+        .joint + 1
+    )]
     SingularMassMatrix {
         /// 0-based joint index of the failed pivot.
         joint: usize,

@@ -296,59 +296,63 @@ pub struct Run {
 }
 
 impl Run {
-    /// Writes the samples as CSV, one row per step: `t,q,qd,q_des,qd_des,v1..,i1..,
-    /// qd_m1..,tau_m1..,tau_ext` then `tau_ext_plant,burr,w,tau_out,tau_cmd,q_m1..,ke_m1..,
-    /// ke_link,qd_null1..`.
-    pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    /// The CSV header of [`Run::write_csv`]: `name_unit` columns (SI), prime movers counted
+    /// from 1: `t_s,q_rad,qd_rad_per_s,q_des_rad,qd_des_rad_per_s,v1_V..,i1_A..,
+    /// qd_m1_rad_per_s..,tau_m1_Nm..,tau_ext_Nm,tau_ext_plant_Nm,burr_Nm_s_per_rad,w,
+    /// tau_out_Nm,tau_cmd_Nm,q_m1_rad..,ke_m1_J..,ke_link_J,qd_null1_rad_per_s..`.
+    pub fn csv_header(&self) -> String {
         let n = self.n_motors;
-        let cols = |name: &str| {
+        let cols = |name: &str, unit: &str| {
             (1..=n)
-                .map(|k| format!("{name}{k}"))
+                .map(|k| format!("{name}{k}_{unit}"))
                 .collect::<Vec<_>>()
                 .join(",")
         };
-        writeln!(
-            out,
-            "t,q,qd,q_des,qd_des,{},{},{},{},tau_ext,tau_ext_plant,burr,w,tau_out,tau_cmd,{},{},ke_link,{}",
-            cols("v"),
-            cols("i"),
-            cols("qd_m"),
-            cols("tau_m"),
-            cols("q_m"),
-            cols("ke_m"),
-            cols("qd_null")
-        )?;
-        let arr = |a: &[f64; MAX_MOTORS]| {
-            a[..n]
-                .iter()
-                .map(|x| format!("{x:.9e}"))
-                .collect::<Vec<_>>()
-                .join(",")
-        };
+        format!(
+            "t_s,q_rad,qd_rad_per_s,q_des_rad,qd_des_rad_per_s,{},{},{},{},tau_ext_Nm,tau_ext_plant_Nm,burr_Nm_s_per_rad,w,tau_out_Nm,tau_cmd_Nm,{},{},ke_link_J,{}",
+            cols("v", "V"),
+            cols("i", "A"),
+            cols("qd_m", "rad_per_s"),
+            cols("tau_m", "Nm"),
+            cols("q_m", "rad"),
+            cols("ke_m", "J"),
+            cols("qd_null", "rad_per_s")
+        )
+    }
+
+    /// The values of one CSV row of `s` in the order of [`Run::csv_header`], appended to
+    /// `row` (cleared first).
+    pub fn csv_row(&self, s: &Sample, row: &mut Vec<f64>) {
+        let n = self.n_motors;
+        row.clear();
+        row.extend([s.t, s.q, s.qd, s.q_des, s.qd_des]);
+        row.extend(&s.v[..n]);
+        row.extend(&s.i[..n]);
+        row.extend(&s.qd_m[..n]);
+        row.extend(&s.tau_m[..n]);
+        row.extend([
+            s.tau_ext,
+            s.tau_ext_plant,
+            s.burr,
+            s.w,
+            s.tau_out,
+            s.tau_cmd,
+        ]);
+        row.extend(&s.q_m[..n]);
+        row.extend(&s.ke_m[..n]);
+        row.push(s.ke_link);
+        row.extend(&s.qd_null[..n]);
+    }
+
+    /// Writes the samples as CSV, one row per step, with [`Run::csv_header`]'s columns and
+    /// every number in `{:.9e}` form (ten significant digits).
+    pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        writeln!(out, "{}", self.csv_header())?;
+        let mut row = Vec::new();
         for s in &self.samples {
-            writeln!(
-                out,
-                "{:.6},{:.9e},{:.9e},{:.9e},{:.9e},{},{},{},{},{:.9e},{:.9e},{},{},{:.9e},{:.9e},{},{},{:.9e},{}",
-                s.t,
-                s.q,
-                s.qd,
-                s.q_des,
-                s.qd_des,
-                arr(&s.v),
-                arr(&s.i),
-                arr(&s.qd_m),
-                arr(&s.tau_m),
-                s.tau_ext,
-                s.tau_ext_plant,
-                s.burr,
-                s.w,
-                s.tau_out,
-                s.tau_cmd,
-                arr(&s.q_m),
-                arr(&s.ke_m),
-                s.ke_link,
-                arr(&s.qd_null)
-            )?;
+            self.csv_row(s, &mut row);
+            let text: Vec<String> = row.iter().map(|x| format!("{x:.9e}")).collect();
+            writeln!(out, "{}", text.join(","))?;
         }
         Ok(())
     }

@@ -280,8 +280,20 @@ fn the_csv_has_one_row_per_step_and_the_required_columns() {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     for col in [
-        "t", "q", "qd", "q_des", "qd_des", "v1", "v2", "i1", "i2", "qd_m1", "qd_m2", "tau_m1",
-        "tau_m2", "tau_ext",
+        "t_s",
+        "q_rad",
+        "qd_rad_per_s",
+        "q_des_rad",
+        "qd_des_rad_per_s",
+        "v1_V",
+        "v2_V",
+        "i1_A",
+        "i2_A",
+        "qd_m1_rad_per_s",
+        "qd_m2_rad_per_s",
+        "tau_m1_Nm",
+        "tau_m2_Nm",
+        "tau_ext_Nm",
     ] {
         assert!(header.contains(&col), "missing {col}");
     }

@@ -10,6 +10,9 @@
 //!   that dies leaves no file that looks complete.
 //! * [`Recording`]: the reader behind `fmc log info` (topics, counts, duration) and
 //!   `fmc log export --topic T --csv` (one row per message, unit-suffixed headers).
+//! * [`CHANNELS`], [`messages`], [`run_end`]: the channels (topic, schema name, JSON
+//!   Schema) and how a sample becomes their JSON messages, which the live view
+//!   (`fmc-live`) serves as they are recorded.
 //!
 //! [MCAP]: https://mcap.dev
 //!
@@ -43,5 +46,5 @@ mod writer;
 pub use error::RecordError;
 pub use reader::{MAX_RECORDING_BYTES, Recording, TopicInfo};
 pub use sample::{CycleSample, MAX_JOINTS};
-pub use schema::TOPICS;
+pub use schema::{CHANNELS, RUN_END_CHANNEL, TOPICS, Topic, messages, run_end};
 pub use writer::{Recorder, RecordingSummary, RunInfo};

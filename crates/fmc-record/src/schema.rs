@@ -7,10 +7,17 @@ use serde_json::{Value, json};
 use crate::sample::CycleSample;
 
 /// One channel: topic, schema name, JSON Schema (draft 2020-12) of its messages, what it is.
-pub(crate) struct Topic {
+/// The recording and the live view (`fmc-live`) both serve these channels, messages
+/// encoded `json`, schemas encoded `jsonschema`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Topic {
+    /// The topic, e.g. `/fmc/wrench`.
     pub topic: &'static str,
+    /// The schema's name, e.g. `fmc.Wrench` (`foxglove.PoseInFrame` for the pose).
     pub schema_name: &'static str,
+    /// The JSON Schema of the topic's messages, as text.
     pub schema: &'static str,
+    /// What the topic carries (`docs/recording.md`).
     pub what: &'static str,
 }
 
@@ -21,9 +28,11 @@ const JOINTS: &str = r#"{"type":"object","title":"fmc.Joints","properties":{"t_s
 const CONTROL: &str = r#"{"type":"object","title":"fmc.Control","properties":{"t_s":{"type":"number"},"cycle":{"type":"integer"},"phase":{"type":"integer"},"phase_name":{"type":"string"},"reference_N":{"type":["number","null"]},"normal_force_N":{"type":["number","null"]},"dux_m":{"type":["number","null"]},"duy_m":{"type":["number","null"]},"duz_m":{"type":["number","null"]},"dwx_rad":{"type":["number","null"]},"dwy_rad":{"type":["number","null"]},"dwz_rad":{"type":["number","null"]},"held":{"type":"boolean","description":"no fresh sensor sample: no motion commanded"},"supervisor":{"type":"string","description":"running or stopped"},"stop_reason":{"type":["string","null"]}}}"#;
 const TRUTH: &str = r#"{"type":"object","title":"fmc.Truth","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"z_m":{"type":"number"}}}"#;
 const LOOP: &str = r#"{"type":"object","title":"fmc.Loop","properties":{"t_s":{"type":"number"},"cycle":{"type":"integer"},"busy_s":{"type":["number","null"]},"dropped":{"type":"integer","description":"samples the recorder dropped so far (its queue was full)"}}}"#;
-const RUN_END: &str = r#"{"type":"object","title":"fmc.RunEnd","properties":{"cycles":{"type":"integer"},"dropped":{"type":"integer"},"stopped":{"type":["string","null"],"description":"the supervisor's stop code, null when the run completed"}}}"#;
+const RUN_END_SCHEMA: &str = r#"{"type":"object","title":"fmc.RunEnd","properties":{"cycles":{"type":"integer"},"dropped":{"type":"integer"},"stopped":{"type":["string","null"],"description":"the supervisor's stop code, null when the run completed"}}}"#;
 
-pub(crate) const ALL: [Topic; 9] = [
+/// Every channel, in a fixed order: [`messages`] names a channel by its index here, and
+/// the last one ([`RUN_END_CHANNEL`]) carries the end-of-run message ([`run_end`]).
+pub const CHANNELS: [Topic; 9] = [
     Topic {
         topic: "/fmc/wrench",
         schema_name: "fmc.Wrench",
@@ -75,7 +84,7 @@ pub(crate) const ALL: [Topic; 9] = [
     Topic {
         topic: "/fmc/run",
         schema_name: "fmc.RunEnd",
-        schema: RUN_END,
+        schema: RUN_END_SCHEMA,
         what: "one message at the end: cycles, samples dropped, the stop code (null: completed)",
     },
 ];
@@ -106,9 +115,23 @@ fn wrench(s: &CycleSample, w: &[f64; 6], frame: &str) -> Value {
     })
 }
 
-/// The messages of one sample: `(index into ALL, JSON)`; topics a sample has no data for
-/// (no raw wrench, no truth) are left out.
-pub(crate) fn messages(s: &CycleSample, phases: &[String], dropped: u64) -> Vec<(usize, Value)> {
+/// The index in [`CHANNELS`] of `/fmc/run`, the one message at the end of a run.
+pub const RUN_END_CHANNEL: usize = CHANNELS.len() - 1;
+
+/// The channels under the name the writer and the reader use.
+pub(crate) use self::CHANNELS as ALL;
+
+/// The end-of-run message of `/fmc/run`: `cycles` run, samples `dropped`, and the
+/// supervisor's stop code (`None`, JSON `null`: the run completed).
+pub fn run_end(cycles: u64, dropped: u64, stopped: Option<&str>) -> Value {
+    json!({"cycles": cycles, "dropped": dropped, "stopped": stopped})
+}
+
+/// The messages of one sample, `(index into [`CHANNELS`], JSON)`, with `dropped` the samples
+/// dropped so far (written to `/fmc/loop`); topics a sample has no data for (no raw
+/// wrench, no truth) are left out. `phases` are the task's phase names, indexed by
+/// [`CycleSample::phase`]. Allocates: call it off the control loop's thread.
+pub fn messages(s: &CycleSample, phases: &[String], dropped: u64) -> Vec<(usize, Value)> {
     let mut out = Vec::with_capacity(8);
     out.push((0, wrench(s, &s.wrench, "base_aligned")));
     if s.wrench_sensor.iter().any(|x| x.is_finite()) {
@@ -194,8 +217,15 @@ mod tests {
                 );
             }
         }
-        let end: Value = serde_json::from_str(RUN_END).unwrap();
+        let end: Value = serde_json::from_str(ALL[RUN_END_CHANNEL].schema).unwrap();
         assert!(end["properties"]["stopped"].is_object());
+        let msg = run_end(3, 1, Some("force-limit"));
+        for k in msg.as_object().unwrap().keys() {
+            assert!(
+                end["properties"].get(k).is_some(),
+                "/fmc/run: `{k}` not in its schema"
+            );
+        }
         // NaN is null, never a string or a number.
         let m = messages(&CycleSample::new(0, 0.0), &phases, 0);
         assert_eq!(m[0].1["fx_N"], Value::Null);

@@ -41,7 +41,10 @@ pub enum SignalError {
         requirement: &'static str,
     },
     /// One axis of a per-axis parameter (e.g. a dead-band width) is out of its domain.
-    #[error("`{name}` axis {axis} = {value} is invalid: it must be {requirement}")]
+    #[error(
+        "`{name}` axis {} = {value} is invalid: it must be {requirement} (axes counted from 1)",
+        .axis + 1
+    )]
     InvalidAxisParameter {
         /// Name of the parameter, e.g. `"width"`.
         name: &'static str,
@@ -53,7 +56,10 @@ pub enum SignalError {
         requirement: &'static str,
     },
     /// An input sample holds NaN or an infinity; it was refused and the state is unchanged.
-    #[error("input sample axis {axis} is not finite ({value})")]
+    #[error(
+        "input sample axis {} is not finite ({value}; axes counted from 1)",
+        .axis + 1
+    )]
     NonFinite {
         /// Index of the first non-finite component (0 for a scalar).
         axis: usize,

@@ -129,6 +129,9 @@ pub struct Faults {
     /// This sensor read is garbled (a record that does not decode): the read fails with
     /// [`ErrorKind::Protocol`].
     pub sensor_garbled_at: Option<u64>,
+    /// From this sensor read on, every read is garbled (a stream that no longer decodes):
+    /// each fails with [`ErrorKind::Protocol`].
+    pub sensor_garbled_from: Option<u64>,
 }
 
 /// An external force on the tool (a hand pushing, section 4.2): the wrench (N, N·m, base
@@ -451,7 +454,9 @@ impl World {
         {
             return Ok(s);
         }
-        if self.faults.sensor_garbled_at == Some(n) {
+        if self.faults.sensor_garbled_at == Some(n)
+            || self.faults.sensor_garbled_from.is_some_and(|k| n >= k)
+        {
             return Err(ErrorKind::Protocol);
         }
         if self.faults.sensor_nan_at == Some(n) {

@@ -57,6 +57,12 @@ pub struct NetFtConfig {
     /// Socket receive buffer requested, bytes (the OS may cap it; an in-process link
     /// holds this many bytes of datagrams).
     pub recv_buffer: usize,
+    /// Consecutive undecodable datagrams (a length that is no multiple of a record) that
+    /// make the stream faulty: the one that reaches this count, and each after it until a
+    /// good datagram arrives, is [`AtiError::Garbled`] from `read` and `try_read`; fewer
+    /// are dropped and counted. 0: never an error. Default
+    /// [`NetFtConfig::DEFAULT_MAX_GARBLED`].
+    pub max_garbled: u32,
     /// The clock every sample is stamped with ([`WrenchSample::timestamp`]: when the
     /// driver took the sample's datagram off the transport). Default: a wall clock whose
     /// origin is the configuration's creation; give a cell's clock so that its samples,
@@ -65,8 +71,15 @@ pub struct NetFtConfig {
 }
 
 impl NetFtConfig {
+    /// The default of [`NetFtConfig::max_garbled`]: the third undecodable datagram in a
+    /// row is an error. One or two are a lost record each (the next one is fresh); a
+    /// datagram of the wrong length does not happen on a healthy link, and three in a row
+    /// is a stream that no longer decodes (a few milliseconds of records at the box's
+    /// rates).
+    pub const DEFAULT_MAX_GARBLED: u32 = 3;
+
     /// HTTP side channel on port 80, no fallback, Net F/T status bits, 100 ms timeout, a
-    /// wall clock.
+    /// wall clock, [`NetFtConfig::DEFAULT_MAX_GARBLED`].
     pub fn new(addr: SocketAddr) -> Self {
         Self {
             addr,
@@ -77,6 +90,7 @@ impl NetFtConfig {
             start_wait: Duration::from_millis(100),
             start_attempts: 10,
             recv_buffer: 4 << 20,
+            max_garbled: Self::DEFAULT_MAX_GARBLED,
             clock: AnyClock::wall(),
         }
     }
@@ -120,6 +134,9 @@ pub struct NetFtStats {
     pub restarts: u64,
     /// Reads that timed out.
     pub timeouts: u64,
+    /// Undecodable datagrams in a row now (0 after a good one; see
+    /// [`NetFtConfig::max_garbled`]).
+    pub garbled_run: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,7 +162,9 @@ enum Streaming {
 ///   (it never sends a start command itself).
 /// * Each datagram's length must be a positive multiple of 36 (else dropped and counted);
 ///   `rdt_sequence` gaps count lost datagrams, duplicates and late ones are dropped;
-///   `ft_sequence` is widened to 64 bits as the sample's sequence number.
+///   `ft_sequence` is widened to 64 bits as the sample's sequence number. The
+///   [`NetFtConfig::max_garbled`]-th bad datagram in a row is [`AtiError::Garbled`] (a
+///   stream that no longer decodes), and so is each further one until a good one comes.
 /// * The status word is decoded ([`StatusLayout`]); an error status is
 ///   [`AtiError::Status`] from `read` and `try_read`, warnings are flags on an `Ok`
 ///   sample.
@@ -383,6 +402,7 @@ impl<T: RdtTransport> NetFt<T> {
         let n = self.len;
         if n == 0 || !n.is_multiple_of(RDT_RECORD_LEN) {
             self.stats.bad_length += 1;
+            self.stats.garbled_run = self.stats.garbled_run.saturating_add(1);
             tracing::trace!(error = %RdtError::Length(n), "dropped a datagram");
             self.len = 0;
             return false;
@@ -403,8 +423,23 @@ impl<T: RdtTransport> NetFt<T> {
             SequenceEvent::Restart => self.stats.restarts += 1,
         }
         self.stats.packets += 1;
+        self.stats.garbled_run = 0;
         self.next = 0;
         true
+    }
+
+    /// [`AtiError::Garbled`] when the undecodable datagrams in a row have reached
+    /// [`NetFtConfig::max_garbled`].
+    fn garbled(&self) -> Result<(), AtiError> {
+        let limit = self.config.max_garbled;
+        let run = self.stats.garbled_run;
+        if limit > 0 && run >= limit {
+            return Err(AtiError::Garbled {
+                datagrams: run,
+                limit,
+            });
+        }
+        Ok(())
     }
 
     /// Takes the datagram just received into the buffer.
@@ -420,7 +455,8 @@ impl<T: RdtTransport> NetFt<T> {
     ///
     /// # Errors
     /// [`AtiError::Timeout`] when no valid datagram arrives within the timeout; I/O
-    /// errors. Bad datagrams are dropped and counted, not returned.
+    /// errors; [`AtiError::Garbled`] at [`NetFtConfig::max_garbled`] bad datagrams in a
+    /// row. Fewer bad datagrams are dropped and counted, not returned.
     pub fn read_raw(&mut self) -> Result<WrenchSample, AtiError> {
         if self.streaming == Streaming::Idle {
             self.start_realtime(0)?;
@@ -430,7 +466,10 @@ impl<T: RdtTransport> NetFt<T> {
         while self.next >= self.len {
             self.len = 0;
             match self.transport.recv(&mut self.buf, timeout) {
-                Ok(n) => self.take(n),
+                Ok(n) => {
+                    self.take(n);
+                    self.garbled()?;
+                }
                 Err(e) if is_timeout(&e) => {
                     self.stats.timeouts += 1;
                     return Err(AtiError::Timeout {
@@ -457,7 +496,8 @@ impl<T: RdtTransport> NetFt<T> {
     /// queued or the driver is idle.
     ///
     /// # Errors
-    /// I/O errors. Bad datagrams are dropped and counted, not returned.
+    /// I/O errors; [`AtiError::Garbled`] at [`NetFtConfig::max_garbled`] bad datagrams in
+    /// a row. Fewer bad datagrams are dropped and counted, not returned.
     pub fn try_read_raw(&mut self) -> Result<Option<WrenchSample>, AtiError> {
         if self.streaming == Streaming::Idle && self.next >= self.len {
             return Ok(None);
@@ -465,7 +505,10 @@ impl<T: RdtTransport> NetFt<T> {
         while self.next >= self.len {
             self.len = 0;
             match self.transport.try_recv(&mut self.buf) {
-                Ok(Some(n)) => self.take(n),
+                Ok(Some(n)) => {
+                    self.take(n);
+                    self.garbled()?;
+                }
                 Ok(None) => return Ok(None),
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(io("receiving RDT datagrams", e)),

@@ -218,6 +218,46 @@ impl Pacer for HilPacer {
     }
 }
 
+/// Injects `fault` into the simulated devices of a cell of simulated PowerCube modules and
+/// a Net F/T simulator (the `hil` backend, and the served cell of [`crate::serve`]): the
+/// box's fault handle, the world, the modules (module `wrist + 1`), the bus. `false` if
+/// these devices cannot have it.
+pub(crate) fn inject(
+    fault: crate::cell::InjectedFault,
+    faults: &fmc_ati::sim::Faults,
+    mw: &ModuleWorld,
+    bus: &VirtualBus,
+    wrist: usize,
+) -> bool {
+    use crate::cell::InjectedFault as F;
+    use fmc_powercube::sim::Injection;
+    match fault {
+        // The box stops sending: the driver times out, as a stalled stream.
+        F::SensorStale => faults.stall(Duration::from_secs(3600)),
+        // Every datagram from now on (the driver's limit of undecodable datagrams in a
+        // row makes it an error).
+        F::SensorGarbled => faults.garble_next(u32::MAX / 2),
+        // The Net F/T's status word bit 20 without saturation: an A/D error.
+        F::SensorFault => faults.status_next(1, 1 << 20),
+        F::SensorSaturated => mw.set_hand(Some(Box::new(super::overload))),
+        F::ModuleFault => return mw.inject_module(wrist, Injection::OverTemperature),
+        F::Brake => return mw.inject_module(wrist, Injection::Jam(true)),
+        F::Watchdog => return mw.inject_module(wrist, Injection::WatchdogTimeout),
+        F::DroppedFrames => return mw.inject_module(wrist, Injection::LoseReplies(3)),
+        F::ContactLost => mw.clear_contacts(),
+        // Identifier 0 wins every arbitration; 8 data bytes, the longest frame.
+        F::BusFlood => match fmc_devices::CanId::new(0)
+            .and_then(|id| fmc_devices::CanFrame::new(id, &[0; 8]))
+        {
+            Ok(frame) => bus.flood(frame, None),
+            Err(_) => return false,
+        },
+        // RDT records are integer counts: a NaN cannot cross the wire.
+        _ => return false,
+    }
+    true
+}
+
 /// Builds the `hil` backend.
 pub(crate) fn build(
     model: &RobotModel,
@@ -274,29 +314,11 @@ pub(crate) fn build(
     let w0 = mw.sample(origin);
     lock(&pacer.readings).push(origin, w0);
     let inject = {
-        use crate::cell::InjectedFault as F;
-        use fmc_powercube::sim::Injection;
         let faults = box_.faults();
         let mw = mw.clone();
+        let bus = bus.clone();
         let wrist = chain.dof().saturating_sub(1).min(2);
-        Box::new(move |f| {
-            match f {
-                // The box stops sending: the driver times out, as a stalled stream.
-                F::SensorStale => faults.stall(Duration::from_secs(3600)),
-                F::SensorGarbled => faults.garble_next(1),
-                // The Net F/T's status word bit 17 without saturation: an A/D error.
-                F::SensorFault => faults.status_next(1, 1 << 20),
-                F::SensorSaturated => mw.set_hand(Some(Box::new(super::overload))),
-                F::ModuleFault => return mw.inject_module(wrist, Injection::OverTemperature),
-                F::Brake => return mw.inject_module(wrist, Injection::Jam(true)),
-                F::Watchdog => return mw.inject_module(wrist, Injection::WatchdogTimeout),
-                F::DroppedFrames => return mw.inject_module(wrist, Injection::LoseReplies(3)),
-                F::ContactLost => mw.clear_contacts(),
-                // RDT records are integer counts: a NaN cannot cross the wire.
-                _ => return false,
-            }
-            true
-        }) as super::Injector
+        Box::new(move |f| inject(f, &faults, &mw, &bus, wrist)) as super::Injector
     };
     Ok(Parts {
         backend: Backend::Hil,

@@ -154,7 +154,7 @@ pub(crate) fn injector(bed: Testbed) -> super::Injector {
         let arm_next = w.arm_reads() + 1;
         match f {
             F::SensorStale => faults.sensor_stale_from = Some(next),
-            F::SensorGarbled => faults.sensor_garbled_at = Some(next),
+            F::SensorGarbled => faults.sensor_garbled_from = Some(next),
             F::SensorNan => faults.sensor_nan_at = Some(next),
             F::SensorSaturated => {
                 w.set_hand(Some(Box::new(super::overload)));
