@@ -18,8 +18,10 @@
 //!   `target/models-comparison.json` (`models.rs`, `docs/performance.md`). The last step of
 //!   `ci` (about 30 s on a fresh machine, most of it pip; under a second once installed).
 //! * `recording`: a run recorded with `fmc run --record` read back by Foxglove's Python
-//!   `mcap` reader (same virtual environment), checked against `docs/recording.md`
-//!   (`recording.rs`). Part of `ci`.
+//!   `mcap` reader (same virtual environment), checked against `docs/recording.md`; a CAN
+//!   log read by python-can; a live run (`fmc run --live`) watched by a Python
+//!   `websockets` client speaking the Foxglove WebSocket protocol (`recording.rs`,
+//!   `python/live_view.py`). Part of `ci`.
 //! * `rt-jitter [--seconds S] [--rounds R]`: a 1 kHz loop's wake-up lateness with fmc's
 //!   default pacer, with `fmc-rt`'s settings and pacer, and in a minimal C loop as the
 //!   floor (`rt_jitter.rs`, `docs/performance.md`). Not part of `ci`.

@@ -489,7 +489,9 @@ impl Cell {
         &mut self,
         timeout: Duration,
     ) -> Result<Option<fmc_control::StopReason>, CellError> {
-        self.move_to_start(timeout)?;
+        if let Some(stop) = self.move_to_start(timeout)? {
+            return Ok(Some(stop));
+        }
         let mut kin = ChainData::new(&self.chain);
         let tool = *forward_kinematics(&self.chain, &mut kin, &self.start_q);
         self.ft
@@ -556,7 +558,20 @@ impl Cell {
         })
     }
 
-    fn move_to_start(&mut self, timeout: Duration) -> Result<(), CellError> {
+    /// Moves the arm to the start pose and waits until it is there (every joint within
+    /// 0.2° and at rest), up to `timeout`.
+    ///
+    /// On a hardware cell a stop request (SIGINT / SIGTERM / SIGHUP, [`Cell::stop_signal`])
+    /// ends the move where the arm is: the joints are told to hold still and the run stops
+    /// [`fmc_control::StopReason::Requested`] before its first cycle.
+    fn move_to_start(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<fmc_control::StopReason>, CellError> {
+        let hardware = self.guarded.clone();
+        if hardware.is_some() {
+            crate::backend::hardware::termination();
+        }
         let n = self.chain.dof();
         let mut states = JointStates::new(n);
         let dev = |what: &str| {
@@ -577,6 +592,14 @@ impl Cell {
             self.pacer
                 .wait_until(t)
                 .map_err(dev("waiting for the start pose"))?;
+            if let Some(mut chain) = hardware.clone()
+                && let Some(cause) = crate::backend::hardware::stop_requested(&self.stop)
+            {
+                tracing::warn!(%cause, "stop requested during the move to the start pose");
+                fmc_powercube::guard::Guarded::hold_still(&mut chain)
+                    .map_err(|e| CellError::device("holding the arm", e))?;
+                return Ok(Some(fmc_control::StopReason::Requested));
+            }
             self.arm.read(&mut states).map_err(dev("reading the arm"))?;
             let there = states
                 .as_slice()
@@ -584,7 +607,7 @@ impl Cell {
                 .zip(&self.start_q)
                 .all(|(s, q)| (s.position - q).abs() < tol && s.velocity.abs() < 1e-3);
             if there {
-                return Ok(());
+                return Ok(None);
             }
             if self.pacer.now() > t_end {
                 let worst = states

@@ -199,9 +199,10 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
     phases.push("done".into());
     let d = task.approach_direction;
     if let Some(r) = cell.prepare_checked(Duration::from_secs(60))? {
-        // Loaded at bias: nothing moves. The peak is the true load (simulated worlds) or
-        // the reading the stop names.
-        tracing::warn!(reason = %r, "safe stop at the bias");
+        // A stop before the first cycle (loaded at bias, or a stop requested during the
+        // move to the start pose): nothing moves. The peak is the true load (simulated
+        // worlds) or the reading the stop names.
+        tracing::warn!(reason = %r, "safe stop before the first cycle");
         let peak = match &cell.truth {
             Some(w) => w.contact_force().norm().max(w.contact_force().dot(&-d)),
             None => r.detail().value.abs(),

@@ -2,7 +2,8 @@
 //! cell: the modules' comm watchdog is armed for the loop (seen by a second socketcand
 //! client that reads each module's config word during the run), released at the end of a
 //! normal run (watchdog off, joints holding), and a stop request ends the run with
-//! `StopReason::Requested` and the modules stopped.
+//! `StopReason::Requested` and the modules stopped — in the loop, or during the move to
+//! the start pose (the arm then holds short of it).
 //!
 //! The stop request is raised through [`fmc_cell::Cell::stop_signal`], the path SIGINT /
 //! SIGTERM take too (they raise the process's [`fmc_powercube::guard::StopSignal`], polled
@@ -260,5 +261,40 @@ fn a_stop_request_ends_a_hardware_run_with_the_modules_stopped() {
     let again = cell.run(&task).unwrap();
     assert_eq!(again.stop, Some(StopReason::Requested));
     assert_eq!(again.stop_cycle, Some(0));
+    assert!(served.is_running());
+}
+
+#[test]
+fn a_stop_request_during_the_move_to_the_start_pose_leaves_the_arm_holding_short_of_it() {
+    let mut task = task();
+    let served = serve(&task);
+    let mut cell = hardware_cell(&served);
+    // A start pose 30° round the base from the cell's: a move of seconds, not a cycle.
+    let mut start = cell.start_q().to_vec();
+    start[0] += 30f64.to_radians();
+    task.start = Some(fmc_task::StartPose::Joints(start.clone()));
+    let stop = cell.stop_signal();
+    let raiser = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        stop.raise();
+    });
+    let run = cell.run(&task).unwrap();
+    raiser.join().unwrap();
+    assert_eq!(run.stop, Some(StopReason::Requested));
+    assert_eq!(run.stop_cycle, Some(0));
+    assert!(run.records.is_empty(), "the loop did not start");
+    // The joints that were moving brake on their deceleration ramp, then hold.
+    std::thread::sleep(Duration::from_millis(500));
+    let mut probe = Probe::connect(&served);
+    let q1 = probe.0[0].status().unwrap().position;
+    eprintln!(
+        "stopped {:.2}° short of the start pose",
+        (start[0] - q1).to_degrees()
+    );
+    assert!(
+        (start[0] - q1).to_degrees() > 1.0,
+        "the move went on to the start pose"
+    );
+    probe.assert_holding();
     assert!(served.is_running());
 }
