@@ -42,6 +42,8 @@ pub struct SimulatedCell {
     modules: SimArm,
     world: ModuleWorld,
     _bus: VirtualBus,
+    /// The served bus's name (`socketcand:HOST:PORT/NAME`).
+    bus_name: String,
     /// The module whose faults are injected (0-based joint).
     wrist: usize,
 }
@@ -93,6 +95,7 @@ impl SimulatedCell {
             modules,
             world,
             _bus: bus,
+            bus_name: config.bus_name.clone(),
             wrist: chain.dof().saturating_sub(1).min(2),
         })
     }
@@ -110,6 +113,45 @@ impl SimulatedCell {
     /// The HTTP side channel's address.
     pub fn http_addr(&self) -> Option<SocketAddr> {
         self.netft.http_addr()
+    }
+
+    /// The spec of a hardware cell that drives this served cell over the wire: the
+    /// `sim` preset with `robot` as the arm's model, the PowerCube chain over socketcand
+    /// (homed when the cell is built; `cycle_deadline` for each read of every module) and
+    /// the Net F/T over UDP (`sensor_timeout`), calibrated through the HTTP side channel.
+    ///
+    /// # Errors
+    /// [`CellError::Invalid`] when the cell is served without the HTTP side channel (its
+    /// calibration then has to come from a file: set [`SensorSpec::NetFt`]'s yourself).
+    ///
+    /// [`SensorSpec::NetFt`]: crate::SensorSpec::NetFt
+    pub fn hardware_spec(
+        &self,
+        robot: PathBuf,
+        cycle_deadline: std::time::Duration,
+        sensor_timeout: std::time::Duration,
+    ) -> Result<crate::CellSpec, CellError> {
+        let http = self.http_addr().ok_or_else(|| {
+            CellError::Invalid(
+                "the simulated cell serves no HTTP side channel: give the sensor's calibration file".into(),
+            )
+        })?;
+        let mut spec = crate::CellSpec::preset("sim")?;
+        spec.name = "served".into();
+        spec.robot = Some(robot);
+        spec.arm = crate::ArmSpec::PowerCube {
+            bus: format!("socketcand:{}/{}", self.can_addr(), self.bus_name),
+            home: true,
+            cycle_deadline,
+        };
+        spec.sensor = crate::SensorSpec::NetFt {
+            address: self.netft_addr(),
+            calibration: crate::CalibrationSource::Device {
+                http_port: http.port(),
+            },
+            timeout: sensor_timeout,
+        };
+        Ok(spec)
     }
 
     /// Whether every simulated module still runs.

@@ -6,9 +6,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use fmc_cell::{
-    ArmSpec, CalibrationSource, Cell, CellSpec, SensorSpec, ServeConfig, SimWorld, SimulatedCell,
-};
+use fmc_cell::{Cell, CellSpec, ServeConfig, SimWorld, SimulatedCell};
 use fmc_math::units::lbf_to_n;
 use fmc_sim::EnvironmentFile;
 use fmc_task::Task;
@@ -119,23 +117,15 @@ fn the_hardware_path_runs_against_a_served_cell() {
         rdt_rate_hz: 1000,
     })
     .unwrap();
-    let mut spec = CellSpec::preset("sim").unwrap();
-    spec.name = "served".into();
-    spec.robot = Some(fmc_testkit::fixture("robots/powercube.toml"));
-    spec.arm = ArmSpec::PowerCube {
-        bus: format!("socketcand:{}/can0", served.can_addr()),
-        home: true,
-        // The whole read of six modules over TCP loopback: generous, below the task's
-        // 66.7 ms period, so a loaded test machine does not miss it.
-        cycle_deadline: Duration::from_millis(60),
-    };
-    spec.sensor = SensorSpec::NetFt {
-        address: served.netft_addr(),
-        calibration: CalibrationSource::Device {
-            http_port: served.http_addr().unwrap().port(),
-        },
-        timeout: Duration::from_millis(100),
-    };
+    let spec = served
+        .hardware_spec(
+            fmc_testkit::fixture("robots/powercube.toml"),
+            // The whole read of six modules over TCP loopback: generous, below the
+            // task's 66.7 ms period, so a loaded test machine does not miss it.
+            Duration::from_millis(60),
+            Duration::from_millis(100),
+        )
+        .unwrap();
     let mut cell = Cell::build(&spec, &PathBuf::new(), &SimWorld::default()).unwrap();
     assert_eq!(cell.backend().name(), "hardware");
     let run = cell.run(&task).unwrap();

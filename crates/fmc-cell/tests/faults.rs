@@ -12,10 +12,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use fmc_can::{AnyBus, BusSpec};
-use fmc_cell::{
-    ArmSpec, CalibrationSource, Cell, CellRun, CellSpec, InjectedFault, SensorSpec, ServeConfig,
-    SimWorld, SimulatedCell,
-};
+use fmc_cell::{Cell, CellRun, CellSpec, InjectedFault, ServeConfig, SimWorld, SimulatedCell};
 use fmc_powercube::{CubeState, ModuleConfig, ModuleId, PowerCube};
 use fmc_sim::EnvironmentFile;
 use fmc_task::Task;
@@ -146,27 +143,9 @@ mod wire {
         .unwrap()
     }
 
-    /// A hardware cell connected to the served cell at these addresses (socketcand, RDT,
-    /// HTTP port).
-    pub fn hardware_cell(
-        (can, netft, http_port): (std::net::SocketAddr, std::net::SocketAddr, u16),
-    ) -> Cell {
-        let mut spec = CellSpec::preset("sim").unwrap();
-        spec.name = "served".into();
-        spec.robot = Some(fmc_testkit::fixture("robots/powercube.toml"));
-        spec.arm = ArmSpec::PowerCube {
-            bus: format!("socketcand:{can}/can0"),
-            home: true,
-            // As the other served-cell tests: the read of six modules over TCP loopback,
-            // below the task's 66.7 ms period.
-            cycle_deadline: Duration::from_millis(60),
-        };
-        spec.sensor = SensorSpec::NetFt {
-            address: netft,
-            calibration: CalibrationSource::Device { http_port },
-            timeout: Duration::from_millis(100),
-        };
-        let cell = Cell::build(&spec, &PathBuf::new(), &SimWorld::default()).unwrap();
+    /// A hardware cell built from `spec` (a served cell's [`SimulatedCell::hardware_spec`]).
+    pub fn hardware_cell(spec: &CellSpec) -> Cell {
+        let cell = Cell::build(spec, &PathBuf::new(), &SimWorld::default()).unwrap();
         assert_eq!(cell.backend().name(), "hardware");
         cell
     }
@@ -240,15 +219,19 @@ mod wire {
     pub fn run(fault: InjectedFault) -> Result<Outcome, String> {
         let task = task();
         let served = serve(&task);
-        let addrs = (
-            served.can_addr(),
-            served.netft_addr(),
-            served.http_addr().unwrap().port(),
-        );
+        let spec = served
+            .hardware_spec(
+                fmc_testkit::fixture("robots/powercube.toml"),
+                // As the other served-cell tests: the read of six modules over TCP
+                // loopback, below the task's 66.7 ms period.
+                Duration::from_millis(60),
+                Duration::from_millis(100),
+            )
+            .unwrap();
         let started = Instant::now();
         // The cell (scan, homing) and its run on a thread of their own.
         let runner = std::thread::spawn(move || {
-            let mut cell = hardware_cell(addrs);
+            let mut cell = hardware_cell(&spec);
             let run = cell.run(&task).map_err(|e| e.to_string());
             (run, Instant::now())
         });

@@ -21,9 +21,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use fmc_can::{AnyBus, BusSpec};
-use fmc_cell::{
-    ArmSpec, CalibrationSource, Cell, CellSpec, SensorSpec, ServeConfig, SimWorld, SimulatedCell,
-};
+use fmc_cell::{Cell, ServeConfig, SimWorld, SimulatedCell};
 use fmc_control::StopReason;
 use fmc_powercube::codec::{ParamId, ParamValue};
 use fmc_powercube::{ConfigWord, CubeState, ModuleConfig, ModuleId, PowerCube};
@@ -53,23 +51,15 @@ fn serve(task: &Task) -> SimulatedCell {
 }
 
 fn hardware_cell(served: &SimulatedCell) -> Cell {
-    let mut spec = CellSpec::preset("sim").unwrap();
-    spec.name = "served".into();
-    spec.robot = Some(fmc_testkit::fixture("robots/powercube.toml"));
-    spec.arm = ArmSpec::PowerCube {
-        bus: format!("socketcand:{}/can0", served.can_addr()),
-        home: true,
-        // The whole read of six modules over TCP loopback: generous, below the task's
-        // 66.7 ms period, so a loaded test machine does not miss it.
-        cycle_deadline: Duration::from_millis(60),
-    };
-    spec.sensor = SensorSpec::NetFt {
-        address: served.netft_addr(),
-        calibration: CalibrationSource::Device {
-            http_port: served.http_addr().unwrap().port(),
-        },
-        timeout: Duration::from_millis(100),
-    };
+    let spec = served
+        .hardware_spec(
+            fmc_testkit::fixture("robots/powercube.toml"),
+            // The whole read of six modules over TCP loopback: generous, below the
+            // task's 66.7 ms period, so a loaded test machine does not miss it.
+            Duration::from_millis(60),
+            Duration::from_millis(100),
+        )
+        .unwrap();
     let cell = Cell::build(&spec, &PathBuf::new(), &SimWorld::default()).unwrap();
     assert_eq!(cell.backend().name(), "hardware");
     cell
