@@ -559,22 +559,20 @@ const KP: GainKeys = GainKeys {
         ("mm_per_lbf", MM_PER_LBF, 0),
     ],
 };
+/// The units of a derivative gain (`kd`, or the thesis's `kv`).
+const DERIVATIVE_UNITS: &[(&str, f64, i32)] = &[
+    ("m_per_n", 1.0, 0),
+    ("mm_per_n", MM, 0),
+    ("mm_per_lbf", MM_PER_LBF, 0),
+];
 const KD: GainKeys = GainKeys {
     base: "kd",
-    units: &[
-        ("m_per_n", 1.0, 0),
-        ("mm_per_n", MM, 0),
-        ("mm_per_lbf", MM_PER_LBF, 0),
-    ],
+    units: DERIVATIVE_UNITS,
 };
 /// The thesis's name for the derivative gain (`K_V`, eq. 4-10).
 const KV: GainKeys = GainKeys {
     base: "kv",
-    units: &[
-        ("m_per_n", 1.0, 0),
-        ("mm_per_n", MM, 0),
-        ("mm_per_lbf", MM_PER_LBF, 0),
-    ],
+    units: DERIVATIVE_UNITS,
 };
 const KI: GainKeys = GainKeys {
     base: "ki",
