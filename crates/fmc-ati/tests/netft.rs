@@ -350,3 +350,29 @@ fn tool_identification_through_the_simulator_recovers_mass_and_com() {
     assert!((id.load.com - tool.com).norm() < 0.004, "{:?}", id.load.com);
     assert!((id.offset.force - offset.force).norm() < 0.3);
 }
+
+#[test]
+fn a_stalled_simulator_can_still_be_dropped() {
+    let sim = NetFtSimulator::spawn(sim_config(1000), ConstantWrench(load())).unwrap();
+    let f = sim.faults();
+    let mut ft = driver(&sim);
+    ft.start_realtime(0).unwrap();
+    ft.read().unwrap();
+    f.stall(Duration::from_secs(3600));
+    // The stall is taken by the streaming thread before its next datagram.
+    let t0 = Instant::now();
+    while f.injected().stalls == 0 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the stall was never taken"
+        );
+        let _ = ft.read();
+    }
+    let t1 = Instant::now();
+    drop(sim);
+    assert!(
+        t1.elapsed() < Duration::from_secs(2),
+        "dropping a stalled simulator took {:?}",
+        t1.elapsed()
+    );
+}

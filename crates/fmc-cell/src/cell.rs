@@ -463,6 +463,12 @@ impl Cell {
                 None => (lo, hi),
             });
         }
+        if let Some(e) = t.following_error_rad {
+            l.following_error = Some(l.following_error.map_or(e, |c| c.min(e)));
+        }
+        if let (Some(s), Some(st)) = (t.contact_timeout_s, l.stability.as_mut()) {
+            st.regain_contact_s = st.regain_contact_s.min(s);
+        }
         l
     }
 

@@ -127,6 +127,9 @@ pub struct SafetySpec {
     pub stale_cycles: Option<u32>,
     /// Largest following error, rad.
     pub following_error_rad: Option<f64>,
+    /// Longest time out of contact in a contact phase before a stop, s (the contact
+    /// time-out, [`fmc_control::StabilityLimits::regain_contact_s`]).
+    pub contact_timeout_s: Option<f64>,
     /// Margin inside the joint limits, rad.
     pub joint_margin_rad: Option<f64>,
     /// Refuse (stop) rather than clamp at a joint limit.
@@ -159,6 +162,9 @@ impl SafetySpec {
         }
         if let Some(e) = self.following_error_rad {
             l.following_error = Some(e);
+        }
+        if let (Some(t), Some(st)) = (self.contact_timeout_s, l.stability.as_mut()) {
+            st.regain_contact_s = t;
         }
         if let Some(m) = self.joint_margin_rad {
             l.joint_margin = m;
@@ -480,6 +486,7 @@ impl CellSpec {
                 &bad,
             )?
             .map(f64::to_radians),
+            contact_timeout_s: opt_positive(s.contact_timeout_s, "safety.contact_timeout_s", &bad)?,
             joint_margin_rad: opt_positive(s.joint_margin_deg, "safety.joint_margin_deg", &bad)?
                 .map(f64::to_radians),
             refuse_joint_limits: match s.joint_limit {
@@ -760,6 +767,7 @@ struct RawSafety {
     max_joint_speed_rad_per_s: Option<Spanned<f64>>,
     stale_cycles: Option<Spanned<u32>>,
     following_error_deg: Option<Spanned<f64>>,
+    contact_timeout_s: Option<Spanned<f64>>,
     joint_margin_deg: Option<Spanned<f64>>,
     joint_limit: Option<Spanned<String>>,
     workspace_min_m: Option<Spanned<[f64; 3]>>,

@@ -262,23 +262,9 @@ mod wire {
             return Err("not injectable".into());
         }
         let (run, returned) = runner.join().unwrap();
-        let run = match run {
-            Ok(run) => run,
-            Err(e) => {
-                if matches!(fault, InjectedFault::SensorStale) {
-                    // A stalled Net F/T simulator is not dropped (below).
-                    std::mem::forget(served);
-                }
-                return Err(e);
-            }
-        };
+        let run = run?;
         // Nothing gets through a flooded bus.
         let modules = (!matches!(fault, InjectedFault::BusFlood)).then(|| probe(&served));
-        if matches!(fault, InjectedFault::SensorStale) {
-            // Its Net F/T simulator sleeps out the stall (an hour) and would be joined
-            // when dropped: left to the process's end.
-            std::mem::forget(served);
-        }
         Ok(Outcome {
             run,
             latency: returned.duration_since(injected),

@@ -319,6 +319,40 @@ fn the_force_limit_is_the_tightest_of_cell_sensor_and_task() {
 }
 
 #[test]
+fn a_task_tightens_the_following_error_and_the_contact_timeout_but_never_loosens_them() {
+    let mut t = task("surface-following");
+    let mut spec = CellSpec::preset("sim").unwrap();
+    let robot = fmc_testkit::fixture("robots/powercube.toml");
+    let cell = Cell::build(&spec, &robot, &SimWorld::default()).unwrap();
+    let l = cell.limits_for(&t);
+    assert_eq!(
+        l.following_error,
+        Some(fmc_control::DEFAULT_FOLLOWING_ERROR_RAD)
+    );
+    assert_eq!(l.stability.unwrap().regain_contact_s, 0.5);
+    t.limits.following_error_rad = Some(0.01);
+    t.limits.contact_timeout_s = Some(0.2);
+    let l = cell.limits_for(&t);
+    assert_eq!(l.following_error, Some(0.01));
+    assert_eq!(l.stability.unwrap().regain_contact_s, 0.2);
+    t.limits.following_error_rad = Some(1.0);
+    t.limits.contact_timeout_s = Some(5.0);
+    let l = cell.limits_for(&t);
+    assert_eq!(
+        l.following_error,
+        Some(fmc_control::DEFAULT_FOLLOWING_ERROR_RAD)
+    );
+    assert_eq!(l.stability.unwrap().regain_contact_s, 0.5);
+    // The cell may loosen them.
+    spec.safety.following_error_rad = Some(0.1);
+    spec.safety.contact_timeout_s = Some(2.0);
+    let cell = Cell::build(&spec, &robot, &SimWorld::default()).unwrap();
+    let l = cell.limits_for(&t);
+    assert_eq!(l.following_error, Some(0.1));
+    assert_eq!(l.stability.unwrap().regain_contact_s, 2.0);
+}
+
+#[test]
 fn torque_level_impedance_gives_way_by_f_over_k_and_springs_back() {
     let t = task("impedance-hand-push");
     for (name, robot) in robots() {

@@ -167,6 +167,12 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
     if let Some((lo, hi)) = l.workspace_m {
         writeln!(out, "  limit        workspace {lo:?} .. {hi:?} m")?;
     }
+    if let Some(e) = l.following_error_rad {
+        writeln!(out, "  limit        following error <= {} rad", g(e))?;
+    }
+    if let Some(s) = l.contact_timeout_s {
+        writeln!(out, "  limit        out of contact <= {} s", g(s))?;
+    }
     if let Some(r) = &t.redundancy {
         writeln!(
             out,

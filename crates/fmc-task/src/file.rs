@@ -488,12 +488,22 @@ fn read_limits(root: &mut Tbl<'_>) -> Result<TaskLimits, TaskError> {
             ));
         }
     };
+    let following_error_rad = match l.num("following_error", ANGLE)? {
+        Some(r) => Some(positive(r, &l)?),
+        None => None,
+    };
+    let contact_timeout_s = match l.num("contact_timeout", TIME)? {
+        Some(r) => Some(positive(r, &l)?),
+        None => None,
+    };
     l.finish()?;
     Ok(TaskLimits {
         max_force_n,
         max_moment_nm,
         max_speed_m_per_s,
         workspace_m,
+        following_error_rad,
+        contact_timeout_s,
     })
 }
 

@@ -306,6 +306,11 @@ pub struct TaskLimits {
     pub max_speed_m_per_s: Option<f64>,
     /// The box the tool point must stay in, m, base frame.
     pub workspace_m: Option<([f64; 3], [f64; 3])>,
+    /// Largest following error of any joint, rad (m for a prismatic joint).
+    pub following_error_rad: Option<f64>,
+    /// Longest time out of contact in a contact phase before a stop (the contact
+    /// time-out), s.
+    pub contact_timeout_s: Option<f64>,
 }
 
 /// The single-law contact task of the thesis's chapter 4 (figure 4-17): approach along

@@ -343,6 +343,19 @@ fn errors_name_the_file_the_line_and_the_key() {
         e.contains("t.toml:6: limits.max_force_n: every limit must be > 0"),
         "{e}"
     );
+    let e = err(&format!(
+        "{HEAD}[limits]\ncontact_timeout_s = -1\n[[phase]]\nname='a'\nkind='move'\n"
+    ));
+    assert!(
+        e.contains("t.toml:6: limits.contact_timeout_s: must be > 0"),
+        "{e}"
+    );
+    let t = parse(&format!(
+        "{HEAD}[limits]\nfollowing_error_deg = 1\ncontact_timeout_s = 0.25\n[[phase]]\nname='a'\nkind='move'\n"
+    ))
+    .unwrap();
+    assert!((t.limits.following_error_rad.unwrap() - 1f64.to_radians()).abs() < 1e-15);
+    assert_eq!(t.limits.contact_timeout_s, Some(0.25));
     let e = Task::load(Path::new("no/such/task.toml"))
         .unwrap_err()
         .to_string();

@@ -217,7 +217,7 @@ impl SimState {
         self.warm_start();
         let mut inbuf = [0u8; 256];
         while !stop.load(Ordering::Acquire) {
-            self.flush(port);
+            self.flush(port, stop);
             let wait = if self.streaming {
                 self.next_record
                     .saturating_duration_since(Instant::now())
@@ -250,12 +250,12 @@ impl SimState {
     }
 
     /// Writes pending output, throttled to the baud rate (10 bits per byte).
-    fn flush(&mut self, port: &mut TTYPort) {
+    fn flush(&mut self, port: &mut TTYPort, stop: &AtomicBool) {
         if self.out.is_empty() {
             return;
         }
         if let Some(d) = self.faults.take_stall() {
-            std::thread::sleep(d);
+            Faults::wait_stall(d, stop);
             self.next_record = Instant::now();
         }
         let now = Instant::now();

@@ -134,6 +134,19 @@ impl Faults {
         })
     }
 
+    /// Waits out a stall taken by [`Self::take_stall`], in slices of at most 10 ms, and
+    /// returns early once `stop` is set, so a stalled simulator can still be dropped.
+    pub(crate) fn wait_stall(d: Duration, stop: &std::sync::atomic::AtomicBool) {
+        let end = std::time::Instant::now() + d;
+        while !stop.load(Ordering::Acquire) {
+            let left = end.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                break;
+            }
+            std::thread::sleep(left.min(Duration::from_millis(10)));
+        }
+    }
+
     pub(crate) fn take_status(&self) -> Option<u32> {
         take(&self.0.status).then(|| {
             self.0.injected_status.fetch_add(1, Ordering::AcqRel);

@@ -315,7 +315,7 @@ impl Rdt {
                 continue;
             };
             if let Some(d) = self.faults.take_stall() {
-                std::thread::sleep(d);
+                Faults::wait_stall(d, &self.shared.stop);
                 // The box's clock runs on: the samples of the stall are never sent.
                 self.sent_records = self.due_records();
             }
