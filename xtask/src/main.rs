@@ -15,8 +15,9 @@
 //!   `example-robot-data` package on PyPI, in the same virtual environment) loaded by fmc
 //!   with a tip and locked joints and by Pinocchio with `buildReducedModel`, compared at
 //!   random states (FK, tip Jacobian, RNEA, CRBA) to 1e-12; writes
-//!   `target/models-comparison.json` (`models.rs`, `docs/performance.md`). The last step of
-//!   `ci` (about 30 s on a fresh machine, most of it pip; under a second once installed).
+//!   `target/models-comparison.json` (`models.rs`, `docs/performance.md`). Part of `ci`,
+//!   after `hil` and before `recording` (about 30 s on a fresh machine, most of it pip;
+//!   under a second once installed).
 //! * `recording`: a run recorded with `fmc run --record` read back by Foxglove's Python
 //!   `mcap` reader (same virtual environment), checked against `docs/recording.md`; a CAN
 //!   log read by python-can; a live run (`fmc run --live`) watched by a Python

@@ -197,6 +197,10 @@ pub struct CellSpec {
     pub processing: Processing,
     /// The arm.
     pub arm: ArmSpec,
+    /// A PowerCube arm's current–torque maps (`[arm] torque_maps`), read and checked when
+    /// the file is loaded; modules without one take parameter `0x07` (empty for every
+    /// other arm).
+    pub torque_maps: Vec<fmc_powercube::ModuleTorqueMap>,
     /// Where the run starts, rad (`None`: the PowerCube's nominal pose for a six-joint arm).
     pub start_q: Option<Vec<f64>>,
     /// For simulated cells: the contact environment (`None`: the task's).
@@ -249,6 +253,7 @@ impl CellSpec {
             sensor,
             processing: Processing::default(),
             arm,
+            torque_maps: Vec::new(),
             start_q: None,
             environment: None,
             safety: SafetySpec::default(),
@@ -443,6 +448,37 @@ impl CellSpec {
                 ));
             }
         };
+        let torque_maps = match ra.torque_maps {
+            None => Vec::new(),
+            Some(t) if !matches!(arm, ArmSpec::PowerCube { .. }) => {
+                return Err(bad(
+                    t.span(),
+                    "arm.torque_maps",
+                    "current-torque map files are for a `powercube` arm".into(),
+                ));
+            }
+            Some(t) => {
+                let mut maps = Vec::new();
+                for (key, file) in t.into_inner() {
+                    let name = format!("arm.torque_maps.{key}");
+                    let id = key
+                        .parse::<u8>()
+                        .ok()
+                        .and_then(|n| fmc_powercube::ModuleId::new(n).ok())
+                        .ok_or_else(|| {
+                            bad(
+                                file.span(),
+                                &name,
+                                format!("`{key}`: the key is a module address 1..31"),
+                            )
+                        })?;
+                    let map = fmc_powercube::ModuleTorqueMap::load(id, &resolve(file.get_ref()))
+                        .map_err(|e| bad(file.span(), &name, e.to_string()))?;
+                    maps.push(map);
+                }
+                maps
+            }
+        };
         let start_q = match ra.start_deg {
             Some(q) if !q.get_ref().iter().all(|x| x.is_finite()) => {
                 return Err(bad(
@@ -572,6 +608,7 @@ impl CellSpec {
             sensor,
             processing,
             arm,
+            torque_maps,
             start_q,
             environment: raw.environment.map(|e| resolve(e.get_ref())),
             safety,
@@ -755,6 +792,7 @@ struct RawArm {
     cycle_deadline_ms: Option<Spanned<f64>>,
     omega_rad_per_s: Option<Spanned<f64>>,
     start_deg: Option<Spanned<Vec<f64>>>,
+    torque_maps: Option<Spanned<BTreeMap<String, Spanned<String>>>>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -889,6 +927,76 @@ following_error_deg = 5.0
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("c.toml:13: arm.bus:"), "{e}");
+    }
+
+    #[test]
+    fn torque_maps_are_read_relative_to_the_cell_file_and_bad_ones_name_line_and_key() {
+        let dir = std::env::temp_dir().join(format!("fmc-cell-maps-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("maps")).unwrap();
+        std::fs::write(
+            dir.join("maps/2.toml"),
+            "module_id = 2\nserial = 1002\ndead_band_A = 0.55\nslope_Nm_per_A = 4.0\n",
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("maps/bad.toml"),
+            "dead_band_A = -0.5\nslope_Nm_per_A = 4.0\n",
+        )
+        .unwrap();
+        let cell = dir.join("c.toml");
+        let with = |maps: &str| {
+            NETFT.replace(
+                "bus = \"socketcand:127.0.0.1:29536/can0\"\n",
+                &format!("bus = \"socketcand:127.0.0.1:29536/can0\"\ntorque_maps = {maps}\n"),
+            )
+        };
+        let c = CellSpec::parse(&with("{ 2 = \"maps/2.toml\" }"), &cell).unwrap();
+        assert_eq!(c.torque_maps.len(), 1);
+        assert_eq!(c.torque_maps[0].id.get(), 2);
+        assert_eq!(c.torque_maps[0].file.dead_band_a, 0.55);
+        assert_eq!(c.torque_maps[0].path, dir.join("maps/2.toml"));
+        assert!(
+            CellSpec::parse(NETFT, &cell)
+                .unwrap()
+                .torque_maps
+                .is_empty()
+        );
+        let err = |maps: &str| CellSpec::parse(&with(maps), &cell).unwrap_err().to_string();
+        let c = cell.display();
+        // The map file's own line and key, behind the cell file's.
+        let e = err("{ 1 = \"maps/bad.toml\" }");
+        assert!(
+            e.starts_with(&format!("{c}:14: arm.torque_maps.1: ")),
+            "{e}"
+        );
+        assert!(e.contains("bad.toml:1: dead_band_A:"), "{e}");
+        let e = err("{ 3 = \"maps/2.toml\" }");
+        assert!(
+            e.starts_with(&format!("{c}:14: arm.torque_maps.3: ")),
+            "{e}"
+        );
+        assert!(e.contains("measured on module 2"), "{e}");
+        let e = err("{ 40 = \"maps/2.toml\" }");
+        assert!(
+            e.contains("arm.torque_maps.40") && e.contains("1..31"),
+            "{e}"
+        );
+        let e = err("{ 1 = \"maps/none.toml\" }");
+        assert!(
+            e.contains("arm.torque_maps.1") && e.contains("none.toml"),
+            "{e}"
+        );
+        let e = CellSpec::parse(
+            "[sensor]\nkind = \"sim\"\n[arm]\nkind = \"servo-plant\"\ntorque_maps = { 1 = \"maps/2.toml\" }\n",
+            &cell,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains(":5: arm.torque_maps:") && e.contains("powercube"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

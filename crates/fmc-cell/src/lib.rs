@@ -46,7 +46,10 @@ pub use cell::{BIAS_LOAD_FRACTION, Backend, Cell, GroundTruth, InjectedFault, Si
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
 pub use error::CellError;
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
-pub use metrics::{ContactMetrics, contact_metrics, normal_series, task_metrics};
+pub use metrics::{
+    ContactMetrics, MotionMetrics, contact_metrics, force_phases, motion_metrics, normal_series,
+    run_metrics, task_metrics,
+};
 pub use rig::{Record, Rig, RigConfig, RunRecord};
 pub use run::{CellRun, CycleRecord, RunOptions};
 pub use serve::{ServeConfig, SimulatedCell};

@@ -14,7 +14,7 @@ use fmc_devices::{
 use fmc_kinematics::Chain;
 use fmc_math::Pose;
 use fmc_math::nalgebra::{Vector3, Vector6};
-use fmc_model::RobotModel;
+use fmc_model::{LoadOptions, RobotModel};
 
 use fmc_sim::{
     EnvironmentFile, Faults, Fidelity, SensorModel, SimArm, SimError, SimFtSensor, Testbed, World,
@@ -95,12 +95,27 @@ pub struct Rig {
 }
 
 impl Rig {
-    /// Loads the robot file and builds the rig.
+    /// Loads the robot file (with the default load options: its one candidate tip, joints
+    /// off the chain at 0) and builds the rig.
     ///
     /// # Errors
     /// [`SimError`] for unreadable files or invalid settings.
     pub fn new(robot: &Path, config: RigConfig) -> Result<Self, SimError> {
-        let model = fmc_model::load(robot).map_err(|e| SimError::Io(e.to_string()))?;
+        Self::with_options(robot, &LoadOptions::default(), config)
+    }
+
+    /// As [`Rig::new`], with the robot file read with `robot_options`: the tip link and
+    /// the locked joints of a URDF (`docs/model-format.md`, "Your robot's URDF").
+    ///
+    /// # Errors
+    /// As [`Rig::new`]; [`SimError::Io`] also for options that do not fit the file.
+    pub fn with_options(
+        robot: &Path,
+        robot_options: &LoadOptions,
+        config: RigConfig,
+    ) -> Result<Self, SimError> {
+        let model =
+            fmc_model::load_with(robot, robot_options).map_err(|e| SimError::Io(e.to_string()))?;
         let chain = Arc::new(Chain::from_model(&model));
         let mount = model
             .ft_sensor
@@ -253,5 +268,46 @@ impl Rig {
             stop_cycle,
             stats: runner.stats(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(dof: usize) -> RigConfig {
+        RigConfig {
+            q0: vec![0.3; dof],
+            environment: None,
+            fidelity: Fidelity::PositionServo(fmc_sim::ServoParams::default()),
+            seed: None,
+            faults: Faults::default(),
+            moving_average: 0,
+            sensor_rate_hz: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_rig_reads_the_robot_with_its_tip_and_locks() {
+        let robot = fmc_testkit::fixture("robots/gripper7.urdf");
+        let e = Rig::new(&robot, config(7)).unwrap_err().to_string();
+        assert!(e.contains("no tip link was given"), "{e}");
+        let to = |tip: &str| LoadOptions::default().with_tip(tip);
+        let rig = Rig::with_options(&robot, &to("tcp"), config(7)).unwrap();
+        assert_eq!(rig.chain.dof(), 7);
+        let rig = Rig::with_options(&robot, &to("link_6"), config(6)).unwrap();
+        assert_eq!(rig.chain.dof(), 6);
+        // The locked fingers' mass rides on the last link: link_7 (0.3 kg), the flange
+        // (0.25 kg) and the two fingers (0.1 kg each) of the fixture.
+        let arm = Rig::with_options(&robot, &to("tool0"), config(7)).unwrap();
+        assert!((arm.model.links[6].mass - 0.75).abs() < 1e-12);
+        let e = Rig::with_options(
+            &robot,
+            &to("tcp").with_lock("finger_left_joint", 1.0),
+            config(7),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("outside the joint's limits"), "{e}");
     }
 }

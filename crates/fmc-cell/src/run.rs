@@ -17,7 +17,9 @@ use fmc_task::Task;
 
 use crate::cell::Cell;
 use crate::error::CellError;
-use crate::metrics::{ContactMetrics, task_metrics};
+use crate::metrics::{
+    ContactMetrics, MotionMetrics, force_phases, motion_metrics, run_metrics, task_metrics,
+};
 
 /// One recorded control cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,8 +55,21 @@ pub struct CellRun {
     pub limits: SafetyLimits,
     /// One record per completed cycle.
     pub records: Vec<CycleRecord>,
-    /// The metrics.
+    /// The force metrics: the contact transition and the peak over the whole record, the
+    /// rest over the force-controlled phases ([`CellRun::force_phases`]).
     pub metrics: ContactMetrics,
+    /// The motion metrics (every task): displacement, speed, path error, displacement
+    /// under a push.
+    pub motion: MotionMetrics,
+    /// The names of the phases that control force, over which the force metrics are
+    /// taken (empty: the task controls no force, and the metrics span the whole run).
+    pub force_phases: Vec<String>,
+    /// Whether the run made contact, for a task with a force phase (`None`: a task without
+    /// one): `Some(false)` when the contact it is written for never came (the phase
+    /// machine never detected it), which no force measure of the run can describe.
+    pub contact_made: Option<bool>,
+    /// The measured joint values at the end of the run, rad (m for a prismatic joint).
+    pub final_joints: Vec<f64>,
     /// Why it stopped early, if it did ([`StopReason::detail`]: the axis, the value and
     /// the limit).
     pub stop: Option<StopReason>,
@@ -209,12 +224,17 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         };
         let mut metrics = task_metrics(task, &[], None, Some(r));
         metrics.peak_force_n = metrics.peak_force_n.max(peak);
+        let forcing = force_phases(task);
         return Ok(CellRun {
             backend: cell.backend.name(),
+            contact_made: (!forcing.is_empty()).then_some(peak > 0.0),
+            force_phases: forcing.iter().map(|&i| phases[i].clone()).collect(),
+            final_joints: cell.start_q().to_vec(),
             phases,
             limits,
             records: Vec::new(),
             metrics,
+            motion: MotionMetrics::default(),
             stop: Some(r),
             stop_cycle: Some(0),
             hold_failed: None,
@@ -424,10 +444,6 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
     for r in &mut records {
         r.reference = ctl.reference_at(r.t);
     }
-    let series: Vec<(f64, f64, f64)> = records
-        .iter()
-        .map(|r| (r.t, r.normal_force, r.reference))
-        .collect();
     let recording = match recorder {
         Some(rec) => Some(
             rec.finish(stop.map(|r| r.code()))
@@ -442,17 +458,24 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
         ),
         None => None,
     };
-    let mut metrics = task_metrics(task, &series, ctl.contact_time(), stop);
+    let mut metrics = run_metrics(task, &records, ctl.contact_time(), stop);
     metrics.peak_force_n = metrics.peak_force_n.max(stop_force);
+    let motion = motion_metrics(task, &records);
+    let forcing = force_phases(task);
+    let contact_made = (!forcing.is_empty()).then_some(ctl.contact_time().is_some());
     if let Some(r) = stop {
         tracing::warn!(reason = %r.code(), "safe stop");
     }
     Ok(CellRun {
         backend: cell.backend.name(),
+        force_phases: forcing.iter().map(|&i| phases[i].clone()).collect(),
+        contact_made,
+        final_joints: ctl.measured().to_vec(),
         phases,
         limits,
         records,
         metrics,
+        motion,
         stop,
         stop_cycle,
         hold_failed: ctl.safe_stop_error(),

@@ -10,13 +10,16 @@ use std::path::PathBuf;
 use fmc_ati::{NetFtSimConfig, NetFtSimulator};
 use fmc_can::{BitRate, ClockMode, SocketcandServer, VirtualBus};
 use fmc_kinematics::Chain;
+use fmc_model::LoadOptions;
 use fmc_powercube::sim::SimArm;
 
 use crate::backend::hil::ModuleWorld;
 use crate::cell::{GroundTruth, SimWorld};
 use crate::error::CellError;
 
-/// How to serve a simulated cell.
+/// How to serve a simulated cell. The robot file is read with the default load options
+/// (its one candidate tip, joints off the chain at 0); [`SimulatedCell::serve_with`] takes
+/// a tip and locks.
 #[derive(Debug, Clone)]
 pub struct ServeConfig {
     /// The robot file (the thesis's PowerCube: six modules, ids 1..=6).
@@ -46,6 +49,8 @@ pub struct SimulatedCell {
     bus_name: String,
     /// The module whose faults are injected (0-based joint).
     wrist: usize,
+    /// How the robot file was read (given on to [`SimulatedCell::hardware_spec`]).
+    robot_options: LoadOptions,
 }
 
 impl core::fmt::Debug for SimulatedCell {
@@ -58,13 +63,28 @@ impl core::fmt::Debug for SimulatedCell {
 }
 
 impl SimulatedCell {
-    /// Starts the modules, the socketcand server and the Net F/T simulator.
+    /// Starts the modules, the socketcand server and the Net F/T simulator, the robot file
+    /// read with the default load options ([`SimulatedCell::serve_with`]).
     ///
     /// # Errors
     /// [`CellError`] for a robot or environment that does not load, or an address that
     /// cannot be bound.
     pub fn serve(config: &ServeConfig) -> Result<SimulatedCell, CellError> {
-        let model = fmc_model::load(&config.robot).map_err(|e| CellError::Model(e.to_string()))?;
+        Self::serve_with(config, &LoadOptions::default())
+    }
+
+    /// As [`SimulatedCell::serve`], with the robot file read with `robot_options`: the tip
+    /// link and the locked joints of a URDF (`docs/model-format.md`, "Your robot's URDF").
+    ///
+    /// # Errors
+    /// As [`SimulatedCell::serve`]; [`CellError::Model`] also for options that do not fit
+    /// the file.
+    pub fn serve_with(
+        config: &ServeConfig,
+        robot_options: &LoadOptions,
+    ) -> Result<SimulatedCell, CellError> {
+        let model = fmc_model::load_with(&config.robot, robot_options)
+            .map_err(|e| CellError::Model(e.to_string()))?;
         let chain = Chain::from_model(&model);
         let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
         let modules = SimArm::thesis(&bus)
@@ -97,6 +117,7 @@ impl SimulatedCell {
             _bus: bus,
             bus_name: config.bus_name.clone(),
             wrist: chain.dof().saturating_sub(1).min(2),
+            robot_options: robot_options.clone(),
         })
     }
 
@@ -116,7 +137,8 @@ impl SimulatedCell {
     }
 
     /// The spec of a hardware cell that drives this served cell over the wire: the
-    /// `sim` preset with `robot` as the arm's model, the PowerCube chain over socketcand
+    /// `sim` preset with `robot` as the arm's model (read with the load options the cell
+    /// was served with: give the served robot file), the PowerCube chain over socketcand
     /// (homed when the cell is built; `cycle_deadline` for each read of every module) and
     /// the Net F/T over UDP (`sensor_timeout`), calibrated through the HTTP side channel.
     ///
@@ -139,6 +161,7 @@ impl SimulatedCell {
         let mut spec = crate::CellSpec::preset("sim")?;
         spec.name = "served".into();
         spec.robot = Some(robot);
+        spec.robot_options = self.robot_options.clone();
         spec.arm = crate::ArmSpec::PowerCube {
             bus: format!("socketcand:{}/{}", self.can_addr(), self.bus_name),
             home: true,
@@ -176,5 +199,65 @@ impl SimulatedCell {
     /// The true contact force now, N, base frame (as of the last sensor record).
     pub fn contact_force(&self) -> fmc_math::nalgebra::Vector3<f64> {
         self.world.contact_force()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, reason = "test code")]
+
+    use super::*;
+
+    fn config(robot: &str) -> ServeConfig {
+        ServeConfig {
+            robot: fmc_testkit::fixture(robot),
+            world: SimWorld::default(),
+            can: "127.0.0.1:0".parse().unwrap(),
+            bus_name: "can0".into(),
+            netft: "127.0.0.1:0".parse().unwrap(),
+            http: Some("127.0.0.1:0".parse().unwrap()),
+            rdt_rate_hz: 100,
+        }
+    }
+
+    #[test]
+    fn a_branching_urdf_is_served_with_its_tip_and_locks() {
+        // Six modules: the gripper7 arm to link_6, the seventh joint, the camera and the
+        // fingers locked.
+        let c = config("robots/gripper7.urdf");
+        let e = SimulatedCell::serve(&c).unwrap_err().to_string();
+        assert!(e.contains("no tip link was given"), "{e}");
+        let options = LoadOptions::default()
+            .with_tip("link_6")
+            .with_lock("finger_left_joint", 0.02)
+            .with_lock("a7", 0.3);
+        let e = SimulatedCell::serve_with(&c, &options)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lock \"a7\": no joint of that name"), "{e}");
+        let options = LoadOptions::default()
+            .with_tip("link_6")
+            .with_lock("finger_left_joint", 0.02)
+            .with_lock("joint_a7", 0.3);
+        let cell = SimulatedCell::serve_with(&c, &options).unwrap();
+        assert!(cell.is_running());
+        // The spec that drives it over the wire reads the robot the same way.
+        let spec = cell
+            .hardware_spec(
+                c.robot.clone(),
+                std::time::Duration::from_millis(50),
+                std::time::Duration::from_millis(50),
+            )
+            .unwrap();
+        assert_eq!(spec.robot_options, options);
+        let served = SimulatedCell::serve(&config("robots/powercube.toml")).unwrap();
+        let spec = served
+            .hardware_spec(
+                fmc_testkit::fixture("robots/powercube.toml"),
+                std::time::Duration::from_millis(50),
+                std::time::Duration::from_millis(50),
+            )
+            .unwrap();
+        assert!(spec.robot_options.is_default());
     }
 }

@@ -138,4 +138,24 @@ fn the_hardware_path_runs_against_a_served_cell() {
     // Six seconds: approach and first contact (about 3.5 s at 2.25 mm/s).
     assert!(m.contact_time_s.is_some(), "no contact in 6 s");
     assert!(served.is_running());
+    drop(cell);
+    // The cell's current–torque maps reach the chain: a map measured on another module
+    // (another serial number) is refused when the cell is built.
+    let map = |serial: Option<u32>| {
+        let path = fmc_testkit::fixture("modules/maps/2.toml");
+        let mut m =
+            fmc_powercube::ModuleTorqueMap::load(fmc_powercube::ModuleId::new(2).unwrap(), &path)
+                .unwrap();
+        m.file.serial = serial;
+        m
+    };
+    let mut mapped = spec.clone();
+    mapped.torque_maps = vec![map(Some(4_242_424))];
+    let e = match Cell::build(&mapped, &PathBuf::new(), &SimWorld::default()) {
+        Ok(_) => panic!("a map of another module was accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("serial 4242424"), "{e}");
+    mapped.torque_maps = vec![map(None)];
+    Cell::build(&mapped, &PathBuf::new(), &SimWorld::default()).unwrap();
 }

@@ -304,9 +304,13 @@ fn run_fault(preset: &str, fault: InjectedFault) -> (CellRun, Cell) {
 /// The unstable task of the finding: the regulation task with a 100 times larger
 /// integral gain (1 mm/lbf per cycle): impacts, loss of contact, growing swings.
 fn unstable() -> Task {
-    let text = std::fs::read_to_string(fmc_testkit::fixture("tasks/force-regulation.toml"))
-        .unwrap()
-        .replace("ki_mm_per_lbf = 0.01", "ki_mm_per_lbf = 1.0");
+    let original =
+        std::fs::read_to_string(fmc_testkit::fixture("tasks/force-regulation.toml")).unwrap();
+    let text = original.replace(
+        "ki_mm_per_lbf_per_cycle = 0.01",
+        "ki_mm_per_lbf_per_cycle = 1.0",
+    );
+    assert_ne!(text, original, "the fixture's integral gain was not found");
     let dir = std::env::temp_dir().join(format!("fmc-faults-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("unstable.toml");

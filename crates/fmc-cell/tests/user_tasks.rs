@@ -71,6 +71,46 @@ fn surface_following_holds_10_n_while_it_slides_80_mm_on_both_robots() {
         eprintln!("  {name}: follow mean {mean:.3} N, worst error {worst:.3} N");
         assert!(worst < 1.0, "{name}: force left 10 ± 1 N by {worst} N");
         assert!((mean - 10.0).abs() < 0.25, "{name}: mean {mean}");
+        // Sliding at 10 mm/s (Coulomb friction, fully developed above 1 mm/s), the
+        // sensor reads the drag: a tangential force on the tool of μ F_n = 0.3 × 10 N
+        // against the motion (−x), none across it.
+        let slide: Vec<_> = follow.iter().filter(|r| r.t >= t0).collect();
+        let n = slide.len() as f64;
+        let fx = slide.iter().map(|r| r.measured[0]).sum::<f64>() / n;
+        let fy = slide.iter().map(|r| r.measured[1]).sum::<f64>() / n;
+        let fz = slide.iter().map(|r| r.measured[2]).sum::<f64>() / n;
+        eprintln!("  {name}: sliding, measured force ({fx:.3}, {fy:.3}, {fz:.3}) N");
+        assert!(
+            (fx / fz + 0.3).abs() < 0.02,
+            "{name}: tangential {fx} N against normal {fz} N is not μ = 0.3"
+        );
+        assert!(fy.abs() < 0.1, "{name}: {fy} N across the motion");
+        // The run's metrics are taken over the force phases: the final force is the
+        // held 10 N, not the 0 N after the retract, and the path error is the tool's
+        // drift off its commanded line (y held, z free under the force law).
+        assert_eq!(run.force_phases, ["transition", "follow"], "{name}");
+        assert!(
+            (run.metrics.final_force_n - 10.0).abs() < 0.25,
+            "{name}: {:?}",
+            run.metrics
+        );
+        assert!(run.metrics.rms_error_n < 2.0, "{name}: {:?}", run.metrics);
+        assert!(run.metrics.time_to_band_2pct_s.is_some(), "{name}");
+        assert_eq!(run.contact_made, Some(true));
+        assert!(
+            (run.motion.tool_displacement_max_m - 0.08).abs() < 0.003,
+            "{name}"
+        );
+        assert!(
+            run.motion.path_error_max_m.unwrap() < 2e-3,
+            "{name}: {:?}",
+            run.motion
+        );
+        assert!(
+            (run.motion.tool_speed_max_m_per_s - 0.01).abs() < 0.002,
+            "{name}: {:?}",
+            run.motion
+        );
         let dx = follow.last().unwrap().position.x - follow[0].position.x;
         assert!((dx - 0.08).abs() < 0.003, "{name}: slid {dx} m");
         // Then it lifts off and the task ends.
@@ -408,4 +448,25 @@ fn torque_level_impedance_gives_way_by_f_over_k_and_springs_back() {
     let mut cell = Cell::build(&spec, &t.robot, &SimWorld::default()).unwrap();
     let e = cell.run(&t).unwrap_err().to_string();
     assert!(e.contains("needs an arm that takes joint torques"), "{e}");
+}
+
+#[test]
+fn a_contact_task_that_never_touches_says_so() {
+    // Surface following ended before the approach reaches the surface (contact comes at
+    // about 2 s): the task has force phases, the run never entered them.
+    let mut t = task("surface-following");
+    t.duration = 1.0;
+    let run = run_on(&t, "sim", &fmc_testkit::fixture("robots/powercube.toml"));
+    assert_eq!(run.metrics.stopped, "completed");
+    assert_eq!(run.contact_made, Some(false));
+    assert_eq!(run.metrics.peak_force_n, 0.0);
+    assert_eq!(run.metrics.contact_time_s, None);
+    // Hand guiding has no force phase: contact does not apply.
+    let run = run_on(
+        &task("hand-guiding"),
+        "sim",
+        &fmc_testkit::fixture("robots/powercube.toml"),
+    );
+    assert_eq!(run.contact_made, None);
+    assert!(run.force_phases.is_empty());
 }

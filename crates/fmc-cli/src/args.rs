@@ -1,10 +1,12 @@
 //! Argument parsing helpers shared by the commands.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use fmc_model::{LoadOptions, Loaded, ModelError, RobotModel};
+
+use crate::output::Usage;
 
 /// A comma-separated list of finite numbers on the command line, e.g. `0.1,-0.2,3`.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,7 +35,7 @@ pub fn number_list(s: &str) -> Result<Numbers, String> {
 }
 
 /// The robot file of a command, with the tip and the locked joints of a URDF
-/// (`fmc_model::LoadOptions`).
+/// (`fmc_model::LoadOptions`): `FILE [--tip LINK] [--lock NAME=VALUE]...`.
 #[derive(Debug, Clone, Args)]
 pub struct RobotArgs {
     /// Robot model file (.toml or .urdf).
@@ -51,8 +53,28 @@ pub struct RobotArgs {
     pub lock: Vec<(String, f64)>,
 }
 
-/// Parses `NAME=VALUE` of `--lock`.
-fn lock_arg(s: &str) -> Result<(String, f64), String> {
+/// `--tip LINK` and `--lock NAME=VALUE` (repeatable): how to read a robot file, for a
+/// command that names its robot file in a flag of its own (`--robot FILE`); flatten it
+/// into the command's arguments with `#[command(flatten)]`, turn it into
+/// `fmc_model::LoadOptions` with [`LoadArgs::options`] and load with [`load_robot`] (or
+/// hand the options on to a library that loads the file itself).
+#[derive(Debug, Clone, Default, Args)]
+pub struct LoadArgs {
+    /// URDF: the link whose frame is the end-effector; the model is the chain from the root
+    /// link to it (needed when the tree branches; `fmc model show` lists the candidates).
+    /// TOML: only the file's end (the last link, or `tool`).
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
+    /// URDF: hold the movable joint NAME, off the root-to-tip chain, at VALUE — rad for a
+    /// revolute or continuous joint, m for a prismatic one, never degrees; its links
+    /// are carried by the chain at that configuration. Repeatable; joints not named are
+    /// held at 0, mimic joints follow their leader.
+    #[arg(long = "lock", value_name = "NAME=VALUE", value_parser = lock_arg)]
+    pub lock: Vec<(String, f64)>,
+}
+
+/// Parses `NAME=VALUE` of `--lock`: a joint name and a finite number (rad or m).
+pub fn lock_arg(s: &str) -> Result<(String, f64), String> {
     let Some((name, value)) = s.rsplit_once('=') else {
         return Err(format!(
             "`{s}` is not NAME=VALUE (a joint name and its value in rad or m)"
@@ -72,19 +94,65 @@ fn lock_arg(s: &str) -> Result<(String, f64), String> {
     Ok((name.to_string(), v))
 }
 
-impl RobotArgs {
-    /// The load options these arguments give.
+impl LoadArgs {
+    /// Whether neither `--tip` nor `--lock` was given.
+    pub fn is_empty(&self) -> bool {
+        self.tip.is_none() && self.lock.is_empty()
+    }
+
+    /// The load options these flags give ([`load_options`]).
+    ///
+    /// # Errors
+    /// A usage error (exit status 2) when `--lock` names one joint twice.
     pub fn options(&self) -> Result<LoadOptions> {
-        let mut options = LoadOptions {
-            tip: self.tip.clone(),
-            ..LoadOptions::default()
-        };
-        for (name, value) in &self.lock {
-            if options.lock.insert(name.clone(), *value).is_some() {
-                bail!("--lock {name}=... is given twice");
-            }
+        load_options(self.tip.as_deref(), &self.lock)
+    }
+}
+
+/// The load options of `--tip` and `--lock` values (as parsed by [`lock_arg`]).
+///
+/// # Errors
+/// A usage error (exit status 2) when `lock` names one joint twice.
+pub fn load_options(tip: Option<&str>, lock: &[(String, f64)]) -> Result<LoadOptions> {
+    let mut options = LoadOptions {
+        tip: tip.map(str::to_owned),
+        ..LoadOptions::default()
+    };
+    for (name, value) in lock {
+        if options.lock.insert(name.clone(), *value).is_some() {
+            crate::usage!("--lock {name}=... is given twice");
         }
-        Ok(options)
+    }
+    Ok(options)
+}
+
+/// Loads a robot file with load options given on the command line (`--tip`, `--lock`),
+/// and says what was chosen, merged and locked. A tip or a lock that does not fit the
+/// file ([`ModelError::Option`]: no such link or joint, a joint on the chain, a value
+/// outside the joint's limits; [`ModelError::TipWithoutJoints`] for a `--tip` on the
+/// fixed base) is a usage error, exit status 2, as every value a command cannot accept;
+/// a branching file without `--tip` says to give one. Options read from a task or cell
+/// file are not command-line values: load those with `fmc_model::load_with_report`, whose
+/// errors name the file (exit status 1).
+///
+/// # Errors
+/// The loader's error, one line naming the file.
+pub fn load_robot(file: &Path, options: &LoadOptions) -> Result<Loaded> {
+    fmc_model::load_with_report(file, options).map_err(|e| match e {
+        ModelError::AmbiguousTip { .. } => anyhow::anyhow!("{e}; choose one with --tip LINK"),
+        ModelError::Option { .. } => anyhow::Error::new(Usage(e.to_string())),
+        ModelError::TipWithoutJoints { .. } if options.tip.is_some() => {
+            anyhow::Error::new(Usage(e.to_string()))
+        }
+        e => anyhow::Error::from(e),
+    })
+}
+
+impl RobotArgs {
+    /// The load options these arguments give (a usage error when `--lock` names one joint
+    /// twice; [`load_options`]).
+    pub fn options(&self) -> Result<LoadOptions> {
+        load_options(self.tip.as_deref(), &self.lock)
     }
 
     /// Loads the model (TOML or URDF by extension) with the tip and locks.
@@ -92,12 +160,9 @@ impl RobotArgs {
         self.load_with_report().map(|l| l.model)
     }
 
-    /// Loads the model, and says what was chosen, merged and locked.
+    /// Loads the model, and says what was chosen, merged and locked ([`load_robot`]).
     pub fn load_with_report(&self) -> Result<Loaded> {
-        fmc_model::load_with_report(&self.file, &self.options()?).map_err(|e| match e {
-            ModelError::AmbiguousTip { .. } => anyhow::anyhow!("{e}; choose one with --tip LINK"),
-            e => anyhow::Error::from(e),
-        })
+        load_robot(&self.file, &self.options()?)
     }
 }
 

@@ -11,15 +11,17 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_devices::{ErrorType, JointCommand, JointModule, JointState, WallClock};
 use fmc_ident::{
-    BarLoad, CurrentTorqueMapFile, CurrentTorquePlan, InertiaCorrection, StaticLimits,
-    TrifilarPendulum, fit_current_torque, knife_edge_com, run_current_torque,
+    BarLoad, CurrentTorquePlan, InertiaCorrection, SplitMix, StaticLimits, TrifilarPendulum,
+    fit_current_torque, knife_edge_com, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
 use fmc_powercube::codec::{ModuleId, ParamId};
 use fmc_powercube::guard::{Guarded, MotionGuard};
 use fmc_powercube::link::install_ack_filter;
 use fmc_powercube::sim::Injection;
-use fmc_powercube::{CurrentTorqueMap, ModuleConfig, PowerCube, PowerCubeError};
+use fmc_powercube::{
+    CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube, PowerCubeError,
+};
 use serde_json::json;
 
 use crate::args::{Numbers, number_list};
@@ -65,15 +67,24 @@ pub struct CurrentTorqueArgs {
     /// Largest current, A (default: the static limit).
     #[arg(long)]
     max_current_a: Option<f64>,
-    /// Static current limit, A (default: a third of the module's MaxCur, thesis
-    /// 3.1.1.1.3).
+    /// Static current limit, A (default and upper cap: a third of the module's MaxCur,
+    /// thesis 3.1.1.1.3; a larger value is refused before anything moves).
     #[arg(long)]
     static_current_a: Option<f64>,
     /// Upper bound of the slope, N·m/A, for the check that the bar can hold the plan's
-    /// torque (default: 1.25 × the module's parameter 0x07 on a simulated bus, none on
-    /// hardware — give the data sheet's value there).
+    /// torque: required on a real bus (the data sheet's torque constant × gear ratio
+    /// with a margin); on a simulated bus the default is 1.25 × the module's parameter
+    /// 0x07.
     #[arg(long)]
     slope_bound_nm_per_a: Option<f64>,
+    /// Only with a `sim` bus: Gaussian noise of this standard deviation, degrees, added
+    /// to every angle the procedure reads (seeded by --sim-seed), as the thesis's reading
+    /// by eye; 0.5 gives an r² of the thesis's order.
+    #[arg(long)]
+    sim_angle_noise_deg: Option<f64>,
+    /// Seed of the --sim-angle-noise-deg generator.
+    #[arg(long, default_value_t = 1)]
+    sim_seed: u64,
     /// Largest angle of the bar from vertical, degrees (below 90).
     #[arg(long, default_value_t = 70.0)]
     max_angle_deg: f64,
@@ -112,9 +123,13 @@ pub struct TrifilarArgs {
     /// Oscillations timed for that period.
     #[arg(long, default_value_t = 1)]
     cycles: u32,
-    /// Period of the empty plate, s: replaces the file's plate inertia by the measured one.
+    /// Period of the empty plate, s: replaces the file's plate inertia by the measured one
+    /// (and its uncertainty by the period's, eq. 3-5).
     #[arg(long)]
     plate_period_s: Option<f64>,
+    /// Oscillations timed for --plate-period-s.
+    #[arg(long, default_value_t = 1, requires = "plate_period_s")]
+    plate_cycles: u32,
     /// Calibration runs on standard shapes (TOML `[[run]]`s), for the appendix-D
     /// correction.
     #[arg(long)]
@@ -137,6 +152,31 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
             crate::ft::run(crate::ft::FtCommand::CalibrateTool(a), out)
         }
         IdentCommand::Dynamics(a) => crate::ident_dynamics::run(*a, out),
+    }
+}
+
+/// A module whose angle reads carry seeded Gaussian noise (`--sim-angle-noise-deg`).
+struct NoisyAngle<J> {
+    inner: J,
+    sigma_rad: f64,
+    rng: SplitMix,
+}
+
+impl<J: ErrorType> ErrorType for NoisyAngle<J> {
+    type Error = J::Error;
+}
+
+impl<J: JointModule> JointModule for NoisyAngle<J> {
+    fn state(&mut self) -> Result<JointState, J::Error> {
+        let mut s = self.inner.state()?;
+        s.position += self.sigma_rad * self.rng.normal();
+        Ok(s)
+    }
+    fn command(&mut self, c: JointCommand) -> Result<(), J::Error> {
+        self.inner.command(c)
+    }
+    fn halt(&mut self) -> Result<(), J::Error> {
+        self.inner.halt()
     }
 }
 
@@ -172,6 +212,27 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     if !a.vertical_at.is_finite() {
         crate::usage!("--vertical-at must be finite");
     }
+    let is_sim = matches!(a.bus, BusSpec::Sim { .. });
+    let noise_rad = match a.sim_angle_noise_deg {
+        Some(_) if !is_sim => crate::usage!(
+            "--sim-angle-noise-deg is for a simulated bus only (`--bus sim`), not {}",
+            a.bus
+        ),
+        Some(d) if !(d.is_finite() && d >= 0.0) => {
+            crate::usage!("--sim-angle-noise-deg {d}: expected a standard deviation >= 0")
+        }
+        Some(d) => d.to_radians(),
+        None => 0.0,
+    };
+    if !is_sim && a.slope_bound_nm_per_a.is_none() {
+        crate::usage!(
+            "on {} give --slope-bound-nm-per-a K (the data sheet's torque constant x gear \
+             ratio, with a margin): without it nothing checks before the run that the bar \
+             can hold the largest current's torque (parameter 0x07 is not a torque \
+             constant on real modules)",
+            a.bus
+        );
+    }
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
     let (mut bus, sim) = fmc_powercube::sim::open_bus(&a.bus).context("opening the bus")?;
     install_ack_filter(&mut bus).context("setting CAN filters")?;
@@ -187,18 +248,24 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     };
     let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
     let name_slope = m.get_param(ParamId::DefTorqueRatio).ok();
-    let rated = m.info().max_current;
-    let static_current = a.static_current_a.unwrap_or(rated / 3.0);
+    let info = *m.info();
     let slope_bound = match (a.slope_bound_nm_per_a, &sim, name_slope) {
         (Some(k), _, _) => Some(k),
         (None, Some(_), Some(v)) => Some(1.25 * v.as_f64()),
         _ => None,
     };
-    let limits = StaticLimits {
-        static_current_a: static_current,
-        slope_bound_nm_per_a: slope_bound,
-        max_angle_rad: a.max_angle_deg.to_radians(),
+    // The static limit: a third of MaxCur at most (thesis 3.1.1.1.3), before anything
+    // moves.
+    let limits = match StaticLimits::for_module(
+        info.max_current,
+        a.static_current_a,
+        slope_bound,
+        a.max_angle_deg.to_radians(),
+    ) {
+        Ok(l) => l,
+        Err(e) => crate::usage!("--static-current-a: {e}"),
     };
+    let static_current = limits.static_current_a;
     let mut plan = CurrentTorquePlan::new(
         load,
         limits,
@@ -224,7 +291,11 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     }
     let mut guard = MotionGuard::new(m).context("arming the watchdog")?;
     let points = {
-        let mut joint = Watched(&mut guard);
+        let mut joint = NoisyAngle {
+            inner: Watched(&mut guard),
+            sigma_rad: noise_rad,
+            rng: SplitMix::new(a.sim_seed),
+        };
         match vb {
             Some(vb) => run_current_torque(&mut joint, &mut vb.pacer(), &plan)?,
             None => run_current_torque(&mut joint, &mut WallClock::new(), &plan)?,
@@ -234,12 +305,26 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     let fit = fit_current_torque(&points)?;
     ticker.finish(&format!("{} points", points.len()));
     if let Some(path) = &a.out {
-        CurrentTorqueMapFile::from_fit(&fit, None).write_atomic(path)?;
+        let map = CurrentTorqueMap {
+            dead_band: fit.dead_band_a,
+            torque_per_amp: fit.slope_nm_per_a,
+        };
+        CurrentTorqueMapFile::new(
+            map,
+            Some(&info),
+            Some(fit.r2),
+            "fmc ident current-torque (thesis section 3.1.1.1)",
+        )
+        .write_atomic(path)?;
     }
     if a.json {
         let v = json!({
             "schema": "fmc/ident-current-torque/v1",
             "module": a.id,
+            "serial": info.serial,
+            "firmware": format!("{:04x}", info.version),
+            "max_current_A": info.max_current,
+            "sim_angle_noise_deg": a.sim_angle_noise_deg,
             "moment_Nm": load.moment(),
             "static_current_A": static_current,
             "dead_band_A": fit.dead_band_a,
@@ -249,6 +334,7 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
             "rms_residual_Nm": fit.rms_residual_nm,
             "hysteresis_mean_Nm": fit.hysteresis_mean_nm,
             "hysteresis_max_Nm": fit.hysteresis_max_nm,
+            "hysteresis_per_level": fit.hysteresis_per_level,
             "residuals_Nm": fit.residuals_nm,
             "points": points
                 .iter()
@@ -303,7 +389,7 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
         if !(t0.is_finite() && t0 > 0.0) {
             crate::usage!("--plate-period-s {t0}: expected a positive period");
         }
-        p.plate_inertia_kgm2 = p.plate_inertia_from_period(t0);
+        p = p.with_plate_period(t0, a.plate_cycles)?;
     }
     let correction = match &a.calibration {
         Some(path) => {
@@ -336,7 +422,8 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
             "pendulum": p,
             "plate_inertia_kgm2": p.plate_inertia_kgm2,
             "correction": correction.as_ref().map(|c| json!({
-                "a": c.0.a, "b": c.0.b, "rms_residual": c.0.rms_residual, "runs": c.0.runs,
+                "a": c.0.a, "b": c.0.b, "rms_residual": c.0.rms_residual,
+                "residual_sd": c.0.residual_sd, "runs": c.0.runs,
                 "points": c.1.iter().map(|(x, e)| json!({"ratio": x, "error": e})).collect::<Vec<_>>(),
             })),
             "measurement": measured,
@@ -353,8 +440,9 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
     if let Some((c, pts)) = &correction {
         writeln!(
             out,
-            "appendix-D correction e(x) = {:.4} + {:.4}/x from {} runs (rms {:.4})",
-            c.a, c.b, c.runs, c.rms_residual
+            "appendix-D correction e(x) = {:.4} + {:.4}/x from {} runs (rms {:.4}, residual sd \
+             {:.4})",
+            c.a, c.b, c.runs, c.rms_residual, c.residual_sd
         )?;
         for (x, e) in pts {
             writeln!(out, "  ratio {x:8.4}  error {:+7.2} %", e * 100.0)?;
@@ -363,14 +451,17 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
     if let Some(r) = measured {
         writeln!(
             out,
-            "object: {:.6} kg*m^2 measured, {:.6} corrected (ratio {:.4}), +- {:.6} \
-             (2dT/T = {:.2} %, total {:.2} %)",
+            "object: {:.6} kg*m^2 measured, {:.6} corrected (ratio {:.4}), +- {:.6} ({:.2} %: \
+             2dT/T = {:.2} %, total {:.2} %, plate +- {:.6}, correction {:.2} %)",
             r.object_kgm2,
             r.corrected_kgm2,
             r.inertia_ratio,
             r.object_uncertainty_kgm2,
+            r.object_relative_uncertainty * 100.0,
             r.period_term * 100.0,
-            r.total_relative_uncertainty * 100.0
+            r.total_relative_uncertainty * 100.0,
+            r.plate_uncertainty_kgm2,
+            r.correction_term * 100.0
         )?;
     }
     if let Some(c) = com {

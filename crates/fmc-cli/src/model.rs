@@ -5,9 +5,10 @@ use std::io::Write;
 use anyhow::Result;
 use clap::Subcommand;
 use fmc_math::units;
-use fmc_model::{JointGeometry, JointKind, LoadReport, LockSource, MergePlace, RobotModel};
+use fmc_model::{JointGeometry, JointKind, LoadReport, LockSource, RobotModel};
 
 use crate::args::RobotArgs;
+use crate::output::with_schema;
 
 /// Subcommands of `fmc model`.
 #[derive(Debug, Subcommand)]
@@ -70,11 +71,7 @@ fn show_report(r: &LoadReport, out: &mut dyn Write) -> Result<()> {
             "merged links (mass, centre of mass and inertia carried by a model link):"
         )?;
         for m in &r.merged {
-            let place = match m.place {
-                MergePlace::Chain => "fixed joint on the chain",
-                MergePlace::SideBranch => "side branch",
-                MergePlace::BeyondTip => "beyond the tip",
-            };
+            let place = m.place.describe();
             let into = match &m.into {
                 Some(l) => format!("into `{l}`"),
                 None => "into the fixed base".to_string(),
@@ -187,8 +184,9 @@ fn show_json(m: &RobotModel, r: &LoadReport) -> serde_json::Value {
             "max_rate_Hz": s.max_rate_hz,
         })
     });
-    json!({
-        "schema": "fmc/model-show/v1",
+    with_schema(
+        "model-show",
+        json!({
         "name": m.name,
         "dof": m.dof(),
         "total_mass_kg": m.total_mass(),
@@ -197,16 +195,74 @@ fn show_json(m: &RobotModel, r: &LoadReport) -> serde_json::Value {
         "links": links,
         "tool": tool,
         "ft_sensor": sensor,
-        "chain": {
-            "root": r.root,
-            "tip": r.tip,
-            "candidate_tips": r.candidate_tips.iter().map(|c| json!({"link": c.link, "movable_joints": c.movable_joints})).collect::<Vec<_>>(),
-            "merged": r.merged.iter().map(|g| json!({"link": g.link, "into": g.into, "mass_kg": g.mass})).collect::<Vec<_>>(),
-            "locked": r.locked.iter().map(|l| {
-                let u = if l.kind == Some(JointKind::Prismatic) { "m" } else { "rad" };
-                json!({"joint": l.name, format!("value_{u}"): l.value, "source": format!("{:?}", l.source)})
-            }).collect::<Vec<_>>(),
-        },
+        "chain": chain_json(r),
+        }),
+    )
+}
+
+/// The `chain` object of `model show --json`: the chain's ends, the candidate tips, the
+/// merged links with their place in the tree, and the locked joints with where their
+/// values come from.
+fn chain_json(r: &LoadReport) -> serde_json::Value {
+    use serde_json::{Map, Value, json};
+    let merged: Vec<Value> = r
+        .merged
+        .iter()
+        .map(|g| {
+            json!({
+                "link": g.link,
+                "into": g.into,
+                "mass_kg": g.mass,
+                "place": g.place.tag(),
+            })
+        })
+        .collect();
+    let locked: Vec<Value> = r
+        .locked
+        .iter()
+        .map(|l| {
+            let mut o = Map::new();
+            o.insert("joint".into(), json!(l.name));
+            let unit = match l.kind {
+                Some(JointKind::Revolute) => Some(("revolute", "rad")),
+                Some(JointKind::Prismatic) => Some(("prismatic", "m")),
+                None => None,
+            };
+            match unit {
+                Some((kind, u)) => {
+                    o.insert("kind".into(), json!(kind));
+                    o.insert(format!("value_{u}"), json!(l.value));
+                }
+                None => {
+                    o.insert("kind".into(), json!("multi-dof"));
+                    o.insert("held_at".into(), json!("zero configuration"));
+                }
+            }
+            o.insert("source".into(), json!(l.source.tag()));
+            if let LockSource::Mimic {
+                leader,
+                multiplier,
+                offset,
+            } = &l.source
+            {
+                o.insert("leader".into(), json!(leader));
+                o.insert("multiplier".into(), json!(multiplier));
+                let u = unit.map_or("rad", |(_, u)| u);
+                o.insert(format!("offset_{u}"), json!(offset));
+            }
+            Value::Object(o)
+        })
+        .collect();
+    json!({
+        "root": r.root,
+        "tip": r.tip,
+        "candidate_tips": r
+            .candidate_tips
+            .iter()
+            .map(|c| json!({"link": c.link, "movable_joints": c.movable_joints}))
+            .collect::<Vec<_>>(),
+        "merged": merged,
+        "locked": locked,
     })
 }
 

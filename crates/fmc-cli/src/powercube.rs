@@ -1,4 +1,4 @@
-//! `fmc powercube scan|status|home|move|vel|cur|halt|reset|recover --bus …` (PowerCube
+//! `fmc powercube scan|status|home|move|vel|cur|torque|halt|reset|recover --bus …` (PowerCube
 //! modules over SocketCAN, socketcand or an in-process simulated bus) and
 //! `fmc sim powercube` (a simulated arm served over socketcand).
 //!
@@ -21,7 +21,7 @@ use fmc_powercube::codec::{ModuleId, WireF32};
 use fmc_powercube::guard::{MotionGuard, StopSignal, Supervised};
 use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
 use fmc_powercube::sim::{SimArm, SimError};
-use fmc_powercube::{ModuleConfig, ModuleStatus, PowerCube, RecoverOptions};
+use fmc_powercube::{ModuleConfig, ModuleStatus, ModuleTorqueMap, PowerCube, RecoverOptions};
 
 /// The longest `--duration` / `--wait` accepted, s (a day).
 const MAX_SECONDS: f64 = 86_400.0;
@@ -167,6 +167,69 @@ pub struct CurArgs {
     home: bool,
 }
 
+/// `fmc powercube torque`.
+#[derive(Debug, Args)]
+pub struct TorqueArgs {
+    #[command(flatten)]
+    bus: BusArgs,
+    /// Output torque, N·m, sent as the current of the module's current–torque map
+    /// (`sgn τ (i₀ + |τ| / k)`).
+    #[arg(long, allow_hyphen_values = true)]
+    nm: f64,
+    /// A current–torque map file (what `fmc ident current-torque --out` writes):
+    /// `ID=FILE` for module ID, or `FILE` for the module the file records (or the one
+    /// `--id` names); repeatable. On a real bus every module the command drives needs
+    /// one; on `sim` a module without one takes parameter 0x07 with no dead band.
+    #[arg(long = "torque-map", value_name = "[ID=]FILE")]
+    torque_map: Vec<String>,
+    /// Hold the torque for this many seconds (0..=86400), then velocity 0 (the servo
+    /// holds the joint). Without --duration or --hold: one status line, then stop.
+    #[arg(long, conflicts_with = "hold", allow_hyphen_values = true)]
+    duration: Option<f64>,
+    /// Hold the torque until SIGINT (Ctrl-C) or SIGTERM, then stop.
+    #[arg(long)]
+    hold: bool,
+    /// Home first.
+    #[arg(long)]
+    home: bool,
+}
+
+/// Reads the `--torque-map [ID=]FILE` values (before the bus is opened).
+pub fn torque_maps(values: &[String], id: Option<u8>) -> Result<Vec<ModuleTorqueMap>> {
+    let mut maps: Vec<ModuleTorqueMap> = Vec::new();
+    for v in values {
+        let (given, path) = match v.split_once('=') {
+            Some((n, f)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => {
+                let n: u8 = match n.parse() {
+                    Ok(n) => n,
+                    Err(_) => crate::usage!("--torque-map {v}: expected ID 1..31 before `=`"),
+                };
+                (Some(n), std::path::PathBuf::from(f))
+            }
+            _ => (None, std::path::PathBuf::from(v)),
+        };
+        let file = fmc_powercube::CurrentTorqueMapFile::load(&path)?;
+        let n = match (given, file.module_id, id) {
+            (Some(n), _, _) => n,
+            (None, Some(n), _) => n,
+            (None, None, Some(n)) => n,
+            (None, None, None) => crate::usage!(
+                "--torque-map {v}: the file records no module id: write `ID={v}` or give --id"
+            ),
+        };
+        let module = match ModuleId::new(n) {
+            Ok(m) => m,
+            Err(e) => crate::usage!("--torque-map {v}: {e}"),
+        };
+        let m = ModuleTorqueMap::load(module, &path)?;
+        if maps.iter().any(|o| o.id == m.id) {
+            crate::usage!("--torque-map: two maps for module {n}");
+        }
+        maps.push(m);
+    }
+    Ok(maps)
+}
+
 /// `fmc powercube recover`.
 #[derive(Debug, Args)]
 pub struct RecoverArgs {
@@ -197,6 +260,9 @@ pub enum PowercubeCommand {
     Vel(VelArgs),
     /// Current mode, stopped when the command ends, however it ends.
     Cur(CurArgs),
+    /// Torque (N·m) through each module's current–torque map (`--torque-map`), stopped
+    /// when the command ends, however it ends.
+    Torque(TorqueArgs),
     /// Emergency stop (the module refuses motion until reset).
     Halt(BusArgs),
     /// Clear errors and the halt state (and turn the comm watchdog off).
@@ -284,11 +350,29 @@ fn open_module<'a>(
     id: ModuleId,
     args: &BusArgs,
 ) -> Result<PowerCube<&'a mut AnyBus>> {
+    open_mapped(bus, id, args, None)
+}
+
+/// Opens module `id` with the current–torque map `map` (checked against the serial
+/// number the module reports) or, without one, parameter 0x07.
+fn open_mapped<'a>(
+    bus: &'a mut OpenBus,
+    id: ModuleId,
+    args: &BusArgs,
+    map: Option<&ModuleTorqueMap>,
+) -> Result<PowerCube<&'a mut AnyBus>> {
     let cfg = ModuleConfig {
         reply_timeout: Duration::from_millis(args.timeout_ms),
+        torque_map: map.map(|m| m.file.map()),
         ..ModuleConfig::default()
     };
-    PowerCube::open(&mut bus.bus, id, cfg).with_context(|| format!("opening {id}"))
+    let m = PowerCube::open(&mut bus.bus, id, cfg).with_context(|| format!("opening {id}"))?;
+    if let Some(map) = map {
+        map.file
+            .check_module(m.info())
+            .map_err(|e| anyhow::anyhow!("--torque-map {}: {e}", map.path.display()))?;
+    }
+    Ok(m)
 }
 
 /// The units a module's positions print in: m for a linear module, rad or (with
@@ -450,6 +534,7 @@ fn home_guarded(
 
 /// Runs a velocity or current command on each target: `start` sets the value; the
 /// guard keeps the watchdog fed and stops the module at the end.
+#[allow(clippy::too_many_arguments)] // one private helper behind three commands
 fn stream(
     bus_args: &BusArgs,
     deg: bool,
@@ -457,13 +542,39 @@ fn stream(
     run: Run,
     out: &mut dyn Write,
     what: &str,
-    start: impl Fn(&mut Guard<'_>) -> Result<()>,
+    maps: Option<&[ModuleTorqueMap]>,
+    mut start: impl FnMut(&mut Guard<'_>) -> Result<()>,
 ) -> Result<()> {
     let stop = stop_signal()?;
     let mut bus = open_bus(bus_args)?;
-    for id in targets(&mut bus, bus_args)? {
+    let ids = targets(&mut bus, bus_args)?;
+    if let Some(maps) = maps {
+        // Every map and every target's map checked before anything moves.
+        if let Some(m) = maps.iter().find(|m| !ids.contains(&m.id)) {
+            bail!(
+                "--torque-map {}: module {} is not driven by this command",
+                m.path.display(),
+                m.id.get()
+            );
+        }
+        let real = matches!(
+            bus_args.bus,
+            BusSpec::SocketCan { .. } | BusSpec::Socketcand { .. }
+        );
+        if real && let Some(id) = ids.iter().find(|id| !maps.iter().any(|m| m.id == **id)) {
+            crate::usage!(
+                "`{what}` on {}: {id} has no current-torque map; give --torque-map {}=FILE \
+                 (fmc ident current-torque --out FILE writes one; parameter 0x07 is not a \
+                 torque constant on real modules)",
+                bus_args.bus,
+                id.get()
+            );
+        }
+    }
+    for id in ids {
         not_interrupted(&stop)?;
-        let m = open_module(&mut bus, id, bus_args)?;
+        let map = maps.and_then(|ms| ms.iter().find(|m| m.id == id));
+        let m = open_mapped(&mut bus, id, bus_args, map)?;
         let u = Units::of(&m, deg);
         let mut g = MotionGuard::new(m).with_context(|| format!("arming {id}'s watchdog"))?;
         if home && home_guarded(&mut g, HOME_WAIT, &stop)?.is_none() {
@@ -671,7 +782,7 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             motion_targets_named(&a.bus, "vel")?;
             let v = wire(a.vel * scale(a.deg), "--vel")?;
             let run = run_of(a.duration, a.hold)?;
-            stream(&a.bus, a.deg, a.home, run, out, "velocity", |g| {
+            stream(&a.bus, a.deg, a.home, run, out, "velocity", None, |g| {
                 g.set_velocity(v)?;
                 Ok(())
             })?;
@@ -680,10 +791,47 @@ pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
             motion_targets_named(&a.bus, "cur")?;
             let amps = wire(a.amps, "--amps")?;
             let run = run_of(a.duration, a.hold)?;
-            stream(&a.bus, false, a.home, run, out, "current", |g| {
+            stream(&a.bus, false, a.home, run, out, "current", None, |g| {
                 g.set_current(amps)?;
                 Ok(())
             })?;
+        }
+        PowercubeCommand::Torque(a) => {
+            motion_targets_named(&a.bus, "torque")?;
+            let nm = wire(a.nm, "--nm")?;
+            let run = run_of(a.duration, a.hold)?;
+            let maps = torque_maps(&a.torque_map, a.bus.id)?;
+            let mut sent = Vec::new();
+            stream(
+                &a.bus,
+                false,
+                a.home,
+                run,
+                out,
+                "torque",
+                Some(&maps),
+                |g| {
+                    let map = g.info().torque_map;
+                    let amps = map.current_for(nm);
+                    g.set_effort(nm)?;
+                    sent.push((g.id(), amps, map));
+                    Ok(())
+                },
+            )?;
+            for (id, amps, map) in sent {
+                writeln!(
+                    out,
+                    "{:>2}  torque {nm:+.4} N*m sent as {amps:+.4} A (dead band {:.4} A, slope \
+                     {:.4} N*m/A{})",
+                    id.get(),
+                    map.dead_band,
+                    map.torque_per_amp,
+                    match maps.iter().find(|m| m.id == id) {
+                        Some(m) => format!(", map {}", m.path.display()),
+                        None => ", parameter 0x07".into(),
+                    }
+                )?;
+            }
         }
         PowercubeCommand::Halt(a) => {
             let mut bus = open_bus(&a)?;

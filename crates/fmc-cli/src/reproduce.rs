@@ -13,7 +13,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, Subcommand};
 use fmc_repro::fma::{DocsCopy, ReproduceOptions};
 use fmc_repro::force_control;
@@ -109,6 +109,14 @@ const ROBOT_FIXTURE: &str = "robots/powercube.toml";
 /// [`fmc_repro::DEFAULT_ENVIRONMENTS`] inside the fixtures directory.
 const ENVIRONMENTS_FIXTURE: &str = "environments";
 
+/// `context: error` as one error, without the error's sources: a [`ReproError`]'s message
+/// already holds its source's (`simulation: ...`), which `{:#}` would print a second time.
+///
+/// [`ReproError`]: fmc_repro::ReproError
+fn one_error(context: &str, e: &dyn std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("{context}: {e}")
+}
+
 /// Runs `fmc reproduce`.
 pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
     let cmd = args
@@ -151,14 +159,15 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
                     // As the registry's entry, on the fixtures found here.
                     let exps = force_control::run(&robot, &environments)
                         .and_then(|exps| force_control::write_into(&dir, &exps).map(|()| exps))
-                        .with_context(|| format!("experiment `{}`", e.name))?;
+                        .map_err(|err| one_error(&format!("experiment `{}`", e.name), &err))?;
                     format!(
                         "force-control: {} experiments, series in {}",
                         exps.len(),
                         dir.display()
                     )
                 } else {
-                    (e.run)(&dir, Some(&say)).with_context(|| format!("experiment `{}`", e.name))?
+                    (e.run)(&dir, Some(&say))
+                        .map_err(|err| one_error(&format!("experiment `{}`", e.name), &err))?
                 };
                 writeln!(out, "{summary}")?;
             }
@@ -178,11 +187,16 @@ fn force_control(a: ForceControlArgs, out: &mut dyn Write) -> Result<()> {
         force_control_inputs(a.robot.as_deref(), a.environments.as_deref())?;
     let ticker = Ticker::start("reproduce force-control");
     ticker.stage("the chapter-4 experiments");
-    let exps = force_control::run(&robot, &environments)
-        .with_context(|| format!("running the chapter-4 experiments on {}", robot.display()))?;
+    let exps = force_control::run(&robot, &environments).map_err(|e| {
+        one_error(
+            &format!("running the chapter-4 experiments on {}", robot.display()),
+            &e,
+        )
+    })?;
     if let Some(o) = &a.out {
         ticker.stage("writing the report");
-        force_control::write_into(&o.join("force-control"), &exps)?;
+        force_control::write_into(&o.join("force-control"), &exps)
+            .map_err(|e| one_error("writing the report", &e))?;
     }
     ticker.finish(&format!("{} experiments", exps.len()));
     if a.json {

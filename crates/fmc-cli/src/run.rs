@@ -32,10 +32,15 @@ impl Backend {
 /// The exit status of `fmc run` after a safety stop (the run itself worked).
 pub const SAFETY_STOP_EXIT: i32 = 3;
 
+/// The exit status of `fmc run` when a task written for contact (one with a force phase)
+/// never made it: the run worked and its output is printed, but none of its force
+/// measures describes a contact.
+pub const NO_CONTACT_EXIT: i32 = 4;
+
 /// Arguments of `fmc run`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Exit status: 0 the task completed; 3 a safety stop (the stop, its axis, value, limit and cycle are printed); 1 an error (a file, a device, a cell that cannot be built); 2 bad arguments."
+    after_help = "Exit status: 0 the task completed; 3 a safety stop (the stop, its axis, value, limit and cycle are printed); 4 a task with a force phase that never made contact (\"contact_made\": false, a warning on standard error); 1 an error (a file, a device, a cell that cannot be built); 2 bad arguments."
 )]
 pub struct RunArgs {
     /// The task file (fixtures/tasks/*.toml).
@@ -50,8 +55,15 @@ pub struct RunArgs {
     /// first); a task that starts from a tool pose reaches it on any arm.
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Write the time series as CSV here (`t_s,force_N,reference_N,z_m`, numbers as
-    /// docs/cli.md says).
+    /// `--tip LINK` and `--lock NAME=VALUE` for the robot: with --robot they read that
+    /// file (the task's `tip` and `lock` name the task's own robot and are dropped);
+    /// without it they replace the task's for its own robot (when neither is given, the
+    /// task's apply).
+    #[command(flatten)]
+    pub load: crate::args::LoadArgs,
+    /// Write the time series as CSV here (`t_s,force_N,reference_N,z_m,x_m,y_m,
+    /// phase_index`: the true normal force, its reference, the tool position, the phase
+    /// counted from 0 as the JSON's `phases`; numbers as docs/cli.md says).
     #[arg(long)]
     pub csv: Option<PathBuf>,
     /// Print the metrics as JSON (`"schema": "fmc/run/v1"`).
@@ -106,6 +118,34 @@ pub fn metrics_json(m: &fmc_cell::ContactMetrics) -> serde_json::Value {
     serde_json::Value::Object(map)
 }
 
+/// JSON object of a run's metrics: [`metrics_json`] with the motion metrics, the force
+/// phases the force metrics are taken over (`rms_error_N` is `null` for a task without
+/// one: it has no reference to err from) and whether a contact task made contact.
+fn run_metrics_json(run: &CellRun) -> serde_json::Value {
+    let mut v = metrics_json(&run.metrics);
+    if let Some(map) = v.as_object_mut() {
+        for (k, x) in run.motion.pairs() {
+            map.insert(
+                k.to_string(),
+                x.map_or(serde_json::Value::Null, serde_json::Value::from),
+            );
+        }
+        if run.force_phases.is_empty() {
+            map.insert("rms_error_N".into(), serde_json::Value::Null);
+        }
+        map.insert(
+            "force_phases".into(),
+            serde_json::Value::from(run.force_phases.clone()),
+        );
+        map.insert(
+            "contact_made".into(),
+            run.contact_made
+                .map_or(serde_json::Value::Null, serde_json::Value::from),
+        );
+    }
+    v
+}
+
 /// Writes `text` to `path` whole or not at all (a temporary file renamed into place).
 fn write_whole(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("csv.partial");
@@ -115,14 +155,17 @@ fn write_whole(path: &Path, text: &str) -> Result<()> {
 
 fn write_csv(path: &Path, run: &CellRun) -> Result<()> {
     use crate::output::num;
-    let mut s = String::from("t_s,force_N,reference_N,z_m\n");
+    let mut s = String::from("t_s,force_N,reference_N,z_m,x_m,y_m,phase_index\n");
     for r in &run.records {
         s.push_str(&format!(
-            "{},{},{},{}\n",
+            "{},{},{},{},{},{},{}\n",
             num(r.t),
             num(r.normal_force),
             num(r.reference),
-            num(r.position.z)
+            num(r.position.z),
+            num(r.position.x),
+            num(r.position.y),
+            r.phase
         ));
     }
     write_whole(path, &s)
@@ -130,11 +173,23 @@ fn write_csv(path: &Path, run: &CellRun) -> Result<()> {
 
 /// Runs the command.
 pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
-    let mut task = Task::load(&args.task)?;
+    let (mut task, warnings) = Task::load_with_warnings(&args.task)?;
+    for w in &warnings {
+        crate::note!("warning: {w}");
+    }
     if let Some(r) = &args.robot {
+        // Another robot: the task's tip and locks name the task's own robot.
         task.robot = r.clone();
         task.tip = None;
         task.lock.clear();
+    }
+    if !args.load.is_empty() {
+        // The flags read the robot file (a tip or a lock that does not fit it is a usage
+        // error, exit status 2, before anything is built).
+        let options = args.load.options()?;
+        crate::args::load_robot(&task.robot, &options)?;
+        task.tip = options.tip;
+        task.lock = options.lock.into_iter().collect();
     }
     let mut spec = match &args.cell {
         Some(p) => CellSpec::load(p)?,
@@ -151,6 +206,8 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     };
     let mut cell = Cell::build(&spec, &task.robot, &world)
         .with_context(|| format!("building cell `{}`", spec.name))?;
+    // A reference the limits would stop at is refused before the arm moves.
+    crate::task::refuse_references_above_limits(&task, &args.task, &cell.limits_for(&task))?;
     let options = fmc_cell::RunOptions {
         record: args.record.clone(),
         record_queue: args.record_queue,
@@ -211,6 +268,17 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         crate::progress::flush_final_lines();
         std::process::exit(SAFETY_STOP_EXIT);
     }
+    if run.contact_made == Some(false) {
+        // A contact task that never touched: not a success, whatever its phases did.
+        out.flush()?;
+        crate::progress::flush_final_lines();
+        eprintln!(
+            "warning: task `{}` never made contact (force phases {}; contact_made false): its force metrics describe no contact; check the start pose and the environment",
+            task.name,
+            run.force_phases.join(", ")
+        );
+        std::process::exit(NO_CONTACT_EXIT);
+    }
     Ok(())
 }
 
@@ -218,7 +286,7 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
 /// stop's value and limit are printed as `-` / `null` when they are not numbers: a device
 /// fault has none).
 fn check_finite(run: &CellRun) -> Result<()> {
-    for (k, v) in run.metrics.pairs() {
+    for (k, v) in run.metrics.pairs().into_iter().chain(run.motion.pairs()) {
         if let Some(v) = v {
             crate::args::finite(&format!("the metric {k}"), &[v])?;
         }
@@ -234,6 +302,12 @@ fn check_finite(run: &CellRun) -> Result<()> {
         crate::args::finite(&format!("the loop statistic {k}"), &[v])?;
     }
     Ok(())
+}
+
+/// A metric for a reader: four significant digits, exponent form below 1e-5 m
+/// (`0.0002507`, `9.988`, `7.6e-6`).
+fn significant(x: f64) -> String {
+    crate::output::num(format!("{x:.3e}").parse().unwrap_or(x))
 }
 
 /// A stop's value or limit as text: `-` when it is not a number.
@@ -259,7 +333,8 @@ fn print_run(
             "task": task.name,
             "backend": run.backend,
             "cell": spec.name,
-            "metrics": metrics_json(m),
+            "metrics": run_metrics_json(run),
+            "phases": run.phases,
             "stop_detail": run.stop.map(|r| format!("{r:?}")),
             "stop": run.stop.map(|r| {
                 let d = r.detail();
@@ -304,19 +379,30 @@ fn print_run(
         "task {} ({} Hz, {} s, {} on cell {})",
         task.name, task.rate_hz, task.duration, run.backend, spec.name
     )?;
-    for (k, v) in m.pairs() {
+    let no_force = run.force_phases.is_empty();
+    for (k, v) in m.pairs().into_iter().chain(run.motion.pairs()) {
         match v {
-            Some(v) => writeln!(out, "  {k:<20} {v:.4}")?,
-            None => writeln!(out, "  {k:<20} -")?,
+            Some(_) if no_force && k == "rms_error_N" => writeln!(out, "  {k:<24} -")?,
+            Some(v) => writeln!(out, "  {k:<24} {}", significant(v))?,
+            None => writeln!(out, "  {k:<24} -")?,
         }
     }
-    writeln!(out, "  {:<20} {}", "stopped", m.stopped)?;
+    let phases = if no_force {
+        "- (none: the metrics span the run)".to_string()
+    } else {
+        run.force_phases.join(", ")
+    };
+    writeln!(out, "  {:<24} {phases}", "force_phases")?;
+    if let Some(c) = run.contact_made {
+        writeln!(out, "  {:<24} {c}", "contact_made")?;
+    }
+    writeln!(out, "  {:<24} {}", "stopped", m.stopped)?;
     if let Some(r) = run.stop {
         let d = r.detail();
-        writeln!(out, "  {:<20} {r}", "stop_reason")?;
+        writeln!(out, "  {:<24} {r}", "stop_reason")?;
         writeln!(
             out,
-            "  {:<20} axis {} value {} limit {} cycle {}",
+            "  {:<24} axis {} value {} limit {} cycle {}",
             "stop_detail",
             d.axis,
             stop_number(d.value),
@@ -327,7 +413,7 @@ fn print_run(
     if let Some(k) = run.hold_failed {
         writeln!(
             out,
-            "  {:<20} {k} (the arm may not be holding)",
+            "  {:<24} {k} (the arm may not be holding)",
             "hold_failed"
         )?;
     }

@@ -13,7 +13,7 @@ use fmc_ati::{NetFtSimConfig, NetFtSimulator, SerialSimConfig, SerialSimulator};
 use fmc_math::Wrench;
 use fmc_math::nalgebra::Vector6;
 
-use crate::args::{Numbers, number_list};
+use crate::args::{LoadArgs, Numbers, number_list};
 
 /// `fmc sim ...`
 #[derive(Debug, Subcommand)]
@@ -39,6 +39,9 @@ pub struct CellArgs {
     /// of the fixtures directory, found from any directory: see `fmc --help`).
     #[arg(long)]
     robot: Option<PathBuf>,
+    /// `--tip LINK`, `--lock NAME=VALUE`: how the robot file is read.
+    #[command(flatten)]
+    load: LoadArgs,
     /// The contact environment (fixtures/environments/*.toml; default: free space).
     #[arg(long)]
     environment: Option<PathBuf>,
@@ -188,8 +191,13 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
                 Some(p) => Some(fmc_sim::EnvironmentFile::load(p)?),
                 None => None,
             };
-            let cell = fmc_cell::SimulatedCell::serve(&fmc_cell::ServeConfig {
-                robot: crate::fixtures::or_default(a.robot.as_deref(), "robots/powercube.toml")?,
+            let robot = crate::fixtures::or_default(a.robot.as_deref(), "robots/powercube.toml")?;
+            // Read here first, so that a tip or a lock the file does not take is a usage
+            // error naming the flag, before anything is bound.
+            let options = a.load.options()?;
+            crate::args::load_robot(&robot, &options)?;
+            let config = fmc_cell::ServeConfig {
+                robot,
                 world: fmc_cell::SimWorld {
                     environment,
                     seed: a.seed,
@@ -199,7 +207,8 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
                 netft: a.netft,
                 http: a.http,
                 rdt_rate_hz: a.rate,
-            })?;
+            };
+            let cell = fmc_cell::SimulatedCell::serve_with(&config, &options)?;
             writeln!(out, "socketcand {} {}", cell.can_addr(), a.bus_name)?;
             writeln!(out, "rdt {}", cell.netft_addr())?;
             if let Some(h) = cell.http_addr() {

@@ -1,37 +1,454 @@
-//! `fmc task check FILE`: validate a task file (errors name file, line and key) and print
-//! the task as fmc reads it, in SI, gains both rate-independent and per control cycle.
+//! `fmc task check FILE [--cell FILE|sim|hil] [--robot FILE]`: validate a task file as a
+//! run would — the file (errors name file, line and key), then the robot loaded with the
+//! task's `tip` and `[lock]`, its chain, the start pose solved on the cell, the plant a
+//! torque-level task needs, the controller built, every force reference within the force
+//! limit that applies — and print the task as fmc reads it, in SI, gains both
+//! rate-independent and per control cycle, with the limits the run is supervised with.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
 
-use anyhow::Result;
+use anyhow::{Result, anyhow};
 use clap::{Args, Subcommand};
+use fmc_cell::{ArmSpec, Cell, CellError, CellSpec, SensorSpec, SimWorld};
+use fmc_control::{PositionForceController, Resolver, SafetyLimits, Supervisor, TaskLaw};
+use fmc_math::nalgebra::Vector3;
+use fmc_sim::EnvironmentFile;
 use fmc_task::{
     AXIS_NAMES, AxisSpec, Condition, FixtureGeometry, LawSpec, PhaseLaw, Profile, StartPose, Task,
+    locate_key,
 };
 
 /// Task files.
 #[derive(Debug, Subcommand)]
 pub enum TaskCommand {
-    /// Check a task file and print it in SI (docs/task-format.md).
+    /// Check a task file against a cell and print it in SI (docs/task-format.md).
     Check(CheckArgs),
 }
 
 /// Arguments of `fmc task check`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Exit status: 0 the task fits the cell (warnings, if any, on standard error); 1 it does not: the file, the robot, the start pose, the plant or a force reference, named as file:line: key; 2 bad arguments."
+)]
 pub struct CheckArgs {
     /// The task file.
     pub file: PathBuf,
+    /// The cell to check against: a cell file (docs/cell-format.md) or a built-in preset
+    /// (`sim`, `hil`), as `fmc run` takes it. A hardware cell is checked on a simulated
+    /// twin (its robot, start pose and safety limits; no device is opened).
+    #[arg(long, value_name = "FILE|sim|hil", default_value = "sim")]
+    pub cell: String,
+    /// Check the task on this robot instead of the task's, as `fmc run --robot` runs it
+    /// (a cell file's robot still comes first).
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
 }
 
 /// Runs the command.
 pub fn run(cmd: TaskCommand, out: &mut impl Write) -> Result<()> {
     match cmd {
-        TaskCommand::Check(a) => {
-            let task = Task::load(&a.file)?;
-            print_task(&task, out)
+        TaskCommand::Check(a) => check(&a, out),
+    }
+}
+
+/// Where a key of the task file is (`file:line: key`), else the file's name.
+struct Source {
+    file: String,
+    text: String,
+}
+
+impl Source {
+    fn at(&self, table: &str, bases: &[&str]) -> String {
+        bases
+            .iter()
+            .find_map(|b| locate_key(&self.text, &self.file, table, b))
+            .unwrap_or_else(|| {
+                if table.is_empty() {
+                    self.file.clone()
+                } else {
+                    format!("{}: {table}", self.file)
+                }
+            })
+    }
+}
+
+/// What a check found that a run needs: the cell built for the task, its start pose and
+/// the limits that apply.
+struct Checked {
+    cell: Cell,
+    cell_name: String,
+    arm: ArmSpec,
+    limits: SafetyLimits,
+}
+
+fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
+    let (mut task, warnings) = Task::load_with_warnings(&a.file)?;
+    for w in &warnings {
+        crate::note!("warning: {w}");
+    }
+    let src = Source {
+        file: a.file.display().to_string(),
+        // The loader has read it (bounded) just now.
+        text: fmc_math::files::read_to_string_bounded(&a.file, Task::MAX_FILE_BYTES)
+            .map_err(|e| anyhow!("{}: {e}", a.file.display()))?,
+    };
+    if let Some(r) = &a.robot {
+        task.robot = r.clone();
+        task.tip = None;
+        task.lock.clear();
+    }
+    let checked = check_on_cell(&task, a, &src)?;
+    print_task(&task, out)?;
+    print_cell(&task, &checked, out)?;
+    if !warnings.is_empty() {
+        writeln!(
+            out,
+            "  {} warning{} (on standard error)",
+            warnings.len(),
+            if warnings.len() == 1 { "" } else { "s" }
+        )?;
+    }
+    Ok(())
+}
+
+/// Builds the cell for `task` as `fmc run` does and checks what the run would refuse.
+fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
+    let mut spec = if fmc_cell::PRESETS.contains(&a.cell.as_str()) {
+        CellSpec::preset(&a.cell)?
+    } else {
+        CellSpec::load(Path::new(&a.cell))?
+    };
+    spec.apply_task(task);
+    let arm = spec.arm.clone();
+    // A hardware cell is checked on its simulated twin: the same robot (and options),
+    // start pose and limits, no device opened.
+    let mut build = spec.clone();
+    if !build.is_simulated() {
+        build.arm = ArmSpec::ServoPlant;
+        build.sensor = SensorSpec::Simulated { rate_hz: 240.0 };
+        build.realtime = None;
+    }
+    // As a run: a simulated cell's world has the environment; a hardware cell's is physical.
+    let environment = match spec.environment.as_ref().or(task.environment.as_ref()) {
+        Some(p) if spec.is_simulated() => Some(EnvironmentFile::load(p).map_err(|e| {
+            let at = if spec.environment.is_some() {
+                a.cell.clone()
+            } else {
+                src.at("", &["environment"])
+            };
+            anyhow!("{at}: {e}")
+        })?),
+        _ => None,
+    };
+    let world = SimWorld {
+        environment,
+        seed: task.seed,
+    };
+    let robot_at = || {
+        if spec.robot.is_some() {
+            format!("{}: robot", a.cell)
+        } else if a.robot.is_some() {
+            "--robot".to_string()
+        } else if task.tip.is_some() {
+            src.at("", &["tip"])
+        } else if !task.lock.is_empty() {
+            src.at("", &["lock"])
+        } else {
+            src.at("", &["robot"])
+        }
+    };
+    let mut cell = Cell::build(&build, &task.robot, &world).map_err(|e| match e {
+        CellError::Model(_) => anyhow!("{}: {}", robot_at(), bare(&e)),
+        _ => anyhow!("{}: cell `{}`: {}", robot_at(), spec.name, bare(&e)),
+    })?;
+    if task.rate_hz > spec.max_rate_hz {
+        return Err(anyhow!(
+            "{}: the task runs at {} Hz; cell `{}` runs at most {} Hz",
+            src.at("", &["rate"]),
+            task.rate_hz,
+            spec.name,
+            spec.max_rate_hz
+        ));
+    }
+    // The start pose, solved as a run solves it (joint values within the limits, or the
+    // tool pose by inverse kinematics from the cell's start pose).
+    if let Some(start) = &task.start {
+        cell.set_start(start).map_err(|e| {
+            let at = match start {
+                StartPose::Joints(_) => src.at("start", &["q"]),
+                StartPose::Tool { .. } => src.at("start", &["tool_position"]),
+            };
+            anyhow!(
+                "{at}: {} (on {})",
+                bare(&e),
+                normalised(cell.robot()).display()
+            )
+        })?;
+    }
+    let limits = cell.limits_for(task);
+    let supervisor = Supervisor::new(limits.clone())?;
+    // The controller a run builds: torque-level tasks need an arm that takes torques.
+    if let Some(i) = task.phases.iter().position(|p| p.law.is_torque_level()) {
+        if !matches!(arm, ArmSpec::RigidPlant { .. }) {
+            let at = match task.plant {
+                Some(_) => src.at("", &["plant"]),
+                None => src.at(&format!("phase[{}]", i + 1), &["kind"]),
+            };
+            let remedy = match (task.plant, &arm) {
+                (
+                    Some(fmc_task::PlantFidelity::RigidBody),
+                    ArmSpec::SimulatedPowerCube | ArmSpec::PowerCube { .. },
+                ) => {
+                    "the task's `plant = \"rigid-body\"` applies to simulated plants, and this cell's arm is its own: run it on a cell whose arm is a simulated plant (`sim`)"
+                }
+                _ => {
+                    "give the task `plant = \"rigid-body\"` (on a cell whose arm is a simulated plant), or run it on a cell whose `[arm] kind = \"rigid-plant\"`"
+                }
+            };
+            return Err(anyhow!(
+                "{at}: `{}` is torque-level: it needs an arm that takes joint torques, and cell `{}`'s arm takes positions; {remedy}",
+                task.phases[i].kind,
+                spec.name
+            ));
+        }
+        fmc_control::TorqueTaskController::new(cell.chain().clone(), task, supervisor)
+            .map_err(|e| anyhow!("{}: {e}", src.file))?;
+    } else {
+        let law = TaskLaw::new(task).map_err(|e| anyhow!("{}: {e}", src.file))?;
+        let resolver =
+            Resolver::for_task(&Arc::new(cell.chain().clone()), task.redundancy.as_ref())
+                .map_err(|e| anyhow!("{}: {e}", src.at("redundancy", &["weights", "criterion"])))?;
+        PositionForceController::new(
+            cell.chain().clone(),
+            law,
+            resolver,
+            supervisor,
+            task.period(),
+        )
+        .map_err(|e| anyhow!("{}: {e}", src.file))?;
+    }
+    check_references(task, &limits, src)?;
+    Ok(Checked {
+        cell,
+        cell_name: spec.name.clone(),
+        arm,
+        limits,
+    })
+}
+
+/// A cell error's message without the "invalid cell" of [`CellError::Invalid`] (what is
+/// invalid here is the task on this cell).
+fn bare(e: &CellError) -> String {
+    match e {
+        CellError::Invalid(m) => m.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// Refuses, before a run, a force (moment) reference of the task file at `path` above the
+/// limit that applies on the cell (`limits`, from [`Cell::limits_for`]); the error names
+/// the file, line and key.
+pub(crate) fn refuse_references_above_limits(
+    task: &Task,
+    path: &Path,
+    limits: &SafetyLimits,
+) -> Result<()> {
+    let src = Source {
+        file: path.display().to_string(),
+        text: fmc_math::files::read_to_string_bounded(path, Task::MAX_FILE_BYTES)
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?,
+    };
+    check_references(task, limits, &src)
+}
+
+/// Refuses a force (moment) reference whose largest value exceeds the force (moment)
+/// limit that applies on a base axis: the run would stop at it.
+fn check_references(task: &Task, limits: &SafetyLimits, src: &Source) -> Result<()> {
+    let contact_form = locate_key(&src.text, &src.file, "", "phase").is_none();
+    for (i, p) in task.phases.iter().enumerate() {
+        let mut refs: Vec<(usize, f64, Vector3<f64>)> = Vec::new();
+        match &p.law {
+            PhaseLaw::TaskFrame {
+                axes,
+                reference_floor,
+                ..
+            } => {
+                for (k, a) in axes.iter().enumerate() {
+                    if let AxisSpec::Force(pr) = a {
+                        let d = p.frame * Vector3::ith(k % 3, 1.0);
+                        let peak = if k < 3 {
+                            pr.peak_abs().max(*reference_floor)
+                        } else {
+                            pr.peak_abs()
+                        };
+                        refs.push((k, peak, d));
+                    }
+                }
+            }
+            PhaseLaw::Admittance { reference, .. } => {
+                for k in 0..3 {
+                    refs.push((k, reference[k].abs(), Vector3::ith(k, 1.0)));
+                }
+            }
+            _ => {}
+        }
+        for (k, peak, d) in refs {
+            let moment = k >= 3;
+            for j in 0..3 {
+                let along = peak * d[j].abs();
+                let limit = limits.wrench[if moment { 3 + j } else { j }];
+                if along > limit * (1.0 + 1e-12) {
+                    let (word, unit) = if moment {
+                        ("moment", "N·m")
+                    } else {
+                        ("force", "N")
+                    };
+                    let at = if contact_form {
+                        src.at(
+                            "reference",
+                            &["value", "after", "before", "peak", "amplitude"],
+                        )
+                    } else {
+                        match &p.law {
+                            PhaseLaw::Admittance { .. } => {
+                                src.at(&format!("phase[{}]", i + 1), &["reference"])
+                            }
+                            _ => {
+                                src.at(&format!("phase[{}].axes.{}", i + 1, AXIS_NAMES[k]), &[word])
+                            }
+                        }
+                    };
+                    return Err(anyhow!(
+                        "{at}: phase `{}` asks up to {} {unit} along base {}, above the {word} limit of {} {unit} that applies (the smallest of the task's [limits], the cell's [safety] and the sensor's rated capacity): the run would stop at it",
+                        p.name,
+                        g(along),
+                        ["x", "y", "z"][j],
+                        g(limit)
+                    ));
+                }
+            }
         }
     }
+    Ok(())
+}
+
+/// `p` with `.` and `dir/..` removed (lexically: `fixtures/tasks/../robots` is
+/// `fixtures/robots`).
+fn normalised(p: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) {
+                    out.pop();
+                } else if !matches!(
+                    out.components().next_back(),
+                    Some(Component::RootDir | Component::Prefix(_))
+                ) {
+                    out.push("..");
+                }
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    if out.as_os_str().is_empty() {
+        out.push(".");
+    }
+    out
+}
+
+/// `x`, with rounding noise below 1e-9 (of a degree, of a metre) shown as 0.
+fn clean(x: f64) -> f64 {
+    if x.abs() < 1e-9 { 0.0 } else { x }
+}
+
+fn print_cell(task: &Task, c: &Checked, out: &mut impl Write) -> Result<()> {
+    let chain = c.cell.chain();
+    let plant = match c.arm {
+        ArmSpec::ServoPlant => "position-servo plant".to_string(),
+        ArmSpec::RigidPlant { omega_rad_per_s } => {
+            format!("rigid-body plant, inner loop {} rad/s", g(omega_rad_per_s))
+        }
+        ArmSpec::SimulatedPowerCube => "simulated PowerCube modules".to_string(),
+        ArmSpec::PowerCube { .. } => "PowerCube modules, checked on a simulated twin".to_string(),
+    };
+    writeln!(
+        out,
+        "  cell         {} ({plant}); robot {}, {} joints",
+        c.cell_name,
+        normalised(c.cell.robot()).display(),
+        chain.dof()
+    )?;
+    let q = c.cell.start_q();
+    let mut data = fmc_kinematics::ChainData::new(chain);
+    let tool = *fmc_kinematics::forward_kinematics(chain, &mut data, q);
+    let p = tool.translation;
+    writeln!(
+        out,
+        "  start q      [{}] deg{}; tool at ({}, {}, {}) m",
+        q.iter()
+            .map(|x| g(clean(x.to_degrees())))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if task.start.is_some() {
+            " (solved)"
+        } else {
+            " (the cell's)"
+        },
+        g(clean(p.x)),
+        g(clean(p.y)),
+        g(clean(p.z))
+    )?;
+    let l = &c.limits;
+    let w = &l.wrench;
+    writeln!(
+        out,
+        "  run limits   |F| <= ({}, {}, {}) N, |M| <= ({}, {}, {}) N·m (the smallest of the task's, the cell's and the sensor's rated capacity)",
+        g(w[0]),
+        g(w[1]),
+        g(w[2]),
+        g(w[3]),
+        g(w[4]),
+        g(w[5])
+    )?;
+    writeln!(
+        out,
+        "               tool speed <= {} m/s, {} rad/s; joint speed <= {} rad/s",
+        g(l.max_linear_speed),
+        g(l.max_angular_speed),
+        g(l.max_joint_speed)
+    )?;
+    if let Some(e) = l.following_error {
+        writeln!(
+            out,
+            "               following error <= {} rad ({} deg)",
+            g(e),
+            g(e.to_degrees())
+        )?;
+    }
+    if let Some(s) = &l.stability {
+        writeln!(
+            out,
+            "               out of contact in a contact phase <= {} s",
+            g(s.regain_contact_s)
+        )?;
+    }
+    if let Some((lo, hi)) = &l.workspace {
+        writeln!(
+            out,
+            "               workspace ({}, {}, {}) .. ({}, {}, {}) m",
+            g(lo.x),
+            g(lo.y),
+            g(lo.z),
+            g(hi.x),
+            g(hi.y),
+            g(hi.z)
+        )?;
+    }
+    Ok(())
 }
 
 fn g(x: f64) -> String {
@@ -96,7 +513,7 @@ fn v6(v: &fmc_math::nalgebra::Vector6<f64>) -> String {
 fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
     let rate = t.rate_hz;
     writeln!(out, "task {}: {}", t.name, t.description)?;
-    writeln!(out, "  robot        {}", t.robot.display())?;
+    writeln!(out, "  robot        {}", normalised(&t.robot).display())?;
     if let Some(tip) = &t.tip {
         writeln!(out, "  tip          {tip}")?;
     }
@@ -104,7 +521,7 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
         writeln!(out, "  lock         {n} = {}", g(*v))?;
     }
     if let Some(e) = &t.environment {
-        writeln!(out, "  environment  {}", e.display())?;
+        writeln!(out, "  environment  {}", normalised(e).display())?;
     }
     writeln!(
         out,
@@ -140,13 +557,17 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
         )?,
     }
     if let Some(p) = t.plant {
-        writeln!(out, "  plant        {p:?}")?;
+        let name = match p {
+            fmc_task::PlantFidelity::PositionServo => "position-servo",
+            fmc_task::PlantFidelity::RigidBody => "rigid-body",
+        };
+        writeln!(out, "  plant        {name}")?;
     }
     let l = &t.limits;
     if let Some(f) = l.max_force_n {
         writeln!(
             out,
-            "  limit        |F| <= ({}, {}, {}) N",
+            "  task limit   |F| <= ({}, {}, {}) N",
             g(f[0]),
             g(f[1]),
             g(f[2])
@@ -155,23 +576,23 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
     if let Some(m) = l.max_moment_nm {
         writeln!(
             out,
-            "  limit        |M| <= ({}, {}, {}) N·m",
+            "  task limit   |M| <= ({}, {}, {}) N·m",
             g(m[0]),
             g(m[1]),
             g(m[2])
         )?;
     }
     if let Some(v) = l.max_speed_m_per_s {
-        writeln!(out, "  limit        speed <= {} m/s", g(v))?;
+        writeln!(out, "  task limit   speed <= {} m/s", g(v))?;
     }
     if let Some((lo, hi)) = l.workspace_m {
-        writeln!(out, "  limit        workspace {lo:?} .. {hi:?} m")?;
+        writeln!(out, "  task limit   workspace {lo:?} .. {hi:?} m")?;
     }
     if let Some(e) = l.following_error_rad {
-        writeln!(out, "  limit        following error <= {} rad", g(e))?;
+        writeln!(out, "  task limit   following error <= {} rad", g(e))?;
     }
     if let Some(s) = l.contact_timeout_s {
-        writeln!(out, "  limit        out of contact <= {} s", g(s))?;
+        writeln!(out, "  task limit   out of contact <= {} s", g(s))?;
     }
     if let Some(r) = &t.redundancy {
         writeln!(
@@ -191,7 +612,18 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
         profile(&t.reference, "N")
     )?;
     for (i, p) in t.phases.iter().enumerate() {
-        writeln!(out, "  phase {} `{}`: {}", i + 1, p.name, p.law.name())?;
+        if p.kind == p.law.name() {
+            writeln!(out, "  phase {} `{}`: {}", i + 1, p.name, p.kind)?;
+        } else {
+            writeln!(
+                out,
+                "  phase {} `{}`: {} (fmc runs it as `{}`)",
+                i + 1,
+                p.name,
+                p.kind,
+                p.law.name()
+            )?;
+        }
         if p.frame != fmc_math::nalgebra::Rotation3::identity() {
             let (rx, ry, rz) = p.frame.euler_angles();
             writeln!(

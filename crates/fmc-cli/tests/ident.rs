@@ -59,9 +59,120 @@ fn current_torque_on_the_simulated_pr090_finds_the_module_files_map() {
         lines[0].starts_with("ident current-torque module 3 41 points in "),
         "{err}"
     );
+    // Up/down difference per level, 20 levels below the top.
+    let h = v["hysteresis_per_level"].as_array().unwrap();
+    assert_eq!(h.len(), 20, "{v}");
+    assert!(h[0]["current_A"].is_number() && h[0]["down_minus_up_Nm"].is_number());
+    // The map records the module it was measured on.
     let text = std::fs::read_to_string(&map).unwrap();
-    assert!(text.contains("dead_band = ") && text.contains("torque_per_amp = "));
+    assert!(text.contains("dead_band_A = ") && text.contains("slope_Nm_per_A = "));
+    assert!(text.contains("module_id = 3\n"), "{text}");
+    let serial = v["serial"].as_u64().unwrap();
+    assert!(text.contains(&format!("serial = {serial}\n")), "{text}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The exit status of `fmc` with `args`, and its standard error.
+fn status(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fmc"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const RIG: [&str; 9] = [
+    "ident",
+    "current-torque",
+    "--id",
+    "3",
+    "--bar-length-m",
+    "0.6",
+    "--bar-mass-kg",
+    "0.8",
+    "--weight-kg",
+];
+
+#[test]
+fn a_static_limit_above_a_third_of_maxcur_is_refused_before_anything_moves() {
+    // Module 3 (PR 090) has MaxCur 6 A: the static limit is at most 2 A.
+    let mut args = RIG.to_vec();
+    args.extend([
+        "2.0",
+        "--bus",
+        "sim",
+        "--static-current-a",
+        "50",
+        "--max-current-a",
+        "15",
+    ]);
+    let (code, err) = status(&args);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--static-current-a") && err.contains("MaxCur") && err.contains("= 2 A"),
+        "{err}"
+    );
+    assert!(!err.contains("homing"), "{err}");
+}
+
+#[test]
+fn a_real_bus_needs_a_slope_bound_and_the_noise_option_is_for_sim_only() {
+    let mut args = RIG.to_vec();
+    args.extend(["2.0", "--bus", "socketcan:fmcnone0"]);
+    let (code, err) = status(&args);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--slope-bound-nm-per-a"), "{err}");
+    let mut args = RIG.to_vec();
+    args.extend([
+        "2.0",
+        "--bus",
+        "socketcan:fmcnone0",
+        "--slope-bound-nm-per-a",
+        "5",
+        "--sim-angle-noise-deg",
+        "0.5",
+    ]);
+    let (code, err) = status(&args);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--sim-angle-noise-deg is for a simulated bus"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_thesis_angle_noise_on_the_sim_bus_is_seeded_and_lowers_r2() {
+    let run = |seed: &str| {
+        let mut args = RIG.to_vec();
+        args.extend([
+            "2.0",
+            "--bus",
+            "sim",
+            "--sim-angle-noise-deg",
+            "0.5",
+            "--sim-seed",
+            seed,
+            "--json",
+        ]);
+        let (ok, out, err) = fmc(&args);
+        assert!(ok, "{err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    let a = run("7");
+    let b = run("7");
+    assert_eq!(a["r2"], b["r2"]);
+    assert_eq!(a["sim_angle_noise_deg"], 0.5);
+    let r2 = a["r2"].as_f64().unwrap();
+    let db = a["dead_band_A"].as_f64().unwrap();
+    let k = a["slope_Nm_per_A"].as_f64().unwrap();
+    // The thesis's r2 order (0.9806, 0.9948), and the map still within 5 %.
+    assert!(r2 > 0.97 && r2 < 0.999, "r2 {r2}");
+    assert!((db - 0.55).abs() / 0.55 < 0.05, "dead band {db}");
+    assert!((k - 4.0).abs() / 4.0 < 0.05, "slope {k}");
 }
 
 #[test]

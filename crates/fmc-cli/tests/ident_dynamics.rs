@@ -1,6 +1,9 @@
 //! `fmc ident dynamics` end to end: the simulated arm without noise gives back the robot
 //! file (its `fmc dynamics` torques are the original's), a recorded run (CSV) is fitted and
-//! validated on its held-out end, and an inconsistent estimate fails without writing.
+//! validated on its held-out end, an inconsistent estimate fails without writing, the
+//! 7-DOF arm's default run is made physically consistent with its base parameters kept,
+//! simulated friction is recovered and written beside the robot file, and the header of a
+//! file made from a URDF records the tip and the locked joints.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -175,8 +178,8 @@ fn recorded_run_is_fitted_and_validated_on_its_held_out_end() {
 
 #[test]
 fn an_inconsistent_estimate_is_printed_then_refused() {
-    // The simulated arm is frictionless: fitted friction columns come out slightly
-    // negative on some joints.
+    // The simulated arm is frictionless (no --sim-friction): fitted friction columns come
+    // out slightly negative on some joints.
     let dir = temp_dir("bad");
     let out = dir.join("identified.toml");
     let (ok, stdout, err) = fmc(&[
@@ -197,5 +200,233 @@ fn an_inconsistent_estimate_is_printed_then_refused() {
     assert!(!out.exists());
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("not physically consistent"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The base parameters of a written robot file (the regrouping of `fmc ident dynamics`
+/// with the same seed), against the JSON's estimates: the largest relative difference.
+fn base_parameter_change(
+    robot: &std::path::Path,
+    written: &std::path::Path,
+    v: &serde_json::Value,
+) -> f64 {
+    use fmc_ident::{BaseParameters, FrictionTerms, chain_parameters};
+    let prior = fmc_model::load(robot).unwrap();
+    let chain = fmc_kinematics::Chain::from_model(&prior);
+    let base = BaseParameters::find(&chain, FrictionTerms::none(), 200, 1).unwrap();
+    let model = fmc_model::load(written).unwrap();
+    let theta = chain_parameters(
+        &fmc_kinematics::Chain::from_model(&model),
+        &FrictionTerms::none(),
+        &[],
+    );
+    let beta = base.project(&theta);
+    let est = v["base_parameters"].as_array().unwrap();
+    assert_eq!(est.len(), beta.len());
+    est.iter()
+        .zip(beta.iter())
+        .map(|(e, b)| {
+            let e = e["value"].as_f64().unwrap();
+            (e - b).abs() / e.abs().max(1.0)
+        })
+        .fold(0.0, f64::max)
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+#[test]
+fn seven_dof_default_run_is_made_physical_and_keeps_its_base_parameters() {
+    let dir = temp_dir("seven");
+    let robot = "fixtures/robots/redundant7.urdf";
+    // The default run, and one with the torques filtered like the positions (5 Hz), whose
+    // closest full parameters are further from physical.
+    for (tag, extra) in [
+        ("default", &[][..]),
+        ("5hz", &["--torque-cutoff-hz", "5"][..]),
+    ] {
+        let out = dir.join(format!("{tag}.toml"));
+        let mut args = vec![
+            "ident",
+            "dynamics",
+            robot,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let (ok, stdout, err) = fmc(&args);
+        assert!(ok, "{tag}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        assert_keys(&v);
+        assert_eq!(v["written"], true);
+        assert_eq!(v["inconsistent_links"].as_array().unwrap().len(), 0);
+        let closest = v["closest_inconsistent_links"].as_array().unwrap();
+        assert!(
+            !closest.is_empty(),
+            "{tag}: the closest parameters are physical here"
+        );
+        let c = &v["physical_completion"];
+        assert_eq!(c["applied"], true, "{c}");
+        let held = v["validation"]["relative_rms"].as_f64().unwrap();
+        let before = v["validation_closest"]["relative_rms"].as_f64().unwrap();
+        eprintln!(
+            "7-DOF {tag}: closest inconsistent {closest:?}; completion {c}; held-out relative \
+             RMS {before:.4e} before, {held:.4e} after"
+        );
+        assert!(held < 0.02, "{tag}: held-out relative RMS {held}");
+        assert!(
+            (held - before).abs() <= 1e-9 * before,
+            "{tag}: {held} vs {before}"
+        );
+        // The written file has the estimated base parameters (to 1e-9 relative), so its
+        // inverse dynamics are the identified torques.
+        let change = base_parameter_change(&root().join(robot), &out, &v);
+        eprintln!("7-DOF {tag}: written file's base parameters off by {change:.2e}");
+        assert!(change < 1e-9, "{tag}: base parameters moved by {change:e}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            text.starts_with("# Identified by `fmc ident dynamics`"),
+            "{text}"
+        );
+        assert!(
+            text.contains("# Tip: tool0 (chain from the root link base_link)."),
+            "{text}"
+        );
+        assert!(text.contains("# Locked joints: none."), "{text}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn urdf_header_records_the_tip_and_the_locked_joints() {
+    // The 7-DOF arm with a finger on the flange: two leaves, so the tip must be chosen,
+    // and the finger is locked off the chain.
+    let dir = temp_dir("lock");
+    let urdf = std::fs::read_to_string(root().join("fixtures/robots/redundant7.urdf")).unwrap();
+    let finger = r#"  <joint name="finger_joint" type="prismatic">
+    <parent link="flange"/>
+    <child link="finger"/>
+    <origin xyz="0 0 0.02" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.04" effort="20" velocity="0.1"/>
+  </joint>
+  <link name="finger">
+    <inertial>
+      <mass value="0.1"/>
+      <origin xyz="0 0 0.01"/>
+      <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/>
+    </inertial>
+  </link>
+</robot>"#;
+    let robot = dir.join("gripper7.urdf");
+    std::fs::write(&robot, urdf.replace("</robot>", finger)).unwrap();
+    let out = dir.join("identified.toml");
+    let (ok, stdout, err) = fmc(&[
+        "ident",
+        "dynamics",
+        robot.to_str().unwrap(),
+        "--tip",
+        "tool0",
+        "--lock",
+        "finger_joint=0.01",
+        "--noise-nm",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["tip"], "tool0");
+    assert_eq!(v["locked_joints"][0]["name"], "finger_joint");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("# Tip: tool0 (chain from the root link base_link)."),
+        "{text}"
+    );
+    assert!(
+        text.contains("# Locked joints: finger_joint = 0.01 m (--lock)."),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn simulated_friction_is_recovered_and_written_beside_the_robot_file() {
+    use fmc_ident::JointFrictionFile;
+    let dir = temp_dir("friction");
+    let out = dir.join("identified.toml");
+    let (ok, stdout, err) = fmc(&[
+        "ident",
+        "dynamics",
+        ROBOT,
+        "--friction",
+        "eq529",
+        "--sim-friction",
+        "coulomb=0.3,viscous=0.5,drop=0.1",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_keys(&v);
+    assert_eq!(v["written"], true);
+    assert_eq!(v["truth_representable"], true);
+    let held = v["validation"]["relative_rms"].as_f64().unwrap();
+    assert!(held < 0.02, "held-out relative RMS {held}");
+    // Each coefficient within 0.02 (N·m, N·m·s/rad) of the truth's.
+    let mut worst = 0.0_f64;
+    for j in v["friction"].as_array().unwrap() {
+        for (k, want) in [("Fc_Nm", 0.3), ("Fv_Nm_s_per_rad", 0.5), ("Fdrop_Nm", 0.1)] {
+            assert_eq!(j[format!("true_{k}")].as_f64().unwrap(), want);
+            worst = worst.max((j[k].as_f64().unwrap() - want).abs());
+        }
+    }
+    eprintln!(
+        "simulated friction: held-out relative RMS {held:.3e}, largest coefficient error {worst:.3e}"
+    );
+    assert!(worst < 0.02, "friction off by {worst}");
+    // The friction file beside the robot file reads back with the JSON's coefficients.
+    let path = dir.join("identified.friction.toml");
+    assert_eq!(v["friction_out"], path.to_str().unwrap());
+    let text = std::fs::read_to_string(&path).unwrap();
+    let file = JointFrictionFile::from_toml_str(&text, "identified.friction.toml").unwrap();
+    assert_eq!(file.robot, "identified.toml");
+    assert_eq!(file.law, "exponential_drop");
+    assert_eq!(file.rate_s_per_rad, Some(2.0));
+    assert_eq!(file.joints.len(), 6);
+    // (serde_json parses floats to within an ulp or two.)
+    let near = |a: f64, b: Option<f64>| (a - b.unwrap()).abs() <= 1e-14 * a.abs().max(1e-3);
+    for (e, j) in file.joints.iter().zip(v["friction"].as_array().unwrap()) {
+        assert_eq!(e.name, j["joint"].as_str().unwrap());
+        assert!(near(e.coulomb_nm, j["Fc_Nm"].as_f64()), "{e:?} {j}");
+        assert!(
+            near(e.viscous_nm_s_per_rad, j["Fv_Nm_s_per_rad"].as_f64()),
+            "{e:?} {j}"
+        );
+        assert!(
+            near(e.drop_nm.unwrap(), j["Fdrop_Nm"].as_f64()),
+            "{e:?} {j}"
+        );
+    }
+    assert_eq!(file.frictions().unwrap().len(), 6);
+    // The robot file itself still loads (friction is not in it).
+    fmc_model::load(&out).unwrap();
+
+    // A bad --sim-friction is a usage error naming the key.
+    let (ok, _, err) = fmc(&[
+        "ident",
+        "dynamics",
+        ROBOT,
+        "--sim-friction",
+        "coulomb=0.3,visc=1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("unknown key `visc`"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

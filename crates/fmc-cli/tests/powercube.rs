@@ -206,6 +206,12 @@ fn the_served_simulated_arm_over_socketcand() {
         .parse()
         .unwrap();
     assert!((cur - 0.3).abs() < 0.05, "{out}"); // the current loop's lag
+    // On a real bus a torque needs the module's map.
+    let (success, _, err) = fmc(&["powercube", "torque", "--bus", b, "--id", "3", "--nm", "1"]);
+    assert!(
+        !success && err.contains("has no current-torque map"),
+        "{err}"
+    );
     let out = ok(&["powercube", "halt", "--bus", b, "--id", "3"]);
     assert!(out.contains("HALTED"), "{out}");
     let (success, _, err) = fmc(&["powercube", "vel", "--bus", b, "--id", "3", "--vel", "0.1"]);
@@ -217,4 +223,95 @@ fn the_served_simulated_arm_over_socketcand() {
     assert_eq!(out.lines().count(), 6, "{out}");
     assert!(out.lines().nth(2).unwrap().contains("HOME_OK"), "{out}");
     assert!(!out.lines().next().unwrap().contains("HOME_OK"), "{out}");
+}
+
+/// The current the module reports in a status line (`cur X A`).
+fn cur_of(out: &str) -> f64 {
+    field(out, "cur")
+}
+
+#[test]
+fn a_map_written_by_ident_changes_the_current_the_torque_command_sends() {
+    let dir = std::env::temp_dir().join(format!("fmc-cli-torque-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = dir.join("3.toml");
+    let m = map.to_str().unwrap();
+    ok(&[
+        "ident",
+        "current-torque",
+        "--bus",
+        "sim",
+        "--id",
+        "3",
+        "--bar-length-m",
+        "0.6",
+        "--bar-mass-kg",
+        "0.8",
+        "--weight-kg",
+        "2.0",
+        "--out",
+        m,
+    ]);
+    let torque = |extra: &[&str]| {
+        let mut args = vec![
+            "powercube",
+            "torque",
+            "--bus",
+            "sim",
+            "--id",
+            "3",
+            "--home",
+            "--nm",
+            "2.0",
+        ];
+        args.extend(extra);
+        ok(&args)
+    };
+    // Without a map: parameter 0x07 (4 N*m/A), no dead band: 0.5 A.
+    let plain = torque(&[]);
+    // With the identified map (dead band about 0.55 A, slope about 4 N*m/A): about
+    // 0.55 + 2 / 4 = 1.05 A, as the simulated module measures it.
+    let mapped = torque(&["--torque-map", m]);
+    let (i_plain, i_mapped) = (cur_of(&plain), cur_of(&mapped));
+    assert!((i_plain - 0.5).abs() < 0.06, "{plain}");
+    assert!((i_mapped - 1.05).abs() < 0.1, "{mapped}");
+    assert!(i_mapped - i_plain > 0.45, "{plain}\n{mapped}");
+    assert!(
+        mapped.contains("map ") && plain.contains("parameter 0x07"),
+        "{mapped}"
+    );
+    // `ID=FILE` names the module; a map measured on module 3 is refused for module 2.
+    let same = torque(&["--torque-map", &format!("3={m}")]);
+    assert!((cur_of(&same) - i_mapped).abs() < 0.06, "{same}");
+    let (success, _, err) = fmc(&[
+        "powercube",
+        "torque",
+        "--bus",
+        "sim",
+        "--id",
+        "2",
+        "--nm",
+        "1",
+        "--torque-map",
+        &format!("2={m}"),
+    ]);
+    assert!(!success && err.contains("measured on module 3"), "{err}");
+    // A map for a module the command does not drive.
+    let (success, _, err) = fmc(&[
+        "powercube",
+        "torque",
+        "--bus",
+        "sim",
+        "--id",
+        "2",
+        "--nm",
+        "1",
+        "--torque-map",
+        m,
+    ]);
+    assert!(
+        !success && err.contains("not driven by this command"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -33,8 +33,28 @@ fn a_force_limit_stop_exits_3_and_names_axis_value_limit_and_cycle() {
                     .display()
                     .to_string()
             ),
-        )
-        .replace("max_force_n = 25.0", "max_force_n = 6.0");
+        );
+    assert!(text.contains("max_force_n = 25.0"));
+    // A limit below the 10 N reference: refused before the arm moves, naming the key.
+    let refused = dir.join("refused.toml");
+    std::fs::write(
+        &refused,
+        text.replace("max_force_n = 25.0", "max_force_n = 6.0"),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fmc"))
+        .args(["run", refused.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(out.stdout.is_empty());
+    assert!(
+        err.contains("refused.toml:") && err.contains("above the force limit of 6 N"),
+        "{err}"
+    );
+    // A limit just above the reference: the burrs push the force past it mid-run.
+    let text = text.replace("max_force_n = 25.0", "max_force_n = 10.3");
     let task = dir.join("limited.toml");
     std::fs::write(&task, text).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_fmc"))
@@ -51,8 +71,8 @@ fn a_force_limit_stop_exits_3_and_names_axis_value_limit_and_cycle() {
     assert_eq!(v["metrics"]["stopped"], "force-limit");
     assert_eq!(v["stop"]["code"], "force-limit");
     assert_eq!(v["stop"]["axis"], "Fz", "{}", v["stop"]);
-    assert_eq!(v["stop"]["limit"].as_f64(), Some(6.0));
-    assert!(v["stop"]["value"].as_f64().unwrap().abs() > 6.0);
+    assert_eq!(v["stop"]["limit"].as_f64(), Some(10.3));
+    assert!(v["stop"]["value"].as_f64().unwrap().abs() > 10.3);
     assert!(v["stop"]["cycle"].as_u64().unwrap() > 0);
     // The same run completes with the fixture's own 25 N limit: exit 0.
     let ok = Command::new(env!("CARGO_BIN_EXE_fmc"))

@@ -126,7 +126,10 @@ fn a_hil_run_in_a_pipe_writes_one_final_line_and_tagged_json() {
     // The series: one header convention, bounded numbers.
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("t_s,force_N,reference_N,z_m"));
+    assert_eq!(
+        lines.next(),
+        Some("t_s,force_N,reference_N,z_m,x_m,y_m,phase_index")
+    );
     for line in lines {
         for cell in line.split(',') {
             assert!(cell.len() <= 17, "{cell}");

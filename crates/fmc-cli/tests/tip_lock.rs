@@ -154,7 +154,7 @@ fn a_branching_urdf_needs_a_tip_and_names_the_candidates() {
             "{e}"
         );
     }
-    let e = error(&fmc(&["model", "show", &f.movable, "--tip", "nowhere"]), 1);
+    let e = error(&fmc(&["model", "show", &f.movable, "--tip", "nowhere"]), 2);
     assert!(
         e.contains("tip \"nowhere\": no link of that name in the URDF; candidate tips:"),
         "{e}"
@@ -271,29 +271,30 @@ fn bad_tips_and_locks_are_one_line_errors() {
     assert!(e.contains("not finite"), "{e}");
     let e = error(&show(&["--lock", "=1"]), 2);
     assert!(e.contains("no joint name"), "{e}");
-    // Locks that do not fit the file: exit status 1, naming the lock and why.
-    let e = error(&show(&["--lock", "nope=0"]), 1);
+    // Locks that do not fit the file: values the command cannot accept, exit status 2,
+    // naming the lock and why.
+    let e = error(&show(&["--lock", "nope=0"]), 2);
     assert!(
         e.contains("lock \"nope\": no joint of that name in the URDF"),
         "{e}"
     );
-    let e = error(&show(&["--lock", "j2=0.1"]), 1);
+    let e = error(&show(&["--lock", "j2=0.1"]), 2);
     assert!(e.contains("lock \"j2\": the joint is on the chain"), "{e}");
-    let e = error(&show(&["--lock", "grip_b=0.01"]), 1);
+    let e = error(&show(&["--lock", "grip_b=0.01"]), 2);
     assert!(e.contains("lock the leader instead"), "{e}");
-    let e = error(&show(&["--lock", "grip=0.5"]), 1);
+    let e = error(&show(&["--lock", "grip=0.5"]), 2);
     assert!(
         e.contains("0.5 m is outside the joint's limits [0, 0.04] m"),
         "{e}"
     );
-    let e = error(&show(&["--lock", "side=0.1", "--lock", "side=0.2"]), 1);
+    let e = error(&show(&["--lock", "side=0.1", "--lock", "side=0.2"]), 2);
     assert!(e.contains("--lock side=... is given twice"), "{e}");
     // A TOML robot is one chain.
     let pc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/robots/powercube.toml");
     let pc = pc.to_str().unwrap();
-    let e = error(&fmc(&["fk", pc, "--q", "0,0,0,0,0,0", "--lock", "x=0"]), 1);
+    let e = error(&fmc(&["fk", pc, "--q", "0,0,0,0,0,0", "--lock", "x=0"]), 2);
     assert!(e.contains("lock \"x\": no joint of that name"), "{e}");
-    let e = error(&fmc(&["fk", pc, "--q", "0,0,0,0,0,0", "--tip", "x"]), 1);
+    let e = error(&fmc(&["fk", pc, "--q", "0,0,0,0,0,0", "--tip", "x"]), 2);
     assert!(
         e.contains("tip \"x\": a TOML robot is one serial chain"),
         "{e}"
@@ -344,4 +345,312 @@ fn model_show_json_counts_from_one_and_names_units() {
         assert!(v["total_mass_kg"].as_f64().unwrap() > 0.0);
         assert!(v["chain"]["tip"].is_string());
     }
+}
+
+fn fixture(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/robots")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn model_show_json_tags_places_and_sources() {
+    let f = Files::new("json");
+    let mut args = vec!["model", "show", &f.movable, "--json"];
+    args.extend(LOCKS);
+    let v = json(&fmc(&args));
+    assert_eq!(v["schema"], "fmc/model-show/v1");
+    let chain = &v["chain"];
+    assert_eq!(chain["root"], "base");
+    assert_eq!(chain["tip"], "tcp");
+    let place = |link: &str| {
+        chain["merged"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["link"] == link)
+            .unwrap_or_else(|| panic!("{link} not merged: {chain}"))
+            .clone()
+    };
+    assert_eq!(place("tcp")["place"], "fixed-on-chain");
+    assert_eq!(place("side_link")["place"], "side-branch");
+    assert_eq!(place("side_link")["into"], "link1");
+    assert_eq!(place("side_link")["mass_kg"], 1.0);
+    assert_eq!(place("jaw")["place"], "beyond-tip");
+    let locked = |joint: &str| {
+        chain["locked"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["joint"] == joint)
+            .unwrap_or_else(|| panic!("{joint} not locked: {chain}"))
+            .clone()
+    };
+    assert_eq!(
+        locked("side"),
+        serde_json::json!({"joint": "side", "kind": "revolute", "value_rad": 0.7, "source": "given"})
+    );
+    assert_eq!(
+        locked("grip"),
+        serde_json::json!({"joint": "grip", "kind": "prismatic", "value_m": 0.02, "source": "given"})
+    );
+    let b = locked("grip_b");
+    assert_eq!(b["source"], "mimic");
+    assert_eq!(b["leader"], "grip");
+    assert_eq!(b["multiplier"], -1.0);
+    assert_eq!(b["offset_m"], 0.01);
+    assert!((b["value_m"].as_f64().unwrap() + 0.01).abs() < 1e-15, "{b}");
+    // No Rust debug text anywhere.
+    assert!(!chain.to_string().contains("Mimic"), "{chain}");
+    // Without --lock the values are the default, 0.
+    let v = json(&fmc(&[
+        "model", "show", &f.movable, "--tip", "tcp", "--json",
+    ]));
+    let side = v["chain"]["locked"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["joint"] == "side")
+        .unwrap()
+        .clone();
+    assert_eq!(side["source"], "default");
+    assert_eq!(side["value_rad"], 0.0);
+}
+
+#[test]
+fn a_floating_joint_off_the_chain_has_no_value_in_json() {
+    let dir = std::env::temp_dir().join(format!("fmc-cli-tip-float-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("float.urdf");
+    // The side branch on a floating joint instead of a revolute one.
+    let floating = MOVABLE.replace(
+        r#"<joint name="side" type="revolute">"#,
+        r#"<joint name="side" type="floating">"#,
+    );
+    let text = URDF.replace("JOINTS", &floating);
+    std::fs::write(&path, text).unwrap();
+    let p = path.to_str().unwrap();
+    let v = json(&fmc(&["model", "show", p, "--tip", "tcp", "--json"]));
+    let side = v["chain"]["locked"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["joint"] == "side")
+        .unwrap()
+        .clone();
+    assert_eq!(side["joint"], "side");
+    assert_eq!(side["kind"], "multi-dof");
+    assert_eq!(side["held_at"], "zero configuration");
+    assert!(
+        side.get("value_rad").is_none() && side.get("value_m").is_none(),
+        "{side}"
+    );
+    let text = stdout(&fmc(&["model", "show", p, "--tip", "tcp"]));
+    assert!(
+        text.contains("multi-DOF zero configuration (default)"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A UR-style file: `world` -> `base_link` fixed, a `base` frame fixed on `base_link`,
+/// and two revolute joints to `tool0`, with a revolute side branch to `sensor`.
+const UR_LIKE: &str = r#"<robot name="ur-like">
+  <link name="world"/>
+  <link name="base_link"><inertial><mass value="4"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="base"/>
+  <link name="link1"><inertial><origin xyz="0 0 0.1"/><mass value="2"/>
+    <inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool0"><inertial><mass value="0.5"/>
+    <inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="world_joint" type="fixed"><parent link="world"/><child link="base_link"/></joint>
+  <joint name="base_frame" type="fixed"><parent link="base_link"/><child link="base"/></joint>
+  <joint name="j1" type="continuous"><parent link="base_link"/><child link="link1"/>
+    <axis xyz="0 0 1"/></joint>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="tool0"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  SENSOR
+</robot>"#;
+
+const SENSOR: &str = r#"<link name="sensor"><inertial><mass value="0.1"/>
+    <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="s" type="revolute"><parent link="link1"/><child link="sensor"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#;
+
+#[test]
+fn leaves_on_the_fixed_base_are_no_candidates_and_no_tips() {
+    let dir = std::env::temp_dir().join(format!("fmc-cli-tip-base-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let branching = dir.join("branching.urdf");
+    std::fs::write(&branching, UR_LIKE.replace("SENSOR", SENSOR)).unwrap();
+    let single = dir.join("single.urdf");
+    std::fs::write(&single, UR_LIKE.replace("SENSOR", "")).unwrap();
+    let (branching, single) = (branching.to_str().unwrap(), single.to_str().unwrap());
+
+    // `base` (0 movable joints) is not among the candidates.
+    let e = error(&fmc(&["model", "show", branching]), 1);
+    assert!(
+        e.contains(
+            "candidate tips: \"tool0\" (2 movable joints), \"sensor\" (2 movable joints); \
+             choose one with --tip LINK"
+        ),
+        "{e}"
+    );
+    // With one arm and the `base` leaf, the arm's end is the default tip.
+    let v = json(&fmc(&["model", "show", single, "--json"]));
+    assert_eq!(v["dof"], 2);
+    assert_eq!(v["chain"]["tip"], "tool0");
+    assert_eq!(
+        v["chain"]["candidate_tips"],
+        serde_json::json!([{"link": "tool0", "movable_joints": 2}])
+    );
+    // Choosing a tip on the fixed base is a value the command cannot accept: exit 2, with
+    // the reason and the candidates.
+    for (file, tip) in [(branching, "base"), (single, "base"), (single, "world")] {
+        let e = error(&fmc(&["fk", file, "--tip", tip, "--q", "0,0"]), 2);
+        assert!(
+            e.contains(&format!(
+                "tip \"{tip}\": no movable joint between the root link \"world\" and it (the \
+                 tip is on the fixed base, so the chain would have no joints); candidate tips: \
+                 \"tool0\" (2 movable joints)"
+            )),
+            "{e}"
+        );
+        assert!(!e.contains("the model has no joints"), "{e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn sim_cell_reads_its_robot_with_tip_and_locks() {
+    let g7 = fixture("gripper7.urdf");
+    let serve = |extra: &[&str]| {
+        let mut args = vec![
+            "sim",
+            "cell",
+            "--robot",
+            &g7,
+            "--can",
+            "127.0.0.1:0",
+            "--netft",
+            "127.0.0.1:0",
+            "--http",
+            "127.0.0.1:0",
+            "--duration",
+            "0.2",
+        ];
+        args.extend(extra);
+        fmc(&args)
+    };
+    // Six modules: the arm to link_6, the rest locked (the seventh joint at 0.3 rad).
+    let out = stdout(&serve(&[
+        "--tip",
+        "link_6",
+        "--lock",
+        "joint_a7=0.3",
+        "--lock",
+        "finger_left_joint=0.02",
+    ]));
+    assert!(out.starts_with("socketcand 127.0.0.1:"), "{out}");
+    // Without a tip the branching file is refused, naming the candidates.
+    let e = error(&serve(&[]), 1);
+    assert!(e.contains("choose one with --tip LINK"), "{e}");
+    // Options that do not fit: exit 2, before anything is served.
+    let e = error(
+        &serve(&["--tip", "link_6", "--lock", "finger_left_joint=0.5"]),
+        2,
+    );
+    assert!(
+        e.contains("lock \"finger_left_joint\": 0.5 m is outside"),
+        "{e}"
+    );
+    let e = error(&serve(&["--tip", "base_link"]), 2);
+    assert!(e.contains("tip \"base_link\": no movable joint"), "{e}");
+    let e = error(
+        &serve(&[
+            "--tip",
+            "link_6",
+            "--lock",
+            "camera_pan=0.1",
+            "--lock",
+            "camera_pan=0.2",
+        ]),
+        2,
+    );
+    assert!(e.contains("--lock camera_pan=... is given twice"), "{e}");
+}
+
+#[test]
+fn reproduce_prints_a_robot_error_once() {
+    let dir = std::env::temp_dir().join(format!("fmc-cli-tip-repro-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\n").unwrap();
+    let e = error(
+        &fmc(&[
+            "reproduce",
+            "force-control",
+            "--robot",
+            bad.to_str().unwrap(),
+        ]),
+        1,
+    );
+    assert_eq!(e.matches("the model has no joints").count(), 1, "{e}");
+    assert!(e.contains("running the chapter-4 experiments on"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_task_files_tip_and_lock_reach_the_model() {
+    let dir = std::env::temp_dir().join(format!("fmc-cli-tip-task-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let env =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/environments/hand-push.toml");
+    let task = |name: &str, keys: &str| {
+        let path = dir.join(name);
+        std::fs::write(
+            &path,
+            format!(
+                "name = \"guide\"\nrobot = {:?}\nenvironment = {:?}\nrate_hz = 50.0\n\
+                 duration_s = 0.5\nseed = 7\n{keys}\n[start]\ntool_position_m = [0.28, 0.0, -0.2295]\n\
+                 tool_rpy_deg = [180.0, 0.0, 0.0]\n\n[[phase]]\nname = \"guide\"\n\
+                 kind = \"accommodation\"\ngain_m_per_s_per_n = 0.002\n",
+                fixture("gripper7.urdf"),
+                env.to_string_lossy()
+            ),
+        )
+        .unwrap();
+        path.to_string_lossy().into_owned()
+    };
+    // With the tip, the branching file makes a 7-joint arm and the task runs.
+    let ok = task(
+        "ok.toml",
+        "tip = \"tcp\"\nlock = { finger_left_joint = 0.02, camera_pan = -0.5 }\n",
+    );
+    let v = json(&fmc(&["run", &ok, "--json"]));
+    assert_eq!(v["metrics"]["stopped"], "completed", "{v}");
+    // Without it, the model cannot be made: the tip is what made it.
+    let e = error(&fmc(&["run", &task("no-tip.toml", ""), "--json"]), 1);
+    assert!(e.contains("no tip link was given"), "{e}");
+    // A lock the joint cannot take is refused by the loader: the lock reached it too.
+    let bad = task(
+        "bad-lock.toml",
+        "tip = \"tcp\"\n\n[lock]\nfinger_left_joint = 0.5\n",
+    );
+    let e = error(&fmc(&["run", &bad, "--json"]), 1);
+    assert!(
+        e.contains("lock \"finger_left_joint\": 0.5 m is outside the joint's limits [0, 0.04] m"),
+        "{e}"
+    );
+    // And a tip on the fixed base, with the dedicated reason.
+    let e = error(
+        &fmc(&["run", &task("base.toml", "tip = \"base_link\"\n"), "--json"]),
+        1,
+    );
+    assert!(e.contains("tip \"base_link\": no movable joint"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
 }

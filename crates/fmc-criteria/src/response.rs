@@ -59,6 +59,28 @@ pub fn time_to_target(t: &[f64], y: &[f64], target: f64) -> Option<f64> {
     Some(t[k - 1] + frac * (t[k] - t[k - 1]) - t[0])
 }
 
+/// The time (s, from `t[0]`) at which `y` first enters the band of `band` (a fraction,
+/// e.g. 0.02 for 2 %) of `|target|` about `target`, linearly interpolated between the two
+/// samples that straddle the band's near edge: [`time_to_target`] with a tolerance, for a
+/// response that converges on its target without reaching it. `0` if `y[0]` is already
+/// inside, `None` if `y` never enters.
+pub fn time_to_band(t: &[f64], y: &[f64], target: f64, band: f64) -> Option<f64> {
+    let n = t.len().min(y.len());
+    if n == 0 {
+        return None;
+    }
+    let half = band.abs() * target.abs();
+    if (y[0] - target).abs() <= half {
+        return Some(0.0);
+    }
+    let edge = if y[0] < target {
+        target - half
+    } else {
+        target + half
+    };
+    time_to_target(&t[..n], &y[..n], edge)
+}
+
 /// Overshoot beyond `target`, percent of `target` (0 when it never passes it). The sign of
 /// `target` gives the direction of approach.
 pub fn overshoot_pct(y: &[f64], target: f64) -> f64 {
@@ -286,6 +308,25 @@ mod tests {
         assert_eq!(time_to_target(&t, &y, 0.0), Some(0.0));
         assert_eq!(time_to_target(&t, &y, 7.0), None);
         assert_eq!(time_to_target(&[], &[], 1.0), None);
+    }
+
+    #[test]
+    fn time_to_band_enters_the_band_a_converging_response_never_leaves() {
+        // 10 (1 − e^(−t)) never reaches 10; it enters 9.8..10.2 at t = ln 50 = 3.91 s.
+        let t: Vec<f64> = (0..1000).map(|k| k as f64 * 0.01).collect();
+        let y: Vec<f64> = t.iter().map(|&x| 10.0 * (1.0 - (-x).exp())).collect();
+        assert_eq!(time_to_target(&t, &y, 10.0), None);
+        let tb = time_to_band(&t, &y, 10.0, 0.02).unwrap();
+        assert!((tb - 50f64.ln()).abs() < 1e-4, "{tb}");
+        // From above, and already inside.
+        assert!(
+            (time_to_band(&[0.0, 1.0], &[12.0, 10.0], 10.0, 0.05).unwrap() - 0.75).abs() < 1e-12
+        );
+        assert_eq!(
+            time_to_band(&[0.0, 1.0], &[9.9, 10.0], 10.0, 0.02),
+            Some(0.0)
+        );
+        assert_eq!(time_to_band(&[], &[], 10.0, 0.02), None);
     }
 
     /// A sine of period 200 samples and its copy shifted by a non-integer number of

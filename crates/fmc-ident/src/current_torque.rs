@@ -18,12 +18,18 @@
 //! torque_per_amp: 1.0 }`: an effort command of `x` is `x` A, and the effort read is the
 //! current). It waits on any [`Pacer`] (the bus's simulated time or the wall clock).
 //!
-//! **Safety.** [`CurrentTorquePlan::new`] refuses a plan whose largest current is above
+//! **Result.** [`CurrentTorqueFit`]: dead band, slope, r², residuals and the up/down
+//! hysteresis per current level. The map file the effort path loads is
+//! `fmc_powercube::CurrentTorqueMapFile` (the driver crate owns the map; this crate
+//! depends on the device traits only, so the caller — `fmc ident current-torque --out` —
+//! writes the fit into it).
+//!
+//! **Safety.** [`StaticLimits::for_module`] caps the static current at a third of the
+//! module's MaxCur; [`CurrentTorquePlan::new`] refuses a plan whose largest current is above
 //! the static limit (a third of the rated current, section 3.1.1.1.3) or whose torque
 //! bound would lift the bar past its largest angle, before anything moves; during the run
 //! a joint past that angle is halted.
 
-use std::path::Path;
 use std::time::Duration;
 
 use fmc_devices::{JointCommand, JointModule, Pacer};
@@ -105,6 +111,40 @@ impl StaticLimits {
             slope_bound_nm_per_a: None,
             max_angle_rad: 70f64.to_radians(),
         }
+    }
+
+    /// The limits of a module whose rated current (MaxCur) is `rated_current_a`: the
+    /// static current `static_current_a` (`None`: a third of the rated current) may be
+    /// lowered but never raised above that third (section 3.1.1.1.3).
+    ///
+    /// # Errors
+    /// [`IdentError::StaticLimitAboveRated`] for a static current above a third of the
+    /// rated one; [`IdentError::InvalidValue`] for a non-positive or non-finite value.
+    pub fn for_module(
+        rated_current_a: f64,
+        static_current_a: Option<f64>,
+        slope_bound_nm_per_a: Option<f64>,
+        max_angle_rad: f64,
+    ) -> Result<Self, IdentError> {
+        let rated = positive("rated_current_a", rated_current_a)?;
+        let cap = rated / 3.0;
+        let static_a = match static_current_a {
+            Some(i) => positive("static_current_a", i)?,
+            None => cap,
+        };
+        // A relative tolerance: `MaxCur / 3` given back as the flag's value is not refused.
+        if static_a > cap * (1.0 + 1e-9) {
+            return Err(IdentError::StaticLimitAboveRated {
+                static_current_a: static_a,
+                max_current_a: rated,
+                cap_a: cap,
+            });
+        }
+        Ok(Self {
+            static_current_a: static_a.min(cap),
+            slope_bound_nm_per_a,
+            max_angle_rad,
+        })
     }
 }
 
@@ -356,6 +396,20 @@ pub struct CurrentTorqueFit {
     /// Largest |down − up| at one current, N·m.
     #[serde(rename = "hysteresis_max_Nm")]
     pub hysteresis_max_nm: f64,
+    /// The up/down difference at each current both sweeps visited, in rising current.
+    #[serde(rename = "hysteresis_per_level")]
+    pub hysteresis_per_level: Vec<HysteresisLevel>,
+}
+
+/// The up/down difference at one current level.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HysteresisLevel {
+    /// The current, A.
+    #[serde(rename = "current_A")]
+    pub current_a: f64,
+    /// Torque on the down sweep minus torque on the up sweep, N·m.
+    #[serde(rename = "down_minus_up_Nm")]
+    pub down_minus_up_nm: f64,
 }
 
 fn hinge_ssr(points: &[CurrentTorquePoint], i0: f64) -> (f64, f64) {
@@ -429,6 +483,7 @@ pub fn fit_current_torque(points: &[CurrentTorquePoint]) -> Result<CurrentTorque
         })
         .collect();
     let (mut hsum, mut hmax, mut hn) = (0.0, 0.0f64, 0usize);
+    let mut levels = Vec::new();
     for up in points.iter().filter(|p| p.sweep == Sweep::Up) {
         if let Some(down) = points
             .iter()
@@ -438,6 +493,10 @@ pub fn fit_current_torque(points: &[CurrentTorquePoint]) -> Result<CurrentTorque
             hsum += d;
             hmax = hmax.max(d.abs());
             hn += 1;
+            levels.push(HysteresisLevel {
+                current_a: up.current_a,
+                down_minus_up_nm: d,
+            });
         }
     }
     Ok(CurrentTorqueFit {
@@ -449,85 +508,6 @@ pub fn fit_current_torque(points: &[CurrentTorquePoint]) -> Result<CurrentTorque
         residuals_nm: residuals,
         hysteresis_mean_nm: if hn > 0 { hsum / hn as f64 } else { 0.0 },
         hysteresis_max_nm: hmax,
+        hysteresis_per_level: levels,
     })
-}
-
-/// A module's current–torque map file: what `fmc ident current-torque --out` writes and
-/// the effort command's driver loads (the two numbers are
-/// `fmc_powercube::CurrentTorqueMap`'s `dead_band` and `torque_per_amp`; the rest is
-/// provenance). TOML, SI:
-///
-/// ```toml
-/// module = "PR 090"        # optional: what the module called itself
-/// dead_band = 0.55         # A
-/// torque_per_amp = 4.0     # N*m/A, output side
-/// r2 = 0.995               # of the fit
-/// source = "fmc ident current-torque (thesis 3.1.1.1)"
-/// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CurrentTorqueMapFile {
-    /// The module's name, if known.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub module: Option<String>,
-    /// Dead band `i₀`, A.
-    pub dead_band: f64,
-    /// Slope `k`, N·m/A.
-    pub torque_per_amp: f64,
-    /// r² of the fit.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r2: Option<f64>,
-    /// Where the numbers come from.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub source: Option<String>,
-}
-
-impl CurrentTorqueMapFile {
-    /// The map of `fit`.
-    pub fn from_fit(fit: &CurrentTorqueFit, module: Option<String>) -> Self {
-        Self {
-            module,
-            dead_band: fit.dead_band_a,
-            torque_per_amp: fit.slope_nm_per_a,
-            r2: Some(fit.r2),
-            source: Some("fmc ident current-torque (thesis section 3.1.1.1)".into()),
-        }
-    }
-
-    /// Reads a map file.
-    ///
-    /// # Errors
-    /// [`IdentError::File`] (unreadable, bad TOML, unknown key);
-    /// [`IdentError::InvalidValue`] for a negative dead band or a non-positive slope.
-    pub fn load(path: &Path) -> Result<Self, IdentError> {
-        let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
-        let m: Self = toml::from_str(&text).map_err(|e| file_err(path, e))?;
-        non_negative("dead_band", m.dead_band)?;
-        positive("torque_per_amp", m.torque_per_amp)?;
-        Ok(m)
-    }
-
-    /// Writes the file atomically: a temporary file next to it, then a rename.
-    ///
-    /// # Errors
-    /// [`IdentError::File`].
-    pub fn write_atomic(&self, path: &Path) -> Result<(), IdentError> {
-        let text = toml::to_string(self).map_err(|e| file_err(path, e))?;
-        let text = format!(
-            "# Current-torque map (SI: A, N*m/A), fitted by the procedure of thesis section \
-             3.1.1.1.\n# tau = torque_per_amp * sgn(i) * max(|i| - dead_band, 0)\n{text}"
-        );
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = std::path::PathBuf::from(tmp);
-        std::fs::write(&tmp, text).map_err(|e| file_err(&tmp, e))?;
-        std::fs::rename(&tmp, path).map_err(|e| file_err(path, e))
-    }
-}
-
-fn file_err(path: &Path, e: impl std::fmt::Display) -> IdentError {
-    IdentError::File {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
 }

@@ -32,6 +32,20 @@ pub enum IdentError {
         /// The static current limit, A.
         limit_a: f64,
     },
+    /// A static current limit above a third of the module's rated (MaxCur) current: the
+    /// static limit of thesis section 3.1.1.1.3 cannot be raised past it.
+    #[error(
+        "a static current limit of {static_current_a} A is above a third of the module's \
+         MaxCur ({max_current_a} A / 3 = {cap_a} A, thesis 3.1.1.1.3); nothing was moved"
+    )]
+    StaticLimitAboveRated {
+        /// The static limit asked for, A.
+        static_current_a: f64,
+        /// The module's rated current (MaxCur), A.
+        max_current_a: f64,
+        /// A third of it, A.
+        cap_a: f64,
+    },
     /// The torque the plan may produce (slope bound × largest current) would lift the bar
     /// past the plan's largest angle (or over the top): a heavier weight or a longer bar is
     /// needed.
@@ -98,6 +112,7 @@ impl fmc_devices::Error for IdentError {
             Self::NotSettled { .. } => ErrorKind::Timeout,
             Self::InvalidValue { .. }
             | Self::ExceedsStaticLimit { .. }
+            | Self::StaticLimitAboveRated { .. }
             | Self::LoadTooLight { .. } => ErrorKind::InvalidCommand,
             Self::File { .. } => ErrorKind::Configuration,
             Self::Fit(_) => ErrorKind::Other,

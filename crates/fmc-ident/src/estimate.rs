@@ -14,19 +14,23 @@
 //! the Euclidean norm) to the prior model's `θ₀`,
 //! `θ̂ = θ₀ + Πᵀ (Π Πᵀ)⁻¹ (β̂ − Π θ₀)`. Its inverse dynamics equal `Y_B β̂` at every state,
 //! since only `Π θ` enters them. Each link is then checked for positive mass and a
-//! positive semi-definite pseudo-inertia.
+//! positive semi-definite pseudo-inertia. When a link fails,
+//! [`physically_consistent_parameters`] moves `θ̂` within the same affine set
+//! `{θ : Π θ = β̂}` onto the physical links (Dykstra's alternating projections between the
+//! affine set and each link's cone of positive semi-definite pseudo-inertias), so the
+//! inverse dynamics stay `Y_B β̂`.
 
 use fmc_dynamics::{DynamicsData, Friction, rnea};
 use fmc_kinematics::Chain;
 use fmc_math::dense;
 use fmc_model::RobotModel;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix4, SMatrix, SymmetricEigen};
 
 use crate::base::BaseParameters;
 use crate::excitation::FourierTrajectory;
 use crate::regressor::{
     FrictionTerms, LINK_PARAMETERS, RegressorData, chain_parameters, joint_torque_regressor,
-    link_from_parameters, physical_inconsistency,
+    link_from_parameters, physical_inconsistency, pseudo_inertia,
 };
 
 /// Errors of the arm's dynamic identification.
@@ -330,6 +334,234 @@ pub fn closest_full_parameters(
     Ok(theta0 + pd.transpose() * chol.solve(&gap))
 }
 
+/// Settings of [`physically_consistent_parameters`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompletionOptions {
+    /// Largest number of projection rounds before giving up.
+    pub max_iterations: usize,
+    /// Each link's scaled pseudo-inertia `J̃` (see [`physically_consistent_parameters`]) is
+    /// projected onto `J̃ ⪰ margin · 1`, so the result is strictly inside the physical
+    /// cone (positive mass, positive definite inertia) and the iteration ends after
+    /// finitely many rounds; a round ends the search when every link has
+    /// `λ_min(J̃) ≥ margin / 2`.
+    pub margin: f64,
+    /// Length `r` scaling first moments and inertias in the metric, m.
+    pub length_scale_m: f64,
+}
+
+impl Default for CompletionOptions {
+    fn default() -> CompletionOptions {
+        CompletionOptions {
+            max_iterations: 20_000,
+            margin: 1e-6,
+            length_scale_m: 0.1,
+        }
+    }
+}
+
+/// A physically consistent full parameter vector with given base parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Completion {
+    /// The full parameters (links, then friction).
+    pub theta: DVector<f64>,
+    /// Projection rounds taken (0 when the start was already consistent).
+    pub iterations: usize,
+    /// `max_k |(Π θ − β̂)_k| / max(|β̂_k|, 1)`: how far the base parameters moved.
+    pub base_change: f64,
+    /// The links (0-based) whose parameters the projection changed.
+    pub changed_links: Vec<usize>,
+    /// The distance from the start in the metric of the projection (dimensionless).
+    pub distance: f64,
+}
+
+/// `J̃ = S J S / m₀` with `S = diag(1/r, 1/r, 1/r, 1)`: the pseudo-inertia made
+/// dimensionless by the prior mass and the length scale (a congruence, so `J̃ ⪰ 0`
+/// exactly when `J ⪰ 0`).
+fn scaled_pseudo_inertia(p: &[f64], m0: f64, r: f64) -> Matrix4<f64> {
+    let s = [1.0 / r, 1.0 / r, 1.0 / r, 1.0];
+    let j = pseudo_inertia(p);
+    Matrix4::from_fn(|a, b| j[(a, b)] * s[a] * s[b] / m0)
+}
+
+/// The inverse of [`scaled_pseudo_inertia`] (of a symmetric `J̃`).
+fn parameters_of_scaled(jt: &Matrix4<f64>, m0: f64, r: f64, out: &mut [f64]) {
+    let s = [r, r, r, 1.0];
+    let j = Matrix4::from_fn(|a, b| jt[(a, b)] * s[a] * s[b] * m0);
+    let sigma = j.fixed_view::<3, 3>(0, 0);
+    let tr = sigma.trace();
+    out[0] = j[(3, 3)];
+    out[1] = j[(0, 3)];
+    out[2] = j[(1, 3)];
+    out[3] = j[(2, 3)];
+    // I = tr(Σ) 1 − Σ.
+    out[4] = tr - sigma[(0, 0)];
+    out[5] = -sigma[(0, 1)];
+    out[6] = tr - sigma[(1, 1)];
+    out[7] = -sigma[(0, 2)];
+    out[8] = -sigma[(1, 2)];
+    out[9] = tr - sigma[(2, 2)];
+}
+
+/// The prior mass of link `j` used as its scale, kg.
+fn prior_mass_scale(prior: &[f64], j: usize) -> f64 {
+    prior[j * LINK_PARAMETERS].abs().max(0.1)
+}
+
+/// A physically consistent full parameter vector with the base parameters `beta`: among
+/// `{θ : Π θ = β̂}`, a point where every link's pseudo-inertia is positive semi-definite
+/// (mass > 0), found from `start` (normally [`closest_full_parameters`]) by Dykstra's
+/// alternating projections (Boyle and Dykstra 1986) between
+///
+/// * the affine set, `x ← y + G⁻¹ Πᵀ (Π G⁻¹ Πᵀ)⁻¹ (β̂ − Π y)` (the least-norm correction, in
+///   the null space of nothing but `Π`), and
+/// * the product of the links' cones `J̃_j ⪰ margin · 1`, by clipping the eigenvalues of
+///   each link's scaled pseudo-inertia `J̃_j = S J_j S / m₀_j` (`S = diag(1/r, 1/r, 1/r, 1)`,
+///   `m₀_j` link `j`'s mass in `prior`, at least 0.1 kg) and mapping it back to the ten
+///   parameters; friction coefficients are not constrained.
+///
+/// Both projections are orthogonal in one metric, `‖θ‖²_G = Σ_j ‖J̃_j(θ_j)‖²_F + ‖θ_f‖²`, so
+/// the iteration converges (to the consistent point nearest `start` in that metric) when
+/// one exists. The search stops at the first round whose affine iterate is consistent
+/// with every `λ_min(J̃_j) ≥ margin / 2`: it lies on the affine set to rounding, so its
+/// inverse dynamics are `Y_B β̂`. A `start` that is already consistent is returned as it is.
+///
+/// # Errors
+/// [`DynamicsIdentError::Model`] when no round is consistent within
+/// `options.max_iterations` (the base parameters are probably not those of any body: e.g.
+/// a link's mass and first moments estimated impossibly), naming the worst link;
+/// [`DynamicsIdentError::Numeric`] if `Π G⁻¹ Πᵀ` cannot be factored.
+///
+/// # Panics
+/// If `start` or `prior` do not have [`BaseParameters::full`] entries or `links` is more
+/// than `start` holds.
+pub fn physically_consistent_parameters(
+    base: &BaseParameters,
+    prior: &[f64],
+    links: usize,
+    beta: &DVector<f64>,
+    start: &DVector<f64>,
+    options: &CompletionOptions,
+) -> Result<Completion, DynamicsIdentError> {
+    let p = base.full();
+    assert!(start.len() == p && prior.len() == p && links * LINK_PARAMETERS <= p);
+    let pi = base.projection_matrix();
+    let base_change = |theta: &DVector<f64>| {
+        let d = &pi * theta - beta;
+        (0..d.len())
+            .map(|k| d[k].abs() / beta[k].abs().max(1.0))
+            .fold(0.0, f64::max)
+    };
+    if inconsistent_links(start.as_slice(), links).is_empty() {
+        return Ok(Completion {
+            theta: start.clone(),
+            iterations: 0,
+            base_change: base_change(start),
+            changed_links: Vec::new(),
+            distance: 0.0,
+        });
+    }
+    let r = options.length_scale_m;
+    let margin = options.margin;
+    // G⁻¹, block diagonal: each link's Gram matrix of the map θ_j ↦ J̃_j, friction 1.
+    let mut g_inv = DMatrix::<f64>::identity(p, p);
+    let mut gram = Vec::with_capacity(links);
+    for j in 0..links {
+        let m0 = prior_mass_scale(prior, j);
+        let basis: Vec<Matrix4<f64>> = (0..LINK_PARAMETERS)
+            .map(|a| {
+                let mut e = [0.0; LINK_PARAMETERS];
+                e[a] = 1.0;
+                scaled_pseudo_inertia(&e, m0, r)
+            })
+            .collect();
+        let g = SMatrix::<f64, LINK_PARAMETERS, LINK_PARAMETERS>::from_fn(|a, b| {
+            basis[a].component_mul(&basis[b]).sum()
+        });
+        let inv = g.try_inverse().ok_or_else(|| {
+            DynamicsIdentError::Numeric("the pseudo-inertia metric is singular".into())
+        })?;
+        g_inv
+            .view_mut((j * LINK_PARAMETERS, j * LINK_PARAMETERS), (10, 10))
+            .copy_from(&inv);
+        gram.push(g);
+    }
+    let gpt = &g_inv * pi.transpose();
+    let chol = (&pi * &gpt)
+        .cholesky()
+        .ok_or_else(|| DynamicsIdentError::Numeric("Π G⁻¹ Πᵀ is not positive definite".into()))?;
+    let affine = |y: &DVector<f64>| -> DVector<f64> { y + &gpt * chol.solve(&(beta - &pi * y)) };
+    let min_eig = |theta: &DVector<f64>, j: usize| -> f64 {
+        let blk = &theta.as_slice()[j * LINK_PARAMETERS..(j + 1) * LINK_PARAMETERS];
+        scaled_pseudo_inertia(blk, prior_mass_scale(prior, j), r)
+            .symmetric_eigenvalues()
+            .min()
+    };
+    let mut x = start.clone();
+    let mut increment = DVector::<f64>::zeros(p);
+    let mut z = DVector::<f64>::zeros(p);
+    for iteration in 1..=options.max_iterations {
+        // Cone step (with Dykstra's increment), link by link.
+        z.copy_from(&x);
+        z += &increment;
+        let mut y = z.clone();
+        for j in 0..links {
+            let m0 = prior_mass_scale(prior, j);
+            let range = j * LINK_PARAMETERS..(j + 1) * LINK_PARAMETERS;
+            let jt = scaled_pseudo_inertia(&z.as_slice()[range.clone()], m0, r);
+            let eig = SymmetricEigen::new(jt);
+            if eig.eigenvalues.min() >= margin {
+                continue;
+            }
+            let clipped = eig.eigenvalues.map(|l| l.max(margin));
+            let back =
+                eig.eigenvectors * Matrix4::from_diagonal(&clipped) * eig.eigenvectors.transpose();
+            let back = (back + back.transpose()) * 0.5;
+            parameters_of_scaled(&back, m0, r, &mut y.as_mut_slice()[range]);
+        }
+        increment = &z - &y;
+        // Affine step (Dykstra needs no increment for an affine set).
+        x = affine(&y);
+        let done = (0..links).all(|j| min_eig(&x, j) >= 0.5 * margin)
+            && inconsistent_links(x.as_slice(), links).is_empty();
+        if done {
+            let dx = &x - start;
+            let mut distance = 0.0;
+            let mut changed_links = Vec::new();
+            for (j, g) in gram.iter().enumerate() {
+                let d = dx.rows(j * LINK_PARAMETERS, LINK_PARAMETERS).into_owned();
+                distance += (d.transpose() * g * &d)[(0, 0)];
+                let scale = start
+                    .rows(j * LINK_PARAMETERS, LINK_PARAMETERS)
+                    .amax()
+                    .max(f64::MIN_POSITIVE);
+                if d.amax() > 1e-12 * scale {
+                    changed_links.push(j);
+                }
+            }
+            distance += dx
+                .rows(links * LINK_PARAMETERS, p - links * LINK_PARAMETERS)
+                .norm_squared();
+            return Ok(Completion {
+                base_change: base_change(&x),
+                theta: x,
+                iterations: iteration,
+                changed_links,
+                distance: distance.sqrt(),
+            });
+        }
+    }
+    let (worst, worst_eig) = (0..links)
+        .map(|j| (j, min_eig(&x, j)))
+        .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    Err(DynamicsIdentError::Model(format!(
+        "no physically consistent full parameters found with these base parameters in {} \
+         projection rounds (link {} still has a scaled pseudo-inertia eigenvalue {worst_eig:.3e}); \
+         the base parameters are probably not those of any body: excite more or fit longer",
+        options.max_iterations,
+        worst + 1
+    )))
+}
+
 /// The physical-consistency check of every link of a full parameter vector: for each
 /// link whose parameters are not those of a body, its index and why.
 pub fn inconsistent_links(theta: &[f64], n: usize) -> Vec<(usize, String)> {
@@ -420,27 +652,39 @@ pub fn realise_unchecked(
 }
 
 /// The whole fit: estimate, closest full parameters to `prior` (with `prior_friction`,
-/// `terms.count()` per joint), the identified arm.
+/// `terms.count()` per joint), made physically consistent when needed, the identified arm.
 #[derive(Debug, Clone)]
 pub struct Identification {
     /// The base parameters used.
     pub base: BaseParameters,
     /// The estimate.
     pub estimate: Estimate,
-    /// The full parameters of the identified arm.
+    /// The full parameters closest to the prior ([`closest_full_parameters`]).
+    pub closest: DVector<f64>,
+    /// Links of [`Identification::closest`] that fail the physical-consistency check.
+    pub closest_inconsistent: Vec<(usize, String)>,
+    /// The projection onto the physical links, when `closest` was not physical and it
+    /// succeeded.
+    pub completion: Option<Completion>,
+    /// Why the projection failed, when it did.
+    pub completion_error: Option<String>,
+    /// The full parameters of the identified arm (the completion's, or `closest`).
     pub theta: DVector<f64>,
-    /// The identified arm (its links are the full parameters as they are, even when
-    /// [`Identification::inconsistent`] lists some).
+    /// The identified arm (its links are [`Identification::theta`] as they are, even when
+    /// [`Identification::inconsistent`] lists some; a negative friction coefficient is
+    /// clamped to zero in it, as [`realise_unchecked`] does).
     pub arm: IdentifiedArm,
-    /// Links that fail the physical-consistency check, with why (empty when the model is
-    /// a physical one and a valid robot file).
+    /// Links of `theta` that fail the physical-consistency check, with why (empty when the
+    /// model is a physical one and a valid robot file).
     pub inconsistent: Vec<(usize, String)>,
 }
 
-/// Runs [`estimate`], [`closest_full_parameters`] and [`realise`].
+/// Runs [`estimate`], [`closest_full_parameters`], [`physically_consistent_parameters`]
+/// (default options, only when the closest parameters are not physical) and [`realise`].
 ///
 /// # Errors
-/// Those of the three steps.
+/// Those of the steps; a failed projection is not an error (it is reported in
+/// [`Identification::completion_error`] and the closest parameters are kept).
 pub fn identify(
     prior: &RobotModel,
     prior_friction: &[f64],
@@ -449,21 +693,49 @@ pub fn identify(
     data: &Dataset,
 ) -> Result<Identification, DynamicsIdentError> {
     let chain = Chain::from_model(prior);
+    let n = chain.dof();
     let estimate = estimate(&chain, &base, terms, data)?;
     let theta0 = chain_parameters(&chain, &terms, prior_friction);
-    let theta = closest_full_parameters(&base, &theta0, chain.dof(), &estimate.beta)?;
-    let inconsistent = inconsistent_links(theta.as_slice(), chain.dof());
-    let arm = match realise(prior, terms, theta.as_slice()) {
-        Ok(arm) => arm,
-        Err(e) if !inconsistent.is_empty() => {
-            let _ = e;
-            realise_unchecked(prior, terms, theta.as_slice())?
+    let closest = closest_full_parameters(&base, &theta0, n, &estimate.beta)?;
+    let closest_inconsistent = inconsistent_links(closest.as_slice(), n);
+    let (mut completion, mut completion_error) = (None, None);
+    let theta = if closest_inconsistent.is_empty() {
+        closest.clone()
+    } else {
+        match physically_consistent_parameters(
+            &base,
+            &theta0,
+            n,
+            &estimate.beta,
+            &closest,
+            &CompletionOptions::default(),
+        ) {
+            Ok(c) => {
+                let t = c.theta.clone();
+                completion = Some(c);
+                t
+            }
+            Err(e) => {
+                completion_error = Some(e.to_string());
+                closest.clone()
+            }
         }
-        Err(e) => return Err(e),
+    };
+    let inconsistent = inconsistent_links(theta.as_slice(), n);
+    let off = n * LINK_PARAMETERS;
+    let negative_friction = theta.as_slice()[off..].iter().any(|&c| c < 0.0);
+    let arm = if inconsistent.is_empty() && !negative_friction {
+        realise(prior, terms, theta.as_slice())?
+    } else {
+        realise_unchecked(prior, terms, theta.as_slice())?
     };
     Ok(Identification {
         base,
         estimate,
+        closest,
+        closest_inconsistent,
+        completion,
+        completion_error,
         theta,
         arm,
         inconsistent,

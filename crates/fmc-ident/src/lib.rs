@@ -12,13 +12,13 @@ mod error;
 mod trifilar;
 
 pub use current_torque::{
-    BarLoad, CurrentTorqueFit, CurrentTorqueMapFile, CurrentTorquePlan, CurrentTorquePoint, Settle,
+    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, HysteresisLevel, Settle,
     StaticLimits, Sweep, fit_current_torque, run_current_torque,
 };
 pub use error::IdentError;
 pub use trifilar::{
-    CalibrationRun, InertiaCorrection, KnifeEdge, Shape, TrifilarPendulum, TrifilarResult,
-    knife_edge_com,
+    CalibrationRun, InertiaCorrection, KnifeEdge, PlatePeriod, Shape, TrifilarPendulum,
+    TrifilarResult, knife_edge_com,
 };
 
 // Arm dynamic parameters (joint-torque regressor, base parameters, excitation, estimation).
@@ -31,9 +31,10 @@ mod rng;
 mod robot_toml;
 pub use base::BaseParameters;
 pub use estimate::{
-    Dataset, DynamicsIdentError, Estimate, Identification, IdentifiedArm, Validation,
-    closest_full_parameters, compare_torques, estimate, identify, inconsistent_links, realise,
-    realise_unchecked, stack, validate,
+    Completion, CompletionOptions, Dataset, DynamicsIdentError, Estimate, Identification,
+    IdentifiedArm, Validation, closest_full_parameters, compare_torques, estimate, identify,
+    inconsistent_links, physically_consistent_parameters, realise, realise_unchecked, stack,
+    validate,
 };
 pub use excitation::{
     Excitation, ExcitationLimits, ExcitationOptions, FourierTrajectory, excitation_condition,
@@ -46,4 +47,4 @@ pub use regressor::{
     physical_inconsistency, pseudo_inertia,
 };
 pub use rng::SplitMix;
-pub use robot_toml::model_to_toml;
+pub use robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};

@@ -3,10 +3,15 @@
 //!
 //! CSV layout: a header `t,q1,…,qN,tau1,…,tauN` (any names; the first column is time in
 //! s, then `N` positions in rad, then `N` torques in N·m), one row per sample at a
-//! constant rate. Speeds and accelerations are not measured: [`Recording::to_dataset`]
-//! low-passes positions and torques with the same zero-phase filter (a second-order
-//! Butterworth run forward and backward, so no lag) and differentiates the positions by
-//! central differences, then drops the ends the filter has not settled on and decimates.
+//! constant rate. Speeds and accelerations are not measured:
+//! [`Recording::to_dataset_filtered`] low-passes positions and torques with zero-phase
+//! filters (a second-order Butterworth run forward and backward, so no lag; the torques'
+//! cut-off may be higher, to keep friction's steps at speed reversals) and differentiates
+//! the positions by central differences, then drops the ends the filter has not settled
+//! on and decimates.
+//!
+//! A recording of `fmc run --record` (MCAP) is not a source: it holds joint positions
+//! (`/fmc/joints`) but no joint torques, currents or efforts.
 
 use fmc_dynamics::ArmPlant;
 use fmc_dynamics::{DynamicsData, MechanicalSystem, Rk4, rnea};
@@ -114,6 +119,24 @@ impl Recording {
         trim: f64,
         decimate: usize,
     ) -> Result<Dataset, DynamicsIdentError> {
+        self.to_dataset_filtered(cutoff_hz, cutoff_hz, trim, decimate)
+    }
+
+    /// [`Recording::to_dataset`] with the torques low-passed at `torque_cutoff_hz` and the
+    /// positions at `position_cutoff_hz`. Both filters are zero-phase, so the two differ
+    /// only in gain, which is within 1e-4 of 1 below a fifth of the lower cut-off: a
+    /// higher torque cut-off keeps the fast torque steps of Coulomb friction at speed
+    /// reversals where the regressor's friction columns (of the filtered speeds) put them.
+    ///
+    /// # Errors
+    /// As [`Recording::to_dataset`].
+    pub fn to_dataset_filtered(
+        &self,
+        position_cutoff_hz: f64,
+        torque_cutoff_hz: f64,
+        trim: f64,
+        decimate: usize,
+    ) -> Result<Dataset, DynamicsIdentError> {
         let m = self.t.len();
         if m < 10 {
             return Err(DynamicsIdentError::Data(format!("{m} samples are too few")));
@@ -135,8 +158,16 @@ impl Recording {
         let mut qf = Vec::with_capacity(n);
         let mut tf = Vec::with_capacity(n);
         for i in 0..n {
-            qf.push(zero_phase_lowpass(&column(&self.q, i), dt, cutoff_hz));
-            tf.push(zero_phase_lowpass(&column(&self.tau, i), dt, cutoff_hz));
+            qf.push(zero_phase_lowpass(
+                &column(&self.q, i),
+                dt,
+                position_cutoff_hz,
+            ));
+            tf.push(zero_phase_lowpass(
+                &column(&self.tau, i),
+                dt,
+                torque_cutoff_hz,
+            ));
         }
         let skip = ((trim / dt).ceil() as usize).max(1);
         if 2 * skip + 1 >= m {

@@ -10,9 +10,23 @@
 //! `J = M g r² T² / (4 π² L)`                      (Crede 1948, the thesis's reference)
 //!
 //! valid for small amplitudes (the thesis: below 5°, so sin φ ≈ φ). The object's inertia
-//! is `J − J_plate`. `J ∝ T²` (eq. 3-4), so a period known to `ΔT` gives
-//! `ΔJ/J = 2 ΔT/T` (eq. 3-5); with the other measured quantities, in quadrature,
-//! `ΔJ/J = √((2ΔT/T)² + (2Δr/r)² + (ΔL/L)² + (ΔM/M)²)`.
+//! is `J − J_plate`.
+//!
+//! **Uncertainty.** `J ∝ T²` (eq. 3-4), so a period known to `ΔT` gives `ΔJ/J = 2 ΔT/T`
+//! (eq. 3-5); `r` enters squared and `M` and `L` linearly, so with the other measured
+//! quantities, in quadrature,
+//!
+//! `ΔJ/J = √((2ΔT/T)² + (2Δr/r)² + (ΔL/L)² + (ΔM/M)²)`,  `ΔM = √2 Δm`
+//!
+//! (`M` is the plate's and the object's weighings, each to `Δm`; `ΔT` is half the
+//! reading's resolution over the cycles timed). The object's uncertainty adds the plate
+//! inertia's in quadrature: the file's `plate_inertia_uncertainty_kgm2`, or, for a plate
+//! timed on the same pendulum ([`TrifilarPendulum::with_plate_period`]), the exact
+//! propagation through `J_obj = g r² (M T² − m_p T₀²) / (4π² L)` (the `r` and `L` terms
+//! then scale the object's inertia, not the total, and the plate's mass enters both
+//! terms). A corrected inertia adds the correction's own uncertainty at its ratio,
+//! relative to `1 + e(x)`: the calibration residuals' standard deviation and the fitted
+//! `a`, `b`'s covariance ([`InertiaCorrection::error_sd_at`]).
 //!
 //! **Correction (appendix D).** The thesis compared standard shapes with their calculated
 //! inertias and fitted the error against the ratio `x = J_measured / J_plate`; the error
@@ -52,6 +66,26 @@ pub struct TrifilarPendulum {
     /// Uncertainty of each mass, kg.
     #[serde(default)]
     pub mass_uncertainty_kg: f64,
+    /// Uncertainty of `plate_inertia_kgm2`, kg·m² (a calculated or separately measured
+    /// plate inertia; replaced by the period's when the plate is timed).
+    #[serde(default)]
+    pub plate_inertia_uncertainty_kgm2: f64,
+    /// The empty plate timed on this pendulum (`[plate_period]`: `period_s`, `cycles`):
+    /// when given, the plate inertia is the one this period gives, and its uncertainty
+    /// follows from it ([`TrifilarPendulum::with_plate_period`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plate_period: Option<PlatePeriod>,
+}
+
+/// The empty plate's period, timed over `cycles` oscillations.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatePeriod {
+    /// The period, s.
+    pub period_s: f64,
+    /// Oscillations timed (default 1).
+    #[serde(default = "one")]
+    pub cycles: u32,
 }
 
 /// One inertia measurement.
@@ -69,8 +103,18 @@ pub struct TrifilarResult {
     pub period_term: f64,
     /// Relative uncertainty of the total, all terms in quadrature.
     pub total_relative_uncertainty: f64,
-    /// Absolute uncertainty of the object's inertia, kg·m².
+    /// The plate inertia's uncertainty, kg·m² (as subtracted).
+    pub plate_uncertainty_kgm2: f64,
+    /// The uncorrected object inertia's uncertainty (total, plate), kg·m².
+    pub raw_object_uncertainty_kgm2: f64,
+    /// The correction's relative uncertainty at this ratio, `σ_e(x) / (1 + e(x))` (0
+    /// without a correction).
+    pub correction_term: f64,
+    /// Uncertainty of the object's (corrected) inertia, kg·m²: the raw object's and the
+    /// correction's in quadrature.
     pub object_uncertainty_kgm2: f64,
+    /// `object_uncertainty_kgm2 / corrected_kgm2`.
+    pub object_relative_uncertainty: f64,
 }
 
 impl TrifilarPendulum {
@@ -93,6 +137,36 @@ impl TrifilarPendulum {
             self.string_radius_uncertainty_m,
         )?;
         non_negative("mass_uncertainty_kg", self.mass_uncertainty_kg)?;
+        non_negative(
+            "plate_inertia_uncertainty_kgm2",
+            self.plate_inertia_uncertainty_kgm2,
+        )?;
+        match self.plate_period {
+            Some(p) => self.with_plate_period(p.period_s, p.cycles),
+            None => Ok(self),
+        }
+    }
+
+    /// The same pendulum with the plate inertia from the empty plate's period `period_s`
+    /// timed over `cycles` oscillations (`J_plate = m_p g r² T₀² / (4π² L)`), and its
+    /// uncertainty propagated with the object's (see the module docs).
+    ///
+    /// # Errors
+    /// [`IdentError::InvalidValue`] for a non-positive period or cycle count.
+    pub fn with_plate_period(mut self, period_s: f64, cycles: u32) -> Result<Self, IdentError> {
+        let t0 = positive("plate period_s", period_s)?;
+        positive("plate cycles", f64::from(cycles))?;
+        self.plate_inertia_kgm2 = self.inertia_of(self.plate_mass_kg, t0);
+        self.plate_period = Some(PlatePeriod {
+            period_s: t0,
+            cycles,
+        });
+        // The plate's own terms (its period and its mass); the r and L terms are shared
+        // with the loaded measurement and enter there.
+        let dt0 = self.period_resolution_s / 2.0 / f64::from(cycles);
+        self.plate_inertia_uncertainty_kgm2 = self.plate_inertia_kgm2
+            * ((2.0 * dt0 / t0).powi(2) + (self.mass_uncertainty_kg / self.plate_mass_kg).powi(2))
+                .sqrt();
         Ok(self)
     }
 
@@ -142,23 +216,45 @@ impl TrifilarPendulum {
         positive("cycles", f64::from(cycles))?;
         let total_mass = self.plate_mass_kg + m;
         let total = self.inertia_of(total_mass, t);
-        let object = total - self.plate_inertia_kgm2;
+        let jp = self.plate_inertia_kgm2;
+        let object = total - jp;
         let dt = self.period_resolution_s / 2.0 / f64::from(cycles);
         let period_term = 2.0 * dt / t;
-        let rel = (period_term.powi(2)
-            + (2.0 * self.string_radius_uncertainty_m / self.string_radius_m).powi(2)
-            + (self.string_length_uncertainty_m / self.string_length_m).powi(2)
-            + (self.mass_uncertainty_kg * 2.0 / total_mass).powi(2))
-        .sqrt();
-        let ratio = if self.plate_inertia_kgm2 > 0.0 {
-            object / self.plate_inertia_kgm2
-        } else {
-            f64::INFINITY
+        let radius_term = 2.0 * self.string_radius_uncertainty_m / self.string_radius_m;
+        let length_term = self.string_length_uncertainty_m / self.string_length_m;
+        let dm = self.mass_uncertainty_kg;
+        // Two weighings (plate, object) in M: ΔM = √2 Δm; J ∝ M, so ΔJ/J gets ΔM/M.
+        let mass_term = std::f64::consts::SQRT_2 * dm / total_mass;
+        let rel =
+            (period_term.powi(2) + radius_term.powi(2) + length_term.powi(2) + mass_term.powi(2))
+                .sqrt();
+        let dp = self.plate_inertia_uncertainty_kgm2;
+        let raw_var = match self.plate_period {
+            Some(pp) => {
+                // J_obj = c (M T² − m_p T₀²), c = g r² / (4π² L): the r and L terms scale
+                // the object; m_p enters both terms, the object's mass the first.
+                let dt0 = self.period_resolution_s / 2.0 / f64::from(pp.cycles);
+                let dj_dmp = total / total_mass - jp / self.plate_mass_kg;
+                (total * period_term).powi(2)
+                    + (jp * 2.0 * dt0 / pp.period_s).powi(2)
+                    + (object * radius_term).powi(2)
+                    + (object * length_term).powi(2)
+                    + (dj_dmp * dm).powi(2)
+                    + (total / total_mass * dm).powi(2)
+            }
+            None => (total * rel).powi(2) + dp.powi(2),
         };
-        let corrected = match correction {
-            Some(c) => c.correct(object, ratio),
-            None => object,
+        let raw_sd = raw_var.sqrt();
+        let ratio = if jp > 0.0 { object / jp } else { f64::INFINITY };
+        let (corrected, correction_term) = match correction {
+            Some(c) => (
+                c.correct(object, ratio),
+                c.error_sd_at(ratio) / (1.0 + c.error_at(ratio)).abs(),
+            ),
+            None => (object, 0.0),
         };
+        let object_rel = ((raw_sd / object).powi(2) + correction_term.powi(2)).sqrt();
+        let object_sd = object_rel * corrected.abs();
         Ok(TrifilarResult {
             total_kgm2: total,
             object_kgm2: object,
@@ -166,9 +262,11 @@ impl TrifilarPendulum {
             inertia_ratio: ratio,
             period_term,
             total_relative_uncertainty: rel,
-            // The plate's inertia is taken as known; its own error is what the appendix-D
-            // correction absorbs.
-            object_uncertainty_kgm2: rel * total * (corrected / object).abs(),
+            plate_uncertainty_kgm2: dp,
+            raw_object_uncertainty_kgm2: raw_sd,
+            correction_term,
+            object_uncertainty_kgm2: object_sd,
+            object_relative_uncertainty: object_rel.abs(),
         })
     }
 }
@@ -252,6 +350,10 @@ pub struct InertiaCorrection {
     pub b: f64,
     /// RMS of the fitted errors' residuals.
     pub rms_residual: f64,
+    /// Standard deviation of one run's error about the fit, `√(Σ r² / (n − 2))` (n ≥ 3).
+    pub residual_sd: f64,
+    /// Covariance of the fitted `(a, b)`, `σ² (XᵀX)⁻¹` with `σ = residual_sd`.
+    pub covariance: [[f64; 2]; 2],
     /// Runs used.
     pub runs: usize,
 }
@@ -260,6 +362,15 @@ impl InertiaCorrection {
     /// The error at ratio `x`.
     pub fn error_at(&self, x: f64) -> f64 {
         self.a + self.b / x
+    }
+
+    /// The standard deviation of the correction's error at ratio `x`: one run's scatter
+    /// about the fit and the fit's own uncertainty there, `√(σ² + [1, 1/x] C [1, 1/x]ᵀ)`.
+    pub fn error_sd_at(&self, x: f64) -> f64 {
+        let u = 1.0 / x;
+        let c = &self.covariance;
+        let fit = c[0][0] + 2.0 * u * c[0][1] + u * u * c[1][1];
+        (self.residual_sd.powi(2) + fit.max(0.0)).sqrt()
     }
 
     /// `measured / (1 + e(x))`.
@@ -303,11 +414,17 @@ impl InertiaCorrection {
         let b = (n * sue - su * se) / det;
         let a = (se - b * su) / n;
         let ssr: f64 = pts.iter().map(|&(x, e)| (e - a - b / x).powi(2)).sum();
+        let var = ssr / (n - 2.0);
         Ok((
             Self {
                 a,
                 b,
                 rms_residual: (ssr / n).sqrt(),
+                residual_sd: var.sqrt(),
+                covariance: [
+                    [var * suu / det, -var * su / det],
+                    [-var * su / det, var * n / det],
+                ],
                 runs: pts.len(),
             },
             pts,

@@ -12,13 +12,13 @@ use std::time::Duration;
 
 use fmc_devices::{ErrorType, JointCommand, JointModule, JointState};
 use fmc_ident::{
-    BarLoad, CurrentTorqueMapFile, CurrentTorquePlan, CurrentTorquePoint, IdentError, StaticLimits,
-    Sweep, fit_current_torque, run_current_torque,
+    BarLoad, CurrentTorquePlan, CurrentTorquePoint, IdentError, StaticLimits, Sweep,
+    fit_current_torque, run_current_torque,
 };
 use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::sim::{Injection, ModuleSpec, SimArm};
-use fmc_powercube::{CurrentTorqueMap, ModuleConfig, PowerCube};
+use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube};
 
 /// The unit map: effort = current (A), so the procedure's effort commands are currents.
 const UNIT_MAP: CurrentTorqueMap = CurrentTorqueMap {
@@ -159,6 +159,18 @@ fn check(o: &Outcome, name: &str) {
     assert!(f.hysteresis_mean_nm > 0.0, "{name}: no hysteresis");
     assert_eq!(o.points.iter().filter(|p| p.sweep == Sweep::Up).count(), 21);
     assert_eq!(o.fit.residuals_nm.len(), o.points.len());
+    // One up/down difference per level both sweeps visited (0 .. the top, 20 levels),
+    // whose mean and largest magnitude are the summary values.
+    let h = &o.fit.hysteresis_per_level;
+    assert_eq!(h.len(), 20, "{name}");
+    let mean = h.iter().map(|l| l.down_minus_up_nm).sum::<f64>() / h.len() as f64;
+    assert!((mean - f.hysteresis_mean_nm).abs() < 1e-12);
+    let max = h
+        .iter()
+        .map(|l| l.down_minus_up_nm.abs())
+        .fold(0.0, f64::max);
+    assert_eq!(max, f.hysteresis_max_nm);
+    assert!(h.windows(2).all(|w| w[0].current_a < w[1].current_a));
 }
 
 #[test]
@@ -199,6 +211,23 @@ fn a_plan_above_the_static_limit_is_refused_before_anything_moves() {
         Err(IdentError::LoadTooLight { .. })
     ));
     assert!(BarLoad::new(f64::NAN, 1.0, 1.0).is_err());
+    // The static limit can be lowered below MaxCur / 3, never raised above it.
+    let e = StaticLimits::for_module(10.0, Some(50.0), None, 1.0).unwrap_err();
+    assert!(matches!(
+        e,
+        IdentError::StaticLimitAboveRated { cap_a, .. } if (cap_a - 10.0 / 3.0).abs() < 1e-12
+    ));
+    assert!(e.to_string().contains("nothing was moved"), "{e}");
+    let low = StaticLimits::for_module(10.0, Some(2.0), None, 1.0).unwrap();
+    assert_eq!(low.static_current_a, 2.0);
+    let third = StaticLimits::for_module(10.0, Some(10.0 / 3.0), None, 1.0).unwrap();
+    assert_eq!(third.static_current_a, 10.0 / 3.0);
+    assert_eq!(
+        StaticLimits::for_module(10.0, None, None, 1.0)
+            .unwrap()
+            .static_current_a,
+        10.0 / 3.0
+    );
     assert!(BarLoad::new(0.5, 0.0, 0.0).is_err());
 }
 
@@ -245,18 +274,20 @@ fn the_written_map_file_drives_the_effort_command() {
     let dir = std::env::temp_dir().join(format!("fmc-ident-map-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("pr090-map.toml");
-    CurrentTorqueMapFile::from_fit(&o.fit, Some("PR 090".into()))
+    let fitted = CurrentTorqueMap {
+        dead_band: o.fit.dead_band_a,
+        torque_per_amp: o.fit.slope_nm_per_a,
+    };
+    CurrentTorqueMapFile::new(fitted, None, Some(o.fit.r2), "fmc ident current-torque")
         .write_atomic(&path)
         .unwrap();
     assert!(!dir.join("pr090-map.toml.tmp").exists());
     let file = CurrentTorqueMapFile::load(&path).unwrap();
-    assert_eq!(file.dead_band, o.fit.dead_band_a);
+    assert_eq!(file.dead_band_a, o.fit.dead_band_a);
+    assert_eq!(file.slope_nm_per_a, o.fit.slope_nm_per_a);
     // The driver with the identified map: an effort of 6 N*m lifts the bar to
     // asin(6 / moment) (within the friction band).
-    let map = CurrentTorqueMap {
-        dead_band: file.dead_band,
-        torque_per_amp: file.torque_per_amp,
-    };
+    let map = file.map();
     let r = rig(ModuleSpec::pr090().unwrap());
     let cfg = ModuleConfig {
         torque_map: Some(map),

@@ -1,6 +1,8 @@
 //! Identification of the arm's dynamic parameters on the simulated rigid-body arm with
 //! known true parameters: exact recovery without noise, 2 % on a held-out trajectory with
-//! sensor noise, and the identified robot file reloads and reproduces the torques.
+//! sensor noise, the friction coefficients recovered, the physically consistent completion
+//! (same base parameters, every link physical) on both fixture robots, and the identified
+//! robot file reloads and reproduces the torques.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -13,8 +15,8 @@
 use fmc_dynamics::{Friction, FrictionLaw};
 use fmc_ident::{
     BaseParameters, Dataset, ExcitationLimits, ExcitationOptions, FourierTrajectory, FrictionTerms,
-    IdentifiedArm, SensorNoise, chain_parameters, identify, model_to_toml, optimise_excitation,
-    simulate_run, validate,
+    IdentifiedArm, LINK_PARAMETERS, SensorNoise, chain_parameters, identify, model_to_toml,
+    optimise_excitation, realise_unchecked, simulate_run, validate,
 };
 use fmc_kinematics::Chain;
 use nalgebra::Vector3;
@@ -159,7 +161,11 @@ fn noisy_simulated_run_within_two_percent_on_a_held_out_trajectory() {
         11,
     )
     .expect("simulated run");
-    let data = run.to_dataset(5.0, 0.5, 20).expect("dataset");
+    // Positions at 5 Hz, torques at 30 Hz (the torque steps of Coulomb friction at speed
+    // reversals kept where the friction columns put them).
+    let data = run
+        .to_dataset_filtered(5.0, 30.0, 0.5, 20)
+        .expect("dataset");
     let prior = prior();
     let id = identify(&prior, &[0.0; 18], base, terms(), &data).expect("identify");
     let v = validate(&id.arm, &truth, &held_out, held_out.period(), 500);
@@ -176,12 +182,35 @@ fn noisy_simulated_run_within_two_percent_on_a_held_out_trajectory() {
         "held-out error {:.4}",
         v.relative_rms
     );
+    // Friction: each coefficient within 0.02 N·m (N·m·s/rad) of the truth's (Fc 0.3–0.55,
+    // Fv 0.5–1.0, drop 0.1).
+    let off = 6 * LINK_PARAMETERS;
+    let want_friction = truth_friction_coefficients();
+    let friction_error = (0..18)
+        .map(|k| (id.theta[off + k] - want_friction[k]).abs())
+        .fold(0.0, f64::max);
     eprintln!(
-        "noisy run: physically inconsistent links {:?}",
-        id.inconsistent
+        "noisy run: friction {:?}, largest error {friction_error:.2e}",
+        &id.theta.as_slice()[off..]
     );
-    if !id.inconsistent.is_empty() {
-        return;
+    assert!(friction_error < 0.02, "friction off by {friction_error}");
+
+    // Every link physical: the closest parameters, or their completion (which keeps the
+    // base parameters and the torques).
+    eprintln!(
+        "noisy run: closest parameters' inconsistent links {:?}; completion {:?}",
+        id.closest_inconsistent,
+        id.completion
+            .as_ref()
+            .map(|c| (c.iterations, c.base_change, &c.changed_links)),
+    );
+    assert!(id.completion_error.is_none(), "{:?}", id.completion_error);
+    assert!(id.inconsistent.is_empty(), "{:?}", id.inconsistent);
+    if id.closest_inconsistent.is_empty() {
+        assert!(id.completion.is_none());
+        assert_eq!(id.theta, id.closest);
+    } else {
+        assert_completion_keeps_the_torques(&id, &prior, terms(), &truth, &held_out);
     }
 
     // The identified robot file reloads and its inverse dynamics are the identified ones.
@@ -194,4 +223,185 @@ fn noisy_simulated_run_within_two_percent_on_a_held_out_trajectory() {
         "reloaded model differs: {:e}",
         same.relative_rms
     );
+}
+
+/// The completed parameters have the estimate's base parameters (to 1e-9 relative) and
+/// their torques are the closest parameters' (to 1e-9 of the torques), on a held-out
+/// trajectory.
+fn assert_completion_keeps_the_torques(
+    id: &fmc_ident::Identification,
+    prior: &fmc_model::RobotModel,
+    terms: FrictionTerms,
+    truth: &IdentifiedArm,
+    held_out: &FourierTrajectory,
+) {
+    let c = id.completion.as_ref().expect("a completion");
+    assert!(c.iterations > 0 && !c.changed_links.is_empty());
+    let beta = id.base.project(id.theta.as_slice());
+    let change = (0..beta.len())
+        .map(|k| (beta[k] - id.estimate.beta[k]).abs() / id.estimate.beta[k].abs().max(1.0))
+        .fold(0.0, f64::max);
+    assert!(change < 1e-9, "base parameters moved by {change:e}");
+    assert!((change - c.base_change).abs() < 1e-12);
+    let closest = realise_unchecked(prior, terms, id.closest.as_slice()).expect("closest arm");
+    let same = validate(&id.arm, &closest, held_out, held_out.period(), 500);
+    assert!(
+        same.relative_rms < 1e-9,
+        "torques moved by {:e}",
+        same.relative_rms
+    );
+    let before = validate(&closest, truth, held_out, held_out.period(), 500);
+    let after = validate(&id.arm, truth, held_out, held_out.period(), 500);
+    eprintln!(
+        "completion: {} rounds, links changed {:?}, base change {:.1e}; held-out relative RMS \
+         {:.4e} before, {:.4e} after",
+        c.iterations, c.changed_links, c.base_change, before.relative_rms, after.relative_rms
+    );
+}
+
+/// The 7-DOF arm (truth = its file, frictionless): the closest full parameters of a noisy
+/// run are not physical (link 2); the completion is, with the same torques.
+#[test]
+fn seven_dof_noisy_run_is_completed_to_a_physical_model() {
+    let prior = fmc_model::load(&fmc_testkit::fixture("robots/redundant7.urdf")).expect("fixture");
+    let chain = Chain::from_model(&prior);
+    let terms = FrictionTerms::none();
+    let base = BaseParameters::find(&chain, terms, 200, 1).expect("base parameters");
+    let lim = limits(&chain);
+    let options = ExcitationOptions {
+        starts: 4,
+        iterations: 40,
+        samples: 40,
+        seed: 1,
+        ..ExcitationOptions::default()
+    };
+    let exc = optimise_excitation(&chain, &base, terms, &lim, &options).expect("excitation");
+    let frictionless = terms.friction(&[]).expect("friction");
+    let truth = IdentifiedArm::new(prior.clone(), vec![frictionless; 7]);
+    let noise = SensorNoise {
+        position: 1e-5,
+        torque: 0.02,
+    };
+    let period = exc.trajectory.period();
+    let run = simulate_run(
+        &truth,
+        &exc.trajectory,
+        2.0 * period,
+        5e-4,
+        50.0,
+        2.0,
+        noise,
+        11,
+    )
+    .expect("simulated run");
+    let data = run.to_dataset(5.0, 0.5, 20).expect("dataset");
+    let held_out = FourierTrajectory::random(&lim, 0.13, 4, 99);
+    let started = std::time::Instant::now();
+    let id = identify(&prior, &[], base, terms, &data).expect("identify");
+    eprintln!(
+        "7-DOF: {} base parameters, identify {:.3} s; closest inconsistent {:?}",
+        id.base.len(),
+        started.elapsed().as_secs_f64(),
+        id.closest_inconsistent
+    );
+    assert!(
+        !id.closest_inconsistent.is_empty(),
+        "the closest parameters are physical here"
+    );
+    assert!(id.completion_error.is_none(), "{:?}", id.completion_error);
+    assert!(id.inconsistent.is_empty(), "{:?}", id.inconsistent);
+    assert_completion_keeps_the_torques(&id, &prior, terms, &truth, &held_out);
+    let v = validate(&id.arm, &truth, &held_out, held_out.period(), 500);
+    assert!(
+        v.relative_rms < 0.02,
+        "held-out error {:.4}",
+        v.relative_rms
+    );
+    // The completed model is a valid robot file.
+    let text = model_to_toml(&id.arm.model, "identified by the test");
+    fmc_model::RobotModel::from_toml_str(&text, None).expect("reload");
+}
+
+/// A completion that cannot exist ends with a clear error within the cap: the flange's
+/// `Izz` about its axis is a base parameter on its own (nothing regrouped onto it) and no
+/// body has a negative one.
+#[test]
+fn impossible_base_parameters_end_with_an_error() {
+    let prior = prior();
+    let chain = Chain::from_model(&prior);
+    let terms = FrictionTerms::none();
+    let base = BaseParameters::find(&chain, terms, 100, 3).expect("base");
+    let theta0 = chain_parameters(&chain, &terms, &[]);
+    let izz6 = 5 * LINK_PARAMETERS + 9;
+    let row = base
+        .base_columns()
+        .iter()
+        .position(|&c| c == izz6)
+        .expect("Izz of link 6 is a base column");
+    assert!(!base.names()[row].contains('+'), "{}", base.names()[row]);
+    let mut theta = nalgebra::DVector::from_vec(theta0.clone());
+    theta[izz6] = -0.01;
+    let beta = base.project(theta.as_slice());
+    let start = fmc_ident::closest_full_parameters(&base, &theta0, 6, &beta).expect("closest");
+    let options = fmc_ident::CompletionOptions {
+        max_iterations: 500,
+        ..fmc_ident::CompletionOptions::default()
+    };
+    let err =
+        fmc_ident::physically_consistent_parameters(&base, &theta0, 6, &beta, &start, &options)
+            .expect_err("no body has these base parameters");
+    let msg = err.to_string();
+    eprintln!("{msg}");
+    assert!(msg.contains("500 projection rounds"), "{msg}");
+}
+
+/// The friction file written beside an identified robot reads back to the same models;
+/// bad files are refused naming the line and the key.
+#[test]
+fn friction_file_round_trips_and_refuses_bad_input() {
+    use fmc_ident::{JointFrictionEntry, JointFrictionFile};
+    let file = JointFrictionFile {
+        robot: "identified.toml".into(),
+        law: "exponential_drop".into(),
+        regularisation_rad_s: V_EPS,
+        rate_s_per_rad: Some(RATE),
+        joints: (0..6)
+            .map(|i| JointFrictionEntry {
+                name: format!("joint{}", i + 1),
+                coulomb_nm: 0.3 + 0.05 * i as f64,
+                viscous_nm_s_per_rad: 0.5 + 0.1 * i as f64,
+                drop_nm: Some(0.1),
+            })
+            .collect(),
+    };
+    let text = file.to_toml("a header\nof two lines");
+    let back = JointFrictionFile::from_toml_str(&text, "f.toml").expect("reads back");
+    assert_eq!(back, file);
+    let want = truth().friction;
+    for (got, want) in back.frictions().expect("models").iter().zip(&want) {
+        for v in [-2.0, -0.03, 0.0, 0.01, 1.5] {
+            assert_eq!(got.torque(v), want.torque(v));
+        }
+    }
+    let bad = text.replacen("viscous_Nm_s_per_rad", "viscous_Nm", 1);
+    let err = JointFrictionFile::from_toml_str(&bad, "f.toml")
+        .unwrap_err()
+        .to_string();
+    let line = bad
+        .lines()
+        .position(|l| l.starts_with("viscous_Nm ="))
+        .unwrap()
+        + 1;
+    assert!(err.starts_with(&format!("f.toml: line {line}: ")), "{err}");
+    assert!(err.contains("viscous_Nm"), "{err}");
+    let negative = text.replacen("coulomb_Nm = 0.3", "coulomb_Nm = -0.3", 1);
+    let err = JointFrictionFile::from_toml_str(&negative, "f.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("joint 1 (joint1)"), "{err}");
+    let no_rate = text.replacen("rate_s_per_rad = 2.0\n", "", 1);
+    let err = JointFrictionFile::from_toml_str(&no_rate, "f.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("rate_s_per_rad"), "{err}");
 }

@@ -8,7 +8,9 @@
 
 use std::path::PathBuf;
 
-use fmc_ident::{InertiaCorrection, Shape, TrifilarPendulum, knife_edge_com};
+use fmc_ident::{
+    CalibrationRun, InertiaCorrection, Shape, SplitMix, TrifilarPendulum, knife_edge_com,
+};
 use fmc_math::units::STANDARD_GRAVITY;
 
 fn fixture(name: &str) -> PathBuf {
@@ -27,6 +29,8 @@ fn simple() -> TrifilarPendulum {
         string_length_uncertainty_m: 0.0,
         string_radius_uncertainty_m: 0.0,
         mass_uncertainty_kg: 0.0,
+        plate_inertia_uncertainty_kgm2: 0.0,
+        plate_period: None,
     }
 }
 
@@ -149,4 +153,176 @@ fn knife_edge_gives_the_mean_balance_point_and_its_standard_error() {
     assert_eq!(k.standard_error_m[1], 0.0);
     assert!(knife_edge_com(&[]).is_err());
     assert!(knife_edge_com(&[[f64::NAN, 0.0, 0.0]]).is_err());
+}
+
+#[test]
+fn the_mass_term_is_dm_over_m_and_the_plate_term_adds_in_quadrature() {
+    // J = M g r^2 T^2 / (4 pi^2 L) is linear in M: dJ/J = dM/M, with M the plate's and
+    // the object's weighings (dM = sqrt 2 dm).
+    let p = TrifilarPendulum {
+        mass_uncertainty_kg: 0.01,
+        period_resolution_s: 0.0,
+        ..simple()
+    };
+    let r = p.measure(1.0, 2.0, 1, None).unwrap();
+    assert!((r.total_relative_uncertainty - 2f64.sqrt() * 0.01 / 2.0).abs() < 1e-15);
+    assert_eq!(
+        r.raw_object_uncertainty_kgm2,
+        r.total_relative_uncertainty * r.total_kgm2
+    );
+    let p = TrifilarPendulum {
+        plate_inertia_uncertainty_kgm2: 0.003,
+        ..p
+    };
+    let r2 = p.measure(1.0, 2.0, 1, None).unwrap();
+    let want = (r.raw_object_uncertainty_kgm2.powi(2) + 0.003f64.powi(2)).sqrt();
+    assert!((r2.object_uncertainty_kgm2 - want).abs() < 1e-15);
+    assert_eq!(r2.correction_term, 0.0);
+    // A timed plate: its inertia from the period, its uncertainty from eq. 3-5.
+    let t0 = p.period_of(p.plate_mass_kg, 0.1);
+    let q = simple().with_plate_period(t0, 10).unwrap();
+    assert!((q.plate_inertia_kgm2 - 0.1).abs() < 1e-12);
+    assert!((q.plate_inertia_uncertainty_kgm2 - 0.1 * 2.0 * 0.005 / t0).abs() < 1e-12);
+    assert!(simple().with_plate_period(0.0, 1).is_err());
+}
+
+/// The rig behind the Monte-Carlo runs: appendix B's pendulum as the truth.
+const L_TRUE: f64 = 1.8288;
+const R_TRUE: f64 = 0.3571;
+const MP_TRUE: f64 = 3.671;
+const JP_TRUE: f64 = 0.268634;
+
+/// A reading of `cycles` periods on a stopwatch of `resolution` s.
+fn timed(period: f64, cycles: u32, resolution: f64) -> f64 {
+    let n = f64::from(cycles);
+    (n * period / resolution).round() * resolution / n
+}
+
+/// The file a user writes for the rig: every length and mass read with its error.
+fn measured_rig(rng: &mut SplitMix, d_plate: f64) -> TrifilarPendulum {
+    let (dl, dr, dm) = (0.002, 0.001, 0.005);
+    TrifilarPendulum {
+        string_length_m: L_TRUE + dl * rng.normal(),
+        string_radius_m: R_TRUE + dr * rng.normal(),
+        plate_mass_kg: MP_TRUE + dm * rng.normal(),
+        plate_inertia_kgm2: JP_TRUE + d_plate * rng.normal(),
+        period_resolution_s: 0.1,
+        string_length_uncertainty_m: dl,
+        string_radius_uncertainty_m: dr,
+        mass_uncertainty_kg: dm,
+        plate_inertia_uncertainty_kgm2: d_plate,
+        plate_period: None,
+    }
+}
+
+fn truth() -> TrifilarPendulum {
+    TrifilarPendulum {
+        string_length_m: L_TRUE,
+        string_radius_m: R_TRUE,
+        plate_mass_kg: MP_TRUE,
+        plate_inertia_kgm2: JP_TRUE,
+        ..simple()
+    }
+}
+
+#[test]
+fn the_stated_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
+    let true_rig = truth();
+    let mut rng = SplitMix::new(0x3_1_1_2);
+    let runs = 4000;
+    let (mut covered, mut covered_timed, mut old_covered) = (0, 0, 0);
+    for _ in 0..runs {
+        let (m, j) = (rng.range(2.0, 10.0), rng.range(0.02, 0.3));
+        let t = timed(true_rig.period_of(MP_TRUE + m, JP_TRUE + j), 10, 0.1);
+        let m_read = m + 0.005 * rng.normal();
+        // The plate inertia from a file (known to 5e-3 kg*m^2) ...
+        let p = measured_rig(&mut rng, 0.005);
+        let r = p.measure(m_read, t, 10, None).unwrap();
+        if (r.object_kgm2 - j).abs() <= r.object_uncertainty_kgm2 {
+            covered += 1;
+        }
+        // ... what the statement without the plate term would have said ...
+        if (r.object_kgm2 - j).abs() <= r.total_relative_uncertainty * r.total_kgm2 {
+            old_covered += 1;
+        }
+        // ... and timed on the same pendulum (`--plate-period-s`, ten cycles).
+        let t0 = timed(true_rig.period_of(MP_TRUE, JP_TRUE), 10, 0.1);
+        let q = p.with_plate_period(t0, 10).unwrap();
+        let r = q.measure(m_read, t, 10, None).unwrap();
+        if (r.object_kgm2 - j).abs() <= r.object_uncertainty_kgm2 {
+            covered_timed += 1;
+        }
+    }
+    let f = |n: usize| n as f64 / runs as f64;
+    eprintln!(
+        "1-sigma coverage over {runs} runs: {:.3} (plate from file), {:.3} (plate timed), \
+         {:.3} (without the plate term)",
+        f(covered),
+        f(covered_timed),
+        f(old_covered)
+    );
+    assert!(f(covered) >= 0.68, "coverage {}", f(covered));
+    assert!(f(covered_timed) >= 0.68, "coverage {}", f(covered_timed));
+    assert!(
+        f(old_covered) < 0.68,
+        "the plate term should matter: {}",
+        f(old_covered)
+    );
+}
+
+#[test]
+fn the_corrected_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
+    // The rig of the calibration fixture: the formula over-reads every total inertia by
+    // k (an effective string radius smaller than the one measured), the calculated plate
+    // inertia is subtracted; the appendix-D correction is fitted afresh on each run from
+    // the fixture's eight standard shapes (masses re-drawn within 10 %).
+    let shapes = InertiaCorrection::load_runs(&fixture("trifilar-calibration.toml")).unwrap();
+    let k = 0.299744 / 0.268634;
+    let true_rig = truth();
+    let mut rng = SplitMix::new(0xD);
+    let runs = 1500;
+    let (mut covered, mut old_covered) = (0, 0);
+    let mut worst_rel = 0.0f64;
+    for _ in 0..runs {
+        let p = measured_rig(&mut rng, 0.0);
+        let cal: Vec<CalibrationRun> = shapes
+            .iter()
+            .map(|s| {
+                let m = s.mass_kg * rng.range(0.9, 1.1);
+                let jt = s.shape.inertia(m);
+                let t = true_rig.period_of(MP_TRUE + m, k * (JP_TRUE + jt));
+                CalibrationRun {
+                    mass_kg: m + 0.005 * rng.normal(),
+                    period_s: timed(t, 10, 0.1),
+                    cycles: 10,
+                    ..s.clone()
+                }
+            })
+            .collect();
+        let (c, _) = InertiaCorrection::fit(&p, &cal).unwrap();
+        let (m, j) = (rng.range(2.0, 10.0), rng.range(0.015, 0.3));
+        let t = timed(true_rig.period_of(MP_TRUE + m, k * (JP_TRUE + j)), 10, 0.1);
+        let r = p
+            .measure(m + 0.005 * rng.normal(), t, 10, Some(&c))
+            .unwrap();
+        let err = (r.corrected_kgm2 - j).abs();
+        worst_rel = worst_rel.max(err / j);
+        if err <= r.object_uncertainty_kgm2 {
+            covered += 1;
+        }
+        // The former statement: the total's terms only, scaled to the corrected value.
+        if err <= r.total_relative_uncertainty * r.total_kgm2 * r.corrected_kgm2 / r.object_kgm2 {
+            old_covered += 1;
+        }
+    }
+    let f = |n: usize| n as f64 / runs as f64;
+    eprintln!(
+        "corrected, 1-sigma coverage over {runs} runs: {:.3} (former statement {:.3}); \
+         worst error {:.1} %",
+        f(covered),
+        f(old_covered),
+        worst_rel * 100.0
+    );
+    assert!(f(covered) >= 0.68, "coverage {}", f(covered));
+    assert!(f(old_covered) < f(covered));
 }

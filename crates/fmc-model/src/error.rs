@@ -379,7 +379,28 @@ pub enum ModelError {
         /// The file, if any.
         file: Option<PathBuf>,
         /// The leaf links, any of which could be the tip, in file order, each with the
-        /// number of movable joints between the root and it.
+        /// number of movable joints between the root and it (leaves on the fixed base, with
+        /// none, are left out).
+        candidates: Vec<TipCandidate>,
+    },
+    /// The chain from the root link to the tip has no movable joint: the tip is the root
+    /// or sits on the fixed base (behind fixed joints only), or the URDF has no revolute,
+    /// continuous or prismatic joint at all. A model needs at least one joint.
+    #[error(
+        "{}tip {tip:?}: no movable joint between the root link {root:?} and it (the tip is \
+         on the fixed base, so the chain would have no joints); {}",
+        Location(file.as_deref(), None),
+        Choices(candidates)
+    )]
+    TipWithoutJoints {
+        /// The file, if any.
+        file: Option<PathBuf>,
+        /// The URDF's root link.
+        root: String,
+        /// The tip link (given, or the default).
+        tip: String,
+        /// The links that would make a chain with movable joints (as
+        /// [`ModelError::AmbiguousTip`]); empty when the URDF has none.
         candidates: Vec<TipCandidate>,
     },
     /// A load option ([`LoadOptions`](crate::LoadOptions)) does not fit the file: a tip
@@ -420,6 +441,7 @@ impl ModelError {
             | ModelError::Urdf { file, .. }
             | ModelError::Unsupported { file, .. }
             | ModelError::AmbiguousTip { file, .. }
+            | ModelError::TipWithoutJoints { file, .. }
             | ModelError::Option { file, .. } => file.as_deref(),
             ModelError::Io { path, .. } | ModelError::UnknownFormat { path } => Some(path),
         }
@@ -443,6 +465,7 @@ impl ModelError {
             | ModelError::Urdf { file, .. }
             | ModelError::Unsupported { file, .. }
             | ModelError::AmbiguousTip { file, .. }
+            | ModelError::TipWithoutJoints { file, .. }
             | ModelError::Option { file, .. } => {
                 if file.is_none() {
                     *file = Some(path.to_path_buf());
@@ -485,7 +508,7 @@ impl fmt::Display for UrdfNames<'_> {
 
 /// A leaf link of a URDF tree that could be chosen as the tip, and how many movable
 /// joints lie between the root and it (the degrees of freedom of the chain it would
-/// make).
+/// make; at least one: a leaf on the fixed base is no candidate).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TipCandidate {
     /// The link's name.
@@ -519,6 +542,22 @@ impl fmt::Display for Candidates<'_> {
             write!(f, "{c}")?;
         }
         Ok(())
+    }
+}
+
+/// `candidate tips: ...`, or that the file has no movable joint at all.
+pub(crate) struct Choices<'a>(pub(crate) &'a [TipCandidate]);
+
+impl fmt::Display for Choices<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.is_empty() {
+            f.write_str(
+                "the URDF has no revolute, continuous or prismatic joint, so no tip makes a \
+                 chain that moves",
+            )
+        } else {
+            write!(f, "candidate tips: {}", Candidates(self.0))
+        }
     }
 }
 

@@ -110,8 +110,9 @@ pub(crate) fn read_model_file(path: &Path) -> Result<String, ModelError> {
 }
 
 /// Loads a robot model from a file, choosing the loader by the file's extension:
-/// `.toml` ([`load_toml`]) or `.urdf` ([`load_urdf`], with the default tip: the tree's
-/// single leaf, and every movable joint off the chain locked at 0). Any other extension
+/// `.toml` ([`load_toml`]) or `.urdf` ([`load_urdf`], with the default tip: the one
+/// leaf with movable joints between the root and it, and every movable joint off the
+/// chain locked at 0). Any other extension
 /// is [`ModelError::UnknownFormat`]. To choose the tip or the locked values, use
 /// [`load_with`].
 ///

@@ -39,9 +39,10 @@ use crate::model::{JointKind, RobotModel};
 /// How to read a robot file: which link is the tip, and at which values the movable
 /// joints off the root-to-tip chain are locked.
 ///
-/// The default (no tip, no locks) is what [`load`](crate::load) uses: the tree's single
-/// leaf as the tip (an error naming the candidates when the tree branches), every joint
-/// off the chain locked at 0.
+/// The default (no tip, no locks) is what [`load`](crate::load) uses: the one candidate
+/// tip — the leaf with movable joints between the root and it — as the tip (an error
+/// naming the candidates when the tree branches into several), every joint off the chain
+/// locked at 0.
 ///
 /// It is a plain serde struct, so a file format can take it as it is, e.g. as a table
 /// `robot_options = { tip = "tool0", lock = { finger_joint = 0.01 } }` (unknown keys are
@@ -61,8 +62,8 @@ use crate::model::{JointKind, RobotModel};
 #[serde(default, deny_unknown_fields)]
 pub struct LoadOptions {
     /// The link whose frame is the end-effector (URDF: the end of the chain; TOML: the
-    /// last link's name, or `tool` when the file has a `[tool]`). `None`: the tree's
-    /// single leaf.
+    /// last link's name, or `tool` when the file has a `[tool]`). `None`: the one leaf
+    /// with movable joints between the root and it.
     pub tip: Option<String>,
     /// Joint values, by URDF joint name, at which movable joints off the chain are held:
     /// rad for revolute and continuous joints, m for prismatic ones. Joints off the chain
@@ -111,7 +112,8 @@ pub struct LoadReport {
     /// The tip: the URDF link whose frame is the end-effector; for a TOML file the last
     /// link's name, or `tool` when it has a tool frame.
     pub tip: String,
-    /// Every link that could be the tip (the tree's leaves, in file order); more than one
+    /// Every link that could be the tip: the tree's leaves with at least one movable joint
+    /// between the root and them, in file order (for a TOML file, its end); more than one
     /// when the tree branches.
     pub candidate_tips: Vec<TipCandidate>,
     /// The URDF links that are not model links, in the order the loader met them: the
@@ -123,7 +125,7 @@ pub struct LoadReport {
 }
 
 impl LoadReport {
-    /// Whether the file's tree branches (it has more than one leaf).
+    /// Whether the file's tree branches into several candidate tips.
     pub fn branches(&self) -> bool {
         self.candidate_tips.len() > 1
     }
@@ -154,6 +156,27 @@ pub enum MergePlace {
     BeyondTip,
 }
 
+impl MergePlace {
+    /// A stable tag for machine-readable output: `fixed-on-chain`, `side-branch`,
+    /// `beyond-tip`.
+    pub fn tag(self) -> &'static str {
+        match self {
+            MergePlace::Chain => "fixed-on-chain",
+            MergePlace::SideBranch => "side-branch",
+            MergePlace::BeyondTip => "beyond-tip",
+        }
+    }
+
+    /// In words: `fixed joint on the chain`, `side branch`, `beyond the tip`.
+    pub fn describe(self) -> &'static str {
+        match self {
+            MergePlace::Chain => "fixed joint on the chain",
+            MergePlace::SideBranch => "side branch",
+            MergePlace::BeyondTip => "beyond the tip",
+        }
+    }
+}
+
 /// A movable joint off the chain, held fixed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LockedJoint {
@@ -162,7 +185,8 @@ pub struct LockedJoint {
     /// Revolute (also continuous) or prismatic; `None` for a floating, planar or
     /// spherical joint, which is held at its zero configuration (the identity).
     pub kind: Option<JointKind>,
-    /// The value it is held at: rad (revolute) or m (prismatic).
+    /// The value it is held at: rad (revolute) or m (prismatic); 0 (and meaningless) for
+    /// a floating, planar or spherical joint (`kind` `None`), which takes no value.
     pub value: f64,
     /// Where the value comes from.
     pub source: LockSource,
@@ -184,6 +208,17 @@ pub enum LockSource {
         /// URDF `<mimic offset>`, rad or m (default 0).
         offset: f64,
     },
+}
+
+impl LockSource {
+    /// A stable tag for machine-readable output: `default`, `given`, `mimic`.
+    pub fn tag(&self) -> &'static str {
+        match self {
+            LockSource::Default => "default",
+            LockSource::Given => "given",
+            LockSource::Mimic { .. } => "mimic",
+        }
+    }
 }
 
 /// Loads a robot model from a file with the given tip and locks, choosing the loader by

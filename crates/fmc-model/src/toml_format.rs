@@ -18,6 +18,10 @@
 //! fixtures/robots/bad.toml:17: link 2 field `mass`: negative mass -1.5 kg
 //! ```
 //!
+//! **Friction** is not part of the format: a robot file holds the rigid bodies only. The
+//! friction `fmc ident dynamics` identifies is written beside the robot file it writes, as
+//! `NAME.friction.toml` (docs/identification.md).
+//!
 //! # Top level
 //!
 //! | key         | value                  | default          | meaning |

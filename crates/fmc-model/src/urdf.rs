@@ -16,10 +16,27 @@
 //! ```
 //!
 //! Every command that takes a robot file takes `--tip LINK` and `--lock NAME=VALUE`
-//! (repeatable); a cell file takes `tip = "LINK"` and a `[lock]` table beside its `robot`
-//! (`docs/cell-format.md`); in code they are `fmc_model::LoadOptions`, given to
-//! `fmc_model::load_with` (or `load_with_report`, which also says what was merged and
-//! locked).
+//! (repeatable; a joint named twice is refused). A task file (`docs/task-format.md`) and a
+//! cell file (`docs/cell-format.md`) take `tip = "LINK"` and a `lock` table beside their
+//! `robot`, as a section or inline:
+//!
+//! ```toml
+//! robot = "robots/panda.urdf"
+//! tip = "panda_hand_tcp"
+//! lock = { panda_finger_joint1 = 0.02 }   # or a [lock] section: panda_finger_joint1 = 0.02
+//! ```
+//!
+//! Lock values are SI, **rad** for a revolute or continuous joint and **m** for a prismatic
+//! one, never degrees (`--deg` does not apply to them, and a `lock` key is a joint's name,
+//! with no unit suffix). A movable joint off the chain that is not named is held at **0**;
+//! a **mimic** joint is not named either: it follows its leader (`multiplier · leader +
+//! offset`). In code they are `fmc_model::LoadOptions`, given to `fmc_model::load_with`
+//! (or `load_with_report`, which also says what was merged and locked).
+//!
+//! `fixtures/robots/gripper7.urdf` is a small tree to try this on: a 7-joint arm with a
+//! camera on a pan joint and a two-finger gripper whose second finger mimics the first
+//! (`fmc model show fixtures/robots/gripper7.urdf --tip tcp --lock
+//! finger_left_joint=0.02`).
 //!
 //! ## Choosing the tip
 //!
@@ -29,9 +46,12 @@
 //! `link06` (Z1). Fixed joints between the last movable joint and the tip make the model's
 //! tool frame (`RobotModel::tool`); a tip right after a movable joint has none.
 //!
-//! Without a tip, the tree's single leaf (a link that is no joint's parent) is the tip. When
-//! the tree branches there is no such leaf, and loading fails naming the candidates: every
-//! leaf, with the number of movable joints from the root to it, e.g.
+//! The *candidate tips* are the leaves (links that are no joint's parent) with at least
+//! one movable joint between the root and them; a leaf on the fixed base, such as the
+//! `base` frame a UR file hangs off `base_link` by a fixed joint, is no candidate. Without
+//! a tip, the one candidate is the tip. When the tree branches there are several, and
+//! loading fails naming them, each with the number of movable joints from the root to it,
+//! e.g.
 //!
 //! ```text
 //! panda.urdf: the kinematic tree branches and no tip link was given; candidate tips: "panda_hand_tcp" (7 movable joints), "panda_leftfinger" (8 movable joints), "panda_rightfinger" (8 movable joints)
@@ -39,7 +59,13 @@
 //!
 //! `fmc model show FILE --tip LINK` prints the chain's root and tip, the candidates, the
 //! merged links and the locked joints. A tip need not be a leaf: a link in the middle of the
-//! tree is a tip too, and everything beyond it is locked and carried by the last link.
+//! tree is a tip too, and everything beyond it is locked and carried by the last link. A
+//! tip with no movable joint between the root and it (the root itself, or a link on the
+//! fixed base) would make a chain without joints, and is refused naming the candidates:
+//!
+//! ```text
+//! ur5.urdf: tip "base": no movable joint between the root link "world" and it (the tip is on the fixed base, so the chain would have no joints); candidate tips: "ee_link" (6 movable joints), "tool0" (6 movable joints)
+//! ```
 //!
 //! ## The chain's joints
 //!
@@ -120,7 +146,8 @@
 //!   not exist;
 //! * an ambiguous tip (the tree branches and no tip was given) or a tip that is no link,
 //!   with the candidates;
-//! * a chain without movable joints (the tip is on the base);
+//! * a chain without movable joints (the tip is the root or on the fixed base, or the file
+//!   has no movable joint at all), with the candidate tips;
 //! * on the chain: `floating`, `planar`, `spherical` and `mimic` joints, a revolute or
 //!   prismatic joint with `lower = upper` or a one-sided limit, a zero-length axis;
 //! * off the chain: a mimic joint following a joint on the chain or a joint that does not
@@ -164,8 +191,8 @@ use crate::validate;
 const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
 impl RobotModel {
-    /// Reads the serial chain from the root link to `tip` (by default the single leaf
-    /// link) out of URDF text, as described in the [`urdf`](crate::urdf) module.
+    /// Reads the serial chain from the root link to `tip` (by default the one leaf with
+    /// movable joints between the root and it) out of URDF text, as described in the [`urdf`](crate::urdf) module.
     ///
     /// `file` is only used to name the file in errors. The model is validated.
     ///
@@ -257,8 +284,8 @@ pub fn from_str_with(
         .map_err(|e| e.in_file(file))
 }
 
-/// Reads the serial chain from the root link to `tip` (by default the single leaf link)
-/// out of a URDF file; see [`RobotModel::from_urdf_str`].
+/// Reads the serial chain from the root link to `tip` (by default the one leaf with
+/// movable joints between the root and it) out of a URDF file; see [`RobotModel::from_urdf_str`].
 ///
 /// ```no_run
 /// let arm = fmc_model::load_urdf("fixtures/robots/redundant7.urdf".as_ref(), Some("tool0"))?;
@@ -722,27 +749,45 @@ impl<'r> Tree<'r> {
         self.joint_names.get(name).copied()
     }
 
-    /// The leaves as candidate tips, each with the movable joints on its path.
+    /// The candidate tips: the leaves with at least one movable joint on their path (a
+    /// leaf on the fixed base makes no chain), each with the number of those joints.
     fn candidates(&self) -> Result<Vec<TipCandidate>, ModelError> {
-        use urdf_rs::JointType as T;
-        self.leaves()
-            .into_iter()
-            .map(|leaf| {
-                let mut movable = 0;
-                for j in self.path_to(leaf)? {
-                    if matches!(
-                        self.joint(j)?.joint_type,
-                        T::Revolute | T::Continuous | T::Prismatic
-                    ) {
-                        movable += 1;
-                    }
-                }
-                Ok(TipCandidate {
+        let mut out = Vec::new();
+        for leaf in self.leaves() {
+            let movable = self.movable_on_path(leaf)?;
+            if movable > 0 {
+                out.push(TipCandidate {
                     link: self.link_name(leaf).to_owned(),
                     movable_joints: movable,
-                })
-            })
-            .collect()
+                });
+            }
+        }
+        Ok(out)
+    }
+
+    /// The revolute, continuous and prismatic joints from the root to `link`.
+    fn movable_on_path(&self, link: usize) -> Result<usize, ModelError> {
+        use urdf_rs::JointType as T;
+        let mut movable = 0;
+        for j in self.path_to(link)? {
+            if matches!(
+                self.joint(j)?.joint_type,
+                T::Revolute | T::Continuous | T::Prismatic
+            ) {
+                movable += 1;
+            }
+        }
+        Ok(movable)
+    }
+
+    /// Whether every joint from the root to `link` is fixed (true for the root itself).
+    fn on_fixed_base(&self, link: usize) -> Result<bool, ModelError> {
+        for j in self.path_to(link)? {
+            if self.joint(j)?.joint_type != urdf_rs::JointType::Fixed {
+                return Ok(false);
+            }
+        }
+        Ok(true)
     }
 
     /// The leaf links, in file order.
@@ -828,17 +873,21 @@ fn chain(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Loaded, ModelE
             option_error(
                 format!("tip {name:?}"),
                 format!(
-                    "no link of that name in the URDF; candidate tips: {}",
-                    candidates
-                        .iter()
-                        .map(ToString::to_string)
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    "no link of that name in the URDF; {}",
+                    crate::error::Choices(&candidates)
                 ),
             )
         })?,
-        None => match tree.leaves().as_slice() {
-            [leaf] => *leaf,
+        // The one candidate; with none, the first leaf (which then has no joint to move).
+        None => match candidates.as_slice() {
+            [only] => tree
+                .link_index(&only.link)
+                .ok_or_else(|| internal("candidate tip"))?,
+            [] => tree
+                .leaves()
+                .first()
+                .copied()
+                .ok_or_else(|| internal("no leaf"))?,
             _ => {
                 return Err(ModelError::AmbiguousTip {
                     file: None,
@@ -847,6 +896,14 @@ fn chain(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Loaded, ModelE
             }
         },
     };
+    if tree.on_fixed_base(tip)? {
+        return Err(ModelError::TipWithoutJoints {
+            file: None,
+            root: tree.link_name(tree.root).to_owned(),
+            tip: tree.link_name(tip).to_owned(),
+            candidates,
+        });
+    }
     let path = tree.path_to(tip)?;
     let mut on_chain = vec![false; robot.joints.len()];
     for &j in &path {
@@ -1355,7 +1412,9 @@ mod tests {
                     joint("j", "fixed", "a", "b", ""),
                 ]
                 .concat(),
-                "robot field `joint`: the model has no joints",
+                "tip \"b\": no movable joint between the root link \"a\" and it (the tip is \
+                 on the fixed base, so the chain would have no joints); the URDF has no \
+                 revolute, continuous or prismatic joint",
             ),
             (
                 [
@@ -1400,7 +1459,8 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "tip \"nope\": no link of that name in the URDF; candidate tips: \"a\" (0 movable joints)"
+            "tip \"nope\": no link of that name in the URDF; the URDF has no revolute, \
+             continuous or prismatic joint, so no tip makes a chain that moves"
         );
     }
 
@@ -1432,10 +1492,57 @@ mod tests {
                     .iter()
                     .map(|c| (c.link.as_str(), c.movable_joints))
                     .collect();
-                assert_eq!(names, [("camera", 1), ("finger", 2), ("plate", 0)]);
+                // The plate, on the fixed base, is no candidate.
+                assert_eq!(names, [("camera", 1), ("finger", 2)]);
             }
             e => panic!("{e}"),
         }
+        // Nor a tip: it would make a chain without joints.
+        for tip in ["plate", "base"] {
+            match load(&body, Some(tip)).unwrap_err() {
+                ModelError::TipWithoutJoints {
+                    root,
+                    tip: t,
+                    candidates,
+                    ..
+                } => {
+                    assert_eq!((root.as_str(), t.as_str()), ("base", tip));
+                    assert_eq!(candidates.len(), 2);
+                }
+                e => panic!("{e}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_leaf_on_the_fixed_base_is_no_candidate_and_not_the_default() {
+        // A UR-style file: `world` -> `base_link` (fixed), a `base` frame fixed on it, and
+        // one arm joint to `tool0`.
+        let body = [
+            link("world", 0.0),
+            link("base_link", 4.0),
+            link("base", 0.0),
+            link("tool0", 1.0),
+            joint("world_joint", "fixed", "world", "base_link", ""),
+            joint("base_frame", "fixed", "base_link", "base", ""),
+            joint("j", "revolute", "base_link", "tool0", LIMIT),
+        ]
+        .concat();
+        // The one candidate is the default tip, though the tree has two leaves.
+        let m = load(&body, None).unwrap();
+        assert_eq!((m.dof(), m.links[0].name.as_str()), (1, "tool0"));
+        let e = load(&body, Some("base")).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "tip \"base\": no movable joint between the root link \"world\" and it (the tip \
+             is on the fixed base, so the chain would have no joints); candidate tips: \
+             \"tool0\" (1 movable joint)"
+        );
+        // The root itself is on the fixed base too.
+        assert!(matches!(
+            load(&body, Some("world")),
+            Err(ModelError::TipWithoutJoints { .. })
+        ));
     }
 
     #[test]

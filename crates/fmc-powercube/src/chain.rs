@@ -15,6 +15,7 @@ use crate::codec::{
 };
 use crate::error::PowerCubeError;
 use crate::link::{M5Link, SCAN_TIMEOUT};
+use crate::map_file::ModuleTorqueMap;
 use crate::module::{CurrentTorqueMap, ModuleInfo, ModuleStatus, state_error};
 use fmc_devices::{
     Arm, CanBus, Clock, ErrorType, JointCommand, JointCommands, JointSetpoint, JointState,
@@ -195,6 +196,12 @@ where
     /// # Errors
     /// [`PowerCubeError::Config`] if no module answers; as [`PowerCubeChain::new`].
     pub fn discover(bus: B, cfg: ChainConfig) -> Result<PowerCubeChain<B>, PowerCubeError> {
+        let (bus, ids) = Self::scan(bus, &cfg)?;
+        PowerCubeChain::new(bus, &ids, cfg)
+    }
+
+    /// The addresses of the modules that answer on `bus`, in address order.
+    fn scan(bus: B, cfg: &ChainConfig) -> Result<(B, Vec<ModuleId>), PowerCubeError> {
         let mut link = M5Link::new(bus);
         let found = link.scan(cfg.reply_timeout.max(SCAN_TIMEOUT))?;
         if found.is_empty() {
@@ -202,8 +209,57 @@ where
                 "no PowerCube module answers on the bus",
             ));
         }
-        let ids: Vec<ModuleId> = found.iter().map(|(i, _)| *i).collect();
-        PowerCubeChain::new(link.into_bus(), &ids, cfg)
+        Ok((link.into_bus(), found.iter().map(|(i, _)| *i).collect()))
+    }
+
+    /// As [`PowerCubeChain::discover`], with the current–torque map of each module in
+    /// `maps` (by address; modules without one take parameter `0x07`, see
+    /// [`ModuleInfo::read`]). `cfg.torque_maps` is replaced.
+    ///
+    /// # Errors
+    /// [`PowerCubeError::TorqueMap`] if a map names an address no module answers at, two
+    /// maps name one address, or a map records another serial number than its module
+    /// reports; as [`PowerCubeChain::discover`].
+    pub fn discover_with_maps(
+        bus: B,
+        mut cfg: ChainConfig,
+        maps: &[ModuleTorqueMap],
+    ) -> Result<PowerCubeChain<B>, PowerCubeError> {
+        let (bus, ids) = Self::scan(bus, &cfg)?;
+        for (n, m) in maps.iter().enumerate() {
+            let path = m.path.display().to_string();
+            if maps[..n].iter().any(|o| o.id == m.id) {
+                return Err(PowerCubeError::TorqueMap {
+                    module: m.id,
+                    path,
+                    message: "a second map for the same module".into(),
+                });
+            }
+            if !ids.contains(&m.id) {
+                return Err(PowerCubeError::TorqueMap {
+                    module: m.id,
+                    path,
+                    message: "no module answers at this address".into(),
+                });
+            }
+        }
+        cfg.torque_maps = ids
+            .iter()
+            .map(|id| maps.iter().find(|m| m.id == *id).map(|m| m.file.map()))
+            .collect();
+        let chain = PowerCubeChain::new(bus, &ids, cfg)?;
+        for m in maps {
+            if let Some(info) = chain.infos.iter().find(|i| i.id == m.id) {
+                m.file
+                    .check_module(info)
+                    .map_err(|message| PowerCubeError::TorqueMap {
+                        module: m.id,
+                        path: m.path.display().to_string(),
+                        message,
+                    })?;
+            }
+        }
+        Ok(chain)
     }
 
     fn apply_config_bits(&mut self) -> Result<(), PowerCubeError> {

@@ -122,6 +122,17 @@ pub enum PowerCubeError {
     /// The configuration is invalid.
     #[error("configuration: {0}")]
     Config(&'static str),
+    /// A current–torque map that cannot be used for a module (it names an address no
+    /// module answers at, or was measured on a module with another serial number).
+    #[error("{module}: current-torque map {path}: {message}")]
+    TorqueMap {
+        /// The module.
+        module: ModuleId,
+        /// The map file (or how the map was given).
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 impl PowerCubeError {
@@ -146,7 +157,8 @@ impl PowerCubeError {
             | PowerCubeError::Halted { module }
             | PowerCubeError::NotHomed { module }
             | PowerCubeError::OutOfLimits { module, .. }
-            | PowerCubeError::UnexpectedReply { module, .. } => Some(*module),
+            | PowerCubeError::UnexpectedReply { module, .. }
+            | PowerCubeError::TorqueMap { module, .. } => Some(*module),
             PowerCubeError::NotFound(m) => Some(*m),
             _ => None,
         }
@@ -171,7 +183,9 @@ impl Error for PowerCubeError {
             PowerCubeError::UnexpectedReply { .. } => ErrorKind::Protocol,
             PowerCubeError::Codec(c) => c.kind(),
             PowerCubeError::NotFound(_) => ErrorKind::Disconnected,
-            PowerCubeError::Config(_) => ErrorKind::Configuration,
+            PowerCubeError::Config(_) | PowerCubeError::TorqueMap { .. } => {
+                ErrorKind::Configuration
+            }
         }
     }
 }

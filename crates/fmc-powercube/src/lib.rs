@@ -17,6 +17,9 @@
 //!   and wait, halt, state; ramp, step, velocity and current (effort through the
 //!   thesis's current–torque dead band, [`CurrentTorqueMap`]); parameters; faults as
 //!   [`PowerCubeError::Fault`] with an [`fmc_devices::ErrorKind`].
+//! * [`CurrentTorqueMapFile`] — a module's current–torque map file (what
+//!   `fmc ident current-torque --out` writes; a cell file's `[arm] torque_maps` and
+//!   `fmc powercube torque --torque-map` read it), checked against the module's serial.
 //! * [`PowerCubeChain`] — N modules as one [`fmc_devices::Arm`]: pipelined reads and
 //!   writes with a per-cycle deadline that names the late module, synchronised motion,
 //!   comm watchdog, streaming [`PowerCubeChain::cycle`], which is also the chain's
@@ -72,6 +75,7 @@ pub mod codec;
 mod error;
 pub mod guard;
 pub mod link;
+mod map_file;
 mod module;
 #[cfg(feature = "sim")]
 pub mod sim;
@@ -79,6 +83,7 @@ pub mod sim;
 pub use chain::{ChainConfig, ChainStats, PositionMode, PowerCubeChain, ReadMode, WATCHDOG_PERIOD};
 pub use codec::{ConfigWord, CubeState, Fault, ModuleId, ShortState};
 pub use error::PowerCubeError;
+pub use map_file::{CurrentTorqueMapFile, MapFileError, ModuleTorqueMap};
 pub use module::{
     CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
     RecoverOptions, Recovery, state_error,

@@ -681,11 +681,14 @@ pub fn contact_experiment(
             .pairs()
             .into_iter()
             .chain([
-                ("approach_velocity_m_s", Some(spec.approach_mm_s * M_PER_MM)),
+                (
+                    "approach_velocity_m_per_s",
+                    Some(spec.approach_mm_s * M_PER_MM),
+                ),
                 ("control_rate_Hz", Some(spec.rate_hz)),
-                ("kp_m_per_N", Some(kp)),
-                ("kv_m_per_N", Some(kv)),
-                ("ki_m_per_N", Some(ki)),
+                ("kp_m_per_N_per_cycle", Some(kp)),
+                ("kv_m_per_N_per_cycle", Some(kv)),
+                ("ki_m_per_N_per_cycle", Some(ki)),
             ])
             .collect(),
         stopped: m.stopped.clone(),

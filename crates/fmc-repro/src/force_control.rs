@@ -167,7 +167,7 @@ pub const TABLE_6_3: &[ThesisRow] = &[
         2.25,
         "2.25",
         REG,
-        "approach_velocity_m_s",
+        "approach_velocity_m_per_s",
         1e3,
     ),
     ThesisRow {
@@ -231,7 +231,7 @@ pub const TABLE_6_3: &[ThesisRow] = &[
         2.5,
         "2.5",
         K03,
-        "approach_velocity_m_s",
+        "approach_velocity_m_per_s",
         1e3,
     ),
     ThesisRow {
@@ -287,7 +287,7 @@ pub const TABLE_6_3: &[ThesisRow] = &[
         1.25,
         "1.25",
         TRP,
-        "approach_velocity_m_s",
+        "approach_velocity_m_per_s",
         1e3,
     ),
     ThesisRow {
@@ -343,7 +343,7 @@ pub const TABLE_6_3: &[ThesisRow] = &[
         1.25,
         "1.25",
         TRC,
-        "approach_velocity_m_s",
+        "approach_velocity_m_per_s",
         1e3,
     ),
     ThesisRow {
@@ -640,7 +640,9 @@ pub fn sig(x: f64) -> String {
 pub fn unit_of_key(key: &str) -> &'static str {
     const UNITS: &[(&str, &str)] = &[
         ("_m_per_Ns", "m/(N·s)"),
+        ("_m_per_N_per_cycle", "m/N per cycle"),
         ("_m_per_N", "m/N"),
+        ("_m_per_s", "m/s"),
         ("_m_s", "m/s"),
         ("_pct_period", "% of the period"),
         ("_pct", "%"),
@@ -682,7 +684,11 @@ pub fn row_text(r: &ThesisRow, exps: &[Experiment], reading: GainReading) -> Str
     }
     match r.metric {
         "gains" => {
-            let (p, v, i) = (m("kp_m_per_N"), m("kv_m_per_N"), m("ki_m_per_N"));
+            let (p, v, i) = (
+                m("kp_m_per_N_per_cycle"),
+                m("kv_m_per_N_per_cycle"),
+                m("ki_m_per_N_per_cycle"),
+            );
             match (p, v, i) {
                 (Some(p), Some(v), Some(i)) if v == 0.0 && i == 0.0 => format!("{} m/N", sig(p)),
                 (Some(p), Some(v), Some(i)) => {
@@ -979,9 +985,9 @@ pub fn report(exps: &[Experiment], figures: &[FigureFile]) -> String {
     let mut lines = Vec::new();
     for r in GainReading::ALL {
         let (Some(kp), Some(kv), Some(ki), Some(rate)) = (
-            reg(r, "kp_m_per_N"),
-            reg(r, "kv_m_per_N"),
-            reg(r, "ki_m_per_N"),
+            reg(r, "kp_m_per_N_per_cycle"),
+            reg(r, "kv_m_per_N_per_cycle"),
+            reg(r, "ki_m_per_N_per_cycle"),
             reg(r, "control_rate_Hz"),
         ) else {
             continue;
@@ -1151,7 +1157,8 @@ mod tests {
         );
         assert_eq!(show_metric("lag_pct_period", None), "—");
         assert_eq!(unit_of_key("settling_time_5pct_s"), "s");
-        assert_eq!(unit_of_key("approach_velocity_m_s"), "m/s");
+        assert_eq!(unit_of_key("approach_velocity_m_per_s"), "m/s");
+        assert_eq!(unit_of_key("kp_m_per_N_per_cycle"), "m/N per cycle");
         assert_eq!(unit_of_key("slope_z_over_x_ratio"), "");
     }
 

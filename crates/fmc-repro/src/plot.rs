@@ -1045,7 +1045,7 @@ pub fn experiment_figures(dir: &Path, exps: &[Experiment]) -> Result<Vec<FigureF
         )?;
     }
     let mut tracking = both("force-tracking-compliant");
-    tracking.extend(find("force-tracking-compliant-kp-0.03"));
+    tracking.extend(both("force-tracking-compliant-kp-0.03"));
     if !tracking.is_empty() {
         let mut c = ChartSpec::new(
             "Force tracking with compliant control, 25 Hz (figure 4-15)",
@@ -1071,7 +1071,7 @@ pub fn experiment_figures(dir: &Path, exps: &[Experiment]) -> Result<Vec<FigureF
         ));
         emit(
             "fig4-15-tracking-compliant.svg",
-            "Figure 4-15: compliant control tracking eq. 4-12 with table 6-3's K = 0.003 under both readings, and with section 4.5's 'all parameters the same' K = 0.03 (mm/lbf per cycle).",
+            "Figure 4-15: compliant control tracking eq. 4-12 with table 6-3's K = 0.003 and with section 4.5's 'all parameters the same' K = 0.03, each under both readings.",
             c,
         )?;
     }

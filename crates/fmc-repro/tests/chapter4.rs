@@ -47,7 +47,7 @@ fn compliant_control_settles_as_the_first_order_delta_law_predicts() {
         for r in GainReading::ALL {
             let name = format!("compliant-kp-{gain}{}", r.suffix());
             let e = find(&name);
-            let kp = m(&name, "kp_m_per_N").unwrap();
+            let kp = m(&name, "kp_m_per_N_per_cycle").unwrap();
             let period = 1.0 / m(&name, "control_rate_Hz").unwrap();
             let tc = m(&name, "contact_time_s").unwrap();
             let t = col(e, "t_s");

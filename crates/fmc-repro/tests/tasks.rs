@@ -71,7 +71,7 @@ fn the_force_control_experiments_run_to_completion_under_both_readings() {
         let k = |e: &fmc_repro::experiments::Experiment| {
             e.metrics
                 .iter()
-                .find(|(k, _)| *k == "kp_m_per_N")
+                .find(|(k, _)| *k == "kp_m_per_N_per_cycle")
                 .unwrap()
                 .1
                 .unwrap()
@@ -99,6 +99,7 @@ fn the_force_control_experiments_run_to_completion_under_both_readings() {
                 "_pct_period",
                 "_Hz",
                 "_m_per_N",
+                "_m_per_N_per_cycle",
                 "_m_per_Ns",
                 "_m_s",
                 "_ratio"

@@ -3,6 +3,7 @@
 //! quantities can be written in any of the units the format allows (`speed_m_per_s` or
 //! `speed_mm_per_s`), exactly one of them.
 
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::ops::Range;
@@ -10,7 +11,7 @@ use std::ops::Range;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
-use crate::error::TaskError;
+use crate::error::{TaskError, TaskWarning};
 
 /// A TOML value with the spans of every nested key and value.
 #[derive(Debug, Clone)]
@@ -80,11 +81,13 @@ pub(crate) fn line_of(text: &str, at: usize) -> usize {
         + 1
 }
 
-/// The document: its text (for line numbers) and where the error messages say it is.
+/// The document: its text (for line numbers), where the error messages say it is, and
+/// the warnings its reading collects.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Doc<'a> {
     pub text: &'a str,
     pub file: &'a str,
+    pub warnings: &'a RefCell<Vec<TaskWarning>>,
 }
 
 impl<'a> Doc<'a> {
@@ -121,18 +124,74 @@ impl<'a> Doc<'a> {
             &msg.to_string(),
         ))
     }
+
+    /// Notes a warning at `span` about `key` (`full`: with its table path).
+    pub fn warn(&self, span: &Range<usize>, key: &str, full: &str, msg: String) {
+        let line = Some(line_of(self.text, span.start));
+        self.warnings.borrow_mut().push(TaskWarning {
+            at: place(self.file, line, full),
+            key: key.to_string(),
+            message: msg,
+        });
+    }
 }
 
-fn located(file: &str, line: Option<usize>, key: &str, msg: &str) -> String {
+/// `file:line: key` (`file:line` without a key, `file` without a line).
+fn place(file: &str, line: Option<usize>, key: &str) -> String {
     let at = match line {
         Some(l) => format!("{file}:{l}"),
         None => file.to_string(),
     };
     if key.is_empty() {
-        format!("{at}: {msg}")
+        at
     } else {
-        format!("{at}: {key}: {msg}")
+        format!("{at}: {key}")
     }
+}
+
+/// Where a key is in a task file's text: `file:line: table.key` for the first key of the
+/// table `table` (a dotted path as errors write it, `phase[2].axes.z`; `""` for the top
+/// level) that is `base` or `base_UNIT` (`q_deg` for `q`), or `None` when there is none
+/// (or the text is not TOML). For messages about a value that a loaded task holds but
+/// only a cell can judge (a start pose out of reach, a force reference above the force
+/// limit), so that they name the place as the loader's errors do.
+pub fn locate_key(text: &str, file: &str, table: &str, base: &str) -> Option<String> {
+    let root: Spanned<Node> = toml::from_str(text).ok()?;
+    let mut node = root.into_inner();
+    for seg in table.split('.').filter(|s| !s.is_empty()) {
+        let (name, index) = match seg.split_once('[') {
+            Some((n, rest)) => (n, Some(rest.strip_suffix(']')?.parse::<usize>().ok()?)),
+            None => (seg, None),
+        };
+        let Node::Table(m) = node else {
+            return None;
+        };
+        let (_, v) = m.into_iter().find(|(k, _)| k.get_ref() == name)?;
+        node = match (index, v.into_inner()) {
+            (None, n) => n,
+            (Some(i), Node::Array(a)) => a.into_iter().nth(i.checked_sub(1)?)?.into_inner(),
+            _ => return None,
+        };
+    }
+    let Node::Table(m) = node else {
+        return None;
+    };
+    let (k, _) = m.iter().find(|(k, _)| {
+        let k = k.get_ref();
+        k == base
+            || k.strip_prefix(base)
+                .is_some_and(|rest| rest.starts_with('_'))
+    })?;
+    let full = if table.is_empty() {
+        k.get_ref().clone()
+    } else {
+        format!("{table}.{}", k.get_ref())
+    };
+    Some(place(file, Some(line_of(text, k.span().start)), &full))
+}
+
+fn located(file: &str, line: Option<usize>, key: &str, msg: &str) -> String {
+    format!("{}: {msg}", place(file, line, key))
 }
 
 /// A physical quantity a key may carry, with the unit suffixes the format accepts and
@@ -221,6 +280,36 @@ impl<'a> Tbl<'a> {
     /// An error about the table itself.
     pub fn err_here(&self, msg: impl fmt::Display) -> TaskError {
         self.doc.invalid(&self.span, &self.path, msg)
+    }
+
+    /// A warning about `key` (written without the table path) at `span`.
+    pub fn warn(&self, span: &Range<usize>, key: &str, msg: String) {
+        self.doc.warn(span, key, &self.full(key), msg);
+    }
+
+    /// Warns when `key` is `base` itself in a quantity that has unit suffixes: a bare key
+    /// read in a unit the key does not name (the chapter-4 fixtures' `value = 5.0`, lbf).
+    fn note_bare(&self, base: &str, key: &str, q: Quantity<'_>, span: &Range<usize>) {
+        if key != base || q.units.len() < 2 {
+            return;
+        }
+        let Some(&(_, factor)) = q.units.iter().find(|(s, _)| s.is_empty()) else {
+            return;
+        };
+        let Some(&(unit, _)) = q.units.iter().find(|(s, f)| !s.is_empty() && *f == factor) else {
+            return;
+        };
+        let si = q.units[0].0;
+        let also = if si == unit || si.is_empty() {
+            String::new()
+        } else {
+            format!(", or `{base}_{si}` in SI")
+        };
+        self.warn(
+            span,
+            key,
+            format!("`{key}` has no unit in its name and is read in {unit}: spell it `{base}_{unit}`{also}"),
+        );
     }
 
     /// Whether `key` is present (without marking it read).
@@ -408,6 +497,7 @@ impl<'a> Tbl<'a> {
         if !v.is_finite() {
             return Err(self.err(&span, &key, "must be finite"));
         }
+        self.note_bare(base, &key, q, &span);
         Ok(Some(Read {
             value: v * f,
             key,
@@ -464,6 +554,7 @@ impl<'a> Tbl<'a> {
         if values.iter().any(|v| !v.is_finite()) {
             return Err(self.err(&span, &key, "every value must be finite"));
         }
+        self.note_bare(base, &key, q, &span);
         Ok(Some(Read {
             value: values.into_iter().map(|v| v * f).collect(),
             key,
@@ -501,10 +592,12 @@ mod tests {
 
     #[test]
     fn units_lines_and_unknown_keys() {
+        let warnings = RefCell::new(Vec::new());
         let text = "a = 1\n[t]\nspeed_mm_per_s = 2.5\nx_m = [1, 2, 3]\nbogus = 3\n";
         let doc = Doc {
             text,
             file: "f.toml",
+            warnings: &warnings,
         };
         let mut root = doc.parse().unwrap();
         let mut t = root.table("t").unwrap().unwrap();
@@ -518,6 +611,7 @@ mod tests {
         let two = Doc {
             text: "v_n = 1\nv_lbf = 2\n",
             file: "g",
+            warnings: &warnings,
         };
         let e = two
             .parse()
@@ -529,12 +623,62 @@ mod tests {
         let nan = Doc {
             text: "v_n = nan\n",
             file: "g",
+            warnings: &warnings,
         };
         assert!(nan.parse().unwrap().num("v", FORCE).is_err());
         let bad = Doc {
             text: "v_n = [1, 2\n",
             file: "h",
+            warnings: &warnings,
         };
         assert!(matches!(bad.parse(), Err(TaskError::Parse(m)) if m.starts_with("h:")));
+        assert!(warnings.borrow().is_empty(), "{:?}", warnings.borrow());
+    }
+
+    #[test]
+    fn keys_are_located_by_table_path_and_base() {
+        let text = "name = 'x'\n[start]\nq_deg = [1, 2]\n[[phase]]\nname = 'a'\n[[phase]]\nname = 'b'\n[phase.axes]\nz = { force_n = 5 }\n";
+        assert_eq!(
+            locate_key(text, "t", "", "name").as_deref(),
+            Some("t:1: name")
+        );
+        assert_eq!(
+            locate_key(text, "t", "start", "q").as_deref(),
+            Some("t:3: start.q_deg")
+        );
+        assert_eq!(
+            locate_key(text, "t", "phase[2].axes.z", "force").as_deref(),
+            Some("t:9: phase[2].axes.z.force_n")
+        );
+        assert_eq!(locate_key(text, "t", "phase[1].axes", "z"), None);
+        assert_eq!(locate_key(text, "t", "phase[3]", "name"), None);
+        assert_eq!(locate_key(text, "t", "start", "q_d"), None);
+        assert_eq!(locate_key("= bad", "t", "", "name"), None);
+    }
+
+    #[test]
+    fn a_bare_key_of_a_quantity_with_units_is_read_and_warned_about() {
+        const LEGACY: Quantity<'static> = Quantity {
+            units: &[("n", 1.0), ("lbf", LBF), ("", LBF)],
+        };
+        let warnings = RefCell::new(Vec::new());
+        let doc = Doc {
+            text: "[r]\nvalue = 5.0\nother_n = 1.0\n",
+            file: "f.toml",
+            warnings: &warnings,
+        };
+        let mut root = doc.parse().unwrap();
+        let mut r = root.table("r").unwrap().unwrap();
+        let v = r.req_num("value", LEGACY).unwrap();
+        assert!((v.value - 5.0 * LBF).abs() < 1e-12);
+        r.req_num("other", LEGACY).unwrap();
+        // A key without a unit where the quantity has none is no warning.
+        let w = warnings.borrow();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert_eq!(w[0].at, "f.toml:2: r.value");
+        assert_eq!(
+            w[0].to_string(),
+            "f.toml:2: r.value: `value` has no unit in its name and is read in lbf: spell it `value_lbf`, or `value_n` in SI"
+        );
     }
 }

@@ -11,6 +11,7 @@
 //!
 //! Both are read into one [`Task`].
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 
 use fmc_math::Pose;
@@ -21,7 +22,7 @@ use crate::doc::{
     ANGLE, ANGULAR_SPEED, Doc, FORCE, LENGTH, MOMENT, NONE, Node, Quantity, RATE, Read, SPEED,
     TIME, Tbl,
 };
-use crate::error::TaskError;
+use crate::error::{TaskError, TaskWarning};
 use crate::profile::Profile;
 use crate::spec::{
     AXIS_NAMES, AxisSpec, Condition, ContactTask, Exit, FixtureGeometry, LawSpec,
@@ -79,17 +80,29 @@ impl Task {
     /// kilobytes).
     pub const MAX_FILE_BYTES: u64 = 1024 * 1024;
 
-    /// Reads a task file (at most [`Task::MAX_FILE_BYTES`]).
+    /// Reads a task file (at most [`Task::MAX_FILE_BYTES`]). The warnings of
+    /// [`Task::load_with_warnings`] are dropped.
     ///
     /// # Errors
     /// [`TaskError::Io`]; [`TaskError::Parse`] for malformed TOML or an unknown key, and
     /// [`TaskError::Invalid`] for a bad value, both naming `file:line: key`.
     pub fn load(path: &Path) -> Result<Self, TaskError> {
+        Self::load_with_warnings(path).map(|(t, _)| t)
+    }
+
+    /// Reads a task file as [`Task::load`] does, with the warnings about what it says:
+    /// a per-cycle gain whose key does not say `_per_cycle` (`kp_mm_per_lbf`), a bare key
+    /// read in a unit it does not name (the contact form's `value = 5.0`, lbf). Each names
+    /// `file:line: key` and what to write instead; the task is the same as without them.
+    ///
+    /// # Errors
+    /// As [`Task::load`].
+    pub fn load_with_warnings(path: &Path) -> Result<(Self, Vec<TaskWarning>), TaskError> {
         // The one bounded reader: at most MAX_FILE_BYTES; the error names file and limit.
         let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES)
             .map_err(|e| TaskError::Io(format!("{}: {e}", path.display())))?;
         let base = path.parent().unwrap_or(Path::new("."));
-        Self::parse_named(&text, base, &path.display().to_string())
+        Self::parse_with_warnings(&text, base, &path.display().to_string())
     }
 
     /// Parses a task; relative paths are resolved against `base`.
@@ -105,11 +118,28 @@ impl Task {
     /// # Errors
     /// As [`Task::load`].
     pub fn parse_named(text: &str, base: &Path, file: &str) -> Result<Self, TaskError> {
-        let doc = Doc { text, file };
+        Self::parse_with_warnings(text, base, file).map(|(t, _)| t)
+    }
+
+    /// As [`Task::parse_named`], with the warnings of [`Task::load_with_warnings`].
+    ///
+    /// # Errors
+    /// As [`Task::load`].
+    pub fn parse_with_warnings(
+        text: &str,
+        base: &Path,
+        file: &str,
+    ) -> Result<(Self, Vec<TaskWarning>), TaskError> {
+        let warnings = RefCell::new(Vec::new());
+        let doc = Doc {
+            text,
+            file,
+            warnings: &warnings,
+        };
         let mut root = doc.parse()?;
         let task = read_task(&mut root, base)?;
         root.finish()?;
-        Ok(task)
+        Ok((task, warnings.into_inner()))
     }
 
     /// The chapter-4 contact task as a [`Task`]: phases `approach` (along the approach
@@ -141,8 +171,10 @@ impl Task {
         let has_transition = c.transition_time > 0.0;
         let has_retract = c.contact_time.is_finite();
         let (i_transition, i_contact) = if has_transition { (1, 2) } else { (1, 1) };
+        let law_kind = c.law.name().to_string();
         phases.push(PhaseSpec {
             name: "approach".into(),
+            kind: "move".into(),
             law: PhaseLaw::TaskFrame {
                 force: None,
                 moment: None,
@@ -161,6 +193,7 @@ impl Task {
         if has_transition {
             phases.push(PhaseSpec {
                 name: "transition".into(),
+                kind: law_kind.clone(),
                 law: law.clone(),
                 frame,
                 gain_scale: c.transition_gain_scale,
@@ -180,6 +213,7 @@ impl Task {
         let after_contact = i_contact + 1;
         phases.push(PhaseSpec {
             name: "contact".into(),
+            kind: law_kind,
             law,
             frame,
             gain_scale: 1.0,
@@ -199,6 +233,7 @@ impl Task {
             });
             phases.push(PhaseSpec {
                 name: "retract".into(),
+                kind: "move".into(),
                 law: PhaseLaw::TaskFrame {
                     force: None,
                     moment: None,
@@ -679,8 +714,37 @@ fn gain(t: &mut Tbl<'_>, g: &GainKeys, dt: f64, n: usize) -> Result<Option<Vec<f
                 "a gain must be finite and at most 2 mm/N per control cycle (loop gain 2 on a 1 kN/m contact: beyond it the loop diverges)"
             },
         )),
-        Some(r) => Ok(Some(r.value)),
+        Some(r) => {
+            note_unsaid_per_cycle(t, g, &r);
+            Ok(Some(r.value))
+        }
     }
+}
+
+/// Warns when `r` was read in a per-cycle unit whose key does not say `_per_cycle` (the
+/// thesis's `kp_mm_per_lbf`) in a family whose SI unit is rate-independent: the gain is
+/// per control cycle, so changing `rate_hz` retunes the loop.
+fn note_unsaid_per_cycle<T>(t: &Tbl<'_>, g: &GainKeys, r: &Read<T>) {
+    let Some(suffix) = r.key.strip_prefix(g.base).and_then(|k| k.strip_prefix('_')) else {
+        return;
+    };
+    let rate_independent = g.units[0];
+    let unsaid = g
+        .units
+        .iter()
+        .any(|(s, _, p)| *s == suffix && *p == 0 && !s.ends_with("per_cycle"));
+    if !unsaid || rate_independent.2 == 0 {
+        return;
+    }
+    let base = g.base;
+    t.warn(
+        &r.span,
+        &r.key,
+        format!(
+            "`{}` is per control cycle: changing rate_hz retunes the loop; spell it `{base}_{suffix}_per_cycle`, or use `{base}_{}`",
+            r.key, rate_independent.0
+        ),
+    );
 }
 
 /// The force law of a table: `kp` (and for `pid` `kd`/`kv`, `ki`), on forces (`moment`
@@ -1012,7 +1076,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
             None => 1.0,
         };
         let carry_state = t.bool("carry_state")?.unwrap_or(false);
-        let (law, guard) = read_law(&mut t, dt, &frame, &normal)?;
+        let (law, guard, kind) = read_law(&mut t, dt, &frame, &normal)?;
         let mut exits = Vec::new();
         if let Some(c) = guard {
             exits.push(Exit {
@@ -1076,6 +1140,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
         }
         phases.push(PhaseSpec {
             name: names[i].value.clone(),
+            kind,
             law,
             frame,
             gain_scale,
@@ -1146,7 +1211,7 @@ fn read_law(
     dt: f64,
     frame: &Rotation3<f64>,
     normal: &Vector3<f64>,
-) -> Result<(PhaseLaw, Option<Condition>), TaskError> {
+) -> Result<(PhaseLaw, Option<Condition>, String), TaskError> {
     let mut guard = None;
     let kind = t.req_string("kind")?;
     let k = kind.value.as_str();
@@ -1414,7 +1479,7 @@ fn read_law(
             )));
         }
     };
-    Ok((law, guard))
+    Ok((law, guard, kind.value))
 }
 
 const COMPLIANCE: Quantity<'static> = Quantity {
@@ -1449,13 +1514,15 @@ mod gain_bound_tests {
     fn regulation(kp: &str) -> Result<Task, TaskError> {
         let text = std::fs::read_to_string("../../fixtures/tasks/force-regulation.toml")
             .unwrap_or_default()
-            .replace("kp_mm_per_lbf = 0.1", kp);
+            .replace("kp_mm_per_lbf_per_cycle = 0.1", kp);
         Task::parse(&text, Path::new("../../fixtures/tasks"))
     }
 
     #[test]
     fn absurd_and_non_finite_gains_are_refused_at_load() {
-        assert!(regulation("kp_mm_per_lbf = 0.1").is_ok());
+        assert!(regulation("kp_mm_per_lbf_per_cycle = 0.1").is_ok());
+        // The replacement takes: the fixture spells the gain this way.
+        assert!(regulation("kp_mm_per_n_per_cycle = 2.5").is_err());
         // 2 mm/N per cycle: loop gain 2 on a 1 kN/m surface, the edge of divergence.
         assert!(regulation("kp_mm_per_n_per_cycle = 2.0").is_ok());
         for bad in [

@@ -29,7 +29,8 @@ mod phases;
 mod profile;
 mod spec;
 
-pub use error::TaskError;
+pub use doc::locate_key;
+pub use error::{TaskError, TaskWarning};
 pub use file::Task;
 pub use phases::{Phase, PhaseMachine, PhasePlan};
 pub use profile::{Profile, pcb_insertion};

@@ -72,6 +72,21 @@ impl Profile {
         }
     }
 
+    /// The largest magnitude the profile takes at any time (its unit): what a limit on
+    /// the quantity must allow. For eq. 4-15, the largest of its values sampled every
+    /// 0.1 ms over its 2.22 s (65 N).
+    pub fn peak_abs(&self) -> f64 {
+        match *self {
+            Self::Constant { value } => value.abs(),
+            Self::Step { before, after, .. } => before.abs().max(after.abs()),
+            Self::Trapezoid { peak, .. } => peak.abs(),
+            Self::RectifiedSine { amplitude, .. } => amplitude.abs(),
+            Self::PcbInsertion => (0..=22_300)
+                .map(|k| pcb_insertion(f64::from(k) * 1e-4).abs())
+                .fold(0.0, f64::max),
+        }
+    }
+
     /// Checks the parameters.
     ///
     /// # Errors

@@ -188,10 +188,16 @@ impl PhaseLaw {
         matches!(self, Self::Impedance { .. } | Self::ActiveStiffness { .. })
     }
 
-    /// Short name, as the file's `kind`.
+    /// Short name of the law fmc runs (a file's `guarded-approach` runs as `move`, its
+    /// `hybrid` as `pid`; [`PhaseSpec::kind`] is the kind as written).
     pub fn name(&self) -> &'static str {
         match self {
             Self::TaskFrame { force: Some(l), .. } => l.name(),
+            Self::TaskFrame {
+                force: None,
+                moment: Some(l),
+                ..
+            } => l.name(),
             Self::TaskFrame { .. } => "move",
             Self::Accommodation { .. } => "accommodation",
             Self::Spring { .. } => "spring",
@@ -235,6 +241,12 @@ pub struct Exit {
 pub struct PhaseSpec {
     /// Name (unique in the task).
     pub name: String,
+    /// The phase's `kind` as the task file writes it (`guarded-approach`, `hybrid`, ...;
+    /// the contact form's phases: `move` for the approach and the retract, the law's kind
+    /// for the transition and the contact). fmc may run it as another law: a guarded
+    /// approach is a `move` with a contact exit, `hybrid` is `pid` with motion axes
+    /// ([`PhaseLaw::name`] says which).
+    pub kind: String,
     /// The law.
     pub law: PhaseLaw,
     /// Orientation of the task frame in the base.

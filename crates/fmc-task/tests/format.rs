@@ -361,3 +361,133 @@ fn errors_name_the_file_the_line_and_the_key() {
         .to_string();
     assert!(e.contains("no/such/task.toml"), "{e}");
 }
+
+fn warnings(text: &str) -> Vec<String> {
+    let (_, w) = Task::parse_with_warnings(text, Path::new("."), "t.toml").unwrap();
+    w.iter().map(ToString::to_string).collect()
+}
+
+const CONTACT: &str =
+    "name='x'\nrobot='r'\nrate_hz=15\nduration_s=1\n[approach]\nspeed_mm_per_s=1\n";
+
+#[test]
+fn per_cycle_gains_whose_keys_do_not_say_so_load_unchanged_and_are_warned_about() {
+    let legacy = format!(
+        "{CONTACT}[law]\nkind='pid'\nkp_mm_per_lbf = 0.1\nkv_mm_per_lbf = 0.1\nki_mm_per_lbf = 0.01\n[reference]\nkind='constant'\nvalue_lbf=5\n"
+    );
+    let named = format!(
+        "{CONTACT}[law]\nkind='pid'\nkp_mm_per_lbf_per_cycle = 0.1\nkv_mm_per_lbf = 0.1\nki_mm_per_lbf_per_cycle = 0.01\n[reference]\nkind='constant'\nvalue_lbf=5\n"
+    );
+    // The same task either way.
+    assert_eq!(parse(&legacy).unwrap(), parse(&named).unwrap());
+    assert_eq!(
+        warnings(&legacy),
+        [
+            "t.toml:9: law.kp_mm_per_lbf: `kp_mm_per_lbf` is per control cycle: changing rate_hz retunes the loop; spell it `kp_mm_per_lbf_per_cycle`, or use `kp_m_per_s_per_n`",
+            "t.toml:11: law.ki_mm_per_lbf: `ki_mm_per_lbf` is per control cycle: changing rate_hz retunes the loop; spell it `ki_mm_per_lbf_per_cycle`, or use `ki_m_per_s2_per_n`",
+        ],
+        "a derivative gain in mm/lbf does not depend on the rate: no warning for kv"
+    );
+    assert!(warnings(&named).is_empty(), "{:?}", warnings(&named));
+    let gain = format!("{HEAD}[[phase]]\nname='g'\nkind='accommodation'\ngain_mm_per_lbf = 0.5\n");
+    assert_eq!(
+        warnings(&gain),
+        [
+            "t.toml:8: phase[1].gain_mm_per_lbf: `gain_mm_per_lbf` is per control cycle: changing rate_hz retunes the loop; spell it `gain_mm_per_lbf_per_cycle`, or use `gain_m_per_s_per_n`"
+        ]
+    );
+}
+
+#[test]
+fn bare_keys_without_a_unit_load_unchanged_and_are_warned_about() {
+    let bare = format!(
+        "{CONTACT}[law]\nkind='pid'\nkp_m_per_s_per_n=1e-4\ndead_band = 0.45\n[reference]\nkind='rectified-sine'\namplitude = 3.0\nperiod = 50.0\n"
+    );
+    let named = format!(
+        "{CONTACT}[law]\nkind='pid'\nkp_m_per_s_per_n=1e-4\ndead_band_lbf = 0.45\n[reference]\nkind='rectified-sine'\namplitude_lbf = 3.0\nperiod_s = 50.0\n"
+    );
+    assert_eq!(parse(&bare).unwrap(), parse(&named).unwrap());
+    assert_eq!(
+        warnings(&bare),
+        [
+            "t.toml:10: law.dead_band: `dead_band` has no unit in its name and is read in lbf: spell it `dead_band_lbf`, or `dead_band_n` in SI",
+            "t.toml:13: reference.amplitude: `amplitude` has no unit in its name and is read in lbf: spell it `amplitude_lbf`, or `amplitude_n` in SI",
+            "t.toml:14: reference.period: `period` has no unit in its name and is read in s: spell it `period_s`",
+        ]
+    );
+    assert!(warnings(&named).is_empty());
+}
+
+#[test]
+fn the_fixtures_spell_every_unit_and_say_per_cycle() {
+    for e in std::fs::read_dir(tasks()).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let (_, w) = Task::load_with_warnings(&p).unwrap();
+            assert!(w.is_empty(), "{}: {w:?}", p.display());
+        }
+    }
+}
+
+#[test]
+fn the_chapter_4_fixtures_start_at_the_powercube_nominal_tool_pose() {
+    for name in ["force-regulation", "force-tracking", "compliant-retract"] {
+        let t = Task::load(&tasks().join(format!("{name}.toml"))).unwrap();
+        match &t.start {
+            Some(StartPose::Tool {
+                position,
+                orientation: Some(r),
+            }) => {
+                // The PowerCube's tool point at joints (0, -30, -60, 0, 90, 0) deg.
+                assert_eq!(position.x, 0.28, "{name}");
+                assert_eq!(position.y, 0.0, "{name}");
+                assert!((position.z + 0.229_496_732).abs() < 1e-9, "{name}");
+                // Pointing down.
+                let z = r * fmc_math::nalgebra::Vector3::z();
+                assert!((z.z + 1.0).abs() < 1e-12, "{name}: {z:?}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn a_phase_keeps_its_kind_as_written() {
+    let t = Task::load(&tasks().join("surface-following.toml")).unwrap();
+    let kinds: Vec<(&str, &str)> = t
+        .phases
+        .iter()
+        .map(|p| (p.kind.as_str(), p.law.name()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("guarded-approach", "move"),
+            ("pid", "pid"),
+            ("hybrid", "pid"),
+            ("move", "move")
+        ]
+    );
+    let t = Task::load(&tasks().join("compliant-retract.toml")).unwrap();
+    let kinds: Vec<&str> = t.phases.iter().map(|p| p.kind.as_str()).collect();
+    assert_eq!(kinds, ["move", "compliant", "compliant", "move"]);
+}
+
+#[test]
+fn a_profile_peak_is_its_largest_magnitude() {
+    assert_eq!(Profile::Constant { value: -4.0 }.peak_abs(), 4.0);
+    let s = Profile::Step {
+        at: 1.0,
+        before: 2.0,
+        after: -7.0,
+    };
+    assert_eq!(s.peak_abs(), 7.0);
+    let r = Profile::RectifiedSine {
+        amplitude: 3.0,
+        period: 50.0,
+    };
+    assert_eq!(r.peak_abs(), 3.0);
+    // Eq. 4-15 peaks at 65 N.
+    let pcb = Profile::PcbInsertion.peak_abs();
+    assert!((pcb - 65.0).abs() < 0.05, "{pcb}");
+}

@@ -16,7 +16,7 @@ use fmc_can::AnyBus;
 use fmc_can::BusSpec;
 use fmc_devices::{AnyClock, Arm, ErrorType, JointCommands, JointStates, Timestamp, WallClock};
 use fmc_powercube::guard::{Guarded, StopCause, StopSignal};
-use fmc_powercube::{ChainConfig, PowerCubeChain, PowerCubeError};
+use fmc_powercube::{ChainConfig, ModuleTorqueMap, PowerCubeChain, PowerCubeError};
 
 use super::Parts;
 use crate::cell::Backend;
@@ -159,9 +159,13 @@ fn sensor(spec: &SensorSpec, clock: WallClock) -> Result<DynSensor, CellError> {
     }
 }
 
-/// Builds the hardware backend; the chain is also given back shared, for the run's guard.
+/// Builds the hardware backend with the cell file's current–torque maps
+/// ([`crate::CellSpec::torque_maps`]: by address, each checked against the serial number
+/// its module reports; the others on parameter `0x07`); the chain is also given back
+/// shared, for the run's guard.
 pub(crate) fn build(
     arm: &ArmSpec,
+    torque_maps: &[ModuleTorqueMap],
     sensor_spec: &SensorSpec,
 ) -> Result<(Parts, SharedChain), CellError> {
     let ArmSpec::PowerCube {
@@ -183,7 +187,7 @@ pub(crate) fn build(
         cycle_deadline: *cycle_deadline,
         ..ChainConfig::default()
     };
-    let mut chain = PowerCubeChain::discover(bus_handle, cfg)
+    let mut chain = PowerCubeChain::discover_with_maps(bus_handle, cfg, torque_maps)
         .map_err(|e| CellError::device(format!("PowerCube modules on {bus}"), e))?;
     if *home {
         chain

@@ -74,7 +74,7 @@ pub(crate) fn build(
             simulated(hil::build(model, chain, start_q, *rate_hz, world))
         }
         (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
-            hardware::build(&spec.arm, &spec.sensor).map(|(p, c)| (p, Some(c)))
+            hardware::build(&spec.arm, &spec.torque_maps, &spec.sensor).map(|(p, c)| (p, Some(c)))
         }
         _ => Err(CellError::Invalid(format!(
             "cell `{}`: this arm and sensor do not make a cell",
