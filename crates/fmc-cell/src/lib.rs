@@ -50,7 +50,7 @@ pub use metrics::{
     ContactMetrics, MotionMetrics, contact_metrics, force_phases, motion_metrics, normal_series,
     run_metrics, task_metrics,
 };
-pub use rig::{Record, Rig, RigConfig, RunRecord};
+pub use rig::{NOMINAL_TOOL_POSITION_M, Record, Rig, RigConfig, RunRecord, nominal_start};
 pub use run::{CellRun, CycleRecord, RunOptions};
 pub use serve::{ServeConfig, SimulatedCell};
 pub use task::{TaskRun, run_task, run_task_in};

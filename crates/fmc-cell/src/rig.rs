@@ -18,13 +18,14 @@ use fmc_model::{LoadOptions, RobotModel};
 
 use fmc_sim::{
     EnvironmentFile, Faults, Fidelity, SensorModel, SimArm, SimError, SimFtSensor, Testbed, World,
-    WorldConfig,
+    WorldConfig, nominal_q,
 };
 
 /// How to build a rig.
 #[derive(Debug, Clone)]
 pub struct RigConfig {
-    /// Initial joints, rad.
+    /// Initial joints, rad; empty: the joints that put the tool at the experiments'
+    /// nominal tool pose ([`nominal_start`]).
     pub q0: Vec<f64>,
     /// Contact environment (none: free space).
     pub environment: Option<EnvironmentFile>,
@@ -42,6 +43,57 @@ pub struct RigConfig {
     /// 15 Hz control period. Between two control cycles the rig advances the world in
     /// `round(rate · T)` pieces and pushes one reading through the pipeline after each.
     pub sensor_rate_hz: f64,
+}
+
+/// The tool point of the experiments' nominal pose, base frame, m: where the PowerCube's
+/// [`nominal_q`] puts it, above the scale of `fixtures/environments/`.
+pub const NOMINAL_TOOL_POSITION_M: [f64; 3] = [0.28, 0.0, -0.229_496_732_002_876_18];
+
+/// The joints of the experiments' start on `chain`: the PowerCube's [`nominal_q`] when it
+/// puts this chain's tool at the nominal tool pose (the PowerCube itself), else the joints
+/// that do — [`NOMINAL_TOOL_POSITION_M`], the tool pointing down — by inverse kinematics
+/// within the joint limits, seeded at the zero pose clipped into the limits. So an
+/// experiment on another arm starts where it starts on the PowerCube, over the same
+/// surface.
+///
+/// # Errors
+/// [`SimError::Invalid`] when the arm cannot reach the nominal tool pose.
+pub fn nominal_start(chain: &Chain) -> Result<Vec<f64>, SimError> {
+    use fmc_kinematics::{ChainData, IkOptions, forward_kinematics, solve_ik};
+    let target = Pose {
+        rotation: fmc_math::nalgebra::Rotation3::from_euler_angles(core::f64::consts::PI, 0.0, 0.0),
+        translation: Vector3::from(NOMINAL_TOOL_POSITION_M),
+    };
+    let mut data = ChainData::new(chain);
+    let close = |p: &Pose| {
+        (p.translation - target.translation).norm() < 1e-9
+            && (p.rotation.inverse() * target.rotation).angle() < 1e-9
+    };
+    let n = chain.dof();
+    if n == 6 {
+        let q = nominal_q();
+        if close(forward_kinematics(chain, &mut data, &q)) {
+            return Ok(q.to_vec());
+        }
+    }
+    let seed: Vec<f64> = (0..n)
+        .map(|i| {
+            let (lo, hi) = chain.limits_of(i);
+            0.0f64.clamp(lo, hi)
+        })
+        .collect();
+    let options = IkOptions {
+        position_tolerance: 1e-9,
+        orientation_tolerance: 1e-9,
+        ..Default::default()
+    };
+    let sol = solve_ik(chain, &mut data, &target, &seed, &options).map_err(|e| {
+        SimError::Invalid(format!(
+            "the experiments' nominal tool pose ({}, {}, {}) m, pointing down: {e}",
+            NOMINAL_TOOL_POSITION_M[0], NOMINAL_TOOL_POSITION_M[1], NOMINAL_TOOL_POSITION_M[2]
+        ))
+    })?;
+    Ok(sol.q.as_slice().to_vec())
 }
 
 /// One recorded control cycle.
@@ -117,6 +169,11 @@ impl Rig {
         let model =
             fmc_model::load_with(robot, robot_options).map_err(|e| SimError::Io(e.to_string()))?;
         let chain = Arc::new(Chain::from_model(&model));
+        let q0 = if config.q0.is_empty() {
+            nominal_start(&chain)?
+        } else {
+            config.q0.clone()
+        };
         let mount = model
             .ft_sensor
             .as_ref()
@@ -137,7 +194,7 @@ impl Rig {
         let world = World::new(
             chain.clone(),
             WorldConfig {
-                q0: config.q0.clone(),
+                q0,
                 fidelity: config.fidelity,
                 substep: 1e-3,
                 contacts,
@@ -309,5 +366,31 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("outside the joint's limits"), "{e}");
+    }
+
+    #[test]
+    fn the_nominal_start_is_the_powercubes_pose_and_the_same_tool_pose_on_other_arms() {
+        let load = |f: &str| Chain::from_model(&fmc_model::load(&fmc_testkit::fixture(f)).unwrap());
+        let pc = load("robots/powercube.toml");
+        assert_eq!(nominal_start(&pc).unwrap(), nominal_q().to_vec());
+        let mut data = fmc_kinematics::ChainData::new(&pc);
+        let at = *fmc_kinematics::forward_kinematics(&pc, &mut data, &nominal_q());
+        let arm = load("robots/redundant7.urdf");
+        let q = nominal_start(&arm).unwrap();
+        for (i, v) in q.iter().enumerate() {
+            let (lo, hi) = arm.limits_of(i);
+            assert!((lo..=hi).contains(v), "joint {} at {v}", i + 1);
+        }
+        let mut data = fmc_kinematics::ChainData::new(&arm);
+        let p = *fmc_kinematics::forward_kinematics(&arm, &mut data, &q);
+        assert!(
+            (p.translation - at.translation).norm() < 1e-8,
+            "{p:?} vs {at:?}"
+        );
+        assert!((p.rotation.inverse() * at.rotation).angle() < 1e-8);
+        assert!(
+            (at.translation - Vector3::from(NOMINAL_TOOL_POSITION_M)).norm() < 1e-12,
+            "the constant is where nominal_q puts the PowerCube's tool"
+        );
     }
 }

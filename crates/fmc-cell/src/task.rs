@@ -7,7 +7,7 @@ use std::path::Path;
 use fmc_control::{
     ControlError, PositionForceController, Resolver, SafetyLimits, Supervisor, TaskLaw,
 };
-use fmc_sim::{EnvironmentFile, Faults, Fidelity, ServoParams, SimError, nominal_q};
+use fmc_sim::{EnvironmentFile, Faults, Fidelity, ServoParams, SimError};
 use fmc_task::Task;
 
 use crate::metrics::{ContactMetrics, task_metrics};
@@ -36,7 +36,8 @@ pub fn run_task(task: &Task) -> Result<TaskRun, SimError> {
     run_task_in(task, &task.robot, environment)
 }
 
-/// As [`run_task`] with the robot file and environment given.
+/// As [`run_task`] with the robot file and environment given; the task's `tip` and `lock`
+/// apply to `robot`.
 ///
 /// # Errors
 /// [`SimError`].
@@ -45,10 +46,16 @@ pub fn run_task_in(
     robot: &Path,
     environment: Option<EnvironmentFile>,
 ) -> Result<TaskRun, SimError> {
-    let mut rig = Rig::new(
+    let options = fmc_model::LoadOptions {
+        tip: task.tip.clone(),
+        lock: task.lock.iter().cloned().collect(),
+    };
+    let mut rig = Rig::with_options(
         robot,
+        &options,
         RigConfig {
-            q0: nominal_q().to_vec(),
+            // The nominal tool pose: the PowerCube's nominal_q, another arm's by IK.
+            q0: Vec::new(),
             environment,
             fidelity: Fidelity::PositionServo(ServoParams::default()),
             seed: Some(task.seed),

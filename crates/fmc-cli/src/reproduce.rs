@@ -52,9 +52,12 @@ pub enum ReproduceCommand {
 #[derive(Debug, Args)]
 pub struct ForceControlArgs {
     /// The robot model (default: `robots/powercube.toml` of the fixtures directory, found
-    /// from any directory: see `fmc --help`).
+    /// from any directory: see `fmc --help`). Another arm starts where the PowerCube does:
+    /// its tool at the experiments' nominal tool pose, by inverse kinematics.
     #[arg(long)]
     robot: Option<PathBuf>,
+    #[command(flatten)]
+    load: crate::args::LoadArgs,
     /// The folder with `compliant-scale.toml` and `cork-pad.toml` (default:
     /// `environments` of the fixtures directory).
     #[arg(long)]
@@ -185,9 +188,13 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
 fn force_control(a: ForceControlArgs, out: &mut dyn Write) -> Result<()> {
     let (robot, environments) =
         force_control_inputs(a.robot.as_deref(), a.environments.as_deref())?;
+    // A `--tip`/`--lock` that does not fit the robot file is a usage error (exit 2),
+    // found before any experiment runs.
+    let options = a.load.options()?;
+    crate::args::load_robot(&robot, &options)?;
     let ticker = Ticker::start("reproduce force-control");
     ticker.stage("the chapter-4 experiments");
-    let exps = force_control::run(&robot, &environments).map_err(|e| {
+    let exps = force_control::run_with(&robot, &options, &environments).map_err(|e| {
         one_error(
             &format!("running the chapter-4 experiments on {}", robot.display()),
             &e,

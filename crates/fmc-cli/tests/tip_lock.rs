@@ -600,8 +600,24 @@ fn reproduce_prints_a_robot_error_once() {
         1,
     );
     assert_eq!(e.matches("the model has no joints").count(), 1, "{e}");
-    assert!(e.contains("running the chapter-4 experiments on"), "{e}");
+    assert!(e.contains("bad.toml"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+    // The tip and locks of a branching URDF: needed, and checked before any experiment.
+    let gripper = fixture("gripper7.urdf");
+    let repro = |extra: &[&str]| {
+        let mut a = vec!["reproduce", "force-control", "--robot", gripper.as_str()];
+        a.extend_from_slice(extra);
+        fmc(&a)
+    };
+    let e = error(&repro(&[]), 1);
+    assert!(e.contains("choose one with --tip LINK"), "{e}");
+    let e = error(&repro(&["--tip", "nosuch"]), 2);
+    assert!(e.contains("nosuch"), "{e}");
+    let e = error(
+        &repro(&["--tip", "link_6", "--lock", "finger_left_joint=0.5"]),
+        2,
+    );
+    assert!(e.contains("0.5 m is outside"), "{e}");
 }
 
 #[test]

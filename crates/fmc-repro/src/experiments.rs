@@ -19,7 +19,8 @@ use fmc_control::{
 use fmc_criteria::response::slope_through_origin;
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{M_PER_MM, N_PER_LBF, mm_per_lbf_to_m_per_n};
-use fmc_sim::{EnvironmentFile, Faults, Fidelity, Rng, ServoParams, nominal_q};
+use fmc_model::LoadOptions;
+use fmc_sim::{EnvironmentFile, Faults, Fidelity, Rng, ServoParams};
 use fmc_task::{ContactTask, LawSpec, Profile, Task};
 
 use crate::error::ReproError;
@@ -85,11 +86,18 @@ fn lbf(x: f64) -> f64 {
     x * N_PER_LBF
 }
 
-fn rig(robot: &Path, env: Option<EnvironmentFile>, seed: u64) -> Result<Rig, ReproError> {
-    Ok(Rig::new(
+fn rig(
+    robot: &Path,
+    options: &LoadOptions,
+    env: Option<EnvironmentFile>,
+    seed: u64,
+) -> Result<Rig, ReproError> {
+    Ok(Rig::with_options(
         robot,
+        options,
         RigConfig {
-            q0: nominal_q().to_vec(),
+            // The nominal tool pose: the PowerCube's nominal_q, another arm's by IK.
+            q0: Vec::new(),
             environment: env,
             fidelity: Fidelity::PositionServo(ServoParams::default()),
             seed: Some(seed),
@@ -166,9 +174,9 @@ pub const PUSH_COLUMNS: &[&str] = &[
 ///
 /// # Errors
 /// [`ReproError`] when the rig, a controller or the simulation fails.
-pub fn accommodation(robot: &Path) -> Result<Experiment, ReproError> {
+pub fn accommodation(robot: &Path, options: &LoadOptions) -> Result<Experiment, ReproError> {
     let rate = 15.0;
-    let mut rig = rig(robot, None, 41)?;
+    let mut rig = rig(robot, options, None, 41)?;
     let start = rig.tool_pose().translation;
     let w = core::f64::consts::TAU / 13.0;
     rig.bed
@@ -234,9 +242,9 @@ pub fn accommodation(robot: &Path) -> Result<Experiment, ReproError> {
 ///
 /// # Errors
 /// [`ReproError`] when the rig, a controller or the simulation fails.
-pub fn virtual_spring(robot: &Path) -> Result<Experiment, ReproError> {
+pub fn virtual_spring(robot: &Path, options: &LoadOptions) -> Result<Experiment, ReproError> {
     let rate = 15.0;
-    let mut rig = rig(robot, None, 42)?;
+    let mut rig = rig(robot, options, None, 42)?;
     let eq = rig.tool_pose();
     let mut ctl = controller(&rig, VirtualSpring::thesis(eq), rate)?;
     let mut rng = Rng::new(4242);
@@ -315,9 +323,9 @@ pub const FIXTURE_COLUMNS: &[&str] = &[
 ///
 /// # Errors
 /// [`ReproError`] when the rig, a controller or the simulation fails.
-pub fn virtual_fixture(robot: &Path) -> Result<Experiment, ReproError> {
+pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment, ReproError> {
     let rate = 15.0;
-    let mut rig = rig(robot, None, 43)?;
+    let mut rig = rig(robot, options, None, 43)?;
     let p0 = rig.tool_pose().translation;
     let (s, c) = 30f64.to_radians().sin_cos();
     let pts = [
@@ -665,9 +673,12 @@ pub fn contact_experiment(
     spec: &ContactSpec,
     reading: GainReading,
     robot: &Path,
+    options: &LoadOptions,
     env: EnvironmentFile,
 ) -> Result<Experiment, ReproError> {
-    let task = contact_task(spec, reading);
+    let mut task = contact_task(spec, reading);
+    task.tip.clone_from(&options.tip);
+    task.lock = options.lock.iter().map(|(k, v)| (k.clone(), *v)).collect();
     let run: TaskRun = run_task_in(&task, robot, Some(env))?;
     let m = &run.metrics;
     let (kp, kv, ki) = match spec.law(reading) {
@@ -711,12 +722,25 @@ pub fn contact_experiment(
 /// # Errors
 /// [`ReproError`] when the rig, a controller or the simulation fails.
 pub fn force_control(robot: &Path, env_dir: &Path) -> Result<Vec<Experiment>, ReproError> {
+    force_control_with(robot, &LoadOptions::default(), env_dir)
+}
+
+/// As [`force_control`], with the robot file read with `options` (a URDF's tip and the
+/// joints held off its chain).
+///
+/// # Errors
+/// As [`force_control`].
+pub fn force_control_with(
+    robot: &Path,
+    options: &LoadOptions,
+    env_dir: &Path,
+) -> Result<Vec<Experiment>, ReproError> {
     let compliant = EnvironmentFile::load(&env_dir.join("compliant-scale.toml"))?;
     let stiff = EnvironmentFile::load(&env_dir.join("cork-pad.toml"))?;
     let mut out = vec![
-        accommodation(robot)?,
-        virtual_spring(robot)?,
-        virtual_fixture(robot)?,
+        accommodation(robot, options)?,
+        virtual_spring(robot, options)?,
+        virtual_fixture(robot, options)?,
     ];
     for reading in GainReading::ALL {
         for spec in CONTACT {
@@ -724,7 +748,7 @@ pub fn force_control(robot: &Path, env_dir: &Path) -> Result<Vec<Experiment>, Re
                 Surface::Scale => compliant.clone(),
                 Surface::Cork => stiff.clone(),
             };
-            out.push(contact_experiment(spec, reading, robot, env)?);
+            out.push(contact_experiment(spec, reading, robot, options, env)?);
         }
     }
     Ok(out)

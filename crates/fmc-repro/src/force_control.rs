@@ -515,6 +515,19 @@ pub fn run(robot: &Path, environments: &Path) -> Result<Vec<Experiment>, ReproEr
     experiments::force_control(robot, environments)
 }
 
+/// As [`run`], with the robot file read with `options` (a URDF's tip and the joints held
+/// off its chain).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_with(
+    robot: &Path,
+    options: &fmc_model::LoadOptions,
+    environments: &Path,
+) -> Result<Vec<Experiment>, ReproError> {
+    experiments::force_control_with(robot, options, environments)
+}
+
 /// The value of metric `key` of experiment `name` (`None` if either is missing or the
 /// metric was not reached).
 pub fn metric(exps: &[Experiment], name: &str, key: &str) -> Option<f64> {
