@@ -799,6 +799,8 @@ struct RawArm {
 #[serde(deny_unknown_fields)]
 struct RawSafety {
     max_force_n: Option<Spanned<[f64; 3]>>,
+    /// Also spelled `max_moment_nm`, as in a task's `[limits]`.
+    #[serde(alias = "max_moment_nm")]
     max_torque_nm: Option<Spanned<[f64; 3]>>,
     max_speed_m_per_s: Option<Spanned<f64>>,
     max_angular_speed_rad_per_s: Option<Spanned<f64>>,
@@ -854,6 +856,22 @@ following_error_deg = 5.0
         let l = c.safety.limits(vec![(-1.0, 1.0)]);
         assert_eq!(l.wrench[2], 200.0);
         assert!((l.following_error.unwrap() - 5f64.to_radians()).abs() < 1e-15);
+        // The task's spelling of the moment limit, and the contact time-out.
+        let text = NETFT.replace(
+            "following_error_deg = 5.0",
+            "max_moment_nm = [4.0, 5.0, 6.0]\ncontact_timeout_s = 1.5",
+        );
+        let c = CellSpec::parse(&text, Path::new("x.toml")).unwrap();
+        let l = c.safety.limits(vec![(-1.0, 1.0)]);
+        assert_eq!([l.wrench[3], l.wrench[4], l.wrench[5]], [4.0, 5.0, 6.0]);
+        assert_eq!(l.stability.unwrap().regain_contact_s, 1.5);
+        let e = CellSpec::parse(
+            &NETFT.replace("following_error_deg = 5.0", "contact_timeout_s = 0"),
+            Path::new("x.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("x.toml:17: safety.contact_timeout_s"), "{e}");
     }
 
     #[test]
