@@ -256,15 +256,18 @@ pub fn run_metrics(
 /// commanded one on hardware ([`CycleRecord::position`]).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MotionMetrics {
-    /// The largest distance of the tool from where its phase began, m (over every phase;
-    /// a phase entered again starts again).
+    /// The largest distance of the tool from where its phase began (the commanded
+    /// position at the phase's first cycle), m (over every phase; a phase entered again
+    /// starts again).
     pub tool_displacement_max_m: f64,
     /// The largest tool speed between two cycles, m/s.
     pub tool_speed_max_m_per_s: f64,
     /// RMS distance of the tool from the path its phases command, m: from a fixture's
     /// plane or line, and in a task-frame phase the deviation along the held and
     /// position-controlled translations (the velocity- and force-controlled ones are
-    /// free). `None` when no phase commands a path (accommodation, spring, admittance,
+    /// free). Each phase's path starts at the commanded position of its first cycle, so
+    /// the servo's lag behind the command (at a phase switch: the tool still moving on)
+    /// counts. `None` when no phase commands a path (accommodation, spring, admittance,
     /// impedance, active stiffness).
     pub path_error_rms_m: Option<f64>,
     /// The largest of those distances, m.
@@ -340,14 +343,16 @@ pub fn motion_metrics(task: &Task, records: &[CycleRecord]) -> MotionMetrics {
     let mut m = MotionMetrics::default();
     let (mut sq, mut n_path, mut max_path) = (0.0, 0usize, 0.0f64);
     let (mut push_d, mut push_f): (Option<f64>, Option<f64>) = (None, None);
-    let mut start = records.first().map_or_else(Vector3::zeros, |r| r.position);
+    let mut start = records.first().map_or_else(Vector3::zeros, |r| r.commanded);
     let mut t_start = records.first().map_or(0.0, |r| r.t);
     for (k, r) in records.iter().enumerate() {
         if k > 0 {
             let prev = &records[k - 1];
             if r.phase != prev.phase {
-                // The phase began where the last cycle of the previous one left the tool.
-                start = prev.position;
+                // The phase's path starts where the command stood when it began (the
+                // tool itself may still be catching up with the previous phase's motion:
+                // that lag counts as path error).
+                start = r.commanded;
                 t_start = prev.t;
             }
             let dt = r.t - prev.t;
@@ -508,11 +513,16 @@ gain_m_per_s_per_n = 0.002
                 normal_force: 0.0,
                 reference: 0.0,
                 position,
+                commanded: position,
                 du: fmc_math::nalgebra::Vector6::zeros(),
                 phase,
             }
         };
-        let records: Vec<CycleRecord> = (0..=20).map(record).collect();
+        // An ideal servo: each cycle's command stands where the last cycle left the tool.
+        let mut records: Vec<CycleRecord> = (0..=20).map(record).collect();
+        for k in (1..records.len()).rev() {
+            records[k].commanded = records[k - 1].position;
+        }
         let m = motion_metrics(&task, &records);
         // 10 mm along x in the slide; 5 mm along y (and 0.2 mm down) under the push.
         assert!((m.tool_displacement_max_m - 0.01).abs() < 1e-9, "{m:?}");
@@ -576,6 +586,7 @@ speed_mm_per_s = 10.0
                     normal_force: f,
                     reference: if phase == contact { 10.0 } else { 0.0 },
                     position: Vector3::zeros(),
+                    commanded: Vector3::zeros(),
                     du: fmc_math::nalgebra::Vector6::zeros(),
                     phase,
                 }

@@ -36,6 +36,9 @@ pub struct CycleRecord {
     /// The tool position, m: the true one in a simulated world, the commanded one on
     /// hardware.
     pub position: Vector3<f64>,
+    /// The commanded tool position before this cycle's step, m (where the command stood
+    /// when the cycle began; the servo follows it with a lag).
+    pub commanded: Vector3<f64>,
     /// The displacement commanded this cycle.
     pub du: Vector6<f64>,
     /// The index of the task phase this cycle ran (`phases.len()`: done), see
@@ -408,6 +411,7 @@ fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRu
                     normal_force,
                     reference: ctl.reference_now(),
                     position,
+                    commanded: rep.pose.translation,
                     du: rep.du,
                     phase: ctl.phase(),
                 });

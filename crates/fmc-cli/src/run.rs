@@ -183,9 +183,9 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         task.tip = None;
         task.lock.clear();
     }
-    if !args.load.is_empty() {
+    if args.robot.is_some() || !args.load.is_empty() {
         // The flags read the robot file (a tip or a lock that does not fit it is a usage
-        // error, exit status 2, before anything is built).
+        // error, exit status 2, and a branching file without a tip says to give one).
         let options = args.load.options()?;
         crate::args::load_robot(&task.robot, &options)?;
         task.tip = options.tip;

@@ -44,6 +44,10 @@ pub struct CheckArgs {
     /// (a cell file's robot still comes first).
     #[arg(long, value_name = "FILE")]
     pub robot: Option<PathBuf>,
+    /// `--tip LINK`, `--lock NAME=VALUE`: how to read the robot file, as `fmc run` takes
+    /// them (for `--robot`, or replacing the task's own `tip` and `lock`).
+    #[command(flatten)]
+    pub load: crate::args::LoadArgs,
 }
 
 /// Runs the command.
@@ -98,6 +102,14 @@ fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
         task.robot = r.clone();
         task.tip = None;
         task.lock.clear();
+    }
+    if a.robot.is_some() || !a.load.is_empty() {
+        // The flags read the robot file (a tip or a lock that does not fit it is a usage
+        // error, exit status 2, and a branching file without a tip says to give one).
+        let options = a.load.options()?;
+        crate::args::load_robot(&task.robot, &options)?;
+        task.tip = options.tip;
+        task.lock = options.lock.into_iter().collect();
     }
     let checked = check_on_cell(&task, a, &src)?;
     print_task(&task, out)?;

@@ -522,3 +522,34 @@ fn run_takes_another_robot() {
     assert_eq!(v["metrics"]["stopped"], "completed");
     assert_eq!(v["task"], "hand-guiding");
 }
+
+#[test]
+fn task_check_takes_the_tip_and_locks_run_takes() {
+    let check = |extra: &[&str]| {
+        let mut a = vec![
+            "task",
+            "check",
+            "fixtures/tasks/force-regulation.toml",
+            "--robot",
+            "fixtures/robots/gripper7.urdf",
+        ];
+        a.extend_from_slice(extra);
+        fmc(&a)
+    };
+    let out = check(&[]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--tip"));
+    let out = check(&["--tip", "tcp", "--lock", "camera_pan=0.2"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = check(&["--tip", "tcp", "--lock", "camera_pan=9"]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -189,6 +189,12 @@ pub fn excess_area(t: &[f64], y: &[f64], reference: &[f64]) -> f64 {
 /// 10–90 % rise-time definition.
 pub const TRANSITION_RATE_FRACTION: f64 = 0.1;
 
+/// The span over which [`contact_window`] takes the force rate, s: the thesis's control
+/// period (15 Hz, section 4.8), so at the thesis's rates (15 Hz, and 10 Hz on the stiff
+/// surface) the rate is over one sample interval, and at faster rates over as many
+/// intervals as fill one thesis period.
+pub const TRANSITION_RATE_SPAN_S: f64 = 1.0 / 15.0;
+
 /// The contact-transition zone of a force record and the impulse over it
 /// ([`contact_window`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -220,9 +226,12 @@ impl ContactWindow {
 ///   of the force (the line through the first two positive samples) extrapolates to zero,
 ///   kept within that sample interval.
 /// * **end**: the first sample after the touch from which the force rate `ΔF/Δt` over the
-///   next interval is at most [`TRANSITION_RATE_FRACTION`] of its largest value since the
-///   touch — the force has stopped rising at the rate the impact drove it (a peak, a
-///   plateau, or a fall).
+///   next [`TRANSITION_RATE_SPAN_S`] (at least one interval) is at most
+///   [`TRANSITION_RATE_FRACTION`] of its largest value since the touch — the force has
+///   stopped rising at the rate the impact drove it (a peak, a plateau, or a fall). The
+///   rate is taken over that span, not over one sample interval, so the zone does not
+///   depend on the control rate: a step of the force at one fast cycle (a damping force
+///   switching on at the touch, sensor noise) is not read as the transition's rate.
 /// * **impulse**: `∫ |F| dt` over the zone (trapezoid rule, `F = 0` at the touch); **peak**:
 ///   the largest force in it.
 ///
@@ -236,16 +245,20 @@ pub fn contact_window(t: &[f64], f: &[f64], detected: usize) -> Option<ContactWi
     }
     let s = (0..=detected).rev().find(|&k| f[k] <= 0.0)?;
     let p = s + 1; // first positive sample
-    let rate = |j: usize| (f[j + 1] - f[j]) / (t[j + 1] - t[j]);
+    let step = |j: usize| (f[j + 1] - f[j]) / (t[j + 1] - t[j]);
+    // The rate over the span from sample j (None when the record ends within it).
+    let ahead =
+        |j: usize| (j + 1..n).find(|&k| t[k] - t[j] >= TRANSITION_RATE_SPAN_S * (1.0 - 1e-9));
+    let rate = |j: usize| ahead(j).map(|k| (f[k] - f[j]) / (t[k] - t[j]));
     let start = if p + 1 < n && f[p + 1] > f[p] {
-        (t[p] - f[p] / rate(p)).clamp(t[s], t[p])
+        (t[p] - f[p] / step(p)).clamp(t[s], t[p])
     } else {
         t[s] + (t[p] - t[s]) * (-f[s] / (f[p] - f[s]))
     };
-    let mut max_rate = rate(s);
+    let mut max_rate = rate(s)?;
     let mut end = None;
     for j in p..n - 1 {
-        let r = rate(j);
+        let r = rate(j)?;
         if r <= TRANSITION_RATE_FRACTION * max_rate {
             end = Some(j);
             break;
@@ -417,6 +430,48 @@ mod tests {
             .collect();
         let w = contact_window(&t, &g, 12).unwrap();
         assert!((w.end - 2.0).abs() < 1e-9, "{w:?}");
+    }
+
+    /// A 0.5 N damping step at the touch (the contact's damper switching on), then the
+    /// ramp of the approach into the spring (22 N/s), then a plateau at 9.3 N reached
+    /// 0.4 s after the touch: sampled at 15, 50, 200 and 500 Hz, the zone is the same to
+    /// within one thesis period. (Measured over one sample interval, the step reads as
+    /// 250 N/s at 500 Hz, the ramp falls under 10 % of it, and the zone ends at once.)
+    #[test]
+    fn the_contact_window_does_not_depend_on_the_sample_rate() {
+        let force = |t: f64| {
+            if t <= 1.0 {
+                0.0
+            } else {
+                (0.5 + 22.0 * (t - 1.0)).min(9.3)
+            }
+        };
+        let end = 1.0 + (9.3 - 0.5) / 22.0;
+        for rate in [15.0, 50.0, 200.0, 500.0] {
+            let t: Vec<f64> = (0..(4.0 * rate) as usize)
+                .map(|k| k as f64 / rate)
+                .collect();
+            let f: Vec<f64> = t.iter().map(|&t| force(t)).collect();
+            let detected = t.iter().position(|&t| force(t) > 2.0).unwrap();
+            let w = contact_window(&t, &f, detected).unwrap();
+            assert!((w.end - end).abs() <= 1.0 / 15.0 + 1e-9, "{rate} Hz: {w:?}");
+            assert!(
+                (w.start - 1.0).abs() <= 1.0 / rate + 1e-9,
+                "{rate} Hz: {w:?}"
+            );
+            // ∫|F| dt over the zone found, on a fine grid: the trapezoid of the samples
+            // agrees to the sampling's resolution.
+            let fine = 100_000;
+            let exact: f64 = (0..fine)
+                .map(|k| force(1.0 + (w.end - 1.0) * (k as f64 + 0.5) / fine as f64))
+                .sum::<f64>()
+                * (w.end - 1.0)
+                / fine as f64;
+            assert!(
+                (w.impulse - exact).abs() < 0.05 * exact,
+                "{rate} Hz: {w:?} vs {exact}"
+            );
+        }
     }
 
     #[test]

@@ -6,9 +6,16 @@
 //! 1. ordinary least squares `β₀ = argmin ‖W β − y‖`, residual `ρ = y − W β₀`;
 //! 2. each joint's noise `σ_j² = ‖ρ_j‖² · N / (S N − r)` (Gautier 1997: the rows of joint
 //!    `j` share one variance);
-//! 3. weighted least squares `β̂ = argmin ‖Σ^{-1/2}(W β − y)‖` and its covariance
-//!    `Cov(β̂) = s² (Wᵀ Σ⁻¹ W)⁻¹`, `s²` the weighted residual variance, giving the standard
-//!    deviations reported.
+//! 3. weighted least squares `β̂ = argmin ‖Σ^{-1/2}(W β − y)‖`;
+//! 4. its covariance by the heteroskedasticity- and autocorrelation-consistent (HAC)
+//!    estimator of Newey and West (1987),
+//!    `Cov(β̂) = A⁻¹ Ŝ A⁻¹ · S N / (S N − r)` with `A = Wᵀ Σ⁻¹ W` and `Ŝ` the
+//!    Bartlett-weighted sum of the weighted residual scores' auto-covariances up to a lag
+//!    `L` read from the residuals (see [`Estimate::covariance_lags`]), giving the standard
+//!    deviations reported. The white-noise form `s² A⁻¹` would be right only for
+//!    uncorrelated samples; low-passed torques sampled faster than the filter's bandwidth
+//!    are correlated over a few samples, and it then reports standard deviations several
+//!    times too small.
 //!
 //! The robot model: among all full parameter vectors with `Π θ = β̂` the one closest (in
 //! the Euclidean norm) to the prior model's `θ₀`,
@@ -187,6 +194,9 @@ pub struct Estimate {
     pub residual_rms: Vec<f64>,
     /// Samples used.
     pub samples: usize,
+    /// Lags of the residuals' autocorrelation the covariance accounts for (the
+    /// Newey–West bandwidth `L`, see [`estimate`]).
+    pub covariance_lags: usize,
 }
 
 /// The stacked base regressor and torque vector of a dataset.
@@ -273,9 +283,9 @@ pub fn estimate(
     }
     let beta = dense::least_squares(&ww, &yw).map_err(numeric)?;
     let rw = &yw - &ww * &beta;
-    let s2 = rw.norm_squared() / dof;
-    let info = ww.transpose() * &ww;
-    let cov = dense::pseudo_inverse(&info, 1e-15).map_err(numeric)? * s2;
+    let info_inv = dense::pseudo_inverse(&(ww.transpose() * &ww), 1e-15).map_err(numeric)?;
+    let (scores, covariance_lags) = autocorrelation_consistent_scores(&ww, &rw, n);
+    let cov = &info_inv * scores * &info_inv * ((s * n) as f64 / dof);
     let std_dev = DVector::from_iterator(r, (0..r).map(|j| cov[(j, j)].max(0.0).sqrt()));
     let res = &y - &w * &beta;
     let residual_rms = (0..n)
@@ -288,7 +298,53 @@ pub fn estimate(
         condition_number,
         residual_rms,
         samples: s,
+        covariance_lags,
     })
+}
+
+/// The Newey–West (1987) estimate `Ŝ = Γ₀ + Σ_{l=1..L} (1 − l/(L+1)) (Γ_l + Γ_lᵀ)` of the
+/// covariance of the weighted least-squares scores, `Γ_l = Σ_k g_k g_{k+l}ᵀ` with
+/// `g_k = Σ_i x_{ki} r_{ki}` the score of sample `k` (its `n` weighted rows `x_{ki}` and
+/// residuals `r_{ki}`), and the lag `L` it used.
+///
+/// The lag is the larger of Newey and West's (1994) rule `⌈4 (S/100)^{2/9}⌉` and four
+/// times the correlation length of the residuals (the first lag at which their
+/// autocorrelation, pooled over the joints, falls below 0.1), at most `S/4`: filtered
+/// torques sampled faster than the filter's bandwidth are correlated over a few samples,
+/// and the Bartlett weights then still count those lags at 80 % or more.
+fn autocorrelation_consistent_scores(
+    ww: &DMatrix<f64>,
+    rw: &DVector<f64>,
+    n: usize,
+) -> (DMatrix<f64>, usize) {
+    let r = ww.ncols();
+    let s = rw.len() / n;
+    let mut g = DMatrix::zeros(s, r);
+    for k in 0..s {
+        for i in 0..n {
+            let row = k * n + i;
+            let e = rw[row];
+            for j in 0..r {
+                g[(k, j)] += ww[(row, j)] * e;
+            }
+        }
+    }
+    let energy = rw.norm_squared().max(f64::MIN_POSITIVE);
+    let autocorrelation =
+        |l: usize| -> f64 { (0..(s - l) * n).map(|m| rw[m] * rw[m + l * n]).sum::<f64>() / energy };
+    let max_lag = (s / 4).max(1);
+    let correlation_length = (1..max_lag)
+        .find(|&l| autocorrelation(l) < 0.1)
+        .unwrap_or(max_lag);
+    let rule = (4.0 * (s as f64 / 100.0).powf(2.0 / 9.0)).ceil() as usize;
+    let lags = rule.max(4 * correlation_length).min(max_lag);
+    let mut scores = g.transpose() * &g;
+    for l in 1..=lags.min(s.saturating_sub(1)) {
+        let w = 1.0 - l as f64 / (lags as f64 + 1.0);
+        let gamma = g.rows(0, s - l).transpose() * g.rows(l, s - l);
+        scores += (&gamma + gamma.transpose()) * w;
+    }
+    (scores, lags)
 }
 
 /// The full parameters closest to the prior's with the base parameters `beta`, in the

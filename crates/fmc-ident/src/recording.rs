@@ -224,10 +224,21 @@ pub fn zero_phase_lowpass(x: &[f64], dt: f64, cutoff_hz: f64) -> Vec<f64> {
 }
 
 /// Runs the simulated rigid-body arm `truth` along `trajectory` for `duration` s: RK4 at
-/// step `dt` on the forward dynamics with the arm's friction, driven by the
-/// computed-torque feed-forward of the trajectory plus a joint PD (`kp`, `kd`) on the
-/// tracking error; records the applied torques and the positions every step, each with
-/// the sensor noise (seeded).
+/// step `dt` on the forward dynamics with the arm's friction, driven by a computed-torque
+/// controller of the true model,
+/// `τ = M(q) (q̈_r + kp (q_r − q) + kd (q̇_r − q̇)) + h(q, q̇) + F(q̇)` (one RNEA call at the
+/// measured state), so the tracking error obeys `ë + kd ė + kp e = 0` on every joint
+/// whatever the arm's inertia and gravity load (`kp` in 1/s², `kd` in 1/s); records the
+/// positions and the applied torques every step, each with the sensor noise (seeded). The
+/// torque is held over each step; the one recorded at a step's start is the mean of the
+/// values held before and after it, which is what the second difference of the positions
+/// there responds to (recording the new value alone would put the torques half a step
+/// ahead of the motion: a bias of `τ̇ dt / 2` in every sample).
+///
+/// A joint PD in N·m/rad plus the trajectory's feed-forward does not do: on a 7-joint arm
+/// the shoulder's gravity stiffness exceeds a PD gain that is stable on the light wrist,
+/// the arm falls away from the trajectory (errors of a radian) and the run is no longer
+/// the band-limited excitation the filters assume.
 ///
 /// # Errors
 /// [`DynamicsIdentError::Data`] if the forward dynamics fails (a singular mass matrix).
@@ -237,8 +248,8 @@ pub fn simulate_run(
     trajectory: &FourierTrajectory,
     duration: f64,
     dt: f64,
-    kp: f64,
-    kd: f64,
+    kp_per_s2: f64,
+    kd_per_s: f64,
     noise: SensorNoise,
     seed: u64,
 ) -> Result<Recording, DynamicsIdentError> {
@@ -251,6 +262,8 @@ pub fn simulate_run(
     trajectory.evaluate(0.0, &mut qr, &mut qdr, &mut qddr);
     let (mut q, mut qd) = (qr.clone(), qdr.clone());
     let mut tau = vec![0.0; n];
+    let mut command = vec![0.0; n];
+    let mut held = vec![0.0; n];
     let mut rng = SplitMix::new(seed);
     let steps = (duration / dt).round() as usize;
     let mut rec = Recording {
@@ -262,20 +275,28 @@ pub fn simulate_run(
     for step in 0..=steps {
         let t = step as f64 * dt;
         trajectory.evaluate(t, &mut qr, &mut qdr, &mut qddr);
-        let ff = rnea(&truth.chain, &mut dynamics, &qr, &qdr, &qddr);
         for i in 0..n {
-            tau[i] = ff[i]
-                + truth.friction[i].torque(qdr[i])
-                + kp * (qr[i] - q[i])
-                + kd * (qdr[i] - qd[i]);
+            command[i] = qddr[i] + kp_per_s2 * (qr[i] - q[i]) + kd_per_s * (qdr[i] - qd[i]);
+        }
+        let ff = rnea(&truth.chain, &mut dynamics, &q, &qd, &command);
+        for i in 0..n {
+            tau[i] = ff[i] + truth.friction[i].torque(qd[i]);
+        }
+        if step == 0 {
+            held.copy_from_slice(&tau);
         }
         rec.t.push(t);
         for i in 0..n {
             rec.q.push(q[i] + noise.position * rng.normal());
         }
+        // The torque is held over each step, so at a sample instant it steps from the
+        // previous step's value to this one's; the mean of the two is the torque the
+        // positions' central differences see (the held value alone lags by half a step).
         for i in 0..n {
-            rec.tau.push(tau[i] + noise.torque * rng.normal());
+            rec.tau
+                .push(0.5 * (held[i] + tau[i]) + noise.torque * rng.normal());
         }
+        held.copy_from_slice(&tau);
         if step == steps {
             break;
         }
