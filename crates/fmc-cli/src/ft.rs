@@ -98,6 +98,10 @@ pub struct CalibrateArgs {
     /// Readings averaged per pose.
     #[arg(long, default_value_t = 200)]
     samples: usize,
+    /// The local gravitational acceleration, m/s² (the mass is the weight read over it;
+    /// default: standard gravity, 9.80665 — a robot model's own `gravity` may differ).
+    #[arg(long, default_value_t = STANDARD_GRAVITY, value_name = "G")]
+    gravity_m_per_s2: f64,
     /// Do not wait for Enter before each pose.
     #[arg(long)]
     no_wait: bool,
@@ -329,7 +333,10 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
         }
         obs
     };
-    let g = Vector3::new(0.0, 0.0, -STANDARD_GRAVITY);
+    if !(a.gravity_m_per_s2.is_finite() && a.gravity_m_per_s2 > 0.0) {
+        crate::usage!("--gravity-m-per-s2 must be a finite number > 0");
+    }
+    let g = Vector3::new(0.0, 0.0, -a.gravity_m_per_s2);
     let id = identify_tool(&obs, &g)?;
     let (c, f0, t0) = (id.load.com, id.offset.force, id.offset.torque);
     finite("the tool mass", &[id.load.mass])?;

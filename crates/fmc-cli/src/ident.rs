@@ -11,8 +11,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_devices::{ErrorType, JointCommand, JointModule, JointState, WallClock};
 use fmc_ident::{
-    BarLoad, CurrentTorquePlan, InertiaCorrection, SplitMix, StaticLimits, TrifilarPendulum,
-    fit_current_torque, knife_edge_com, run_current_torque,
+    BarLoad, CurrentTorquePlan, IdentError, InertiaCorrection, SplitMix, StaticLimits,
+    TrifilarPendulum, fit_current_torque, knife_edge_com, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
 use fmc_powercube::codec::{ModuleId, ParamId};
@@ -266,12 +266,16 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         Err(e) => crate::usage!("--static-current-a: {e}"),
     };
     let static_current = limits.static_current_a;
-    let mut plan = CurrentTorquePlan::new(
-        load,
-        limits,
-        a.max_current_a.unwrap_or(static_current),
-        a.steps,
-    )?;
+    // A plan the rig cannot carry out (above the static limit, a bar too light to hold
+    // it) is a value the command cannot accept: exit status 2, before anything moves.
+    let plan_max_current = a.max_current_a.unwrap_or(static_current);
+    let mut plan = match CurrentTorquePlan::new(load, limits, plan_max_current, a.steps) {
+        Ok(p) => p,
+        Err(e @ (IdentError::ExceedsStaticLimit { .. } | IdentError::LoadTooLight { .. })) => {
+            crate::usage!("{e}")
+        }
+        Err(e) => return Err(e.into()),
+    };
     plan.vertical_at = a.vertical_at;
     let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
     if a.home || sim.is_some() {
@@ -323,7 +327,8 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
             "module": a.id,
             "serial": info.serial,
             "firmware": format!("{:04x}", info.version),
-            "max_current_A": info.max_current,
+            "module_max_current_A": info.max_current,
+            "plan_max_current_A": plan_max_current,
             "sim_angle_noise_deg": a.sim_angle_noise_deg,
             "moment_Nm": load.moment(),
             "static_current_A": static_current,

@@ -392,63 +392,15 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
                 &truth,
                 &exc.trajectory,
                 2.0 * period,
-                std::env::var("FMC_DT")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(5e-4),
+                5e-4,
+                // Computed-torque gains: the tracking error rings down critically damped
+                // at 20 rad/s on every joint, whatever the arm.
                 400.0,
                 40.0,
                 noise,
                 a.seed.wrapping_add(10),
             )
             .context("simulated run")?;
-            if std::env::var_os("FMC_DIAG").is_some() {
-                let (mut qr, mut qdr, mut qddr) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-                let mut etrack = vec![0.0_f64; n];
-                let mut qddmax = vec![0.0_f64; n];
-                let mut qmin = vec![f64::INFINITY; n];
-                let mut qmax = vec![f64::NEG_INFINITY; n];
-                for (k, &t) in run.t.iter().enumerate() {
-                    exc.trajectory.evaluate(t, &mut qr, &mut qdr, &mut qddr);
-                    for i in 0..n {
-                        etrack[i] = etrack[i].max((run.q[k * n + i] - qr[i]).abs());
-                        qddmax[i] = qddmax[i].max(qddr[i].abs());
-                        qmin[i] = qmin[i].min(qr[i]);
-                        qmax[i] = qmax[i].max(qr[i]);
-                    }
-                }
-                eprintln!("DIAG track {etrack:.2?}");
-                eprintln!("DIAG qddmax {qddmax:.2?}");
-                for i in 0..n {
-                    eprintln!(
-                        "DIAG joint {i} q [{:.3},{:.3}] lim [{:.3},{:.3}] vlim {:.2} peaks {:?}",
-                        qmin[i],
-                        qmax[i],
-                        limits.q_min[i],
-                        limits.q_max[i],
-                        limits.max_velocity[i],
-                        exc.trajectory.peaks(2000)[i]
-                    );
-                }
-                let ds = run
-                    .to_dataset_filtered(a.cutoff_hz, a.torque_cutoff_hz, a.trim_s, a.decimate)
-                    .context("x")?;
-                let mut eqdd = vec![0.0_f64; n];
-                let mut eqd = vec![0.0_f64; n];
-                for k in 0..ds.len() {
-                    let (q, qd, qdd, _) = ds.sample(k);
-                    let _ = q;
-                    // times: skip + k*decimate
-                    let t = run.t[((a.trim_s / 5e-4).ceil() as usize) + k * a.decimate];
-                    exc.trajectory.evaluate(t, &mut qr, &mut qdr, &mut qddr);
-                    for i in 0..n {
-                        eqdd[i] = eqdd[i].max((qdd[i] - qddr[i]).abs());
-                        eqd[i] = eqd[i].max((qd[i] - qdr[i]).abs());
-                    }
-                }
-                eprintln!("DIAG data qd err {eqd:.2?}");
-                eprintln!("DIAG data qdd err {eqdd:.2?}");
-            }
             run.to_dataset_filtered(a.cutoff_hz, a.torque_cutoff_hz, a.trim_s, a.decimate)
                 .context("simulated run")?
         };

@@ -246,8 +246,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            // `{:#}` joins the error chain into one line.
-            note!("error: {e:#}");
+            note!("error: {}", output::one_line(&e));
             if e.chain().any(|c| c.is::<output::Usage>()) {
                 ExitCode::from(output::USAGE_EXIT)
             } else {

@@ -99,3 +99,63 @@ mod tests {
         assert_eq!(v["a"], 1);
     }
 }
+
+/// An error and its causes on one line, joined by `: ` as anyhow's `{:#}` does, without
+/// the causes a message already quotes: an error that displays its source *and* returns
+/// it from `source()` (a wrapper such as a device error behind a cell error) would
+/// otherwise print the same words two or three times.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let m = cause.to_string();
+        if m.is_empty() || line.ends_with(&m) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&m);
+    }
+    line
+}
+
+#[cfg(test)]
+mod one_line_tests {
+    use super::one_line;
+
+    #[derive(Debug)]
+    struct Inner;
+    impl std::fmt::Display for Inner {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("module 3 reports serial 90001")
+        }
+    }
+    impl std::error::Error for Inner {}
+
+    /// Displays its source and returns it.
+    #[derive(Debug)]
+    struct Wrapper(Inner);
+    impl std::fmt::Display for Wrapper {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "PowerCube modules on can0: {}", self.0)
+        }
+    }
+    impl std::error::Error for Wrapper {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn a_cause_the_message_already_quotes_is_printed_once() {
+        let e = anyhow::Error::new(Wrapper(Inner)).context("building cell `bench`");
+        assert_eq!(
+            one_line(&e),
+            "building cell `bench`: PowerCube modules on can0: module 3 reports serial 90001"
+        );
+        assert_eq!(format!("{e:#}").matches("serial 90001").count(), 2);
+        // Distinct causes are all kept.
+        let e = anyhow::anyhow!("no reply within 100 ms").context("reading module 2");
+        assert_eq!(one_line(&e), "reading module 2: no reply within 100 ms");
+    }
+}

@@ -21,7 +21,9 @@ use fmc_powercube::codec::{ModuleId, WireF32};
 use fmc_powercube::guard::{MotionGuard, StopSignal, Supervised};
 use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
 use fmc_powercube::sim::{SimArm, SimError};
-use fmc_powercube::{ModuleConfig, ModuleStatus, ModuleTorqueMap, PowerCube, RecoverOptions};
+use fmc_powercube::{
+    ModuleConfig, ModuleStatus, ModuleTorqueMap, PowerCube, PowerCubeError, RecoverOptions,
+};
 
 /// The longest `--duration` / `--wait` accepted, s (a day).
 const MAX_SECONDS: f64 = 86_400.0;
@@ -609,6 +611,22 @@ fn stream(
 
 /// Runs a `fmc powercube` command.
 pub fn run(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
+    run_command(cmd, out).map_err(|e| {
+        let not_homed = e.chain().any(|c| {
+            matches!(
+                c.downcast_ref::<PowerCubeError>(),
+                Some(PowerCubeError::NotHomed { .. })
+            )
+        });
+        if not_homed {
+            e.context("home the module first (`fmc powercube home`, or add --home)")
+        } else {
+            e
+        }
+    })
+}
+
+fn run_command(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
     match cmd {
         PowercubeCommand::Scan(a) => {
             let mut bus = open_bus(&a.bus)?;

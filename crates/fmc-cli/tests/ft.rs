@@ -214,6 +214,22 @@ fn calibrate_tool_from_an_observation_file() {
     );
     assert!((v["mass_kg"].as_f64().unwrap() - 0.75).abs() < 1e-6, "{v}");
     assert!((v["com_m"][2].as_f64().unwrap() - 0.05).abs() < 1e-6, "{v}");
+    // The mass is the weight over the gravity given: the same readings at 9.81 m/s² are
+    // a lighter tool.
+    let (ok, out, err) = fmc(&[
+        "ident",
+        "payload",
+        "--observations",
+        path.to_str().unwrap(),
+        "--gravity-m-per-s2",
+        "9.81",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["schema"], "fmc/ident-payload/v1");
+    let m = v["mass_kg"].as_f64().unwrap();
+    assert!((m - 0.75 * 9.80665 / 9.81).abs() < 1e-6, "{v}");
     // Two poses are not enough.
     let two: String = std::fs::read_to_string(&path)
         .unwrap()

@@ -195,6 +195,32 @@ fn a_plan_above_the_static_limit_is_refused() {
     ]);
     assert!(!ok);
     assert!(err.contains("exceeds the static limit 2 A"), "{err}");
+    // A plan the command cannot accept: exit status 2, as every such value.
+    let code = |extra: &[&str]| {
+        let mut args = vec![
+            "ident",
+            "current-torque",
+            "--bus",
+            "sim",
+            "--id",
+            "3",
+            "--bar-length-m",
+            "0.6",
+            "--bar-mass-kg",
+            "0.8",
+            "--weight-kg",
+            "2.0",
+        ];
+        args.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_fmc"))
+            .args(&args)
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .output()
+            .unwrap()
+            .status
+            .code()
+    };
+    assert_eq!(code(&["--max-current-a", "3.0"]), Some(2));
 }
 
 #[test]

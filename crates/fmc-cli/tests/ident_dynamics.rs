@@ -1,7 +1,9 @@
 //! `fmc ident dynamics` end to end: the simulated arm without noise gives back the robot
 //! file (its `fmc dynamics` torques are the original's), a recorded run (CSV) is fitted and
 //! validated on its held-out end, an inconsistent estimate fails without writing, the
-//! 7-DOF arm's default run is made physically consistent with its base parameters kept,
+//! 7-DOF arm's runs are physically consistent (completed when a noisy one needs it) with
+//! their base parameters kept, the 7-joint gripper arm's noisy default run fits to the
+//! sensor noise, the reported standard deviations are calibrated,
 //! simulated friction is recovered and written beside the robot file, and the header of a
 //! file made from a URDF records the tip and the locked joints.
 #![allow(
@@ -141,7 +143,7 @@ fn recorded_run_is_fitted_and_validated_on_its_held_out_end() {
         position: 1e-5,
         torque: 0.02,
     };
-    let run = simulate_run(&arm, &trajectory, 20.0, 1e-3, 50.0, 2.0, noise, 5).unwrap();
+    let run = simulate_run(&arm, &trajectory, 20.0, 1e-3, 400.0, 40.0, noise, 5).unwrap();
     let csv = dir.join("run.csv");
     std::fs::write(&csv, run.to_csv()).unwrap();
     let out = dir.join("identified.toml");
@@ -240,11 +242,12 @@ fn root() -> PathBuf {
 fn seven_dof_default_run_is_made_physical_and_keeps_its_base_parameters() {
     let dir = temp_dir("seven");
     let robot = "fixtures/robots/redundant7.urdf";
-    // The default run, and one with the torques filtered like the positions (5 Hz), whose
-    // closest full parameters are further from physical.
-    for (tag, extra) in [
-        ("default", &[][..]),
-        ("5hz", &["--torque-cutoff-hz", "5"][..]),
+    // The default run, whose closest full parameters are physical, and a noisier one
+    // (0.5 N·m) whose closest full parameters are not (links 3 and 7), so the completion
+    // is applied.
+    for (tag, extra, completed) in [
+        ("default", &[][..], false),
+        ("noisy", &["--noise-nm", "0.5", "--seed", "3"][..], true),
     ] {
         let out = dir.join(format!("{tag}.toml"));
         let mut args = vec![
@@ -263,12 +266,9 @@ fn seven_dof_default_run_is_made_physical_and_keeps_its_base_parameters() {
         assert_eq!(v["written"], true);
         assert_eq!(v["inconsistent_links"].as_array().unwrap().len(), 0);
         let closest = v["closest_inconsistent_links"].as_array().unwrap();
-        assert!(
-            !closest.is_empty(),
-            "{tag}: the closest parameters are physical here"
-        );
+        assert_eq!(!closest.is_empty(), completed, "{tag}: {closest:?}");
         let c = &v["physical_completion"];
-        assert_eq!(c["applied"], true, "{c}");
+        assert_eq!(c["applied"], completed, "{c}");
         let held = v["validation"]["relative_rms"].as_f64().unwrap();
         let before = v["validation_closest"]["relative_rms"].as_f64().unwrap();
         eprintln!(
@@ -295,6 +295,98 @@ fn seven_dof_default_run_is_made_physical_and_keeps_its_base_parameters() {
             "{text}"
         );
         assert!(text.contains("# Locked joints: none."), "{text}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The noisy default run of `robot` (extra arguments `extra`) with `--seed seed`: its
+/// JSON, after checking it succeeded.
+fn noisy_default_run(
+    robot: &str,
+    extra: &[&str],
+    seed: u64,
+    out: &std::path::Path,
+) -> serde_json::Value {
+    let seed = seed.to_string();
+    let mut args = vec!["ident", "dynamics", robot];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--seed", &seed, "--out", out.to_str().unwrap(), "--json"]);
+    let (ok, stdout, err) = fmc(&args);
+    assert!(ok, "{robot} seed {seed}: {err}");
+    serde_json::from_str(&stdout).unwrap()
+}
+
+/// The 7-joint arm with the gripper (tip at the tool centre point), noisy default run:
+/// seeds 1 and 4 used to end without a physical model (the simulated arm fell away from
+/// its excitation, residuals up to 0.5 N·m); every joint's residual is now the filtered
+/// sensor noise (0.02 N·m white, ~0.0035 N·m after the 30 Hz filter), and the held-out
+/// error far below 2 %.
+#[test]
+fn gripper_arm_noisy_default_run_fits_to_the_noise() {
+    let dir = temp_dir("gripper7");
+    for seed in [1, 4] {
+        let out = dir.join(format!("g7-{seed}.toml"));
+        let started = std::time::Instant::now();
+        let v = noisy_default_run(
+            "fixtures/robots/gripper7.urdf",
+            &["--tip", "tcp"],
+            seed,
+            &out,
+        );
+        let residual: Vec<f64> = v["residual_rms_Nm"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let held = v["validation"]["relative_rms"].as_f64().unwrap();
+        eprintln!(
+            "gripper7 seed {seed}: residual {residual:.4?} N*m, held-out relative RMS \
+             {held:.3e}, {:.2} s",
+            started.elapsed().as_secs_f64()
+        );
+        assert_eq!(residual.len(), 7);
+        assert!(
+            residual.iter().all(|&r| r < 0.01),
+            "seed {seed}: residual {residual:?}"
+        );
+        assert!(held < 0.02, "seed {seed}: held-out relative RMS {held}");
+        assert_eq!(v["written"], true, "seed {seed}");
+        assert!(out.exists());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The reported standard deviations are honest 1σ: over the base parameters of seeded
+/// simulated runs, the median of |estimate − true| / std_dev is near 0.67 (the median of
+/// |N(0, 1)|); white-noise standard deviations gave 2.3–3.8 on filtered, decimated
+/// torques.
+#[test]
+fn base_parameter_standard_deviations_are_calibrated() {
+    let dir = temp_dir("calibration");
+    for (robot, extra) in [
+        ("fixtures/robots/powercube.toml", &[][..]),
+        ("fixtures/robots/gripper7.urdf", &["--tip", "tcp"][..]),
+    ] {
+        let mut z = Vec::new();
+        for seed in 1..=3 {
+            let v = noisy_default_run(robot, extra, seed, &dir.join("c.toml"));
+            for p in v["base_parameters"].as_array().unwrap() {
+                let e = (p["value"].as_f64().unwrap() - p["true_value"].as_f64().unwrap()).abs();
+                z.push(e / p["std_dev"].as_f64().unwrap());
+            }
+        }
+        z.sort_by(f64::total_cmp);
+        let median = z[z.len() / 2];
+        eprintln!(
+            "{robot}: median |estimate - true| / std_dev {median:.3} over {} base parameters \
+             (3 seeds)",
+            z.len()
+        );
+        assert!(
+            (0.4..=1.2).contains(&median),
+            "{robot}: median |error|/std_dev {median}"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }

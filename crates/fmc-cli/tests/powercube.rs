@@ -313,5 +313,22 @@ fn a_map_written_by_ident_changes_the_current_the_torque_command_sends() {
         !success && err.contains("not driven by this command"),
         "{err}"
     );
+    // Without --home the simulated module refuses to move, and the error says what to do.
+    let (success, _, err) = fmc(&[
+        "powercube",
+        "torque",
+        "--bus",
+        "sim",
+        "--id",
+        "3",
+        "--nm",
+        "1",
+        "--torque-map",
+        m,
+    ]);
+    assert!(
+        !success && err.contains("home the module first") && err.contains("not homed"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

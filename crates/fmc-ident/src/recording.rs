@@ -226,9 +226,12 @@ pub fn zero_phase_lowpass(x: &[f64], dt: f64, cutoff_hz: f64) -> Vec<f64> {
 /// Runs the simulated rigid-body arm `truth` along `trajectory` for `duration` s: RK4 at
 /// step `dt` on the forward dynamics with the arm's friction, driven by a computed-torque
 /// controller of the true model,
-/// `τ = M(q) (q̈_r + kp (q_r − q) + kd (q̇_r − q̇)) + h(q, q̇) + F(q̇)` (one RNEA call at the
-/// measured state), so the tracking error obeys `ë + kd ė + kp e = 0` on every joint
-/// whatever the arm's inertia and gravity load (`kp` in 1/s², `kd` in 1/s); records the
+/// `τ = M(q) (q̈_r + kp (q_r − q) + kd (q̇_r − q̇)) + h(q, q̇) + F(q̇_r)` (one RNEA call at
+/// the measured state), so the tracking error obeys `ë + kd ė + kp e ≈ 0` on every joint
+/// whatever the arm's inertia and gravity load (`kp` in 1/s², `kd` in 1/s). The friction
+/// is fed forward at the reference speed: fed back at the measured one, its steep slope
+/// at a speed reversal (`Fc / v_ε`) over a light wrist's inertia makes the held torque
+/// chatter from step to step. Records the
 /// positions and the applied torques every step, each with the sensor noise (seeded). The
 /// torque is held over each step; the one recorded at a step's start is the mean of the
 /// values held before and after it, which is what the second difference of the positions
@@ -280,7 +283,7 @@ pub fn simulate_run(
         }
         let ff = rnea(&truth.chain, &mut dynamics, &q, &qd, &command);
         for i in 0..n {
-            tau[i] = ff[i] + truth.friction[i].torque(qd[i]);
+            tau[i] = ff[i] + truth.friction[i].torque(qdr[i]);
         }
         if step == 0 {
             held.copy_from_slice(&tau);

@@ -155,8 +155,8 @@ fn noisy_simulated_run_within_two_percent_on_a_held_out_trajectory() {
         &excitation,
         2.0 * excitation.period(),
         5e-4,
-        50.0,
-        2.0,
+        400.0,
+        40.0,
         noise,
         11,
     )
@@ -259,8 +259,9 @@ fn assert_completion_keeps_the_torques(
     );
 }
 
-/// The 7-DOF arm (truth = its file, frictionless): the closest full parameters of a noisy
-/// run are not physical (link 2); the completion is, with the same torques.
+/// The 7-DOF arm (truth = its file, frictionless) identified from a noisy run with a poor
+/// prior (inertias a tenth of the truth's): the closest full parameters are not physical;
+/// the completion is, with the same torques.
 #[test]
 fn seven_dof_noisy_run_is_completed_to_a_physical_model() {
     let prior = fmc_model::load(&fmc_testkit::fixture("robots/redundant7.urdf")).expect("fixture");
@@ -278,6 +279,12 @@ fn seven_dof_noisy_run_is_completed_to_a_physical_model() {
     let exc = optimise_excitation(&chain, &base, terms, &lim, &options).expect("excitation");
     let frictionless = terms.friction(&[]).expect("friction");
     let truth = IdentifiedArm::new(prior.clone(), vec![frictionless; 7]);
+    // A poor prior: the links' inertias a tenth of the truth's. The closest full
+    // parameters keep the prior's unidentifiable part, which is then not physical.
+    let mut prior = prior;
+    for link in &mut prior.links {
+        link.inertia *= 0.1;
+    }
     let noise = SensorNoise {
         position: 1e-5,
         torque: 0.02,
@@ -288,8 +295,8 @@ fn seven_dof_noisy_run_is_completed_to_a_physical_model() {
         &exc.trajectory,
         2.0 * period,
         5e-4,
-        50.0,
-        2.0,
+        400.0,
+        40.0,
         noise,
         11,
     )
