@@ -242,6 +242,48 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
         .map_err(|e| anyhow!("{}: {e}", src.file))?;
     }
     check_references(task, &limits, src)?;
+    // The start tool point inside the workspace box that applies (else the run stops at
+    // its first cycle).
+    if let Some((lo, hi)) = limits.workspace {
+        let mut data = fmc_kinematics::ChainData::new(cell.chain());
+        let p =
+            fmc_kinematics::forward_kinematics(cell.chain(), &mut data, cell.start_q()).translation;
+        if let Some(j) = (0..3).find(|&j| p[j] < lo[j] || p[j] > hi[j]) {
+            let at = if task.limits.workspace_m.is_some() {
+                src.at("limits", &["workspace_min", "workspace_max"])
+            } else {
+                format!("{}: safety.workspace_min_m", a.cell)
+            };
+            return Err(anyhow!(
+                "{at}: the start tool point ({}, {}, {}) m is outside the workspace box on {} ([{}, {}] m): the run would stop at its first cycle",
+                g(p.x),
+                g(p.y),
+                g(p.z),
+                ["x", "y", "z"][j],
+                g(lo[j]),
+                g(hi[j])
+            ));
+        }
+    }
+    // A task limit the cell's is tighter than does not apply: say so.
+    if let Some(e) = task.limits.following_error_rad {
+        if limits.following_error.is_some_and(|c| c < e) {
+            crate::note!(
+                "warning: {}: the cell's following-error limit ({} rad) is tighter and applies",
+                src.at("limits", &["following_error"]),
+                g(limits.following_error.unwrap_or(e))
+            );
+        }
+    }
+    if let (Some(t), Some(st)) = (task.limits.contact_timeout_s, limits.stability) {
+        if st.regain_contact_s < t {
+            crate::note!(
+                "warning: {}: the cell's contact time-out ({} s) is shorter and applies",
+                src.at("limits", &["contact_timeout"]),
+                g(st.regain_contact_s)
+            );
+        }
+    }
     Ok(Checked {
         cell,
         cell_name: spec.name.clone(),

@@ -553,3 +553,37 @@ fn task_check_takes_the_tip_and_locks_run_takes() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn task_check_refuses_a_start_outside_the_workspace_and_warns_of_limits_the_cell_overrides() {
+    let d = Dir::new("workspace");
+    let r = robots();
+    // The PowerCube's start tool point is (0.28, 0, -0.2295) m.
+    let f = d.write(
+        "box.toml",
+        &format!(
+            "{HEAD}robot = '{r}/powercube.toml'\n[limits]\nworkspace_min_m = [0.5, 0.5, 0.5]\nworkspace_max_m = [0.6, 0.6, 0.6]\n{GUIDE}"
+        ),
+    );
+    let e = refused(&f, &[]);
+    assert!(
+        e.contains("box.toml:6: limits.workspace_min_m: the start tool point")
+            && e.contains("outside the workspace box on x"),
+        "{e}"
+    );
+    // A following-error limit looser than the cell's 2°: checked, with a warning.
+    let f = d.write(
+        "loose.toml",
+        &format!(
+            "{HEAD}robot = '{r}/powercube.toml'\n[limits]\nfollowing_error_deg = 3\ncontact_timeout_s = 0.2\n{GUIDE}"
+        ),
+    );
+    let out = fmc(&["task", "check", &f]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("loose.toml:6: limits.following_error_deg: the cell's following-error limit")
+            && !err.contains("contact time-out"),
+        "{err}"
+    );
+}

@@ -98,6 +98,10 @@ pub enum StopReason {
     Workspace {
         /// The commanded position, m.
         position: [f64; 3],
+        /// The first base axis (0 = x) on which it is outside the box.
+        axis: usize,
+        /// The box's face it crossed on that axis, m.
+        limit: f64,
     },
     /// A joint command reached its limit and the policy is [`JointLimitPolicy::Refuse`].
     JointLimit {
@@ -176,7 +180,15 @@ impl fmt::Display for StopReason {
             Self::StaleSensor { cycles } => write!(f, "stale sensor for {cycles} cycles"),
             Self::SensorFault(k) => write!(f, "sensor fault: {k}"),
             Self::ArmFault(k) => write!(f, "arm fault: {k}"),
-            Self::Workspace { position } => write!(f, "workspace limit at {position:?}"),
+            Self::Workspace {
+                position,
+                axis,
+                limit,
+            } => write!(
+                f,
+                "workspace limit at {position:?} m ({} = {limit} m is the box's face)",
+                ["x", "y", "z"][(*axis).min(2)]
+            ),
             Self::JointLimit {
                 joint,
                 value,
@@ -263,7 +275,11 @@ impl StopReason {
             Self::StaleSensor { cycles } => d("sensor", f64::from(cycles), f64::from(cycles)),
             Self::SensorFault(_) => d("sensor", f64::NAN, f64::NAN),
             Self::ArmFault(_) => d("arm", f64::NAN, f64::NAN),
-            Self::Workspace { position } => d("position", position[0], f64::NAN),
+            Self::Workspace {
+                position,
+                axis,
+                limit,
+            } => d(["x", "y", "z"][axis.min(2)], position[axis.min(2)], limit),
             Self::JointLimit {
                 joint: j,
                 value,
@@ -886,10 +902,8 @@ impl Supervisor {
         }
         if let Some((lo, hi)) = self.limits.workspace {
             let p = pose.translation + Vector3::new(du[0], du[1], du[2]);
-            if (0..3).any(|i| p[i] < lo[i] || p[i] > hi[i]) {
-                return Err(self.stop(StopReason::Workspace {
-                    position: [p.x, p.y, p.z],
-                }));
+            if let Some(reason) = outside_workspace(&p, &lo, &hi) {
+                return Err(self.stop(reason));
             }
         }
         Ok(())
@@ -980,6 +994,29 @@ impl Supervisor {
         }
         Ok(())
     }
+}
+
+/// [`StopReason::Workspace`] when `p` is outside the box `lo..hi` (m, base frame): the
+/// first axis out and the face it crossed.
+pub(crate) fn outside_workspace(
+    p: &Vector3<f64>,
+    lo: &Vector3<f64>,
+    hi: &Vector3<f64>,
+) -> Option<StopReason> {
+    (0..3).find_map(|k| {
+        let limit = if p[k] < lo[k] {
+            lo[k]
+        } else if p[k] > hi[k] {
+            hi[k]
+        } else {
+            return None;
+        };
+        Some(StopReason::Workspace {
+            position: [p.x, p.y, p.z],
+            axis: k,
+            limit,
+        })
+    })
 }
 
 #[cfg(test)]
@@ -1140,9 +1177,14 @@ mod tests {
         let mut s = Supervisor::new(l).unwrap();
         let mut du = Vector6::new(1e-4, 0.0, 0.0, 0.0, 0.0, 0.0);
         let edge = Pose::from_translation(Vector3::new(0.1, 0.0, 0.0));
-        assert!(matches!(
-            s.limit_cartesian(&mut du, &edge, 0.01),
-            Err(StopReason::Workspace { .. })
-        ));
+        let r = s.limit_cartesian(&mut du, &edge, 0.01).unwrap_err();
+        assert!(matches!(r, StopReason::Workspace { axis: 0, .. }), "{r:?}");
+        // The stop names the axis, the commanded position and the face it crossed.
+        let d = r.detail();
+        assert_eq!(d.axis, "x");
+        assert!(
+            (d.value - (0.1 + 1e-4)).abs() < 1e-12 && d.limit == 0.1,
+            "{d:?}"
+        );
     }
 }

@@ -252,13 +252,8 @@ impl TorqueTaskController {
         let pose = *self.data.tool_pose();
         if let Some((lo, hi)) = limits.workspace {
             let p = pose.translation;
-            if (0..3).any(|k| p[k] < lo[k] || p[k] > hi[k]) {
-                return Err(self.fail(
-                    arm,
-                    StopReason::Workspace {
-                        position: [p.x, p.y, p.z],
-                    },
-                ));
+            if let Some(reason) = crate::supervisor::outside_workspace(&p, &lo, &hi) {
+                return Err(self.fail(arm, reason));
             }
         }
         let (wrench, held) = match sense(&mut self.supervisor, ft, &pose) {
