@@ -266,23 +266,23 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
         }
     }
     // A task limit the cell's is tighter than does not apply: say so.
-    if let Some(e) = task.limits.following_error_rad {
-        if limits.following_error.is_some_and(|c| c < e) {
-            crate::note!(
-                "warning: {}: the cell's following-error limit ({} rad) is tighter and applies",
-                src.at("limits", &["following_error"]),
-                g(limits.following_error.unwrap_or(e))
-            );
-        }
+    if let (Some(e), Some(c)) = (task.limits.following_error_rad, limits.following_error)
+        && c < e
+    {
+        crate::note!(
+            "warning: {}: the cell's following-error limit ({} rad) is tighter and applies",
+            src.at("limits", &["following_error"]),
+            g(c)
+        );
     }
-    if let (Some(t), Some(st)) = (task.limits.contact_timeout_s, limits.stability) {
-        if st.regain_contact_s < t {
-            crate::note!(
-                "warning: {}: the cell's contact time-out ({} s) is shorter and applies",
-                src.at("limits", &["contact_timeout"]),
-                g(st.regain_contact_s)
-            );
-        }
+    if let (Some(t), Some(st)) = (task.limits.contact_timeout_s, limits.stability)
+        && st.regain_contact_s < t
+    {
+        crate::note!(
+            "warning: {}: the cell's contact time-out ({} s) is shorter and applies",
+            src.at("limits", &["contact_timeout"]),
+            g(st.regain_contact_s)
+        );
     }
     Ok(Checked {
         cell,
