@@ -208,6 +208,10 @@ fn reproduce_force_control_json_names_every_experiment() {
     // The ten chapter-4 experiments, the nine contact ones again with the gains read as
     // mm/N per cycle, and two variations.
     assert_eq!(names.len(), 21);
+    // Every experiment names the robot it ran on.
+    for e in v["experiments"].as_array().unwrap() {
+        assert_eq!(e["robot"], "powercube-6dof", "{e}");
+    }
     assert!(names.contains(&"force-tracking-compliant"));
     assert!(names.contains(&"force-regulation-compliant-mm-per-n"));
     let reg = &v["experiments"][3]["metrics"];

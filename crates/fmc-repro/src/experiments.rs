@@ -80,6 +80,9 @@ pub struct Experiment {
     pub columns: &'static [&'static str],
     /// Time series for plots.
     pub series: Vec<Vec<f64>>,
+    /// The robot it ran on: the model's name, with the tip when one was chosen
+    /// (`powercube`, `gripper7 (tip tcp)`).
+    pub robot: String,
 }
 
 fn lbf(x: f64) -> f64 {
@@ -232,6 +235,7 @@ pub fn accommodation(robot: &Path, options: &LoadOptions) -> Result<Experiment, 
         stopped: stopped(&rec),
         columns: PUSH_COLUMNS,
         series: push_series(&rec, &start),
+        robot: String::new(),
     })
 }
 
@@ -296,6 +300,7 @@ pub fn virtual_spring(robot: &Path, options: &LoadOptions) -> Result<Experiment,
         stopped: stopped(&rec),
         columns: PUSH_COLUMNS,
         series: push_series(&rec, &eq.translation),
+        robot: String::new(),
     })
 }
 
@@ -398,6 +403,7 @@ pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment
         stopped: stopped(&rec),
         columns: FIXTURE_COLUMNS,
         series,
+        robot: String::new(),
     })
 }
 
@@ -710,6 +716,7 @@ pub fn contact_experiment(
             .zip(&run.record.records)
             .map(|((t, f, r), rec)| vec![*t, *f, rec.measured[2], *r, rec.position.z, rec.du[2]])
             .collect(),
+        robot: String::new(),
     })
 }
 
@@ -750,6 +757,15 @@ pub fn force_control_with(
             };
             out.push(contact_experiment(spec, reading, robot, options, env)?);
         }
+    }
+    let model = fmc_model::load_with(robot, options)
+        .map_err(|e| ReproError::Sim(fmc_sim::SimError::Io(e.to_string())))?;
+    let label = match &options.tip {
+        Some(tip) => format!("{} (tip {tip})", model.name),
+        None => model.name.clone(),
+    };
+    for e in &mut out {
+        e.robot.clone_from(&label);
     }
     Ok(out)
 }

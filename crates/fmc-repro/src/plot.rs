@@ -1140,6 +1140,7 @@ mod tests {
                     vec![t, f, f, 10.0, 0.0, 0.0]
                 })
                 .collect(),
+            robot: "powercube-6dof".into(),
         }
     }
 
