@@ -388,6 +388,11 @@ fn check_references(task: &Task, limits: &SafetyLimits, src: &Source) -> Result<
     Ok(())
 }
 
+/// A point as `(x, y, z)`.
+fn point(p: &Vector3<f64>) -> String {
+    format!("({}, {}, {})", g(p.x), g(p.y), g(p.z))
+}
+
 /// `p` with `.` and `dir/..` removed (lexically: `fixtures/tasks/../robots` is
 /// `fixtures/robots`).
 fn normalised(p: &Path) -> PathBuf {
@@ -651,10 +656,16 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
     if let Some(r) = &t.redundancy {
         writeln!(
             out,
-            "  redundancy   {:?} criterion, gain {}, weights {:?}",
+            "  redundancy   {:?} criterion, gain {}, weights {}",
             r.criterion,
             g(r.gain),
-            r.weights
+            match &r.weights {
+                Some(w) => format!(
+                    "[{}]",
+                    w.iter().map(|x| g(*x)).collect::<Vec<_>>().join(", ")
+                ),
+                None => "all 1".into(),
+            }
         )?;
     }
     writeln!(
@@ -732,7 +743,11 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
                     let s = match a {
                         AxisSpec::Hold => continue,
                         AxisSpec::Force(pr) => {
-                            format!("force {}", profile(pr, if rot { "N·m" } else { "N" }))
+                            if rot {
+                                format!("moment {}", profile(pr, "N·m"))
+                            } else {
+                                format!("force {}", profile(pr, "N"))
+                            }
                         }
                         AxisSpec::Velocity(pr) => {
                             format!(
@@ -777,14 +792,20 @@ fn print_task(t: &Task, out: &mut impl Write) -> Result<()> {
                 dead_band,
             } => {
                 let geo = match geometry {
-                    FixtureGeometry::PlanePoints(p) => format!("plane through {p:?} m"),
+                    FixtureGeometry::PlanePoints(p) => format!(
+                        "plane through {} m",
+                        p.iter().map(point).collect::<Vec<_>>().join(", ")
+                    ),
                     FixtureGeometry::PlaneNormal(n) => format!(
                         "plane of normal ({}, {}, {}) through the start point",
                         g(n.x),
                         g(n.y),
                         g(n.z)
                     ),
-                    FixtureGeometry::LinePoints(p) => format!("line through {p:?} m"),
+                    FixtureGeometry::LinePoints(p) => format!(
+                        "line through {} m",
+                        p.iter().map(point).collect::<Vec<_>>().join(", ")
+                    ),
                     FixtureGeometry::LineDirection(d) => format!(
                         "line along ({}, {}, {}) through the start point",
                         g(d.x),

@@ -732,12 +732,12 @@ pub fn experiment_figures(dir: &Path, exps: &[Experiment]) -> Result<Vec<FigureF
         c.layers.push(Layer::dots("x axis, simulated", px));
         c.layers.push(Layer::dots("z axis, simulated", pz));
         c.layers.push(Layer::prediction(
-            "x axis, K/T = 3.5 mm/lbf per cycle at 15 Hz",
+            "x axis, predicted K/T (K = 3.5 mm/lbf per cycle, 15 Hz)",
             0,
             lx,
         ));
         c.layers.push(Layer::prediction(
-            "z axis, K/T = 5.25 mm/lbf per cycle at 15 Hz",
+            "z axis, predicted K/T (K = 5.25 mm/lbf per cycle, 15 Hz)",
             1,
             lz,
         ));

@@ -886,6 +886,12 @@ fn axis(t: &mut Tbl<'_>, name: &str, rotational: bool) -> Result<AxisSpec, TaskE
     );
     let spec = match (found.pop(), found.is_empty()) {
         (Some(s), true) => s,
+        (None, _) => {
+            // A misspelt key (`forse_n`) is the likelier mistake: name it first.
+            let e = a.err_here(one);
+            a.finish()?;
+            return Err(e);
+        }
         _ => return Err(a.err_here(one)),
     };
     a.finish()?;

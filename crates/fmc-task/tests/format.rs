@@ -343,6 +343,11 @@ fn errors_name_the_file_the_line_and_the_key() {
         e.contains("t.toml:6: limits.max_force_n: every limit must be > 0"),
         "{e}"
     );
+    // A misspelt axis key is named, not counted.
+    let e = err(&format!(
+        "{HEAD}[[phase]]\nname='a'\nkind='pid'\nkp_m_per_s_per_n = 0.001\n[phase.axes]\nz = {{ forse_n = 10 }}\n"
+    ));
+    assert!(e.contains("phase[1].axes.z.forse_n: unknown key"), "{e}");
     let e = err(&format!(
         "{HEAD}[limits]\ncontact_timeout_s = -1\n[[phase]]\nname='a'\nkind='move'\n"
     ));
