@@ -204,8 +204,32 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         environment,
         seed: task.seed,
     };
-    let mut cell = Cell::build(&spec, &task.robot, &world)
-        .with_context(|| format!("building cell `{}`", spec.name))?;
+    let from_file = args.robot.is_none()
+        && args.load.is_empty()
+        && spec.robot.is_none()
+        && (task.tip.is_some() || !task.lock.is_empty());
+    let mut cell = match Cell::build(&spec, &task.robot, &world) {
+        Ok(c) => c,
+        // The task file's own `tip` or `lock` does not fit its robot: name the key.
+        Err(e @ fmc_cell::CellError::Model(_)) if from_file => {
+            let file = args.task.display().to_string();
+            let at = fmc_math::files::read_to_string_bounded(&args.task, Task::MAX_FILE_BYTES)
+                .ok()
+                .and_then(|text| {
+                    let key = if task.tip.is_some() && !e.to_string().contains("lock \"") {
+                        "tip"
+                    } else {
+                        "lock"
+                    };
+                    fmc_task::locate_key(&text, &file, "", key)
+                })
+                .unwrap_or(file);
+            anyhow::bail!("{at}: {e}");
+        }
+        Err(e) => {
+            return Err(e).with_context(|| format!("building cell `{}`", spec.name));
+        }
+    };
     // A reference the limits would stop at is refused before the arm moves.
     crate::task::refuse_references_above_limits(&task, &args.task, &cell.limits_for(&task))?;
     let options = fmc_cell::RunOptions {

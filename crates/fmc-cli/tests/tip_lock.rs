@@ -662,11 +662,14 @@ fn a_task_files_tip_and_lock_reach_the_model() {
         e.contains("lock \"finger_left_joint\": 0.5 m is outside the joint's limits [0, 0.04] m"),
         "{e}"
     );
+    // The error names the task file's line and key.
+    assert!(e.contains("bad-lock.toml:9: lock: "), "{e}");
     // And a tip on the fixed base, with the dedicated reason.
     let e = error(
         &fmc(&["run", &task("base.toml", "tip = \"base_link\"\n"), "--json"]),
         1,
     );
     assert!(e.contains("tip \"base_link\": no movable joint"), "{e}");
+    assert!(e.contains("base.toml:7: tip"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
