@@ -470,3 +470,38 @@ fn a_contact_task_that_never_touches_says_so() {
     assert_eq!(run.contact_made, None);
     assert!(run.force_phases.is_empty());
 }
+
+/// The chapter-4 fixtures start at a tool pose so that they run on any arm; on the
+/// PowerCube that pose is the one its nominal joints give, so their runs are the runs
+/// without a `[start]` (the cell's nominal start), record for record.
+#[test]
+fn the_chapter_4_fixtures_tool_pose_start_is_the_powercubes_nominal_pose() {
+    let robot = fmc_testkit::fixture("robots/powercube.toml");
+    for name in ["force-regulation", "force-tracking", "compliant-retract"] {
+        let with_start = task(name);
+        assert!(
+            matches!(with_start.start, Some(fmc_task::StartPose::Tool { .. })),
+            "{name}"
+        );
+        let mut nominal = with_start.clone();
+        nominal.start = None;
+        let (a, b) = (
+            run_on(&with_start, "sim", &robot),
+            run_on(&nominal, "sim", &robot),
+        );
+        assert_eq!(a.records.len(), b.records.len(), "{name}");
+        let worst = a
+            .records
+            .iter()
+            .zip(&b.records)
+            .map(|(x, y)| {
+                (x.normal_force - y.normal_force)
+                    .abs()
+                    .max((x.position - y.position).norm() * 1e3)
+            })
+            .fold(0.0, f64::max);
+        // IK to 1e-9 m from the nominal joints: the same run to rounding.
+        assert!(worst < 1e-6, "{name}: differs by {worst}");
+        assert_eq!(a.metrics.stopped, b.metrics.stopped, "{name}");
+    }
+}
