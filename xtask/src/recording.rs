@@ -9,7 +9,7 @@
 //! live view: `fmc run --live` watched by the `websockets` package
 //! (`xtask/python/live_view.py`, [`WEBSOCKETS_VERSION`]) as a Foxglove WebSocket client.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -119,9 +119,7 @@ fn live_view(python: &Path) -> Result<()> {
         .context("finding a free port")?
         .port();
     let addr = format!("127.0.0.1:{port}");
-    let target =
-        std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), PathBuf::from);
-    let bin = target.join("release").join("fmc");
+    let bin = crate::target_dir().join("release").join("fmc");
     let task = root().join(LIVE_TASK);
     let task = task.to_string_lossy();
     eprintln!("xtask: fmc run {task} --live {addr} --live-wait 10");

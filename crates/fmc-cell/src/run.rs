@@ -543,8 +543,8 @@ impl Controller {
     }
     fn set_contact_phase(&mut self) {
         if let Self::Position(c) = self {
-            let on = c.law().contact_time().is_some() && c.law().reference_now() > 0.0;
             let reference = c.law().reference_now();
+            let on = c.law().contact_time().is_some() && reference > 0.0;
             c.supervisor_mut().set_contact_phase(on);
             c.supervisor_mut().set_contact_reference(reference);
         }

@@ -218,12 +218,7 @@ impl JointFrictionFile {
             message,
         };
         let f: JointFrictionFile = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|sp| {
-                1 + text.as_bytes()[..sp.start.min(text.len())]
-                    .iter()
-                    .filter(|&&b| b == b'\n')
-                    .count()
-            });
+            let line = e.span().map(|sp| fmc_math::files::line_of(text, sp.start));
             let msg = e.message().trim().to_string();
             file_error(match line {
                 Some(l) => format!("line {l}: {msg}"),

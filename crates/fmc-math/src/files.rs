@@ -47,6 +47,21 @@ fn human(bytes: u64) -> String {
     }
 }
 
+/// The 1-based line of byte offset `at` in `text` (clamped to its end): where an error
+/// found at a parser's span is, for messages that name `file:line`.
+///
+/// ```
+/// assert_eq!(fmc_math::files::line_of("a = 1\nb = ?\n", 10), 2);
+/// assert_eq!(fmc_math::files::line_of("a", 99), 1);
+/// ```
+pub fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
 /// Reads the whole file at `path`, refusing it when it holds more than `limit` bytes.
 /// Reads at most `limit + 1` bytes whatever the file is, so an endless file (a FIFO,
 /// `/dev/zero`) ends in the error too.

@@ -15,6 +15,9 @@
 //! source = "fmc ident current-torque (thesis section 3.1.1.1)"
 //! ```
 //!
+//! Files written by earlier versions (`dead_band`, `torque_per_amp` and a free-text
+//! `module` name) still load: the two numbers are the same, the name joins `source`.
+//!
 //! A map that records a serial number is refused for a module that reports another one
 //! ([`CurrentTorqueMapFile::check_module`]): a map belongs to a module, not to an address.
 
@@ -85,19 +88,19 @@ struct RawMap {
     serial: Option<Spanned<i64>>,
     firmware: Option<Spanned<String>>,
     gear_ratio: Option<Spanned<f64>>,
-    dead_band_A: Spanned<f64>,
-    slope_Nm_per_A: Spanned<f64>,
+    dead_band_A: Option<Spanned<f64>>,
+    slope_Nm_per_A: Option<Spanned<f64>>,
+    /// `dead_band_A` in the files of earlier versions.
+    dead_band: Option<Spanned<f64>>,
+    /// `slope_Nm_per_A` in the files of earlier versions.
+    torque_per_amp: Option<Spanned<f64>>,
     r2: Option<Spanned<f64>>,
     source: Option<String>,
+    /// Earlier versions' free-text name of the module ("PR 090"): read, kept in `source`.
+    module: Option<String>,
 }
 
-fn line_of(text: &str, at: usize) -> usize {
-    text.as_bytes()[..at.min(text.len())]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
-}
+use fmc_math::files::line_of;
 
 impl CurrentTorqueMapFile {
     /// The map of a fit (dead band A, slope N·m/A) for the module `info` describes: its
@@ -149,18 +152,38 @@ impl CurrentTorqueMapFile {
                 .unwrap_or("");
             err(e.span(), key, msg)
         })?;
-        let db = *raw.dead_band_A.get_ref();
+        // Today's key, or the earlier version's spelling of it; not both.
+        let either = |now: Option<Spanned<f64>>,
+                      before: Option<Spanned<f64>>,
+                      key: &str,
+                      old: &str| match (now, before) {
+            (Some(v), None) | (None, Some(v)) => Ok(v),
+            (Some(_), Some(b)) => Err(err(
+                Some(b.span()),
+                old,
+                format!("give `{key}` or the earlier `{old}`, not both"),
+            )),
+            (None, None) => Err(err(None, key, format!("missing field `{key}`"))),
+        };
+        let db_v = either(raw.dead_band_A, raw.dead_band, "dead_band_A", "dead_band")?;
+        let k_v = either(
+            raw.slope_Nm_per_A,
+            raw.torque_per_amp,
+            "slope_Nm_per_A",
+            "torque_per_amp",
+        )?;
+        let db = *db_v.get_ref();
         if !(db.is_finite() && db >= 0.0) {
             return Err(err(
-                Some(raw.dead_band_A.span()),
+                Some(db_v.span()),
                 "dead_band_A",
                 format!("{db}: expected a finite current >= 0 A"),
             ));
         }
-        let k = *raw.slope_Nm_per_A.get_ref();
+        let k = *k_v.get_ref();
         if !(k.is_finite() && k > 0.0) {
             return Err(err(
-                Some(raw.slope_Nm_per_A.span()),
+                Some(k_v.span()),
                 "slope_Nm_per_A",
                 format!("{k}: expected a finite slope > 0 N*m/A"),
             ));
@@ -228,7 +251,11 @@ impl CurrentTorqueMapFile {
             dead_band_a: db,
             slope_nm_per_a: k,
             r2,
-            source: raw.source,
+            source: match (raw.source, raw.module) {
+                (Some(s), Some(m)) => Some(format!("{s} (module {m})")),
+                (s, None) => s,
+                (None, Some(m)) => Some(format!("module {m}")),
+            },
         })
     }
 
@@ -237,12 +264,14 @@ impl CurrentTorqueMapFile {
     /// # Errors
     /// [`MapFileError`]: unreadable, or as [`CurrentTorqueMapFile::from_toml`].
     pub fn load(path: &Path) -> Result<Self, MapFileError> {
-        let text = std::fs::read_to_string(path).map_err(|e| MapFileError {
-            path: path.to_path_buf(),
-            line: None,
-            key: String::new(),
-            message: e.to_string(),
-        })?;
+        // A map file is a few lines; the project's bounded reader refuses anything huge.
+        let text =
+            fmc_math::files::read_to_string_bounded(path, 64 * 1024).map_err(|e| MapFileError {
+                path: path.to_path_buf(),
+                line: None,
+                key: String::new(),
+                message: e.to_string(),
+            })?;
         Self::from_toml(&text, path)
     }
 

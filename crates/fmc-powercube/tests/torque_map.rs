@@ -151,3 +151,23 @@ fn the_simulated_arms_maps_in_fixtures_match_its_module_files() {
         );
     }
 }
+
+#[test]
+fn a_map_file_of_an_earlier_version_still_loads() {
+    let old = "# Current-torque map (SI: A, N*m/A)\nmodule = \"PR 090\"\ndead_band = 0.55\n\
+               torque_per_amp = 4.0\nr2 = 0.995\nsource = \"fmc ident current-torque\"\n";
+    let m = parse(old).unwrap();
+    assert_eq!(
+        (m.dead_band_a, m.slope_nm_per_a, m.r2),
+        (0.55, 4.0, Some(0.995))
+    );
+    assert_eq!(
+        m.source.as_deref(),
+        Some("fmc ident current-torque (module PR 090)")
+    );
+    assert_eq!((m.module_id, m.serial), (None, None));
+    // Written back, it is in today's keys.
+    let again = parse(&m.to_toml()).unwrap();
+    assert_eq!(again, m);
+    assert!(m.to_toml().contains("dead_band_A = 0.55"));
+}

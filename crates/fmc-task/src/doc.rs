@@ -72,14 +72,7 @@ impl<'de> serde::Deserialize<'de> for Node {
     }
 }
 
-/// The 1-based line of byte offset `at` in `text`.
-pub(crate) fn line_of(text: &str, at: usize) -> usize {
-    text.as_bytes()[..at.min(text.len())]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
-}
+pub(crate) use fmc_math::files::line_of;
 
 /// The document: its text (for line numbers), where the error messages say it is, and
 /// the warnings its reading collects.
