@@ -42,7 +42,7 @@ fn module_commands_over_socketcand_with_the_simulator_as_a_client_too() {
         ..ModuleConfig::default()
     };
     let mut m = PowerCube::open(client(&srv), id(5), cfg).unwrap();
-    assert_eq!(m.info().serial, 90501);
+    assert_eq!(m.info().serial, 90505);
     m.reset().unwrap();
     m.home_and_wait(LONG).unwrap();
     m.move_ramp(0.3, Some(1.0), Some(4.0)).unwrap();

@@ -77,7 +77,7 @@ fn mapped(file: CurrentTorqueMapFile, at: u8) -> ModuleTorqueMap {
 fn a_chain_with_maps_by_address_sends_the_maps_currents() {
     let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
     let sim = SimArm::first_n(&bus, 3).unwrap();
-    let serial = sim.with_module(id(2), |s| s.spec().serial_number).unwrap();
+    let serial = sim.with_module(id(2), |s| s.serial_number()).unwrap();
     let map = CurrentTorqueMapFile {
         module_id: Some(2),
         serial: Some(serial),
@@ -125,8 +125,16 @@ fn a_chain_with_maps_by_address_sends_the_maps_currents() {
     assert!(e.to_string().contains("maps/9.toml"), "{e}");
     let e = open(&[mapped(map.clone(), 2), mapped(map.clone(), 2)]);
     assert!(e.to_string().contains("second map"), "{e}");
-    let e = open(&[mapped(map, 3)]);
+    let e = open(&[mapped(map.clone(), 3)]);
     assert!(e.to_string().contains(&format!("serial {serial}")), "{e}");
+    // Modules 1 and 2 are both PR 110, and each has its own serial number: module 1's
+    // map is refused at address 2.
+    let serial1 = sim.with_module(id(1), |s| s.serial_number()).unwrap();
+    assert_ne!(serial1, serial);
+    let mut one = map;
+    one.serial = Some(serial1);
+    let e = open(&[mapped(one, 2)]);
+    assert!(e.to_string().contains(&format!("serial {serial1}")), "{e}");
 }
 
 #[test]
@@ -137,7 +145,8 @@ fn the_simulated_arms_maps_in_fixtures_match_its_module_files() {
         let n = u8::try_from(k + 1).unwrap();
         let m = ModuleTorqueMap::load(id(n), &dir.join(format!("{n}.toml"))).unwrap();
         assert_eq!(m.file.module_id, Some(n));
-        assert_eq!(m.file.serial, Some(spec.serial_number));
+        // The simulated module at address n answers the file's serial plus n - 1.
+        assert_eq!(m.file.serial, Some(spec.serial_number + u32::from(n) - 1));
         let (db, k_true) = (spec.dead_band, spec.torque_per_amp());
         assert!(
             (m.file.dead_band_a - db).abs() / db < 0.05,

@@ -297,7 +297,8 @@ fn discover_finds_the_thesis_arm() {
     let (_bus, _sim, chain) = thesis_arm(ChainConfig::default());
     assert_eq!(chain.dof(), 6);
     let serials: Vec<u32> = chain.infos().iter().map(|i| i.serial).collect();
-    assert_eq!(serials, [110001, 110001, 90001, 90001, 90501, 90501]);
+    // Each module its own serial number: the module file's plus the address minus one.
+    assert_eq!(serials, [110001, 110002, 90003, 90004, 90505, 90506]);
     let ids: Vec<u8> = chain.ids().iter().map(|i| i.get()).collect();
     assert_eq!(ids, [1, 2, 3, 4, 5, 6]);
     // A chain of a missing module fails naming it.

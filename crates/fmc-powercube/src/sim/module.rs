@@ -353,6 +353,15 @@ impl SimModule {
         self.id
     }
 
+    /// The serial number this module answers on `0x1A`: the module file's number plus
+    /// its address minus one, so that two modules of one type (the thesis arm's two PR 110)
+    /// have serial numbers of their own, as real modules do.
+    pub fn serial_number(&self) -> u32 {
+        self.spec
+            .serial_number
+            .wrapping_add(u32::from(self.id.get()) - 1)
+    }
+
     /// The module's type.
     pub fn spec(&self) -> &ModuleSpec {
         &self.spec
@@ -940,7 +949,7 @@ impl SimModule {
             ParamId::DefHomeVel => f(s.homing.velocity),
             ParamId::DefHomeAcc => f(s.homing.acceleration),
             ParamId::DefDioData => V::U32(0),
-            ParamId::DefSerialNo => V::U32(s.serial_number),
+            ParamId::DefSerialNo => V::U32(self.serial_number()),
             ParamId::DefConfig => V::U32(self.default_config().0),
             ParamId::DefIncPerTurn => V::U32(s.increments_per_turn),
             ParamId::DefVersion => V::U16(s.firmware),

@@ -128,7 +128,8 @@ pub struct ModuleSpec {
     pub kind: ModuleKind,
     /// Firmware version answered on `0x1D` (hex-coded, e.g. `0x4638`).
     pub firmware: u16,
-    /// Serial number answered on `0x1A`.
+    /// Serial number of the module at address 1; a simulated module at address `N`
+    /// answers it plus `N − 1` on `0x1A` ([`crate::sim::SimModule::serial_number`]).
     pub serial_number: u32,
     /// Gear ratio `n` (motor turns per output turn).
     pub gear_ratio: f64,
