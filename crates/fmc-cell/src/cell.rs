@@ -30,6 +30,17 @@ pub trait GroundTruth {
     /// The run begins now: the world's scheduled events (the environment's hand pushes)
     /// are timed from here.
     fn begin_run(&mut self) {}
+    /// The true wrench a hand applies to the tool now (base frame, N / N·m; zero when no
+    /// hand pushes).
+    fn hand_wrench(&self) -> fmc_math::nalgebra::Vector6<f64> {
+        fmc_math::nalgebra::Vector6::zeros()
+    }
+    /// Replaces the world's hand push by `hand` (`None`: no push), its time counted from
+    /// the start of the run ([`GroundTruth::begin_run`]); `false` when this world takes no
+    /// hand pushes.
+    fn set_hand(&mut self, _hand: Option<crate::observe::HandPush>) -> bool {
+        false
+    }
 }
 
 /// The backend a cell runs on.
@@ -147,6 +158,9 @@ pub struct Cell {
     pub(crate) clock: AnyClock,
     pub(crate) truth: Option<Box<dyn GroundTruth>>,
     pub(crate) start_q: Vec<f64>,
+    /// The start pose is wherever the arm is when the next run prepares (a hardware cell
+    /// without `start_deg`, until a task sets one).
+    pub(crate) start_from_arm: bool,
     pub(crate) inject: Option<crate::backend::Injector>,
     pub(crate) scheduled: Vec<(u64, InjectedFault)>,
     /// Simulators and servers that must live as long as the cell.
@@ -155,6 +169,74 @@ pub struct Cell {
     pub(crate) guarded: Option<crate::backend::hardware::SharedChain>,
     /// Raised: the hardware run in progress stops ([`Cell::stop_signal`]).
     pub(crate) stop: fmc_powercube::guard::StopSignal,
+}
+
+/// The tool point of the simulated testbed's start pose, base frame, m: where the thesis's
+/// experiment pose `q = (0, −30, −60, 0, 90, 0)°` puts the PowerCube's tool, above the
+/// surfaces of `fixtures/environments/`.
+pub const NOMINAL_TOOL_POSITION_M: [f64; 3] = [0.28, 0.0, -0.229_496_732_002_876_18];
+
+/// The simulated testbed's start pose: the tool at [`NOMINAL_TOOL_POSITION_M`], pointing
+/// down (its z axis along the base's −z).
+pub fn nominal_tool_pose() -> Pose {
+    Pose {
+        rotation: fmc_math::nalgebra::Rotation3::from_euler_angles(core::f64::consts::PI, 0.0, 0.0),
+        translation: Vector3::from(NOMINAL_TOOL_POSITION_M),
+    }
+}
+
+/// The joints where a cell's runs start before a task's own start pose applies: the cell
+/// file's `start_deg`; else, on a simulated cell, the cell's start tool pose (the
+/// presets': [`nominal_tool_pose`]) by inverse kinematics within the joint limits, seeded
+/// at the zero pose clipped into the limits — or that seed itself when the arm cannot
+/// reach the pose (a task's start pose then decides). A hardware cell without `start_deg`
+/// starts where its arm is (read once it is connected).
+fn start_joints(spec: &CellSpec, chain: &Chain) -> Result<Vec<f64>, CellError> {
+    let n = chain.dof();
+    let seed: Vec<f64> = (0..n)
+        .map(|i| {
+            let (lo, hi) = chain.limits_of(i);
+            0.0f64.clamp(lo, hi)
+        })
+        .collect();
+    let q = match (&spec.start_q, &spec.start_pose) {
+        (Some(q), _) if q.len() != n => {
+            return Err(CellError::Invalid(format!(
+                "start_deg has {} values; the robot has {n} joints",
+                q.len(),
+            )));
+        }
+        (Some(q), _) => q.clone(),
+        (None, Some(pose)) => {
+            let mut data = ChainData::new(chain);
+            let options = fmc_kinematics::IkOptions {
+                position_tolerance: 1e-9,
+                orientation_tolerance: 1e-9,
+                ..Default::default()
+            };
+            match fmc_kinematics::solve_ik(chain, &mut data, pose, &seed, &options) {
+                Ok(sol) => sol.q.as_slice().to_vec(),
+                Err(e) => {
+                    tracing::debug!(error = %e, "the cell's start tool pose is out of reach; starting at the zero pose");
+                    seed
+                }
+            }
+        }
+        (None, None) => seed,
+    };
+    for (i, v) in q.iter().enumerate() {
+        let (lo, hi) = chain.limits_of(i);
+        if !(lo..=hi).contains(v) {
+            return Err(CellError::Invalid(format!(
+                "start pose: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
+                i + 1,
+                v.to_degrees(),
+                lo.to_degrees(),
+                hi.to_degrees()
+            )));
+        }
+    }
+    Ok(q)
 }
 
 impl core::fmt::Debug for Cell {
@@ -183,38 +265,11 @@ impl Cell {
         let model = fmc_model::load_with(&robot, &spec.robot_options)
             .map_err(|e| CellError::Model(e.to_string()))?;
         let chain = Chain::from_model(&model);
-        let start_q = match &spec.start_q {
-            Some(q) if q.len() == chain.dof() => q.clone(),
-            Some(q) => {
-                return Err(CellError::Invalid(format!(
-                    "start_deg has {} values; the robot has {} joints",
-                    q.len(),
-                    chain.dof()
-                )));
-            }
-            None if chain.dof() == 6 => fmc_sim::nominal_q().to_vec(),
-            // Another arm starts at its zero pose, clipped into the joint limits (a task
-            // moves it to its own start pose).
-            None => (0..chain.dof())
-                .map(|i| {
-                    let (lo, hi) = chain.limits_of(i);
-                    0.0f64.clamp(lo, hi)
-                })
-                .collect(),
-        };
-        for (i, q) in start_q.iter().enumerate() {
-            let (lo, hi) = chain.limits_of(i);
-            if !(lo..=hi).contains(q) {
-                return Err(CellError::Invalid(format!(
-                    "start pose: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
-                    i + 1,
-                    q.to_degrees(),
-                    lo.to_degrees(),
-                    hi.to_degrees()
-                )));
-            }
-        }
+        let start_q = start_joints(spec, &chain)?;
         let (parts, guarded) = crate::backend::build(spec, &model, &chain, &start_q, world)?;
+        // A hardware cell without a start pose starts where the arm is (read when a run
+        // prepares).
+        let start_from_arm = !spec.is_simulated() && spec.start_q.is_none();
         let mut ft =
             FtPipeline::with_clock(parts.sensor, WrenchProcessor::new(), parts.clock.clone());
         let mount = model
@@ -249,6 +304,7 @@ impl Cell {
             clock: parts.clock,
             truth: parts.truth,
             start_q,
+            start_from_arm,
             inject: parts.inject,
             scheduled: Vec::new(),
             _keep: parts.keep,
@@ -392,6 +448,7 @@ impl Cell {
             }
         }
         self.start_q = q;
+        self.start_from_arm = false;
         Ok(())
     }
 
@@ -418,12 +475,11 @@ impl Cell {
         self.inject.as_mut().is_some_and(|f| f(fault))
     }
 
-    /// The safety limits of a run of `task` on this cell: the cell's, with every force and
-    /// moment limit no higher than the sensor's rated capacity (the robot file's
-    /// `[ft_sensor] capacity`: transverse on x and y, axial on z, as for a tool along ±z)
-    /// and the task's limits
-    /// where they are tighter.
-    pub fn limits_for(&self, task: &fmc_task::Task) -> fmc_control::SafetyLimits {
+    /// The safety limits of this cell: the cell's own (its `[safety]`, else the thesis's
+    /// defaults), with every force and moment limit no higher than the sensor's rated
+    /// capacity (the robot file's `[ft_sensor] capacity`: transverse on x and y, axial on
+    /// z, as for a tool along ±z).
+    pub fn limits(&self) -> fmc_control::SafetyLimits {
         let mut l = self.spec.safety.limits(
             (0..self.chain.dof())
                 .map(|i| self.chain.limits_of(i))
@@ -442,6 +498,19 @@ impl Cell {
                 *w = w.min(c);
             }
         }
+        l
+    }
+
+    /// The tool pose of the start pose (forward kinematics of [`Cell::start_q`]).
+    pub fn start_tool_pose(&self) -> Pose {
+        let mut data = ChainData::new(&self.chain);
+        *forward_kinematics(&self.chain, &mut data, &self.start_q)
+    }
+
+    /// The safety limits of a run of `task` on this cell: [`Cell::limits`], and the
+    /// task's limits where they are tighter.
+    pub fn limits_for(&self, task: &fmc_task::Task) -> fmc_control::SafetyLimits {
+        let mut l = self.limits();
         let t = &task.limits;
         if let Some(f) = t.max_force_n {
             for k in 0..3 {
@@ -585,6 +654,9 @@ impl Cell {
             move |e: crate::erased::DeviceError| CellError::Device { what, source: e }
         };
         self.arm.read(&mut states).map_err(dev("reading the arm"))?;
+        if self.start_from_arm {
+            self.start_q = states.as_slice().iter().map(|s| s.position).collect();
+        }
         let mut cmd = JointCommands::new(n);
         cmd.set_positions(&self.start_q)
             .map_err(|e| CellError::Invalid(e.to_string()))?;
@@ -686,5 +758,60 @@ impl Cell {
                 BiasProgress::Collecting { .. } => {}
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chain(file: &str) -> Chain {
+        Chain::from_model(&fmc_model::load(&fmc_testkit::fixture(file)).unwrap())
+    }
+
+    #[test]
+    fn a_simulated_cell_starts_at_the_testbeds_tool_pose_on_any_arm() {
+        let spec = CellSpec::preset("sim").unwrap();
+        // On the PowerCube, inverse kinematics from the zero pose finds the thesis's
+        // experiment pose q = (0, −30, −60, 0, 90, 0)°.
+        let pc = chain("robots/powercube.toml");
+        let q = start_joints(&spec, &pc).unwrap();
+        let thesis = [0.0, -30.0, -60.0, 0.0, 90.0, 0.0].map(f64::to_radians);
+        for (a, b) in q.iter().zip(thesis) {
+            assert!((a - b).abs() < 1e-7, "{q:?}");
+        }
+        for robot in ["robots/powercube.toml", "robots/redundant7.urdf"] {
+            let c = chain(robot);
+            let q = start_joints(&spec, &c).unwrap();
+            let mut data = ChainData::new(&c);
+            let p = *forward_kinematics(&c, &mut data, &q);
+            let want = nominal_tool_pose();
+            assert!((p.translation - want.translation).norm() < 1e-8, "{robot}");
+            assert!(
+                (p.rotation.inverse() * want.rotation).angle() < 1e-8,
+                "{robot}"
+            );
+            for (i, v) in q.iter().enumerate() {
+                let (lo, hi) = c.limits_of(i);
+                assert!((lo..=hi).contains(v), "{robot}: joint {}", i + 1);
+            }
+        }
+    }
+
+    #[test]
+    fn a_cell_files_start_joints_win_and_must_fit_the_arm() {
+        let mut spec = CellSpec::preset("sim").unwrap();
+        let pc = chain("robots/powercube.toml");
+        spec.start_q = Some(vec![0.1, -0.5, -1.0, 0.0, 1.2, 0.0]);
+        assert_eq!(
+            start_joints(&spec, &pc).unwrap(),
+            spec.start_q.clone().unwrap()
+        );
+        spec.start_q = Some(vec![0.0; 5]);
+        let e = start_joints(&spec, &pc).unwrap_err().to_string();
+        assert!(e.contains("5 values") && e.contains("6 joints"), "{e}");
+        spec.start_q = Some(vec![0.0, 0.0, 0.0, 0.0, 0.0, 100.0]);
+        let e = start_joints(&spec, &pc).unwrap_err().to_string();
+        assert!(e.contains("joint 6"), "{e}");
     }
 }

@@ -201,8 +201,14 @@ pub struct CellSpec {
     /// the file is loaded; modules without one take parameter `0x07` (empty for every
     /// other arm).
     pub torque_maps: Vec<fmc_powercube::ModuleTorqueMap>,
-    /// Where the run starts, rad (`None`: the PowerCube's nominal pose for a six-joint arm).
+    /// Where the runs start, rad (`start_deg`; `None`: [`CellSpec::start_pose`], or where
+    /// a hardware arm is).
     pub start_q: Option<Vec<f64>>,
+    /// Where the runs of a simulated cell start when `start_q` is not given: a tool pose,
+    /// solved by inverse kinematics within the joint limits (simulated cells:
+    /// [`crate::nominal_tool_pose`], the testbed's pose above its surfaces; ignored on
+    /// hardware, which starts where the arm is).
+    pub start_pose: Option<fmc_math::Pose>,
     /// For simulated cells: the contact environment (`None`: the task's).
     pub environment: Option<PathBuf>,
     /// The safety limits.
@@ -255,6 +261,7 @@ impl CellSpec {
             arm,
             torque_maps: Vec::new(),
             start_q: None,
+            start_pose: Some(crate::cell::nominal_tool_pose()),
             environment: None,
             safety: SafetySpec::default(),
             max_rate_hz: 1000.0,
@@ -610,6 +617,8 @@ impl CellSpec {
             arm,
             torque_maps,
             start_q,
+            // A simulated cell starts on the testbed's pose; hardware where its arm is.
+            start_pose: Some(crate::cell::nominal_tool_pose()),
             environment: raw.environment.map(|e| resolve(e.get_ref())),
             safety,
             max_rate_hz: positive(raw.max_rate_hz, 1000.0, "max_rate_hz", &bad)?,

@@ -13,7 +13,10 @@
 //!   per cycle, paced on the cell's clock — with its metrics ([`CellRun`]).
 //! * [`SimulatedCell`]: a simulated cell served as hardware (socketcand + Net F/T on UDP,
 //!   one contact world), for the hardware path without hardware (`fmc sim cell`).
-//! * [`Rig`]: the thesis's set-up on the simulated testbed for the chapter-4 experiments.
+//! * [`Cell::run_controller`]: the one closed loop under every run — any
+//!   [`fmc_control::TaskController`] on any backend, with [`RunObserver`] hooks (start,
+//!   before and after each cycle, stop) that the recorder, the live view, the fault
+//!   schedule, the hardware motion guard and an experiment's actions plug into.
 //!
 //! ```no_run
 //! use fmc_cell::{Cell, CellSpec, SimWorld};
@@ -35,22 +38,23 @@ mod erased;
 mod error;
 mod file;
 mod metrics;
-mod rig;
+mod observe;
 mod run;
 mod serve;
-mod task;
 
 pub use backend::hil::ModuleWorld;
 pub use backend::sim::PlantPacer;
-pub use cell::{BIAS_LOAD_FRACTION, Backend, Cell, GroundTruth, InjectedFault, SimWorld};
+pub use cell::{
+    BIAS_LOAD_FRACTION, Backend, Cell, GroundTruth, InjectedFault, NOMINAL_TOOL_POSITION_M,
+    SimWorld, nominal_tool_pose,
+};
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
 pub use error::CellError;
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
 pub use metrics::{
-    ContactMetrics, MotionMetrics, contact_metrics, force_phases, motion_metrics, normal_series,
-    run_metrics, task_metrics,
+    ContactMetrics, MotionMetrics, contact_metrics, force_phases, motion_metrics, run_metrics,
+    task_metrics,
 };
-pub use rig::{NOMINAL_TOOL_POSITION_M, Record, Rig, RigConfig, RunRecord, nominal_start};
-pub use run::{CellRun, CycleRecord, RunOptions};
+pub use observe::{AfterCycle, BeforeCycle, HandPush, RunEnd, RunObserver, RunStart};
+pub use run::{CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions};
 pub use serve::{ServeConfig, SimulatedCell};
-pub use task::{TaskRun, run_task, run_task_in};

@@ -7,7 +7,6 @@ use fmc_criteria::response as metrics;
 use fmc_math::nalgebra::Vector3;
 use fmc_task::{AxisSpec, FixtureGeometry, PhaseLaw, PhaseSpec, Profile, Task};
 
-use crate::rig::RunRecord;
 use crate::run::CycleRecord;
 
 /// How long after contact the force excess over the reference is summed for
@@ -62,18 +61,6 @@ pub struct ContactMetrics {
     pub peak_force_n: f64,
     /// Why the run ended: `completed` or a stop code.
     pub stopped: String,
-}
-
-/// Normal-force series of a run: (t, true force along −d, reference).
-pub fn normal_series(
-    rec: &RunRecord,
-    d: &Vector3<f64>,
-    reference: impl Fn(f64) -> f64,
-) -> Vec<(f64, f64, f64)> {
-    rec.records
-        .iter()
-        .map(|r| (r.t, -r.contact.dot(d), reference(r.t)))
-        .collect()
 }
 
 impl ContactMetrics {

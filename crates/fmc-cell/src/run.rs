@@ -1,25 +1,27 @@
-//! Running a task on a cell: the one closed loop of fmc — the task's law (figure 4-17
-//! phases around a force law) in the position-based controller, the cell's resolver and
-//! supervisor, paced by the cell's clock, every cycle recorded.
+//! Running a task on a cell, and the one closed loop of fmc ([`Cell::run_controller`]):
+//! any [`TaskController`] — the task's law (figure 4-17 phases around a force law) in the
+//! position-based controller, a torque-level task, or an experiment's own law — with the
+//! cell's resolver and supervisor, paced by the cell's clock, every cycle recorded, with
+//! observers ([`RunObserver`]) hooked into every cycle.
 
 use std::ops::ControlFlow;
-use std::time::Duration;
-
 use std::sync::Arc;
+use std::time::Duration;
 
 use fmc_control::{
     CycleStats, LoopRunner, PositionForceController, Resolver, SafetyLimits, StopReason,
-    Supervisor, TaskLaw, TorqueTaskController,
+    Supervisor, TaskController, TaskLaw, TorqueTaskController,
 };
 use fmc_devices::{Clock as _, ErrorKind, PipelineStats};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_task::Task;
 
-use crate::cell::Cell;
+use crate::cell::{Backend, Cell, GroundTruth};
 use crate::error::CellError;
 use crate::metrics::{
     ContactMetrics, MotionMetrics, force_phases, motion_metrics, run_metrics, task_metrics,
 };
+use crate::observe::{AfterCycle, BeforeCycle, RunEnd, RunObserver, RunStart};
 
 /// One recorded control cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -123,7 +125,7 @@ impl Cell {
     /// [`CellError`] if the cell cannot be prepared, the task does not fit the cell, or
     /// time cannot advance; a safe stop is not an error (it is in [`CellRun::stop`]).
     pub fn run(&mut self, task: &Task) -> Result<CellRun, CellError> {
-        run_task(self, task, &RunOptions::default())
+        self.run_observed(task, &RunOptions::default(), &mut [])
     }
 
     /// As [`Cell::run`], recorded and paced as `options` says.
@@ -133,363 +135,460 @@ impl Cell {
     /// real-time setting fails under [`fmc_rt::RtPolicy::Enforce`]. A run that fails
     /// leaves no recording.
     pub fn run_with(&mut self, task: &Task, options: &RunOptions) -> Result<CellRun, CellError> {
-        run_task(self, task, options)
+        self.run_observed(task, options, &mut [])
     }
-}
 
-/// One cycle as the recorder takes it.
-#[allow(clippy::too_many_arguments)]
-fn sample(
-    k: u64,
-    t: f64,
-    rep: &fmc_control::CycleReport,
-    raw: Option<&fmc_devices::WrenchSample>,
-    ctl: &Controller,
-    normal_force: f64,
-    truth: Option<Vector3<f64>>,
-    dt: f64,
-    busy_s: f64,
-) -> fmc_record::CycleSample {
-    let mut s = fmc_record::CycleSample::new(k, t);
-    s.phase = u16::try_from(ctl.phase()).unwrap_or(u16::MAX);
-    s.wrench = core::array::from_fn(|i| rep.wrench[i]);
-    if let Some(r) = raw {
-        let w = r.wrench.to_vector();
-        s.wrench_sensor = core::array::from_fn(|i| w[i]);
-    }
-    let p = rep.pose.translation;
-    s.position_m = [p.x, p.y, p.z];
-    let q = fmc_math::nalgebra::UnitQuaternion::from_rotation_matrix(&rep.pose.rotation);
-    s.orientation = [q.i, q.j, q.k, q.w];
-    s.du = core::array::from_fn(|i| rep.du[i]);
-    let tw = rep.du / dt;
-    s.twist = core::array::from_fn(|i| tw[i]);
-    s.reference_n = ctl.reference_now();
-    s.normal_force_n = normal_force;
-    if let Some(tp) = truth {
-        s.true_position_m = [tp.x, tp.y, tp.z];
-    }
-    s.set_joints(ctl.commanded(), ctl.measured());
-    s.held = rep.held;
-    s.busy_s = busy_s;
-    s
-}
-
-fn run_task(cell: &mut Cell, task: &Task, options: &RunOptions) -> Result<CellRun, CellError> {
-    if task.rate_hz > cell.spec.max_rate_hz {
-        return Err(CellError::Task(format!(
-            "the task runs at {} Hz; cell `{}` runs at most {} Hz",
-            task.rate_hz, cell.spec.name, cell.spec.max_rate_hz
-        )));
-    }
-    let wall = std::time::Instant::now();
-    if let Some(start) = &task.start {
-        cell.set_start(start)?;
-    }
-    let dt = 1.0 / task.rate_hz;
-    let limits = cell.limits_for(task);
-    let supervisor = Supervisor::new(limits.clone())?;
-    let torque_level = task.phases.iter().any(|p| p.law.is_torque_level());
-    let mut ctl = if torque_level {
-        if !matches!(cell.spec.arm, crate::file::ArmSpec::RigidPlant { .. }) {
+    /// As [`Cell::run_with`], with `observers` hooked into the loop after the cell's own
+    /// ([`RunObserver`]: they see every cycle, may change references, request a stop or
+    /// act on a simulated world).
+    ///
+    /// # Errors
+    /// As [`Cell::run_with`], and an observer's error.
+    pub fn run_observed(
+        &mut self,
+        task: &Task,
+        options: &RunOptions,
+        observers: &mut [&mut dyn RunObserver],
+    ) -> Result<CellRun, CellError> {
+        if task.rate_hz > self.spec.max_rate_hz {
             return Err(CellError::Task(format!(
-                "task `{}` is torque-level (impedance, active stiffness): it needs an arm that takes joint torques, and cell `{}`'s arm takes positions; run it on a rigid-body plant (`plant = \"rigid-body\"` in the task, or `[arm] kind = \"rigid-plant\"` in the cell)",
-                task.name, cell.spec.name
+                "the task runs at {} Hz; cell `{}` runs at most {} Hz",
+                task.rate_hz, self.spec.name, self.spec.max_rate_hz
             )));
         }
-        Controller::Torque(TorqueTaskController::new(
-            cell.chain.clone(),
-            task,
-            supervisor,
-        )?)
-    } else {
-        let law = TaskLaw::new(task)?;
-        let resolver = Resolver::for_task(&Arc::new(cell.chain.clone()), task.redundancy.as_ref())?;
-        Controller::Position(PositionForceController::new(
-            cell.chain.clone(),
-            law,
-            resolver,
-            supervisor,
-            dt,
-        )?)
-    };
-    let mut phases: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
-    phases.push("done".into());
-    let d = task.approach_direction;
-    if let Some(r) = cell.prepare_checked(Duration::from_secs(60))? {
-        // A stop before the first cycle (loaded at bias, or a stop requested during the
-        // move to the start pose): nothing moves. The peak is the true load (simulated
-        // worlds) or the reading the stop names.
-        tracing::warn!(reason = %r, "safe stop before the first cycle");
-        let peak = match &cell.truth {
-            Some(w) => w.contact_force().norm().max(w.contact_force().dot(&-d)),
-            None => r.detail().value.abs(),
-        };
-        let mut metrics = task_metrics(task, &[], None, Some(r));
-        metrics.peak_force_n = metrics.peak_force_n.max(peak);
-        let forcing = force_phases(task);
-        return Ok(CellRun {
-            backend: cell.backend.name(),
-            contact_made: (!forcing.is_empty()).then_some(peak > 0.0),
-            force_phases: forcing.iter().map(|&i| phases[i].clone()).collect(),
-            final_joints: cell.start_q().to_vec(),
-            phases,
-            limits,
-            records: Vec::new(),
-            metrics,
-            motion: MotionMetrics::default(),
-            stop: Some(r),
-            stop_cycle: Some(0),
-            hold_failed: None,
-            loop_stats: CycleStats::default(),
-            sensor_stats: cell.ft.stats(),
-            wall_s: wall.elapsed().as_secs_f64(),
-            recording: None,
-            realtime: None,
-            live: None,
-        });
-    }
-    if let Some(t) = cell.truth.as_mut() {
-        t.begin_run();
-    }
-    let realtime = match options.realtime.as_ref().or(cell.spec.realtime.as_ref()) {
-        None => None,
-        Some(_) if cell.backend != crate::cell::Backend::Hardware => {
-            tracing::info!(
-                backend = cell.backend.name(),
-                "real-time settings apply to hardware cells; a simulated cell runs on simulated time"
-            );
-            None
+        if let Some(start) = &task.start {
+            self.set_start(start)?;
         }
-        Some(cfg) => {
-            let report = fmc_rt::apply(cfg).map_err(|e| CellError::Task(e.to_string()))?;
-            // The deadline pacer keeps the cell's wall clock (its origin), so the sensor's
-            // staleness and the loop's timestamps stay on one time base.
-            let wall = match &cell.clock {
-                fmc_devices::AnyClock::Wall(w) => *w,
-                other => fmc_devices::WallClock::with_origin(
-                    std::time::Instant::now() - other.now().as_duration(),
-                ),
-            };
-            cell.pacer = Box::new(crate::erased::Erased(fmc_rt::DeadlinePacer::new(
-                wall,
-                cfg.spin_margin,
-            )));
-            tracing::info!(?report, "real-time settings");
-            Some(report)
-        }
-    };
-    let recorder = match &options.record {
-        None => None,
-        Some(path) => Some(
-            fmc_record::Recorder::create(
-                path,
-                &fmc_record::RunInfo {
-                    task: task.name.clone(),
-                    backend: cell.backend.name().into(),
-                    phases: phases.clone(),
-                    rate_hz: task.rate_hz,
-                },
-                if options.record_queue == 0 {
-                    4096
-                } else {
-                    options.record_queue
-                },
-            )
-            .map_err(|e| CellError::Task(e.to_string()))?,
-        ),
-    };
-    let live = match &options.live {
-        None => None,
-        Some(cfg) => Some(start_live(
-            cfg,
-            &fmc_record::RunInfo {
-                task: task.name.clone(),
-                backend: cell.backend.name().into(),
-                phases: phases.clone(),
-                rate_hz: task.rate_hz,
-            },
-        )?),
-    };
-    // A simulated cell served live keeps to the wall clock: cycle k no earlier than k
-    // periods after the first.
-    let wall_start = (live.is_some() && cell.backend != crate::cell::Backend::Hardware)
-        .then(std::time::Instant::now);
-    let mut runner = LoopRunner::new(task.rate_hz)?;
-    let cycles = (task.duration * task.rate_hz).round() as u64;
-    let mut records = Vec::with_capacity(cycles as usize);
-    let mut stop = None;
-    let mut stop_cycle = None;
-    let mut stop_force: f64 = 0.0;
-    // A hardware cell's loop runs under a motion guard: the modules' comm watchdog armed
-    // (the loop's exchanges refresh it), a stop signal polled each cycle, the joints held
-    // at the end, halted if the loop fails or panics (the guard dropped unfinished).
-    let mut guard = match &cell.guarded {
-        Some(chain) => Some(
-            fmc_powercube::guard::MotionGuard::new(chain.clone())
-                .map_err(|e| CellError::device("arming the modules' watchdog", e))?,
-        ),
-        None => None,
-    };
-    if guard.is_some() {
-        crate::backend::hardware::termination();
-    }
-    let Cell {
-        ft,
-        arm,
-        pacer,
-        truth,
-        inject,
-        scheduled,
-        clock,
-        stop: stop_signal,
-        ..
-    } = cell;
-    let ran = runner.run(pacer, cycles, |k, t| {
-        if let Some(w) = wall_start {
-            let due = w + Duration::from_secs_f64(t);
-            let now = std::time::Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
+        let limits = self.limits_for(task);
+        let supervisor = Supervisor::new(limits.clone())?;
+        let plan = LoopPlan::for_task(task);
+        if task.phases.iter().any(|p| p.law.is_torque_level()) {
+            if !matches!(self.spec.arm, crate::file::ArmSpec::RigidPlant { .. }) {
+                return Err(CellError::Task(format!(
+                    "task `{}` is torque-level (impedance, active stiffness): it needs an arm that takes joint torques, and cell `{}`'s arm takes positions; run it on a rigid-body plant (`plant = \"rigid-body\"` in the task, or `[arm] kind = \"rigid-plant\"` in the cell)",
+                    task.name, self.spec.name
+                )));
             }
+            let mut ctl = TorqueTaskController::new(self.chain.clone(), task, supervisor)?;
+            self.task_run(task, &mut ctl, limits, &plan, options, observers)
+        } else {
+            let law = TaskLaw::new(task)?;
+            let resolver =
+                Resolver::for_task(&Arc::new(self.chain.clone()), task.redundancy.as_ref())?;
+            let mut ctl = PositionForceController::new(
+                self.chain.clone(),
+                law,
+                resolver,
+                supervisor,
+                1.0 / task.rate_hz,
+            )?;
+            self.task_run(task, &mut ctl, limits, &plan, options, observers)
+        }
+    }
+
+    /// The one loop under a task's run, and the task's metrics of what it recorded.
+    fn task_run<C: TaskController>(
+        &mut self,
+        task: &Task,
+        ctl: &mut C,
+        limits: SafetyLimits,
+        plan: &LoopPlan,
+        options: &RunOptions,
+        observers: &mut [&mut dyn RunObserver],
+    ) -> Result<CellRun, CellError> {
+        let run = self.run_controller(ctl, plan, options, observers)?;
+        let forcing = force_phases(task);
+        let (mut metrics, motion, contact_made) = if run.before_first_cycle {
+            // Nothing moved: the peak is the load the stop saw.
+            let m = task_metrics(task, &[], None, run.stop);
+            (m, MotionMetrics::default(), run.stop_force_n > 0.0)
+        } else {
+            let m = run_metrics(task, &run.records, ctl.contact_time(), run.stop);
+            let motion = motion_metrics(task, &run.records);
+            (m, motion, ctl.contact_time().is_some())
+        };
+        metrics.peak_force_n = metrics.peak_force_n.max(run.stop_force_n);
+        Ok(CellRun {
+            backend: run.backend.name(),
+            force_phases: forcing.iter().map(|&i| plan.phases[i].clone()).collect(),
+            contact_made: (!forcing.is_empty()).then_some(contact_made),
+            final_joints: run.final_joints,
+            phases: plan.phases.clone(),
+            limits,
+            records: run.records,
+            metrics,
+            motion,
+            stop: run.stop,
+            stop_cycle: run.stop_cycle,
+            hold_failed: run.hold_failed,
+            loop_stats: run.loop_stats,
+            sensor_stats: run.sensor_stats,
+            wall_s: run.wall_s,
+            recording: run.recording,
+            realtime: run.realtime,
+            live: run.live,
+        })
+    }
+
+    /// The one closed loop of fmc: prepares the cell (start pose, bias; a sensor loaded at
+    /// the bias stops the run before its first cycle), then runs `ctl` for `plan.cycles`
+    /// cycles or until a safe stop — one [`TaskController::step`] per cycle, paced by the
+    /// cell's clock (simulated time on simulated cells), every cycle recorded — with the
+    /// cell's own observers (the motion guard of a hardware cell, the scheduled faults,
+    /// the recorder, the live view and wall-clock pacing `options` ask for) and then
+    /// `observers`. Every task run ([`Cell::run`]) and every experiment of the thesis's
+    /// reproduction runs here.
+    ///
+    /// # Errors
+    /// [`CellError`] if the cell cannot be prepared, the real-time settings, the recorder
+    /// or the live view cannot start, time cannot advance, an observer refuses, or the
+    /// modules of a completed hardware run do not stop.
+    pub fn run_controller<C: TaskController>(
+        &mut self,
+        ctl: &mut C,
+        plan: &LoopPlan,
+        options: &RunOptions,
+        observers: &mut [&mut dyn RunObserver],
+    ) -> Result<LoopRun, CellError> {
+        let wall = std::time::Instant::now();
+        let d = plan.normal;
+        if let Some(r) = self.prepare_checked(Duration::from_secs(60))? {
+            // A stop before the first cycle (loaded at bias, or a stop requested during the
+            // move to the start pose): nothing moves. The load is the true one (simulated
+            // worlds) or the reading the stop names.
+            tracing::warn!(reason = %r, "safe stop before the first cycle");
+            let load = match &self.truth {
+                Some(w) => w.contact_force().norm().max(w.contact_force().dot(&-d)),
+                None => r.detail().value.abs(),
+            };
+            return Ok(LoopRun {
+                backend: self.backend,
+                records: Vec::new(),
+                stop: Some(r),
+                stop_cycle: Some(0),
+                stop_force_n: load,
+                before_first_cycle: true,
+                final_joints: self.start_q.clone(),
+                hold_failed: None,
+                loop_stats: CycleStats::default(),
+                sensor_stats: self.ft.stats(),
+                wall_s: wall.elapsed().as_secs_f64(),
+                recording: None,
+                realtime: None,
+                live: None,
+            });
+        }
+        if let Some(t) = self.truth.as_mut() {
+            t.begin_run();
+        }
+        let realtime = self.apply_realtime(options)?;
+        let info = fmc_record::RunInfo {
+            task: plan.name.clone(),
+            backend: self.backend.name().into(),
+            phases: plan.phases.clone(),
+            rate_hz: plan.rate_hz,
+        };
+        let dt = 1.0 / plan.rate_hz;
+        let mut recording = crate::observe::Recording {
+            recorder: match &options.record {
+                None => None,
+                Some(path) => Some(
+                    fmc_record::Recorder::create(
+                        path,
+                        &info,
+                        if options.record_queue == 0 {
+                            4096
+                        } else {
+                            options.record_queue
+                        },
+                    )
+                    .map_err(|e| CellError::Task(e.to_string()))?,
+                ),
+            },
+            dt,
+            summary: None,
+        };
+        let mut live = crate::observe::Live {
+            server: match &options.live {
+                None => None,
+                Some(cfg) => Some(start_live(cfg, &info)?),
+            },
+            dt,
+            summary: None,
+        };
+        // A simulated cell served live keeps to the wall clock.
+        let mut pacing = (live.server.is_some() && self.backend != Backend::Hardware)
+            .then(crate::observe::WallPacing::default);
+        // A hardware cell's loop runs under a motion guard: the modules' comm watchdog
+        // armed (the loop's exchanges refresh it), a stop signal polled each cycle, the
+        // joints held at the end, halted if the loop fails or panics (the guard dropped
+        // unfinished).
+        let mut guard = match &self.guarded {
+            Some(chain) => Some(crate::observe::GuardObserver::new(
+                chain.clone(),
+                self.stop.clone(),
+            )?),
+            None => None,
+        };
+        let mut runner = LoopRunner::new(plan.rate_hz)?;
+        let mut records = Vec::with_capacity(usize::try_from(plan.cycles).unwrap_or(0));
+        let mut stop = None;
+        let mut stop_cycle = None;
+        let mut stop_force: f64 = 0.0;
+        let Cell {
+            ft,
+            arm,
+            pacer,
+            truth,
+            inject,
+            scheduled,
+            clock,
+            backend,
+            ..
+        } = self;
+        let mut faults = crate::observe::FaultSchedule(scheduled);
+        let mut own: Vec<&mut dyn RunObserver> = Vec::with_capacity(5);
+        if let Some(p) = pacing.as_mut() {
+            own.push(p);
         }
         if let Some(g) = guard.as_mut() {
-            if let Some(cause) = crate::backend::hardware::stop_requested(stop_signal) {
-                tracing::warn!(%cause, "stop requested");
-                ctl.request_stop();
-            }
-            // Between exchanges (a cycle longer than the refresh period).
-            if let Err(e) = g.keep_alive() {
-                tracing::warn!(error = %e, "watchdog refresh failed");
-            }
+            own.push(g);
         }
-        for (_, f) in scheduled.iter().filter(|(c, _)| *c == k) {
-            if let Some(inj) = inject.as_mut()
-                && !inj(*f)
+        own.push(&mut faults);
+        own.push(&mut recording);
+        own.push(&mut live);
+        {
+            let mut start = RunStart {
+                info: &info,
+                backend: *backend,
+                cycles: plan.cycles,
+                truth: truth.as_deref_mut().map(|t| t as &mut dyn GroundTruth),
+            };
+            each(&mut own, observers, |o| o.on_start(&mut start))?;
+        }
+        let ran = runner.run(pacer, plan.cycles, |k, t| {
             {
-                tracing::warn!(fault = f.name(), "this backend cannot inject the fault");
-            }
-        }
-        // Losses of contact count in the contact phase: after the first contact, while a
-        // force axis lies along the normal.
-        ctl.set_contact_phase();
-        let before = clock.now();
-        let stepped = ctl.step(ft, arm);
-        let busy_s = clock.now().saturating_duration_since(before).as_secs_f64();
-        match stepped {
-            Ok(rep) => {
-                let (normal_force, position) = match truth {
-                    Some(w) => (-w.contact_force().dot(&d), w.tool_position()),
-                    None => (
-                        -Vector3::new(rep.wrench[0], rep.wrench[1], rep.wrench[2]).dot(&d),
-                        rep.pose.translation,
-                    ),
+                let mut before = BeforeCycle {
+                    k,
+                    t,
+                    controller: ctl,
+                    truth: truth.as_deref_mut().map(|t| t as &mut dyn GroundTruth),
+                    inject: inject.as_mut(),
                 };
-                if recorder.is_some() || live.is_some() {
-                    let truth_p = truth.as_ref().map(|w| w.tool_position());
-                    let s = sample(
+                let _ = each(&mut own, observers, |o| {
+                    o.before_cycle(&mut before);
+                    Ok(())
+                });
+            }
+            let started = clock.now();
+            let stepped = ctl.step(ft, arm);
+            let busy_s = clock.now().saturating_duration_since(started).as_secs_f64();
+            match stepped {
+                Ok(rep) => {
+                    let (normal_force, position) = match truth {
+                        Some(w) => (-w.contact_force().dot(&d), w.tool_position()),
+                        None => (
+                            -Vector3::new(rep.wrench[0], rep.wrench[1], rep.wrench[2]).dot(&d),
+                            rep.pose.translation,
+                        ),
+                    };
+                    let record = CycleRecord {
+                        t,
+                        measured: rep.wrench,
+                        normal_force,
+                        reference: ctl.force_reference(),
+                        position,
+                        commanded: rep.pose.translation,
+                        du: rep.du,
+                        phase: ctl.phase(),
+                    };
+                    let after = AfterCycle {
                         k,
                         t,
-                        &rep,
-                        ft.last_raw(),
-                        &ctl,
-                        normal_force,
-                        truth_p,
-                        dt,
+                        report: &rep,
+                        record: &record,
+                        raw: ft.last_raw(),
+                        controller: ctl,
+                        truth: truth.as_deref().map(|t| t as &dyn GroundTruth),
                         busy_s,
-                    );
-                    if let Some(rec) = &recorder {
-                        rec.record(&s);
-                    }
-                    if let Some(l) = &live {
-                        l.publish(&s);
-                    }
+                    };
+                    let _ = each(&mut own, observers, |o| {
+                        o.after_cycle(&after);
+                        Ok(())
+                    });
+                    records.push(record);
+                    ControlFlow::Continue(())
                 }
-                records.push(CycleRecord {
-                    t,
-                    measured: rep.wrench,
-                    normal_force,
-                    reference: ctl.reference_now(),
-                    position,
-                    commanded: rep.pose.translation,
-                    du: rep.du,
-                    phase: ctl.phase(),
-                });
-                ControlFlow::Continue(())
+                Err(r) => {
+                    stop = Some(r);
+                    stop_cycle = Some(k);
+                    // The true normal force at the stop (the value that made it, on a
+                    // simulated world), for the peak.
+                    if let Some(w) = truth.as_ref() {
+                        stop_force = -w.contact_force().dot(&d);
+                    }
+                    ControlFlow::Break(())
+                }
             }
-            Err(r) => {
-                stop = Some(r);
-                stop_cycle = Some(k);
-                // The true normal force at the stop (the value that made it, on a simulated
-                // world), for the peak.
-                if let Some(w) = truth.as_ref() {
-                    stop_force = -w.contact_force().dot(&d);
-                }
-                ControlFlow::Break(())
+        });
+        ran.map_err(|e| CellError::Device {
+            what: "pacing the loop".into(),
+            source: e,
+        })?;
+        if let Some(r) = stop {
+            tracing::warn!(reason = %r.code(), "safe stop");
+        }
+        // The reference as the law defines it at each cycle's time (known only once the
+        // contact time is).
+        for r in &mut records {
+            r.reference = ctl.force_reference_at(r.t);
+        }
+        let end = RunEnd {
+            stop,
+            stop_cycle,
+            records: &records,
+        };
+        each(&mut own, observers, |o| o.on_stop(&end))?;
+        drop(own);
+        Ok(LoopRun {
+            backend: self.backend,
+            records,
+            stop,
+            stop_cycle,
+            stop_force_n: stop_force,
+            before_first_cycle: false,
+            final_joints: ctl.measured().to_vec(),
+            hold_failed: ctl.safe_stop_error(),
+            loop_stats: runner.stats(),
+            sensor_stats: self.ft.stats(),
+            wall_s: wall.elapsed().as_secs_f64(),
+            recording: recording.summary,
+            realtime,
+            live: live.summary,
+        })
+    }
+
+    /// Applies the real-time settings `options` (or the cell file) ask for: on a hardware
+    /// cell the thread's settings and the deadline pacer; a simulated cell runs on
+    /// simulated time, and ignores them.
+    fn apply_realtime(
+        &mut self,
+        options: &RunOptions,
+    ) -> Result<Option<fmc_rt::RtReport>, CellError> {
+        match options.realtime.as_ref().or(self.spec.realtime.as_ref()) {
+            None => Ok(None),
+            Some(_) if self.backend != Backend::Hardware => {
+                tracing::info!(
+                    backend = self.backend.name(),
+                    "real-time settings apply to hardware cells; a simulated cell runs on simulated time"
+                );
+                Ok(None)
+            }
+            Some(cfg) => {
+                let report = fmc_rt::apply(cfg).map_err(|e| CellError::Task(e.to_string()))?;
+                // The deadline pacer keeps the cell's wall clock (its origin), so the
+                // sensor's staleness and the loop's timestamps stay on one time base.
+                let wall = match &self.clock {
+                    fmc_devices::AnyClock::Wall(w) => *w,
+                    other => fmc_devices::WallClock::with_origin(
+                        std::time::Instant::now() - other.now().as_duration(),
+                    ),
+                };
+                self.pacer = Box::new(crate::erased::Erased(fmc_rt::DeadlinePacer::new(
+                    wall,
+                    cfg.spin_margin,
+                )));
+                tracing::info!(?report, "real-time settings");
+                Ok(Some(report))
             }
         }
-    });
-    ran.map_err(|e| CellError::Device {
-        what: "pacing the loop".into(),
-        source: e,
-    })?;
-    if let Some(g) = guard.take() {
-        // Velocity 0 (the servos hold), then the watchdog off; a module that refuses is
-        // halted, and a run that completed then fails.
-        if let Err(e) = g.finish() {
-            tracing::error!(error = %e, "stopping the modules at the end of the run");
-            if stop.is_none() {
-                return Err(CellError::device("stopping the modules", e));
-            }
+    }
+}
+
+/// What the one loop runs: the name, phases and rate a recording is headed with, how many
+/// cycles, and the contact normal of its force measures.
+#[derive(Debug, Clone)]
+pub struct LoopPlan {
+    /// The run's name (the task's).
+    pub name: String,
+    /// The names of the phases (then `done`), indexed by [`CycleRecord::phase`].
+    pub phases: Vec<String>,
+    /// The control rate, Hz.
+    pub rate_hz: f64,
+    /// The number of cycles, unless a safe stop ends the run first.
+    pub cycles: u64,
+    /// The approach direction `d` (unit, base frame): a record's normal force is the
+    /// force along `−d`.
+    pub normal: Vector3<f64>,
+}
+
+impl LoopPlan {
+    /// The plan of a task's run: its name, phases, rate, `duration × rate` cycles and
+    /// approach direction.
+    pub fn for_task(task: &Task) -> LoopPlan {
+        let mut phases: Vec<String> = task.phases.iter().map(|p| p.name.clone()).collect();
+        phases.push("done".into());
+        LoopPlan {
+            name: task.name.clone(),
+            phases,
+            rate_hz: task.rate_hz,
+            cycles: (task.duration * task.rate_hz).round() as u64,
+            normal: task.approach_direction,
         }
     }
-    // The reference as the law defines it at each cycle's time (known only once the
-    // contact time is).
-    for r in &mut records {
-        r.reference = ctl.reference_at(r.t);
+}
+
+/// What [`Cell::run_controller`] returns: the records and how the loop ended, before any
+/// task's metrics.
+#[derive(Debug, Clone)]
+pub struct LoopRun {
+    /// The backend it ran on.
+    pub backend: Backend,
+    /// One record per completed cycle.
+    pub records: Vec<CycleRecord>,
+    /// Why it stopped early, if it did.
+    pub stop: Option<StopReason>,
+    /// The cycle (0-based) in which it stopped (`Some(0)` with no records for a stop
+    /// before the first cycle).
+    pub stop_cycle: Option<u64>,
+    /// The normal force at the stop, N: the true one on a simulated world (0 on hardware);
+    /// for a stop before the first cycle, the load the stop saw.
+    pub stop_force_n: f64,
+    /// Whether the run stopped before its first cycle (at the bias, or on a stop request
+    /// during the move to the start pose).
+    pub before_first_cycle: bool,
+    /// The measured joints at the end, rad (m for a prismatic joint).
+    pub final_joints: Vec<f64>,
+    /// Why the safe-stop hold failed, if it did.
+    pub hold_failed: Option<ErrorKind>,
+    /// Loop statistics on the cell's clock.
+    pub loop_stats: CycleStats,
+    /// The sensor pipeline's counters.
+    pub sensor_stats: PipelineStats,
+    /// Wall time the run took, s.
+    pub wall_s: f64,
+    /// The recording, when the run was recorded.
+    pub recording: Option<fmc_record::RecordingSummary>,
+    /// What the real-time settings did, when asked for.
+    pub realtime: Option<fmc_rt::RtReport>,
+    /// What the live view served, when the run was live.
+    pub live: Option<fmc_live::LiveSummary>,
+}
+
+/// Calls `f` on the cell's own observers, then on the caller's, stopping at the first
+/// error.
+fn each(
+    own: &mut [&mut dyn RunObserver],
+    theirs: &mut [&mut dyn RunObserver],
+    mut f: impl FnMut(&mut dyn RunObserver) -> Result<(), CellError>,
+) -> Result<(), CellError> {
+    for o in own.iter_mut() {
+        f(&mut **o)?;
     }
-    let recording = match recorder {
-        Some(rec) => Some(
-            rec.finish(stop.map(|r| r.code()))
-                .map_err(|e| CellError::Task(e.to_string()))?,
-        ),
-        None => None,
-    };
-    let live = match live {
-        Some(l) => Some(
-            l.finish(stop.map(|r| r.code()))
-                .map_err(|e| CellError::Task(e.to_string()))?,
-        ),
-        None => None,
-    };
-    let mut metrics = run_metrics(task, &records, ctl.contact_time(), stop);
-    metrics.peak_force_n = metrics.peak_force_n.max(stop_force);
-    let motion = motion_metrics(task, &records);
-    let forcing = force_phases(task);
-    let contact_made = (!forcing.is_empty()).then_some(ctl.contact_time().is_some());
-    if let Some(r) = stop {
-        tracing::warn!(reason = %r.code(), "safe stop");
+    for o in theirs.iter_mut() {
+        f(&mut **o)?;
     }
-    Ok(CellRun {
-        backend: cell.backend.name(),
-        force_phases: forcing.iter().map(|&i| phases[i].clone()).collect(),
-        contact_made,
-        final_joints: ctl.measured().to_vec(),
-        phases,
-        limits,
-        records,
-        metrics,
-        motion,
-        stop,
-        stop_cycle,
-        hold_failed: ctl.safe_stop_error(),
-        loop_stats: runner.stats(),
-        sensor_stats: cell.ft.stats(),
-        wall_s: wall.elapsed().as_secs_f64(),
-        recording,
-        realtime,
-        live,
-    })
+    Ok(())
 }
 
 /// Starts the live view of a run and waits for a first subscriber as `config` says (a
@@ -507,90 +606,6 @@ fn start_live(
         }
     }
     Ok(live)
-}
-
-/// The controller a task runs in: the position-based one for displacement laws, the
-/// torque-level one for impedance and active stiffness.
-#[allow(clippy::large_enum_variant)] // one per run
-enum Controller {
-    Position(PositionForceController<TaskLaw>),
-    Torque(TorqueTaskController),
-}
-
-impl Controller {
-    fn step<S: fmc_devices::ForceTorqueSensor, A: fmc_devices::Arm>(
-        &mut self,
-        ft: &mut fmc_devices::FtPipeline<S>,
-        arm: &mut A,
-    ) -> Result<fmc_control::CycleReport, StopReason>
-    where
-        S::Error: 'static,
-    {
-        match self {
-            Self::Position(c) => c.step(ft, arm),
-            Self::Torque(c) => c.step(ft, arm),
-        }
-    }
-    /// Latches [`StopReason::Requested`]: the next step holds the arm and returns it.
-    fn request_stop(&mut self) {
-        match self {
-            Self::Position(c) => {
-                c.supervisor_mut().stop(StopReason::Requested);
-            }
-            // Torque-level tasks run on simulated plants only, which are not guarded.
-            Self::Torque(_) => {}
-        }
-    }
-    fn set_contact_phase(&mut self) {
-        if let Self::Position(c) = self {
-            let reference = c.law().reference_now();
-            let on = c.law().contact_time().is_some() && reference > 0.0;
-            c.supervisor_mut().set_contact_phase(on);
-            c.supervisor_mut().set_contact_reference(reference);
-        }
-    }
-    fn phase(&self) -> usize {
-        match self {
-            Self::Position(c) => c.law().phase(),
-            Self::Torque(c) => c.phase(),
-        }
-    }
-    fn reference_now(&self) -> f64 {
-        match self {
-            Self::Position(c) => c.law().reference_now(),
-            Self::Torque(_) => 0.0,
-        }
-    }
-    fn reference_at(&self, t: f64) -> f64 {
-        match self {
-            Self::Position(c) => c.law().reference_at(t),
-            Self::Torque(_) => 0.0,
-        }
-    }
-    fn contact_time(&self) -> Option<f64> {
-        match self {
-            Self::Position(c) => c.law().contact_time(),
-            Self::Torque(c) => c.contact_time(),
-        }
-    }
-    fn commanded(&self) -> &[f64] {
-        match self {
-            Self::Position(c) => c.commanded(),
-            Self::Torque(c) => c.measured(),
-        }
-    }
-    fn measured(&self) -> &[f64] {
-        match self {
-            Self::Position(c) => c.measured(),
-            Self::Torque(c) => c.measured(),
-        }
-    }
-    fn safe_stop_error(&self) -> Option<ErrorKind> {
-        match self {
-            Self::Position(c) => c.safe_stop_error(),
-            Self::Torque(c) => c.safe_stop_error(),
-        }
-    }
 }
 
 impl crate::file::CellSpec {

@@ -45,8 +45,13 @@ fn reproduce_finds_its_fixtures_from_any_directory() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["schema"], "fmc/reproduce-force-control/v1");
     assert_eq!(v["experiments"].as_array().unwrap().len(), 21);
-    // Standard error is a pipe here: no progress, one final line.
-    let err = stderr_lines(&out);
+    // Standard error is a pipe here: no progress, one final line — besides the warnings
+    // of the cork-pad runs' safe stops (the supervisor stops their train of impacts).
+    let all = stderr_lines(&out);
+    let (stops, err): (Vec<String>, Vec<String>) = all
+        .into_iter()
+        .partition(|l| l.contains(" WARN ") && l.contains("safe stop"));
+    assert!(stops.iter().all(|l| l.contains("contact")), "{stops:?}");
     assert_eq!(err.len(), 1, "{err:?}");
     assert!(
         err[0].starts_with("reproduce force-control 21 experiments in "),

@@ -45,6 +45,26 @@ pub trait CartesianLaw {
     fn step(&mut self, state: &CartesianState) -> Result<Vector6<f64>, ControlError>;
     /// Forgets internal state (integrators, previous errors).
     fn reset(&mut self) {}
+    /// The index of the task phase the law is in (a law of one phase: always 0).
+    fn phase(&self) -> usize {
+        0
+    }
+    /// The force reference along the contact normal in the last cycle, N (0: the law
+    /// regulates no force along a contact normal).
+    fn force_reference(&self) -> f64 {
+        0.0
+    }
+    /// The law's main force reference along the contact normal at time `t` (s from the
+    /// start of the run), as the run's metrics compare the force with it (0: none).
+    fn force_reference_at(&self, _t: f64) -> f64 {
+        0.0
+    }
+    /// When the law detected contact, s from the start (`None`: not yet, or a law that
+    /// detects none). While it is `Some` and the reference positive, the controller's
+    /// supervisor counts losses of contact ([`crate::Supervisor::set_contact_phase`]).
+    fn contact_time(&self) -> Option<f64> {
+        None
+    }
 }
 
 impl<L: CartesianLaw + ?Sized> CartesianLaw for Box<L> {
@@ -53,6 +73,18 @@ impl<L: CartesianLaw + ?Sized> CartesianLaw for Box<L> {
     }
     fn reset(&mut self) {
         L::reset(self);
+    }
+    fn phase(&self) -> usize {
+        L::phase(self)
+    }
+    fn force_reference(&self) -> f64 {
+        L::force_reference(self)
+    }
+    fn force_reference_at(&self, t: f64) -> f64 {
+        L::force_reference_at(self, t)
+    }
+    fn contact_time(&self) -> Option<f64> {
+        L::contact_time(self)
     }
 }
 

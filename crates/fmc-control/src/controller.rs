@@ -290,6 +290,14 @@ impl<L: CartesianLaw> PositionForceController<L> {
             self.hold(arm);
             return Err(r);
         }
+        // Losses of contact count in the contact phase: after the law's first contact,
+        // while it asks for a force along the normal (the reference of its last cycle). A
+        // law that detects no contact leaves the supervisor's contact phase as it was set.
+        if self.law.contact_time().is_some() {
+            let reference = self.law.force_reference();
+            self.supervisor.set_contact_phase(reference > 0.0);
+            self.supervisor.set_contact_reference(reference);
+        }
         // 1. On the first cycle, the arm's state initialises the command.
         if !self.started {
             if let Err(e) = arm.read(&mut self.states) {

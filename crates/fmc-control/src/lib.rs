@@ -46,6 +46,7 @@ mod null_space;
 mod resolve;
 mod runner;
 mod supervisor;
+mod task_controller;
 mod task_law;
 mod torque;
 
@@ -64,5 +65,6 @@ pub use supervisor::{
     DEFAULT_FOLLOWING_ERROR_RAD, JointLimitPolicy, SafetyLimits, SensorVerdict, StabilityLimits,
     StopDetail, StopReason, Supervisor, saturated,
 };
+pub use task_controller::TaskController;
 pub use task_law::TaskLaw;
 pub use torque::TorqueTaskController;

@@ -299,6 +299,18 @@ impl TaskLaw {
 }
 
 impl CartesianLaw for TaskLaw {
+    fn phase(&self) -> usize {
+        self.current
+    }
+    fn force_reference(&self) -> f64 {
+        self.last_reference
+    }
+    fn force_reference_at(&self, t: f64) -> f64 {
+        TaskLaw::reference_at(self, t)
+    }
+    fn contact_time(&self) -> Option<f64> {
+        self.contact_at
+    }
     fn step(&mut self, s: &CartesianState) -> Result<Vector6<f64>, ControlError> {
         let t = self.t;
         let f = Vector3::new(s.wrench[0], s.wrench[1], s.wrench[2]);

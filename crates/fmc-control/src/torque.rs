@@ -153,6 +153,16 @@ impl TorqueTaskController {
         &self.supervisor
     }
 
+    /// The supervisor (to request a stop or reset).
+    pub fn supervisor_mut(&mut self) -> &mut Supervisor {
+        &mut self.supervisor
+    }
+
+    /// The control period, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
     /// The joints as last measured, rad.
     pub fn measured(&self) -> &[f64] {
         &self.q

@@ -11,6 +11,9 @@ pub enum ReproError {
     /// The simulated testbed refused a setting or failed to advance.
     #[error("simulation: {0}")]
     Sim(#[from] fmc_sim::SimError),
+    /// The simulated cell could not be built, prepared or run.
+    #[error("cell: {0}")]
+    Cell(#[from] fmc_cell::CellError),
     /// A controller or supervisor refused its parameters.
     #[error("control: {0}")]
     Control(#[from] fmc_control::ControlError),

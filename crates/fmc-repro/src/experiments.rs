@@ -11,16 +11,19 @@
 
 use std::path::Path;
 
-use fmc_cell::{Rig, RigConfig, RunRecord, TaskRun, run_task_in};
+use fmc_cell::{
+    AfterCycle, BeforeCycle, Cell, CellError, CellSpec, HandPush, LoopPlan, LoopRun, RunObserver,
+    RunOptions, RunStart, SimWorld,
+};
 use fmc_control::{
-    Accommodation, CartesianLaw, PositionForceController, Resolver, SafetyLimits, Supervisor,
-    VirtualFixture, VirtualSpring,
+    Accommodation, CartesianLaw, PositionForceController, Resolver, Supervisor, VirtualFixture,
+    VirtualSpring,
 };
 use fmc_criteria::response::slope_through_origin;
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{M_PER_MM, N_PER_LBF, mm_per_lbf_to_m_per_n};
 use fmc_model::LoadOptions;
-use fmc_sim::{EnvironmentFile, Faults, Fidelity, Rng, ServoParams};
+use fmc_sim::{EnvironmentFile, Rng};
 use fmc_task::{ContactTask, LawSpec, Profile, Task};
 
 use crate::error::ReproError;
@@ -89,62 +92,142 @@ fn lbf(x: f64) -> f64 {
     x * N_PER_LBF
 }
 
-fn rig(
+/// The simulated testbed of the experiments: the `sim` cell (the position-servo plant, the
+/// sensor streaming at 240 Hz into the thesis's pipeline — bias over 100 readings at rest,
+/// 16-point moving average, eq. 4-1 — and the thesis's safety limits), the robot read
+/// with `options`, starting at the testbed's tool pose above `env`'s surface.
+fn cell(
     robot: &Path,
     options: &LoadOptions,
     env: Option<EnvironmentFile>,
     seed: u64,
-) -> Result<Rig, ReproError> {
-    Ok(Rig::with_options(
+) -> Result<Cell, ReproError> {
+    let mut spec = CellSpec::preset("sim")?;
+    spec.robot_options = options.clone();
+    Ok(Cell::build(
+        &spec,
         robot,
-        options,
-        RigConfig {
-            // The nominal tool pose: the PowerCube's nominal_q, another arm's by IK.
-            q0: Vec::new(),
+        &SimWorld {
             environment: env,
-            fidelity: Fidelity::PositionServo(ServoParams::default()),
-            seed: Some(seed),
-            faults: Faults::default(),
-            moving_average: 16,
-            sensor_rate_hz: 240.0,
+            seed,
         },
     )?)
 }
 
+/// The position-based controller of a section-4.2 experiment on `cell`: `law` at `rate`
+/// Hz, damped least squares, the cell's safety limits.
 fn controller<L: CartesianLaw>(
-    rig: &Rig,
+    cell: &Cell,
     law: L,
     rate: f64,
 ) -> Result<PositionForceController<L>, ReproError> {
-    let sup = Supervisor::new(SafetyLimits::thesis_defaults(rig.joint_limits()))?;
+    let sup = Supervisor::new(cell.limits())?;
     Ok(PositionForceController::new(
-        (*rig.chain).clone(),
+        cell.chain().clone(),
         law,
-        Resolver::dls_default(rig.chain.dof()),
+        Resolver::dls_default(cell.chain().dof()),
         sup,
         1.0 / rate,
     )?)
 }
 
-fn stopped(rec: &RunRecord) -> String {
-    rec.stop
+/// A section-4.2 experiment's hooks: the hand push it starts with, its action before each
+/// cycle, and the true hand wrench after each cycle (for its plots and fits).
+struct Pushes<F> {
+    start: Option<HandPush>,
+    before: F,
+    hand: Vec<Vector6<f64>>,
+}
+
+impl<F: FnMut(&mut BeforeCycle<'_>)> RunObserver for Pushes<F> {
+    fn on_start(&mut self, start: &mut RunStart<'_>) -> Result<(), CellError> {
+        if let (Some(h), Some(t)) = (self.start.take(), start.truth.as_mut()) {
+            t.set_hand(Some(h));
+        }
+        Ok(())
+    }
+    fn before_cycle(&mut self, cycle: &mut BeforeCycle<'_>) {
+        (self.before)(cycle);
+    }
+    fn after_cycle(&mut self, cycle: &AfterCycle<'_>) {
+        self.hand
+            .push(cycle.truth.map_or_else(Vector6::zeros, |t| t.hand_wrench()));
+    }
+}
+
+/// The records of a section-4.2 experiment's run, with the true hand wrench of each cycle
+/// and the tool velocity averaged over the previous control period (the velocity of a
+/// position servo fed a staircase varies within a period).
+struct PushRun {
+    run: LoopRun,
+    hand: Vec<Vector6<f64>>,
+    velocity: Vec<Vector3<f64>>,
+}
+
+/// Runs `ctl` on `cell` for `seconds` at `rate` with a hand push `start` from the first
+/// cycle and `before` before each.
+fn run_pushed<L: CartesianLaw>(
+    cell: &mut Cell,
+    ctl: &mut PositionForceController<L>,
+    name: &str,
+    rate: f64,
+    seconds: f64,
+    start: Option<HandPush>,
+    before: impl FnMut(&mut BeforeCycle<'_>),
+) -> Result<PushRun, ReproError> {
+    let plan = LoopPlan {
+        name: name.to_string(),
+        phases: vec![name.to_string(), "done".into()],
+        rate_hz: rate,
+        cycles: (seconds * rate).round() as u64,
+        normal: -Vector3::z(),
+    };
+    let mut pushes = Pushes {
+        start,
+        before,
+        hand: Vec::new(),
+    };
+    let from = cell.start_tool_pose().translation;
+    let run = cell.run_controller(ctl, &plan, &RunOptions::default(), &mut [&mut pushes])?;
+    let mut prev = from;
+    let velocity = run
+        .records
+        .iter()
+        .map(|r| {
+            let v = (r.position - prev) * rate;
+            prev = r.position;
+            v
+        })
+        .collect();
+    Ok(PushRun {
+        run,
+        hand: pushes.hand,
+        velocity,
+    })
+}
+
+fn stopped(run: &LoopRun) -> String {
+    run.stop
         .map_or_else(|| "completed".to_string(), |s| s.code().to_string())
 }
 
-fn push_series(rec: &RunRecord, eq: &Vector3<f64>) -> Vec<Vec<f64>> {
-    rec.records
+fn push_series(rec: &PushRun, eq: &Vector3<f64>) -> Vec<Vec<f64>> {
+    rec.run
+        .records
         .iter()
-        .map(|r| {
+        .zip(&rec.hand)
+        .zip(&rec.velocity)
+        .map(|((r, hand), v)| {
             vec![
                 r.t,
-                r.hand[0],
-                r.hand[2],
+                hand[0],
+                hand[2],
                 r.measured[0],
                 r.measured[2],
                 r.position.x,
                 r.position.z,
-                r.velocity.x,
-                r.velocity.z,
+                v.x,
+                v.z,
                 r.position.x - eq.x,
                 r.position.z - eq.z,
             ]
@@ -179,30 +262,37 @@ pub const PUSH_COLUMNS: &[&str] = &[
 /// [`ReproError`] when the rig, a controller or the simulation fails.
 pub fn accommodation(robot: &Path, options: &LoadOptions) -> Result<Experiment, ReproError> {
     let rate = 15.0;
-    let mut rig = rig(robot, options, None, 41)?;
-    let start = rig.tool_pose().translation;
+    let mut cell = cell(robot, options, None, 41)?;
+    let start = cell.start_tool_pose().translation;
     let w = core::f64::consts::TAU / 13.0;
-    rig.bed
-        .world
-        .borrow_mut()
-        .set_hand(Some(Box::new(move |t: f64, _: &fmc_math::Pose| {
-            Vector6::new(
-                lbf(0.8) * (w * t).cos(),
-                0.0,
-                lbf(0.5) * (2.0 * w * t).cos(),
-                0.0,
-                0.0,
-                0.0,
-            )
-        })));
-    let mut ctl = controller(&rig, Accommodation::thesis(), rate)?;
-    let rec = rig.run(&mut ctl, (13.0 * rate) as u64, |_, _, _| {})?;
+    let hand: HandPush = Box::new(move |t: f64, _: &fmc_math::Pose| {
+        Vector6::new(
+            lbf(0.8) * (w * t).cos(),
+            0.0,
+            lbf(0.5) * (2.0 * w * t).cos(),
+            0.0,
+            0.0,
+            0.0,
+        )
+    });
+    let mut ctl = controller(&cell, Accommodation::thesis(), rate)?;
+    let rec = run_pushed(
+        &mut cell,
+        &mut ctl,
+        "accommodation",
+        rate,
+        13.0,
+        Some(hand),
+        |_| {},
+    )?;
     // Velocity over cycle k follows the command of cycle k-1 (the servo's one-cycle lag).
+    let records = &rec.run.records;
     let pairs = |axis: usize| -> (Vec<f64>, Vec<f64>) {
-        rec.records
-            .windows(2)
-            .filter(|p| p[0].measured[axis].abs() > lbf(0.25))
-            .map(|p| (p[0].measured[axis], p[1].velocity[axis]))
+        records
+            .iter()
+            .zip(rec.velocity.iter().skip(1))
+            .filter(|(r, _)| r.measured[axis].abs() > lbf(0.25))
+            .map(|(r, v)| (r.measured[axis], v[axis]))
             .unzip()
     };
     let (fx, vx) = pairs(0);
@@ -210,7 +300,7 @@ pub fn accommodation(robot: &Path, options: &LoadOptions) -> Result<Experiment, 
     let sx = slope_through_origin(&fx, &vx);
     let sz = slope_through_origin(&fz, &vz);
     let range = |i: usize| {
-        let v: Vec<f64> = rec.records.iter().map(|r| r.position[i]).collect();
+        let v: Vec<f64> = records.iter().map(|r| r.position[i]).collect();
         v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             - v.iter().copied().fold(f64::INFINITY, f64::min)
     };
@@ -232,7 +322,7 @@ pub fn accommodation(robot: &Path, options: &LoadOptions) -> Result<Experiment, 
             ("x_range_m", Some(range(0))),
             ("z_range_m", Some(range(2))),
         ],
-        stopped: stopped(&rec),
+        stopped: stopped(&rec.run),
         columns: PUSH_COLUMNS,
         series: push_series(&rec, &start),
         robot: String::new(),
@@ -248,33 +338,40 @@ pub fn accommodation(robot: &Path, options: &LoadOptions) -> Result<Experiment, 
 /// [`ReproError`] when the rig, a controller or the simulation fails.
 pub fn virtual_spring(robot: &Path, options: &LoadOptions) -> Result<Experiment, ReproError> {
     let rate = 15.0;
-    let mut rig = rig(robot, options, None, 42)?;
-    let eq = rig.tool_pose();
-    let mut ctl = controller(&rig, VirtualSpring::thesis(eq), rate)?;
+    let mut cell = cell(robot, options, None, 42)?;
+    let eq = cell.start_tool_pose();
+    let mut ctl = controller(&cell, VirtualSpring::thesis(eq), rate)?;
     let mut rng = Rng::new(4242);
-    let world = rig.bed.world.clone();
     let mut push = Vector6::zeros();
-    let rec = rig.run(&mut ctl, (30.0 * rate) as u64, |_, k, _| {
-        let c = k % 90;
-        if c == 0 {
-            let a = rng.uniform() * core::f64::consts::TAU;
-            let m = lbf(1.0 + 2.0 * rng.uniform());
-            push = Vector6::new(m * a.cos(), 0.0, m * a.sin(), 0.0, 0.0, 0.0);
-        }
-        let f = if c < 45 { push } else { Vector6::zeros() };
-        world
-            .borrow_mut()
-            .set_hand(Some(Box::new(move |_: f64, _: &fmc_math::Pose| f)));
-    })?;
+    let rec = run_pushed(
+        &mut cell,
+        &mut ctl,
+        "virtual-spring",
+        rate,
+        30.0,
+        None,
+        |c: &mut BeforeCycle<'_>| {
+            let k = c.k % 90;
+            if k == 0 {
+                let a = rng.uniform() * core::f64::consts::TAU;
+                let m = lbf(1.0 + 2.0 * rng.uniform());
+                push = Vector6::new(m * a.cos(), 0.0, m * a.sin(), 0.0, 0.0, 0.0);
+            }
+            let f = if k < 45 { push } else { Vector6::zeros() };
+            if let Some(t) = c.truth.as_mut() {
+                t.set_hand(Some(Box::new(move |_: f64, _: &fmc_math::Pose| f)));
+            }
+        },
+    )?;
     // Static stiffness: displacement against force at the end of each push (last 0.5 s).
     let (mut fx, mut dx, mut fz, mut dz, mut back) = (vec![], vec![], vec![], vec![], 0.0f64);
-    for (k, r) in rec.records.iter().enumerate() {
+    for (k, (r, hand)) in rec.run.records.iter().zip(&rec.hand).enumerate() {
         let c = k % 90;
         let d = r.position - eq.translation;
         if (38..45).contains(&c) {
-            fx.push(r.hand[0]);
+            fx.push(hand[0]);
             dx.push(d.x);
-            fz.push(r.hand[2]);
+            fz.push(hand[2]);
             dz.push(d.z);
         }
         if c == 89 {
@@ -297,7 +394,7 @@ pub fn virtual_spring(robot: &Path, options: &LoadOptions) -> Result<Experiment,
             ),
             ("return_error_m", Some(back)),
         ],
-        stopped: stopped(&rec),
+        stopped: stopped(&rec.run),
         columns: PUSH_COLUMNS,
         series: push_series(&rec, &eq.translation),
         robot: String::new(),
@@ -330,8 +427,8 @@ pub const FIXTURE_COLUMNS: &[&str] = &[
 /// [`ReproError`] when the rig, a controller or the simulation fails.
 pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment, ReproError> {
     let rate = 15.0;
-    let mut rig = rig(robot, options, None, 43)?;
-    let p0 = rig.tool_pose().translation;
+    let mut cell = cell(robot, options, None, 43)?;
+    let p0 = cell.start_tool_pose().translation;
     let (s, c) = 30f64.to_radians().sin_cos();
     let pts = [
         p0,
@@ -342,37 +439,43 @@ pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment
     let k = mm_per_lbf_to_m_per_n(3.5);
     let fixture = VirtualFixture::plane(pts, Vector3::new(k, k, 1.5 * k), lbf(0.25))?;
     let check = fixture.clone();
-    let mut ctl = controller(&rig, fixture, rate)?;
+    let mut ctl = controller(&cell, fixture, rate)?;
     let mut rng = Rng::new(4343);
-    let world = rig.bed.world.clone();
-    let rec = rig.run(&mut ctl, (20.0 * rate) as u64, |_, k, _| {
-        if k % 15 == 0 {
-            let d = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()).normalize();
-            let f = d * lbf(0.5 + 1.5 * rng.uniform());
-            world
-                .borrow_mut()
-                .set_hand(Some(Box::new(move |_: f64, _: &fmc_math::Pose| {
-                    Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0)
-                })));
-        }
-    })?;
-    let dist: Vec<f64> = rec
-        .records
+    let rec = run_pushed(
+        &mut cell,
+        &mut ctl,
+        "virtual-fixture",
+        rate,
+        20.0,
+        None,
+        |c: &mut BeforeCycle<'_>| {
+            if c.k % 15 == 0 {
+                let d = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()).normalize();
+                let f = d * lbf(0.5 + 1.5 * rng.uniform());
+                if let Some(t) = c.truth.as_mut() {
+                    t.set_hand(Some(Box::new(move |_: f64, _: &fmc_math::Pose| {
+                        Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0)
+                    })));
+                }
+            }
+        },
+    )?;
+    let records = &rec.run.records;
+    let dist: Vec<f64> = records
         .iter()
         .map(|r| check.distance(&r.position))
         .collect();
     let max = dist.iter().copied().fold(0.0, f64::max);
     let rms = (dist.iter().map(|d| d * d).sum::<f64>() / dist.len().max(1) as f64).sqrt();
-    let travelled = rec
-        .records
+    let travelled = records
         .windows(2)
         .map(|w| (w[1].position - w[0].position).norm())
         .sum::<f64>();
-    let series = rec
-        .records
+    let series = records
         .iter()
-        .map(|r| {
-            let f = Vector3::new(r.hand[0], r.hand[1], r.hand[2]);
+        .zip(&rec.hand)
+        .map(|(r, hand)| {
+            let f = Vector3::new(hand[0], hand[1], hand[2]);
             let f_plane = f - normal * f.dot(&normal);
             let e = (r.position - p0).dot(&normal);
             let on = r.position - normal * e;
@@ -400,7 +503,7 @@ pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment
             ("rms_plane_error_m", Some(rms)),
             ("path_length_m", Some(travelled)),
         ],
-        stopped: stopped(&rec),
+        stopped: stopped(&rec.run),
         columns: FIXTURE_COLUMNS,
         series,
         robot: String::new(),
@@ -682,10 +785,8 @@ pub fn contact_experiment(
     options: &LoadOptions,
     env: EnvironmentFile,
 ) -> Result<Experiment, ReproError> {
-    let mut task = contact_task(spec, reading);
-    task.tip.clone_from(&options.tip);
-    task.lock = options.lock.iter().map(|(k, v)| (k.clone(), *v)).collect();
-    let run: TaskRun = run_task_in(&task, robot, Some(env))?;
+    let task = contact_task(spec, reading);
+    let run = cell(robot, options, Some(env), spec.seed)?.run(&task)?;
     let m = &run.metrics;
     let (kp, kv, ki) = match spec.law(reading) {
         LawSpec::Pid { kp, kv, ki } => (kp, kv, ki),
@@ -711,10 +812,18 @@ pub fn contact_experiment(
         stopped: m.stopped.clone(),
         columns: CONTACT_COLUMNS,
         series: run
-            .series
+            .records
             .iter()
-            .zip(&run.record.records)
-            .map(|((t, f, r), rec)| vec![*t, *f, rec.measured[2], *r, rec.position.z, rec.du[2]])
+            .map(|r| {
+                vec![
+                    r.t,
+                    r.normal_force,
+                    r.measured[2],
+                    r.reference,
+                    r.position.z,
+                    r.du[2],
+                ]
+            })
             .collect(),
         robot: String::new(),
     })
@@ -759,7 +868,7 @@ pub fn force_control_with(
         }
     }
     let model = fmc_model::load_with(robot, options)
-        .map_err(|e| ReproError::Sim(fmc_sim::SimError::Io(e.to_string())))?;
+        .map_err(|e| ReproError::Cell(CellError::Model(e.to_string())))?;
     let label = match &options.tip {
         Some(tip) => format!("{} (tip {tip})", model.name),
         None => model.name.clone(),

@@ -882,6 +882,19 @@ pub fn report(exps: &[Experiment], figures: &[FigureFile]) -> String {
          **mm/lbf per control cycle** (its plain name) and as **mm/N per cycle** (the name \
          ends in `-mm-per-n`; the gains are 4.448 times larger in SI). Both are per cycle: the \
          thesis's laws are delta controllers (section 4.8).\n\n\
+         **The loop.** The experiments run on the loop that `fmc run` and the hardware path \
+         use (`fmc_cell::Cell::run_controller`, the `sim` cell), not on a separate \
+         experiment rig as before; against that rig's numbers: (1) the sensor streams at \
+         240 Hz whatever the control rate, where the rig streamed round(240 T) readings a \
+         period (250 Hz at 25 Hz), so the 16-point average spans 67 ms and the tracking runs \
+         detect contact one cycle earlier (7.52 s, was 7.56 s); (2) the bias is taken after \
+         the move to the start pose, from the stream, so each run sees another noise \
+         sequence — threshold measures on slow approaches (time to target of compliant \
+         control, the tracking runs' contact impulse) moved by up to a third, the rest by a \
+         few %; (3) the supervisor judges contact: on the cork pad the PID's contact is a \
+         train of impacts, and the run stops `contact-lost` at the third loss of contact \
+         where the rig ran on — the thesis too did not pursue it, the impulses being beyond \
+         the manipulator's quasi-static force limits (section 4.3.2).\n\n\
          ## How the thesis measures, and how fmc does\n\n\
          - **Contact impulse** `contact_impulse_Ns` (sections 4.3.1, 4.3.2, 4.5; figure 4-10): \
          the thesis's `|F·Δt|` is the contact force over the shaded contact-transition zone of \

@@ -2,9 +2,22 @@
 //! testbed.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use fmc_cell::run_task;
+use fmc_cell::{Cell, CellRun, CellSpec, SimWorld};
 use fmc_math::units::lbf_to_n;
 use fmc_task::Task;
+
+/// Runs `task` on the `sim` cell, in its environment.
+fn run_task(task: &Task) -> Result<CellRun, fmc_cell::CellError> {
+    let environment = task
+        .environment
+        .as_ref()
+        .map(|p| fmc_sim::EnvironmentFile::load(p).unwrap());
+    let world = SimWorld {
+        environment,
+        seed: task.seed,
+    };
+    Cell::build(&CellSpec::preset("sim")?, &task.robot, &world)?.run(task)
+}
 
 #[test]
 fn the_four_phase_task_approaches_holds_and_retracts() {
@@ -16,14 +29,24 @@ fn the_four_phase_task_approaches_holds_and_retracts() {
     assert!((3.0..4.5).contains(&tc), "contact at {tc}");
     // Held ~5 lbf during contact, then retracted off the surface.
     let during: Vec<f64> = run
-        .series
+        .records
         .iter()
-        .filter(|s| s.0 > tc + 8.0 && s.0 < tc + 10.0)
-        .map(|s| s.1)
+        .filter(|r| r.t > tc + 8.0 && r.t < tc + 10.0)
+        .map(|r| r.normal_force)
         .collect();
     let mean = during.iter().sum::<f64>() / during.len() as f64;
     assert!((mean - lbf_to_n(5.0)).abs() < 0.1 * lbf_to_n(5.0), "{mean}");
-    assert!(m.final_force_n.abs() < 1e-9, "still touching after retract");
+    // The final force is taken over the force phase (the cell's metrics); after the
+    // retract the tool is off the surface.
+    assert!(
+        (m.final_force_n - lbf_to_n(5.0)).abs() < 0.1 * lbf_to_n(5.0),
+        "{m:?}"
+    );
+    let last = run.records.last().unwrap();
+    assert!(
+        last.normal_force.abs() < 1e-9,
+        "still touching after retract"
+    );
 }
 
 #[test]
@@ -83,7 +106,14 @@ fn the_force_control_experiments_run_to_completion_under_both_readings() {
         );
     }
     for e in &exps {
-        assert_eq!(e.stopped, "completed", "{}", e.name);
+        // On the cork pad the PID's contact is a train of impacts (section 4.3.2: "not
+        // further pursued"): the supervisor stops it after its third loss of contact.
+        let expected = if e.name.starts_with("force-regulation-stiff") {
+            "contact-lost"
+        } else {
+            "completed"
+        };
+        assert_eq!(e.stopped, expected, "{}", e.name);
         assert!(
             e.metrics.iter().all(|(_, v)| v.is_none_or(f64::is_finite)),
             "{}",

@@ -78,8 +78,9 @@ impl Pacer for PlantPacer {
     }
 }
 
-/// The true state of a simulated world, and its hand pushes.
-struct WorldTruth(Testbed, Vec<fmc_sim::HandSpec>);
+/// The true state of a simulated world, its hand pushes, and the world time at which the
+/// run began, s.
+struct WorldTruth(Testbed, Vec<fmc_sim::HandSpec>, f64);
 
 impl GroundTruth for WorldTruth {
     fn contact_force(&self) -> Vector3<f64> {
@@ -89,7 +90,19 @@ impl GroundTruth for WorldTruth {
         self.0.world.borrow().tool_pose().translation
     }
     fn begin_run(&mut self) {
-        start_hands(&mut self.0.world.borrow_mut(), &self.1);
+        let mut w = self.0.world.borrow_mut();
+        self.2 = w.time();
+        start_hands(&mut w, &self.1);
+    }
+    fn hand_wrench(&self) -> fmc_math::nalgebra::Vector6<f64> {
+        self.0.world.borrow().hand_wrench()
+    }
+    fn set_hand(&mut self, hand: Option<crate::observe::HandPush>) -> bool {
+        let t0 = self.2;
+        self.0.world.borrow_mut().set_hand(hand.map(|mut f| {
+            Box::new(move |t: f64, p: &Pose| f(t - t0, p)) as Box<dyn fmc_sim::ExternalForce>
+        }));
+        true
     }
 }
 
@@ -201,7 +214,7 @@ pub(crate) fn build(
         arm: Box::new(Erased(bed.arm())),
         pacer: Box::new(Erased(PlantPacer::new(bed.clone(), rate_hz))),
         clock,
-        truth: Some(Box::new(WorldTruth(bed, hands(world)))),
+        truth: Some(Box::new(WorldTruth(bed, hands(world), 0.0))),
         keep: Vec::new(),
         inject,
     })
