@@ -56,6 +56,30 @@ pub enum DynamicsIdentError {
     /// The identified model is not physical or not a valid robot model.
     #[error("identified model: {0}")]
     Model(String),
+    /// A setting of the procedure is out of its range; nothing was run.
+    #[error("options: {0}")]
+    Options(String),
+    /// A recorded run leaves nothing to hold out of the fit.
+    #[error("too short to hold out a part")]
+    HoldOutTooShort,
+    /// A step of [`crate::identify_dynamics`] failed.
+    #[error("{step}: {source}")]
+    Step {
+        /// The step (or the recorded run's name).
+        step: String,
+        /// Its error.
+        #[source]
+        source: Box<DynamicsIdentError>,
+    },
+    /// An output file could not be written (nothing of it was).
+    #[error("writing {}: {source}", path.display())]
+    Write {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// Samples of joint positions, velocities, accelerations and torques (sample-major,
@@ -736,7 +760,9 @@ pub struct Identification {
 }
 
 /// Runs [`estimate`], [`closest_full_parameters`], [`physically_consistent_parameters`]
-/// (default options, only when the closest parameters are not physical) and [`realise`].
+/// (default options, only when the closest parameters are not physical) and [`realise`]:
+/// [`identify_with`] and [`CompletionOptions::default`]. The whole procedure (excitation,
+/// run, hold-out check, files) is [`crate::identify_dynamics`].
 ///
 /// # Errors
 /// Those of the steps; a failed projection is not an error (it is reported in
@@ -748,6 +774,28 @@ pub fn identify(
     terms: FrictionTerms,
     data: &Dataset,
 ) -> Result<Identification, DynamicsIdentError> {
+    identify_with(
+        prior,
+        prior_friction,
+        base,
+        terms,
+        data,
+        &CompletionOptions::default(),
+    )
+}
+
+/// [`identify`] with the completion's `options`.
+///
+/// # Errors
+/// As [`identify`].
+pub fn identify_with(
+    prior: &RobotModel,
+    prior_friction: &[f64],
+    base: BaseParameters,
+    terms: FrictionTerms,
+    data: &Dataset,
+    options: &CompletionOptions,
+) -> Result<Identification, DynamicsIdentError> {
     let chain = Chain::from_model(prior);
     let n = chain.dof();
     let estimate = estimate(&chain, &base, terms, data)?;
@@ -758,14 +806,8 @@ pub fn identify(
     let theta = if closest_inconsistent.is_empty() {
         closest.clone()
     } else {
-        match physically_consistent_parameters(
-            &base,
-            &theta0,
-            n,
-            &estimate.beta,
-            &closest,
-            &CompletionOptions::default(),
-        ) {
+        match physically_consistent_parameters(&base, &theta0, n, &estimate.beta, &closest, options)
+        {
             Ok(c) => {
                 let t = c.theta.clone();
                 completion = Some(c);

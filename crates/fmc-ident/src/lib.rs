@@ -25,6 +25,7 @@ pub use trifilar::{
 mod base;
 mod estimate;
 mod excitation;
+mod procedure;
 mod recording;
 mod regressor;
 mod rng;
@@ -33,12 +34,17 @@ pub use base::BaseParameters;
 pub use estimate::{
     Completion, CompletionOptions, Dataset, DynamicsIdentError, Estimate, Identification,
     IdentifiedArm, Validation, closest_full_parameters, compare_torques, estimate, identify,
-    inconsistent_links, physically_consistent_parameters, realise, realise_unchecked, stack,
-    validate,
+    identify_with, inconsistent_links, physically_consistent_parameters, realise,
+    realise_unchecked, stack, validate,
 };
 pub use excitation::{
     Excitation, ExcitationLimits, ExcitationOptions, FourierTrajectory, excitation_condition,
     optimise_excitation,
+};
+pub use procedure::{
+    CompletionOutcome, DynamicsIdentOptions, DynamicsIdentReport, ExcitationDesign, FileProvenance,
+    FilterOptions, IdentifiedFiles, Refusal, RunReport, RunSource, SimulatedFriction,
+    SimulationOptions, base_parameter_unit, friction_path, identify_dynamics,
 };
 pub use recording::{Recording, SensorNoise, simulate_run, zero_phase_lowpass};
 pub use regressor::{
