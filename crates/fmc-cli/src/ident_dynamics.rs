@@ -439,7 +439,7 @@ fn json_report(
     v
 }
 
-/// The text output.
+/// The text output: the fit and its base parameters.
 fn text_report(
     a: &DynamicsIdentArgs,
     prior: &RobotModel,
@@ -493,6 +493,17 @@ fn text_report(
     }
     let sig: Vec<String> = est.joint_sigma.iter().map(|s| format!("{s:.4}")).collect();
     writeln!(out, "noise sigma per joint, N*m: {}", sig.join(" "))?;
+    text_checks(a, prior, r, written, out)
+}
+
+/// The text output's validation, completion, friction and files.
+fn text_checks(
+    a: &DynamicsIdentArgs,
+    prior: &RobotModel,
+    r: &DynamicsIdentReport,
+    written: bool,
+    out: &mut dyn Write,
+) -> Result<()> {
     let v = &r.validation;
     let jr: Vec<String> = v
         .joint_relative_rms

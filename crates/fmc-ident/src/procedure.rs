@@ -7,8 +7,9 @@
 //! robot file and the joint-friction file beside it, [`DynamicsIdentReport::files`]), which
 //! [`IdentifiedFiles::write`] writes whole or not at all.
 //!
-//! The steps and their equations are in the documentation of [`crate::estimate`]'s items
-//! and in `docs/identification.md` ("Arm dynamic parameters"); the thesis's eq. 5-29 is the
+//! The steps and their equations are documented with [`estimate`],
+//! [`closest_full_parameters`] and [`physically_consistent_parameters`], and in
+//! `docs/identification.md` ("Arm dynamic parameters"); the thesis's eq. 5-29 is the
 //! friction law of the optional friction columns.
 
 use std::path::{Path, PathBuf};
