@@ -276,7 +276,7 @@ pub enum RunReport {
         /// Simulated (or sampled) duration, s.
         duration_s: f64,
         /// The optimised excitation.
-        excitation: Excitation,
+        excitation: Box<Excitation>,
         /// The simulated arm's friction.
         friction: Option<SimulatedFriction>,
         /// The rate of its drop, s/rad.
@@ -628,7 +628,7 @@ fn simulated(
         noise: sim.noise,
         exact,
         duration_s: if exact { period } else { 2.0 * period },
-        excitation: exc,
+        excitation: Box::new(exc),
         friction: sim.friction,
         friction_rate_s_per_rad: sim.friction_rate_s_per_rad,
         true_beta,

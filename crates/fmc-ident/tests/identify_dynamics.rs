@@ -57,10 +57,8 @@ fn options(terms: FrictionTerms, seed: u64) -> DynamicsIdentOptions {
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "fmc-ident-procedure-{tag}-{}",
-        std::process::id()
-    ));
+    let dir =
+        std::env::temp_dir().join(format!("fmc-ident-procedure-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -113,7 +111,10 @@ fn noisy_run_with_friction_recovers_the_truth_and_writes_both_files() {
     // The base parameters scatter about the truth as their standard deviations say.
     let z = normalised_errors(&r);
     let median = z[z.len() / 2];
-    eprintln!("median |β̂ − β|/σ {median:.2}, largest {:.2}", z[z.len() - 1]);
+    eprintln!(
+        "median |β̂ − β|/σ {median:.2}, largest {:.2}",
+        z[z.len() - 1]
+    );
     assert!(median < 2.0 && z[z.len() - 1] < 6.0, "{z:?}");
 
     // The files: the robot file reloads with the identified torques; the friction file
@@ -139,7 +140,11 @@ fn noisy_run_with_friction_recovers_the_truth_and_writes_both_files() {
     assert_eq!(f.rate_s_per_rad, Some(RATE));
     assert_eq!(f.joints.len(), 6);
     assert_eq!(f.joints[2].coulomb_nm, r.friction_of(2)[0]);
-    assert!(std::fs::read_to_string(&out).unwrap().contains("# Identified by the test"));
+    assert!(
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .contains("# Identified by the test")
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -200,7 +205,10 @@ fn noisy_seven_dof_run_is_completed_with_its_base_parameters_kept() {
         &|_| {},
     )
     .expect("identification");
-    assert!(!r.closest_inconsistent.is_empty(), "the closest are physical");
+    assert!(
+        !r.closest_inconsistent.is_empty(),
+        "the closest are physical"
+    );
     let CompletionOutcome::Applied { completion, .. } = &r.completion else {
         panic!("no completion: {:?}", r.completion);
     };
@@ -209,7 +217,10 @@ fn noisy_seven_dof_run_is_completed_with_its_base_parameters_kept() {
     // The completed model's torques are those of the base parameters: its held-out error
     // is the closest parameters'.
     let (after, before) = (r.validation.relative_rms, r.validation_closest.relative_rms);
-    assert!((after - before).abs() <= 1e-6 * before, "{after} vs {before}");
+    assert!(
+        (after - before).abs() <= 1e-6 * before,
+        "{after} vs {before}"
+    );
     assert!(after < 0.02, "held out {after:e}");
 }
 
@@ -228,7 +239,10 @@ fn friction_columns_against_a_frictionless_arm_are_refused_with_reasons() {
     let Err(Refusal::Inconsistent(parts)) = &r.model else {
         panic!("not refused: {:?}", r.model.as_ref().map(|_| ()));
     };
-    assert_eq!(parts.len(), r.negative_friction.len() + r.inconsistent.len());
+    assert_eq!(
+        parts.len(),
+        r.negative_friction.len() + r.inconsistent.len()
+    );
     assert!(parts.iter().any(|p| p.contains("negative")), "{parts:?}");
     let provenance = FileProvenance {
         producer: "the test",
@@ -279,7 +293,10 @@ fn bad_settings_and_a_short_run_are_typed_errors() {
     match &e {
         DynamicsIdentError::Step { step, source } => {
             assert_eq!(step, "short.csv");
-            assert!(matches!(**source, DynamicsIdentError::HoldOutTooShort), "{e}");
+            assert!(
+                matches!(**source, DynamicsIdentError::HoldOutTooShort),
+                "{e}"
+            );
         }
         other => panic!("{other}"),
     }
@@ -315,7 +332,10 @@ fn files_are_written_whole_or_not_at_all() {
         matches!(&e, DynamicsIdentError::Write { path, .. } if path == &out),
         "{e}"
     );
-    assert!(!friction_path(&out).exists(), "a friction file without its robot");
+    assert!(
+        !friction_path(&out).exists(),
+        "a friction file without its robot"
+    );
     // Both written, and nothing else beside them (no temporary files).
     let out = dir.join("fine.toml");
     r.files(&out, &provenance).unwrap().write().unwrap();
