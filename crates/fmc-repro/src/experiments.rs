@@ -449,7 +449,7 @@ pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment
         20.0,
         None,
         |c: &mut BeforeCycle<'_>| {
-            if c.k % 15 == 0 {
+            if c.k.is_multiple_of(15) {
                 let d = Vector3::new(rng.gaussian(), rng.gaussian(), rng.gaussian()).normalize();
                 let f = d * lbf(0.5 + 1.5 * rng.uniform());
                 if let Some(t) = c.truth.as_mut() {

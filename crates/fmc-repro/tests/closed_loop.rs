@@ -92,7 +92,7 @@ fn accommodation_velocity_is_proportional_to_force_per_axis() {
         // Four pushes of 3 s each, one after the other.
         let pushes = [0.35, -0.5, 0.55, -0.45];
         let rec = common::run(&mut cell, &mut ctl, 45 * 4, |c| {
-            if c.k % 45 == 0 {
+            if c.k.is_multiple_of(45) {
                 let mut f = Vector6::zeros();
                 f[axis] = lbf_to_n(pushes[(c.k / 45) as usize]);
                 common::push(c, f);
