@@ -154,7 +154,7 @@ pub struct Cell {
     /// A hardware cell's chain, for the motion guard of its runs (`None`: simulated).
     pub(crate) guarded: Option<crate::backend::hardware::SharedChain>,
     /// Raised: the hardware run in progress stops ([`Cell::stop_signal`]).
-    pub(crate) stop: fmc_powercube::guard::StopSignal,
+    pub(crate) stop: fmc_rt::StopSignal,
 }
 
 impl core::fmt::Debug for Cell {
@@ -253,7 +253,7 @@ impl Cell {
             scheduled: Vec::new(),
             _keep: parts.keep,
             guarded,
-            stop: fmc_powercube::guard::StopSignal::new(),
+            stop: fmc_rt::StopSignal::new(),
         })
     }
 
@@ -262,7 +262,7 @@ impl Cell {
     /// SIGINT / SIGTERM do — and the modules are stopped by the run's motion guard. It
     /// stays raised: every later run of the cell stops at its first cycle. Simulated cells
     /// ignore it (their runs are unguarded, on simulated time).
-    pub fn stop_signal(&self) -> fmc_powercube::guard::StopSignal {
+    pub fn stop_signal(&self) -> fmc_rt::StopSignal {
         self.stop.clone()
     }
 

@@ -6,7 +6,7 @@
 //! the start pose (the arm then holds short of it).
 //!
 //! The stop request is raised through [`fmc_cell::Cell::stop_signal`], the path SIGINT /
-//! SIGTERM take too (they raise the process's [`fmc_powercube::guard::StopSignal`], polled
+//! SIGTERM take too (they raise the process's [`fmc_rt::StopSignal`], polled
 //! by the same check): a real signal would stay raised for the whole test process.
 #![allow(
     clippy::unwrap_used,

@@ -122,6 +122,26 @@ pub enum PowerCubeError {
     /// The configuration is invalid.
     #[error("configuration: {0}")]
     Config(&'static str),
+    /// A stop was requested (SIGINT / SIGTERM / SIGHUP, or by hand) while a guarded
+    /// module or chain moved ([`crate::guard::MotionGuard::stop_on`]).
+    #[error("interrupted by {0}")]
+    Stopped(fmc_rt::StopCause),
+    /// A guarded wait ([`crate::procedure`]) did not see its motion end in time.
+    #[error("{module}: {what} did not finish within {within:?}")]
+    NotFinished {
+        /// The module.
+        module: ModuleId,
+        /// What was waited for (`homing`, `the move`).
+        what: &'static str,
+        /// How long the wait was (bus time).
+        within: Duration,
+    },
+    /// A scan found no module at all.
+    #[error("no PowerCube module answers on the bus")]
+    NoModules,
+    /// A scan cannot vouch for its list of modules ([`crate::link::ScanReport::problem`]).
+    #[error("{0}")]
+    ScanUntrusted(String),
     /// A current–torque map that cannot be used for a module (it names an address no
     /// module answers at, or was measured on a module with another serial number).
     #[error("{module}: current-torque map {path}: {message}")]
@@ -158,6 +178,7 @@ impl PowerCubeError {
             | PowerCubeError::NotHomed { module }
             | PowerCubeError::OutOfLimits { module, .. }
             | PowerCubeError::UnexpectedReply { module, .. }
+            | PowerCubeError::NotFinished { module, .. }
             | PowerCubeError::TorqueMap { module, .. } => Some(*module),
             PowerCubeError::NotFound(m) => Some(*m),
             _ => None,
@@ -169,9 +190,9 @@ impl Error for PowerCubeError {
     fn kind(&self) -> ErrorKind {
         match self {
             PowerCubeError::Bus { kind, .. } => *kind,
-            PowerCubeError::Timeout { .. } | PowerCubeError::DeadlineMissed { .. } => {
-                ErrorKind::Timeout
-            }
+            PowerCubeError::Timeout { .. }
+            | PowerCubeError::DeadlineMissed { .. }
+            | PowerCubeError::NotFinished { .. } => ErrorKind::Timeout,
             PowerCubeError::Fault { fault, .. } => fault.kind(),
             PowerCubeError::Halted { .. }
             | PowerCubeError::NotHomed { .. }
@@ -182,7 +203,8 @@ impl Error for PowerCubeError {
             | PowerCubeError::WrongLength { .. } => ErrorKind::InvalidCommand,
             PowerCubeError::UnexpectedReply { .. } => ErrorKind::Protocol,
             PowerCubeError::Codec(c) => c.kind(),
-            PowerCubeError::NotFound(_) => ErrorKind::Disconnected,
+            PowerCubeError::NotFound(_) | PowerCubeError::NoModules => ErrorKind::Disconnected,
+            PowerCubeError::ScanUntrusted(_) | PowerCubeError::Stopped(_) => ErrorKind::Other,
             PowerCubeError::Config(_) | PowerCubeError::TorqueMap { .. } => {
                 ErrorKind::Configuration
             }

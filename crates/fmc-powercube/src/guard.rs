@@ -1,6 +1,7 @@
 //! Motion that never outlives its host: [`MotionGuard`] stops the modules it guards on
-//! every way out of the code that moves them, and [`StopSignal`] turns SIGINT / SIGTERM
-//! into a request to stop.
+//! every way out of the code that moves them, and polls a [`StopSignal`] (SIGINT /
+//! SIGTERM / SIGHUP as a stop request; the signal handling is `fmc-rt`'s, not this
+//! crate's).
 //!
 //! A guard owns the device it protects (a [`PowerCube`] or a [`PowerCubeChain`], or a
 //! `&mut` of either) and, from the moment it is made, keeps the modules' **comm
@@ -22,6 +23,14 @@
 //! [`MotionGuard::supervise`] run the wait: it keeps the watchdog fed, polls the device,
 //! and returns when the work is done, the time is up, or a [`StopSignal`] was raised.
 //!
+//! The guard is itself the device it guards: a [`JointModule`] over one module and an
+//! [`Arm`] over a chain, each call refreshing the watchdog when it is due. With a stop
+//! signal attached ([`MotionGuard::stop_on`]) every command and read through it fails
+//! with [`PowerCubeError::Stopped`] once the signal is raised, so a procedure written for
+//! any `JointModule` (`fmc_ident::run_current_torque`) or `Arm` stops on SIGINT / SIGTERM
+//! without knowing of signals. The procedures of `fmc powercube` are in
+//! [`crate::procedure`].
+//!
 //! The same guard serves a one-shot command (`fmc powercube vel`) and a hardware cell's
 //! control loop around a [`PowerCubeChain`]:
 //!
@@ -31,7 +40,8 @@
 //! use std::time::Duration;
 //! use fmc_devices::{Arm, JointCommand, JointCommands, JointStates};
 //! use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
-//! use fmc_powercube::guard::{MotionGuard, StopSignal};
+//! use fmc_powercube::guard::MotionGuard;
+//! use fmc_rt::StopSignal;
 //! use fmc_powercube::sim::SimArm;
 //! use fmc_powercube::{ChainConfig, PowerCubeChain};
 //!
@@ -39,7 +49,7 @@
 //! let _modules = SimArm::thesis(&bus)?;
 //! let mut chain = PowerCubeChain::discover(bus.node(), ChainConfig::default())?;
 //! chain.home_all(Duration::from_secs(30))?;
-//! // In a program: StopSignal::on_termination()? (SIGINT / SIGTERM).
+//! // In a program: fmc_rt::termination()? (SIGINT / SIGTERM / SIGHUP).
 //! let stop = StopSignal::new();
 //! let mut arm = MotionGuard::new(chain)?; // the watchdog is armed from here on
 //! let mut cmd = JointCommands::new(6);
@@ -63,11 +73,13 @@
 //! ```
 
 use std::ops::{Deref, DerefMut};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
 
-use fmc_devices::{Arm, CanBus, Clock, JointCommand, JointCommands, JointModule, Timestamp};
+use fmc_devices::{
+    Arm, CanBus, Clock, ErrorType, JointCommand, JointCommands, JointModule, JointState,
+    JointStates, Timestamp,
+};
+pub use fmc_rt::{StopCause, StopSignal};
 
 use crate::chain::PowerCubeChain;
 use crate::error::PowerCubeError;
@@ -216,101 +228,6 @@ where
     }
 }
 
-/// Why a [`StopSignal`] was raised.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StopCause {
-    /// SIGINT (Ctrl-C).
-    Interrupt,
-    /// SIGTERM.
-    Terminate,
-    /// SIGHUP (the terminal went away).
-    Hangup,
-    /// [`StopSignal::raise`].
-    Requested,
-}
-
-impl core::fmt::Display for StopCause {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(match self {
-            StopCause::Interrupt => "SIGINT",
-            StopCause::Terminate => "SIGTERM",
-            StopCause::Hangup => "SIGHUP",
-            StopCause::Requested => "a stop request",
-        })
-    }
-}
-
-const CAUSE_REQUESTED: usize = 1;
-const CAUSE_INT: usize = 2;
-const CAUSE_TERM: usize = 3;
-const CAUSE_HUP: usize = 4;
-
-/// A request to stop, raised by SIGINT / SIGTERM / SIGHUP
-/// ([`StopSignal::on_termination`]) or by hand ([`StopSignal::raise`]). Cheap to clone;
-/// clones share the flag. Loops poll it ([`StopSignal::raised`], or let
-/// [`MotionGuard::supervise`] do it) and stop their device through the guard.
-#[derive(Debug, Clone, Default)]
-pub struct StopSignal {
-    cause: Arc<AtomicUsize>,
-    first: Arc<AtomicBool>,
-}
-
-impl StopSignal {
-    /// A signal raised only by [`StopSignal::raise`].
-    pub fn new() -> StopSignal {
-        StopSignal::default()
-    }
-
-    /// A signal raised by SIGINT, SIGTERM and SIGHUP (Unix). The first such signal only
-    /// raises it, so the program can stop its modules through their guards; a second
-    /// one ends the process at once (exit status 130), as an impatient operator expects
-    /// — the modules' watchdog then stops them. The handlers stay installed for the
-    /// life of the process. Elsewhere than Unix the signal can only be raised by hand.
-    ///
-    /// # Errors
-    /// The handlers could not be installed.
-    pub fn on_termination() -> std::io::Result<StopSignal> {
-        let s = StopSignal::new();
-        #[cfg(unix)]
-        {
-            use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-            for (sig, cause) in [
-                (SIGINT, CAUSE_INT),
-                (SIGTERM, CAUSE_TERM),
-                (SIGHUP, CAUSE_HUP),
-            ] {
-                // Order matters: the shutdown test runs before the flag is set, so only
-                // a second signal finds it set.
-                signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&s.first))?;
-                signal_hook::flag::register(sig, Arc::clone(&s.first))?;
-                signal_hook::flag::register_usize(sig, Arc::clone(&s.cause), cause)?;
-            }
-        }
-        #[cfg(not(unix))]
-        tracing::warn!("no signal handling on this platform: StopSignal::raise only");
-        Ok(s)
-    }
-
-    /// Raises it by hand.
-    pub fn raise(&self) {
-        self.first.store(true, Ordering::SeqCst);
-        let _ = self
-            .cause
-            .compare_exchange(0, CAUSE_REQUESTED, Ordering::SeqCst, Ordering::SeqCst);
-    }
-
-    /// Why it was raised, if it was.
-    pub fn raised(&self) -> Option<StopCause> {
-        match self.cause.load(Ordering::SeqCst) {
-            0 => None,
-            CAUSE_INT => Some(StopCause::Interrupt),
-            CAUSE_TERM => Some(StopCause::Terminate),
-            CAUSE_HUP => Some(StopCause::Hangup),
-            _ => Some(StopCause::Requested),
-        }
-    }
-}
-
 /// How [`MotionGuard::supervise`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Supervised {
@@ -330,6 +247,7 @@ pub enum Supervised {
 #[derive(Debug)]
 pub struct MotionGuard<D: Guarded> {
     device: Option<D>,
+    stop: Option<StopSignal>,
 }
 
 impl<D: Guarded> MotionGuard<D> {
@@ -341,7 +259,26 @@ impl<D: Guarded> MotionGuard<D> {
         device.arm_watchdog()?;
         Ok(MotionGuard {
             device: Some(device),
+            stop: None,
         })
+    }
+
+    /// Attaches `stop`: once it is raised, every [`JointModule`] / [`Arm`] command and
+    /// read through the guard fails with [`PowerCubeError::Stopped`] (halting still
+    /// works), so the procedure driving the guard ends and the caller
+    /// [`finish`](MotionGuard::finish)es or drops it.
+    pub fn stop_on(mut self, stop: StopSignal) -> MotionGuard<D> {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Refreshes the watchdog if due; the attached signal's cause, as an error, if it
+    /// was raised.
+    fn go_on(&mut self) -> Result<(), PowerCubeError> {
+        if let Some(cause) = self.stop.as_ref().and_then(StopSignal::raised) {
+            return Err(PowerCubeError::Stopped(cause));
+        }
+        self.dev().keep_alive()
     }
 
     fn dev(&mut self) -> &mut D {
@@ -443,6 +380,58 @@ impl<D: Guarded> MotionGuard<D> {
             Some(d) => d,
             None => unreachable!("a MotionGuard's device is taken only once"),
         }
+    }
+}
+
+impl<D: Guarded> ErrorType for MotionGuard<D> {
+    type Error = PowerCubeError;
+}
+
+/// One guarded module as a [`JointModule`]: every call refreshes the watchdog when it is
+/// due; commands and reads fail with [`PowerCubeError::Stopped`] once an attached stop
+/// signal ([`MotionGuard::stop_on`]) is raised.
+impl<D> JointModule for MotionGuard<D>
+where
+    D: Guarded + JointModule<Error = PowerCubeError>,
+{
+    fn state(&mut self) -> Result<JointState, PowerCubeError> {
+        self.go_on()?;
+        self.dev().state()
+    }
+    fn command(&mut self, command: JointCommand) -> Result<(), PowerCubeError> {
+        self.go_on()?;
+        self.dev().command(command)
+    }
+    /// HALT, whatever the stop signal says.
+    fn halt(&mut self) -> Result<(), PowerCubeError> {
+        JointModule::halt(self.dev())
+    }
+}
+
+/// A guarded chain as an [`Arm`]: as the [`JointModule`] above, joint by joint in one
+/// exchange.
+impl<D> Arm for MotionGuard<D>
+where
+    D: Guarded + Arm<Error = PowerCubeError>,
+{
+    fn dof(&self) -> usize {
+        Arm::dof(&**self)
+    }
+    fn read(&mut self, states: &mut JointStates) -> Result<(), PowerCubeError> {
+        self.go_on()?;
+        self.dev().read(states)
+    }
+    fn write(&mut self, commands: &JointCommands) -> Result<(), PowerCubeError> {
+        self.go_on()?;
+        self.dev().write(commands)
+    }
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), PowerCubeError> {
+        self.go_on()?;
+        self.dev().exchange(commands, states)
     }
 }
 

@@ -26,9 +26,12 @@
 //!   [`fmc_devices::Arm::exchange`] (one frame out and one back per module).
 //! * [`guard`] — motion that never outlives its host: [`guard::MotionGuard`] arms the
 //!   modules' comm watchdog and stops a module or a chain on a normal end (velocity 0),
-//!   an error or a panic (HALT); [`guard::StopSignal`] turns SIGINT / SIGTERM into a
-//!   stop request. For one-shot commands (`fmc powercube vel`) and a hardware cell's
-//!   control loop alike.
+//!   an error or a panic (HALT), and polls a stop signal (`fmc_rt::StopSignal`: SIGINT /
+//!   SIGTERM / SIGHUP, whose handling is `fmc-rt`'s). The guard is itself a
+//!   [`fmc_devices::JointModule`] (one module) and [`fmc_devices::Arm`] (a chain). For
+//!   one-shot commands (`fmc powercube vel`) and a hardware cell's control loop alike.
+//! * [`procedure`] — the motion procedures of `fmc powercube` as library calls: target
+//!   selection, guarded homing, a guarded move, a held velocity, current or torque.
 //! * `sim` (feature `sim`, on by default) — simulated modules (motor, harmonic drive,
 //!   friction and dead band, internal loops, soft limits, brake, homing, injectable
 //!   faults) that answer the same frames on any backend; parameters in
@@ -77,6 +80,7 @@ pub mod guard;
 pub mod link;
 mod map_file;
 mod module;
+pub mod procedure;
 #[cfg(feature = "sim")]
 pub mod sim;
 

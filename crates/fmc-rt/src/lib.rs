@@ -10,10 +10,16 @@
 //! On other systems [`apply`] reports every setting as unavailable and the pacer sleeps
 //! with the standard library.
 //!
+//! [`signal`] turns the process's SIGINT / SIGTERM / SIGHUP into a stop request
+//! ([`StopSignal`]) that every loop moving hardware polls.
+//!
 //! `cargo xtask rt-jitter` measures the loop's wake-up lateness at 1 kHz with and without
 //! these settings, beside a minimal C loop doing the same sleep and spin as the floor
 //! (`docs/performance.md`).
 #![warn(missing_docs)]
+
+pub mod signal;
+pub use signal::{StopCause, StopSignal, termination};
 
 use std::time::{Duration, Instant};
 

@@ -5,7 +5,8 @@
 //! The chain is shared ([`SharedChain`]) between the arm the cell drives and the motion
 //! guard ([`fmc_powercube::guard::MotionGuard`]) a run holds around its control loop
 //! (`run.rs`): the modules' comm watchdog is armed for the loop, and the loop is stopped
-//! on a [`StopSignal`] (SIGINT / SIGTERM / SIGHUP, or [`crate::Cell::stop_signal`]).
+//! on a [`StopSignal`] (SIGINT / SIGTERM / SIGHUP through `fmc_rt::termination`, or
+//! [`crate::Cell::stop_signal`]).
 
 use std::path::Path;
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
@@ -15,7 +16,8 @@ use fmc_ati::{NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
 use fmc_can::AnyBus;
 use fmc_can::BusSpec;
 use fmc_devices::{AnyClock, Arm, ErrorType, JointCommands, JointStates, Timestamp, WallClock};
-use fmc_powercube::guard::{Guarded, StopCause, StopSignal};
+use fmc_powercube::guard::Guarded;
+use fmc_rt::{StopCause, StopSignal};
 use fmc_powercube::{ChainConfig, ModuleTorqueMap, PowerCubeChain, PowerCubeError};
 
 use super::Parts;
@@ -87,14 +89,14 @@ impl Guarded for SharedChain {
     }
 }
 
-/// The process's SIGINT / SIGTERM / SIGHUP signal ([`StopSignal::on_termination`]),
-/// installed by the first hardware run; `None` if the handlers could not be installed.
+/// The process's SIGINT / SIGTERM / SIGHUP signal ([`fmc_rt::termination`]), installed
+/// by the first hardware run; `None` if the handlers could not be installed.
 /// Once raised it stays raised: the runs after it stop at their first cycle, and a
 /// second signal ends the process (the modules' watchdog then stops them).
 pub(crate) fn termination() -> Option<&'static StopSignal> {
     static SIGNAL: OnceLock<Option<StopSignal>> = OnceLock::new();
     SIGNAL
-        .get_or_init(|| match StopSignal::on_termination() {
+        .get_or_init(|| match fmc_rt::termination() {
             Ok(s) => Some(s),
             Err(e) => {
                 tracing::warn!(error = %e, "no SIGINT / SIGTERM handling for hardware runs");

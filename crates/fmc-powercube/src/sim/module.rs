@@ -94,6 +94,45 @@ pub enum Injection {
         /// Reported position at which the load hangs straight down, rad.
         vertical_at: f64,
     },
+    /// Gaussian noise on every reported actual position (`ActPos` / `ActPosPrev`), as a
+    /// reading of the angle by eye would have (thesis section 3.1.1.1); the servo and
+    /// the soft limits keep to the true position. Seeded: the same seed, the same
+    /// noise. `sigma_rad = 0` (or a non-finite or negative value) removes it.
+    AngleNoise {
+        /// Standard deviation, rad.
+        sigma_rad: f64,
+        /// Seed of the noise generator.
+        seed: u64,
+    },
+}
+
+/// Seeded standard normal draws (SplitMix64 and Box–Muller) for
+/// [`Injection::AngleNoise`].
+#[derive(Debug, Clone, Copy)]
+struct AngleNoise {
+    sigma_rad: f64,
+    state: u64,
+}
+
+impl AngleNoise {
+    fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// A uniform draw in (0, 1].
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+
+    /// One draw of the noise, rad.
+    fn draw(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        self.sigma_rad * (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -231,6 +270,7 @@ pub struct SimModule {
     load_torque: f64,
     /// `(moment, vertical_at)` of [`Injection::GravityLoad`].
     gravity_load: (f64, f64),
+    angle_noise: Option<AngleNoise>,
     lose_replies: u32,
     temperature: f64,
     supply: f64,
@@ -339,6 +379,7 @@ impl SimModule {
             jammed: false,
             load_torque: 0.0,
             gravity_load: (0.0, 0.0),
+            angle_noise: None,
             lose_replies: 0,
             temperature: 35.0,
             supply: spec.motor.supply_voltage,
@@ -478,6 +519,14 @@ impl SimModule {
                 if moment.is_finite() && moment >= 0.0 && vertical_at.is_finite() {
                     self.gravity_load = (moment, vertical_at);
                 }
+            }
+            Injection::AngleNoise { sigma_rad, seed } => {
+                self.angle_noise = (sigma_rad.is_finite() && sigma_rad > 0.0).then_some(
+                    AngleNoise {
+                        sigma_rad,
+                        state: seed,
+                    },
+                );
             }
         }
     }
@@ -1194,7 +1243,15 @@ impl SimModule {
     fn request(&mut self, req: Request) -> Option<Reply> {
         let ack = !self.config.contains(ConfigWord::DISABLE_ACK);
         match req {
-            Request::Get(p) => self.get(p).map(|value| Reply::Param { param: p, value }),
+            Request::Get(p) => self.get(p).map(|value| {
+                let value = match (p, value, self.angle_noise.as_mut()) {
+                    (ParamId::ActPos | ParamId::ActPosPrev, ParamValue::F32(x), Some(n)) => {
+                        ParamValue::F32((f64::from(x) + n.draw()) as f32)
+                    }
+                    (_, v, _) => v,
+                };
+                Reply::Param { param: p, value }
+            }),
             Request::Set { param, value } => {
                 self.set(param, value);
                 ack.then_some(Reply::SetAck {
@@ -1284,6 +1341,48 @@ mod tests {
             assert!(t < 10.0, "homing did not finish: {:?}", m.state());
         }
         (m, t)
+    }
+
+    fn reported_positions(m: &mut SimModule, t: f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|_| match send(m, t, Request::Get(ParamId::ActPos)) {
+                Some(Reply::Param {
+                    value: ParamValue::F32(x),
+                    ..
+                }) => f64::from(x),
+                r => panic!("{r:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn angle_noise_is_seeded_gaussian_on_the_reported_position_only() {
+        let (mut m, t) = homed();
+        let truth = m.position();
+        let clean = reported_positions(&mut m, t, 3);
+        assert!(clean.iter().all(|x| (x - truth).abs() < 1e-6), "{clean:?}");
+        let sigma = 0.5f64.to_radians();
+        let noise = Injection::AngleNoise {
+            sigma_rad: sigma,
+            seed: 7,
+        };
+        m.inject(noise);
+        let a = reported_positions(&mut m, t, 4000);
+        m.inject(noise);
+        let b = reported_positions(&mut m, t, 4000);
+        assert_eq!(a, b, "the same seed, the same noise");
+        let n = a.len() as f64;
+        let mean = a.iter().map(|x| x - truth).sum::<f64>() / n;
+        let sd = (a.iter().map(|x| (x - truth - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!(mean.abs() < 4.0 * sigma / n.sqrt(), "mean {mean}");
+        assert!((sd - sigma).abs() < 0.05 * sigma, "sd {sd} for {sigma}");
+        assert!((m.position() - truth).abs() < 1e-9, "the plant is untouched");
+        m.inject(Injection::AngleNoise {
+            sigma_rad: 0.0,
+            seed: 7,
+        });
+        let off = reported_positions(&mut m, t, 3);
+        assert!(off.iter().all(|x| (x - truth).abs() < 1e-6), "{off:?}");
     }
 
     #[test]
