@@ -7,21 +7,20 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use fmc_devices::{ErrorType, JointCommand, JointModule, JointState, WallClock};
+use fmc_devices::WallClock;
 use fmc_ident::{
-    BarLoad, CurrentTorquePlan, IdentError, InertiaCorrection, SplitMix, StaticLimits,
-    TrifilarPendulum, fit_current_torque, knife_edge_com, run_current_torque,
+    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, IdentError, InertiaCorrection, KnifeEdge, StaticLimits, TrifilarPendulum, TrifilarResult,
+    fit_current_torque, knife_edge_com, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
 use fmc_powercube::codec::{ModuleId, ParamId};
-use fmc_powercube::guard::{Guarded, MotionGuard};
+use fmc_powercube::guard::MotionGuard;
 use fmc_powercube::link::install_ack_filter;
+use fmc_powercube::procedure::{self, Ended};
 use fmc_powercube::sim::Injection;
-use fmc_powercube::{
-    CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube, PowerCubeError,
-};
+use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube};
 use serde_json::json;
 
 use crate::args::{Numbers, number_list};
@@ -155,53 +154,70 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
     }
 }
 
-/// A module whose angle reads carry seeded Gaussian noise (`--sim-angle-noise-deg`).
-struct NoisyAngle<J> {
-    inner: J,
-    sigma_rad: f64,
-    rng: SplitMix,
-}
-
-impl<J: ErrorType> ErrorType for NoisyAngle<J> {
-    type Error = J::Error;
-}
-
-impl<J: JointModule> JointModule for NoisyAngle<J> {
-    fn state(&mut self) -> Result<JointState, J::Error> {
-        let mut s = self.inner.state()?;
-        s.position += self.sigma_rad * self.rng.normal();
-        Ok(s)
-    }
-    fn command(&mut self, c: JointCommand) -> Result<(), J::Error> {
-        self.inner.command(c)
-    }
-    fn halt(&mut self) -> Result<(), J::Error> {
-        self.inner.halt()
-    }
-}
-
-/// A guarded module as a `JointModule` whose reads also keep the comm watchdog fed.
-struct Watched<'a, D: Guarded>(&'a mut MotionGuard<D>);
-
-impl<D: Guarded + JointModule<Error = PowerCubeError>> ErrorType for Watched<'_, D> {
-    type Error = PowerCubeError;
-}
-
-impl<D: Guarded + JointModule<Error = PowerCubeError>> JointModule for Watched<'_, D> {
-    fn state(&mut self) -> Result<JointState, PowerCubeError> {
-        self.0.keep_alive()?;
-        self.0.state()
-    }
-    fn command(&mut self, c: JointCommand) -> Result<(), PowerCubeError> {
-        self.0.command(c)
-    }
-    fn halt(&mut self) -> Result<(), PowerCubeError> {
-        JointModule::halt(&mut **self.0)
-    }
+/// What `fmc ident current-torque` ran and found, for its output.
+struct CurrentTorqueRun {
+    info: fmc_powercube::ModuleInfo,
+    load: BarLoad,
+    plan_max_current: f64,
+    static_current: f64,
+    points: Vec<CurrentTorquePoint>,
+    fit: CurrentTorqueFit,
 }
 
 fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
-    // Everything checked before the bus is opened.
+    let rig = checked_rig(&a)?;
+    let load = rig.0;
+    let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
+    let (mut bus, sim) = fmc_powercube::sim::open_bus(&a.bus).context("opening the bus")?;
+    install_ack_filter(&mut bus).context("setting CAN filters")?;
+    let vb = bus.virtual_bus();
+    let cfg = ModuleConfig {
+        reply_timeout: Duration::from_millis(a.timeout_ms),
+        // The procedure's efforts are currents: the unit map (effort = current, A).
+        torque_map: Some(CurrentTorqueMap {
+            dead_band: 0.0,
+            torque_per_amp: 1.0,
+        }),
+        ..ModuleConfig::default()
+    };
+    let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
+    let (plan, info, static_current, plan_max_current) =
+        plan_for(&a, load, &mut m, sim.is_some())?;
+    let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
+    let points = sweep_guarded(&a, m, sim.as_ref(), vb, &plan, rig, &ticker)?;
+    let fit = fit_current_torque(&points)?;
+    ticker.finish(&format!("{} points", points.len()));
+    let run = CurrentTorqueRun {
+        info,
+        load,
+        plan_max_current,
+        static_current,
+        points,
+        fit,
+    };
+    if let Some(path) = &a.out {
+        let map = CurrentTorqueMap {
+            dead_band: run.fit.dead_band_a,
+            torque_per_amp: run.fit.slope_nm_per_a,
+        };
+        CurrentTorqueMapFile::new(
+            map,
+            Some(&run.info),
+            Some(run.fit.r2),
+            "fmc ident current-torque (thesis section 3.1.1.1)",
+        )
+        .write_atomic(path)?;
+    }
+    if a.json {
+        print_current_torque_json(&a, &run, out)
+    } else {
+        print_current_torque_text(&a, &run, out)
+    }
+}
+
+/// The bar and weight, the angle limits and the noise option, checked before the bus is
+/// opened; gives the load and the angle noise, rad.
+fn checked_rig(a: &CurrentTorqueArgs) -> Result<(BarLoad, f64)> {
     let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
     if !(a.max_angle_deg.is_finite() && a.max_angle_deg > 0.0 && a.max_angle_deg < 90.0) {
         crate::usage!(
@@ -233,25 +249,23 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
             a.bus
         );
     }
-    let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
-    let (mut bus, sim) = fmc_powercube::sim::open_bus(&a.bus).context("opening the bus")?;
-    install_ack_filter(&mut bus).context("setting CAN filters")?;
-    let vb = bus.virtual_bus();
-    let cfg = ModuleConfig {
-        reply_timeout: Duration::from_millis(a.timeout_ms),
-        // The procedure's efforts are currents: the unit map (effort = current, A).
-        torque_map: Some(CurrentTorqueMap {
-            dead_band: 0.0,
-            torque_per_amp: 1.0,
-        }),
-        ..ModuleConfig::default()
-    };
-    let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
+    Ok((load, noise_rad))
+}
+
+/// The plan of current steps for module `m`, its static limit checked before anything
+/// moves; gives the plan, the module's identification, the static current and the
+/// plan's largest current, A.
+fn plan_for(
+    a: &CurrentTorqueArgs,
+    load: BarLoad,
+    m: &mut PowerCube<&mut fmc_powercube::bus::AnyBus>,
+    is_sim: bool,
+) -> Result<(CurrentTorquePlan, fmc_powercube::ModuleInfo, f64, f64)> {
     let name_slope = m.get_param(ParamId::DefTorqueRatio).ok();
     let info = *m.info();
-    let slope_bound = match (a.slope_bound_nm_per_a, &sim, name_slope) {
+    let slope_bound = match (a.slope_bound_nm_per_a, is_sim, name_slope) {
         (Some(k), _, _) => Some(k),
-        (None, Some(_), Some(v)) => Some(1.25 * v.as_f64()),
+        (None, true, Some(v)) => Some(1.25 * v.as_f64()),
         _ => None,
     };
     // The static limit: a third of MaxCur at most (thesis 3.1.1.1.3), before anything
@@ -277,113 +291,127 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         Err(e) => return Err(e.into()),
     };
     plan.vertical_at = a.vertical_at;
-    let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
+    Ok((plan, info, static_current, plan_max_current))
+}
+
+/// The sweep of [`run_current_torque`] on the module inside a motion guard (homed first
+/// on a simulated bus or with `--home`), stopped on SIGINT / SIGTERM / SIGHUP: the
+/// procedure's next read or command through the guard fails and the module is halted.
+fn sweep_guarded(
+    a: &CurrentTorqueArgs,
+    m: PowerCube<&mut fmc_powercube::bus::AnyBus>,
+    sim: Option<&fmc_powercube::sim::SimArm>,
+    vb: Option<fmc_powercube::bus::VirtualBus>,
+    plan: &CurrentTorquePlan,
+    (load, noise_rad): (BarLoad, f64),
+    ticker: &Ticker,
+) -> Result<Vec<CurrentTorquePoint>> {
+    let id = m.id();
+    let stop = fmc_rt::termination().context("installing the SIGINT / SIGTERM handlers")?;
+    let mut guard = MotionGuard::new(m)
+        .context("arming the watchdog")?
+        .stop_on(stop.clone());
     if a.home || sim.is_some() {
         ticker.stage("homing");
-        m.home_and_wait(Duration::from_secs(60)).context("homing")?;
+        let wait = procedure::HOME_WAIT;
+        if let Ended::Stopped(cause) = procedure::home(&mut guard, wait, &stop).context("homing")? {
+            guard.finish().context("stopping the module")?;
+            bail!("interrupted by {cause} while homing module {}: stopped", a.id);
+        }
     }
     ticker.stage(&format!("{} current steps up and down", a.steps));
-    if let Some(arm) = &sim {
-        // The simulated rig: the bar and weight hung on the module after homing.
-        arm.inject(
-            id,
-            Injection::GravityLoad {
-                moment: load.moment(),
-                vertical_at: a.vertical_at,
-            },
-        );
+    if let Some(arm) = sim {
+        // The simulated rig: the bar and weight hung on the module after homing, and the
+        // angle read with the thesis's reading error if asked.
+        let moment = load.moment();
+        let vertical_at = a.vertical_at;
+        arm.inject(id, Injection::GravityLoad { moment, vertical_at });
+        let seed = a.sim_seed;
+        arm.inject(id, Injection::AngleNoise { sigma_rad: noise_rad, seed });
     }
-    let mut guard = MotionGuard::new(m).context("arming the watchdog")?;
-    let points = {
-        let mut joint = NoisyAngle {
-            inner: Watched(&mut guard),
-            sigma_rad: noise_rad,
-            rng: SplitMix::new(a.sim_seed),
-        };
-        match vb {
-            Some(vb) => run_current_torque(&mut joint, &mut vb.pacer(), &plan)?,
-            None => run_current_torque(&mut joint, &mut WallClock::new(), &plan)?,
-        }
+    let points = match vb {
+        Some(vb) => run_current_torque(&mut guard, &mut vb.pacer(), plan)?,
+        None => run_current_torque(&mut guard, &mut WallClock::new(), plan)?,
     };
     guard.finish().context("stopping the module")?;
-    let fit = fit_current_torque(&points)?;
-    ticker.finish(&format!("{} points", points.len()));
-    if let Some(path) = &a.out {
-        let map = CurrentTorqueMap {
-            dead_band: fit.dead_band_a,
-            torque_per_amp: fit.slope_nm_per_a,
-        };
-        CurrentTorqueMapFile::new(
-            map,
-            Some(&info),
-            Some(fit.r2),
-            "fmc ident current-torque (thesis section 3.1.1.1)",
-        )
-        .write_atomic(path)?;
+    Ok(points)
+}
+
+fn print_current_torque_json(
+    a: &CurrentTorqueArgs,
+    r: &CurrentTorqueRun,
+    out: &mut dyn Write,
+) -> Result<()> {
+    let (info, fit) = (&r.info, &r.fit);
+    let v = json!({
+        "schema": "fmc/ident-current-torque/v1",
+        "module": a.id,
+        "serial": info.serial,
+        "firmware": format!("{:04x}", info.version),
+        "module_max_current_A": info.max_current,
+        "plan_max_current_A": r.plan_max_current,
+        "sim_angle_noise_deg": a.sim_angle_noise_deg,
+        "moment_Nm": r.load.moment(),
+        "static_current_A": r.static_current,
+        "dead_band_A": fit.dead_band_a,
+        "slope_Nm_per_A": fit.slope_nm_per_a,
+        "offset_Nm": fit.offset_nm,
+        "r2": fit.r2,
+        "rms_residual_Nm": fit.rms_residual_nm,
+        "hysteresis_mean_Nm": fit.hysteresis_mean_nm,
+        "hysteresis_max_Nm": fit.hysteresis_max_nm,
+        "hysteresis_per_level": fit.hysteresis_per_level,
+        "residuals_Nm": fit.residuals_nm,
+        "points": r.points
+            .iter()
+            .map(|p| json!({
+                "current_A": p.current_a,
+                "angle_rad": p.angle_rad,
+                "torque_Nm": p.torque_nm,
+                "sweep": p.sweep,
+            }))
+            .collect::<Vec<_>>(),
+        "map_file": a.out.as_ref().map(|p| p.display().to_string()),
+    });
+    writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+    Ok(())
+}
+
+fn print_current_torque_text(
+    a: &CurrentTorqueArgs,
+    r: &CurrentTorqueRun,
+    out: &mut dyn Write,
+) -> Result<()> {
+    let fit = &r.fit;
+    writeln!(out, "module {}: bar moment {:.3} N*m", a.id, r.load.moment())?;
+    writeln!(
+        out,
+        "  current A   angle deg   torque N*m   sweep   residual"
+    )?;
+    for (p, res) in r.points.iter().zip(&fit.residuals_nm) {
+        writeln!(
+            out,
+            "  {:9.3}   {:9.3}   {:10.3}   {:5}   {:+.3}",
+            p.current_a,
+            p.angle_rad.to_degrees(),
+            p.torque_nm,
+            format!("{:?}", p.sweep).to_lowercase(),
+            res
+        )?;
     }
-    if a.json {
-        let v = json!({
-            "schema": "fmc/ident-current-torque/v1",
-            "module": a.id,
-            "serial": info.serial,
-            "firmware": format!("{:04x}", info.version),
-            "module_max_current_A": info.max_current,
-            "plan_max_current_A": plan_max_current,
-            "sim_angle_noise_deg": a.sim_angle_noise_deg,
-            "moment_Nm": load.moment(),
-            "static_current_A": static_current,
-            "dead_band_A": fit.dead_band_a,
-            "slope_Nm_per_A": fit.slope_nm_per_a,
-            "offset_Nm": fit.offset_nm,
-            "r2": fit.r2,
-            "rms_residual_Nm": fit.rms_residual_nm,
-            "hysteresis_mean_Nm": fit.hysteresis_mean_nm,
-            "hysteresis_max_Nm": fit.hysteresis_max_nm,
-            "hysteresis_per_level": fit.hysteresis_per_level,
-            "residuals_Nm": fit.residuals_nm,
-            "points": points
-                .iter()
-                .map(|p| json!({
-                    "current_A": p.current_a,
-                    "angle_rad": p.angle_rad,
-                    "torque_Nm": p.torque_nm,
-                    "sweep": p.sweep,
-                }))
-                .collect::<Vec<_>>(),
-            "map_file": a.out.as_ref().map(|p| p.display().to_string()),
-        });
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-    } else {
-        writeln!(out, "module {}: bar moment {:.3} N*m", a.id, load.moment())?;
-        writeln!(
-            out,
-            "  current A   angle deg   torque N*m   sweep   residual"
-        )?;
-        for (p, r) in points.iter().zip(&fit.residuals_nm) {
-            writeln!(
-                out,
-                "  {:9.3}   {:9.3}   {:10.3}   {:5}   {:+.3}",
-                p.current_a,
-                p.angle_rad.to_degrees(),
-                p.torque_nm,
-                format!("{:?}", p.sweep).to_lowercase(),
-                r
-            )?;
-        }
-        writeln!(
-            out,
-            "dead band {:.4} A, slope {:.4} N*m/A, offset {:.4} N*m, r2 {:.4}, hysteresis \
-             mean {:.3} N*m (max {:.3})",
-            fit.dead_band_a,
-            fit.slope_nm_per_a,
-            fit.offset_nm,
-            fit.r2,
-            fit.hysteresis_mean_nm,
-            fit.hysteresis_max_nm
-        )?;
-        if let Some(p) = &a.out {
-            writeln!(out, "map written to {}", p.display())?;
-        }
+    writeln!(
+        out,
+        "dead band {:.4} A, slope {:.4} N*m/A, offset {:.4} N*m, r2 {:.4}, hysteresis \
+         mean {:.3} N*m (max {:.3})",
+        fit.dead_band_a,
+        fit.slope_nm_per_a,
+        fit.offset_nm,
+        fit.r2,
+        fit.hysteresis_mean_nm,
+        fit.hysteresis_max_nm
+    )?;
+    if let Some(p) = &a.out {
+        writeln!(out, "map written to {}", p.display())?;
     }
     Ok(())
 }
@@ -437,12 +465,22 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
+    print_trifilar_text(&p, correction.as_ref(), measured.as_ref(), com.as_ref(), out)
+}
+
+fn print_trifilar_text(
+    p: &TrifilarPendulum,
+    correction: Option<&(InertiaCorrection, Vec<(f64, f64)>)>,
+    measured: Option<&TrifilarResult>,
+    com: Option<&KnifeEdge>,
+    out: &mut dyn Write,
+) -> Result<()> {
     writeln!(
         out,
         "pendulum: L {} m, r {} m, plate {} kg, plate inertia {:.6} kg*m^2",
         p.string_length_m, p.string_radius_m, p.plate_mass_kg, p.plate_inertia_kgm2
     )?;
-    if let Some((c, pts)) = &correction {
+    if let Some((c, pts)) = correction {
         writeln!(
             out,
             "appendix-D correction e(x) = {:.4} + {:.4}/x from {} runs (rms {:.4}, residual sd \
