@@ -11,7 +11,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use fmc_devices::WallClock;
 use fmc_ident::{
-    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, IdentError, InertiaCorrection, KnifeEdge, StaticLimits, TrifilarPendulum, TrifilarResult,
+    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, IdentError,
+    InertiaCorrection, KnifeEdge, StaticLimits, TrifilarPendulum, TrifilarResult,
     fit_current_torque, knife_edge_com, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
@@ -181,8 +182,7 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         ..ModuleConfig::default()
     };
     let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
-    let (plan, info, static_current, plan_max_current) =
-        plan_for(&a, load, &mut m, sim.is_some())?;
+    let (plan, info, static_current, plan_max_current) = plan_for(&a, load, &mut m, sim.is_some())?;
     let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
     let points = sweep_guarded(&a, m, sim.as_ref(), vb, &plan, rig, &ticker)?;
     let fit = fit_current_torque(&points)?;
@@ -316,7 +316,10 @@ fn sweep_guarded(
         let wait = procedure::HOME_WAIT;
         if let Ended::Stopped(cause) = procedure::home(&mut guard, wait, &stop).context("homing")? {
             guard.finish().context("stopping the module")?;
-            bail!("interrupted by {cause} while homing module {}: stopped", a.id);
+            bail!(
+                "interrupted by {cause} while homing module {}: stopped",
+                a.id
+            );
         }
     }
     ticker.stage(&format!("{} current steps up and down", a.steps));
@@ -325,9 +328,21 @@ fn sweep_guarded(
         // angle read with the thesis's reading error if asked.
         let moment = load.moment();
         let vertical_at = a.vertical_at;
-        arm.inject(id, Injection::GravityLoad { moment, vertical_at });
+        arm.inject(
+            id,
+            Injection::GravityLoad {
+                moment,
+                vertical_at,
+            },
+        );
         let seed = a.sim_seed;
-        arm.inject(id, Injection::AngleNoise { sigma_rad: noise_rad, seed });
+        arm.inject(
+            id,
+            Injection::AngleNoise {
+                sigma_rad: noise_rad,
+                seed,
+            },
+        );
     }
     let points = match vb {
         Some(vb) => run_current_torque(&mut guard, &mut vb.pacer(), plan)?,
@@ -383,7 +398,12 @@ fn print_current_torque_text(
     out: &mut dyn Write,
 ) -> Result<()> {
     let fit = &r.fit;
-    writeln!(out, "module {}: bar moment {:.3} N*m", a.id, r.load.moment())?;
+    writeln!(
+        out,
+        "module {}: bar moment {:.3} N*m",
+        a.id,
+        r.load.moment()
+    )?;
     writeln!(
         out,
         "  current A   angle deg   torque N*m   sweep   residual"
@@ -465,7 +485,13 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
-    print_trifilar_text(&p, correction.as_ref(), measured.as_ref(), com.as_ref(), out)
+    print_trifilar_text(
+        &p,
+        correction.as_ref(),
+        measured.as_ref(),
+        com.as_ref(),
+        out,
+    )
 }
 
 fn print_trifilar_text(

@@ -404,12 +404,19 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
         }
         if let Some(t) = r.moved_back_to {
             let n = id.get();
-            writeln!(out, "{n:>2}  moved back inside the soft limits to {t:+.5} {}", u.text())?;
+            writeln!(
+                out,
+                "{n:>2}  moved back inside the soft limits to {t:+.5} {}",
+                u.text()
+            )?;
         }
         writeln!(out, "{}", status_line(id, &r.after, u))?;
         if !r.ready() {
             let n = id.get();
-            writeln!(out, "{n:>2}  reset, not homed: home it next (fmc powercube home --id {n})")?;
+            writeln!(
+                out,
+                "{n:>2}  reset, not homed: home it next (fmc powercube home --id {n})"
+            )?;
         }
     }
     Ok(())

@@ -132,7 +132,10 @@ fn a_move_reaches_its_target_or_is_released_or_stopped() {
     }
     m.link_mut().sleep(Duration::from_millis(2500)).unwrap();
     let (p, v, s) = sim_state(&sim, 1);
-    assert!(p < 1.5 && v.abs() < 1e-3 && !s.contains(CubeState::HALTED), "{p} {v} {s}");
+    assert!(
+        p < 1.5 && v.abs() < 1e-3 && !s.contains(CubeState::HALTED),
+        "{p} {v} {s}"
+    );
 }
 
 #[test]
@@ -150,7 +153,10 @@ fn a_held_velocity_runs_for_its_time_and_a_signal_ends_a_hold() {
         panic!("{end:?}");
     };
     assert!((status.velocity - 0.2).abs() < 0.01, "{}", status.velocity);
-    assert!(ran >= Duration::from_millis(500) && ran < Duration::from_millis(600), "{ran:?}");
+    assert!(
+        ran >= Duration::from_millis(500) && ran < Duration::from_millis(600),
+        "{ran:?}"
+    );
     let mut m = open(&bus, 1);
     m.link_mut().sleep(Duration::from_millis(500)).unwrap();
     let (_, v, s) = sim_state(&sim, 1);
@@ -163,9 +169,14 @@ fn a_held_velocity_runs_for_its_time_and_a_signal_ends_a_hold() {
             stop.raise();
         })
     };
-    let end =
-        procedure::hold(open(&bus, 1), Setpoint::Current(0.5), false, Run::UntilStopped, &stop)
-            .unwrap();
+    let end = procedure::hold(
+        open(&bus, 1),
+        Setpoint::Current(0.5),
+        false,
+        Run::UntilStopped,
+        &stop,
+    )
+    .unwrap();
     raiser.join().unwrap();
     assert!(
         matches!(
@@ -180,8 +191,14 @@ fn a_held_velocity_runs_for_its_time_and_a_signal_ends_a_hold() {
     assert!(!watchdog_on(&mut open(&bus, 1)));
     // Not homed: refused, and nothing moved.
     let (bus, sim) = arm(1);
-    let e = procedure::hold(open(&bus, 1), Setpoint::Velocity(0.2), false, Run::Momentary, &stop)
-        .unwrap_err();
+    let e = procedure::hold(
+        open(&bus, 1),
+        Setpoint::Velocity(0.2),
+        false,
+        Run::Momentary,
+        &stop,
+    )
+    .unwrap_err();
     assert!(matches!(e, PowerCubeError::NotHomed { .. }), "{e}");
     assert!(sim_state(&sim, 1).1.abs() < 1e-6);
 }
@@ -203,7 +220,10 @@ fn a_guarded_module_is_a_joint_module_that_feeds_the_watchdog_and_obeys_its_sign
     assert!(!sim_state(&sim, 1).2.contains(CubeState::COMM_ERROR));
     stop.raise();
     let e = JointModule::state(&mut g).unwrap_err();
-    assert!(matches!(e, PowerCubeError::Stopped(StopCause::Requested)), "{e}");
+    assert!(
+        matches!(e, PowerCubeError::Stopped(StopCause::Requested)),
+        "{e}"
+    );
     let e = g.command(JointCommand::velocity(0.3).unwrap()).unwrap_err();
     assert!(matches!(e, PowerCubeError::Stopped(_)), "{e}");
     let mut m = g.finish().unwrap();

@@ -144,7 +144,10 @@ mod tests {
         assert_eq!(s.raised(), Some(StopCause::Requested));
         s.raise();
         assert_eq!(c.raised(), Some(StopCause::Requested));
-        assert_eq!(StopSignal::new().raised_or(Some(&s)), Some(StopCause::Requested));
+        assert_eq!(
+            StopSignal::new().raised_or(Some(&s)),
+            Some(StopCause::Requested)
+        );
         assert_eq!(StopSignal::new().raised_or(None), None);
     }
 

@@ -17,8 +17,8 @@ use fmc_can::AnyBus;
 use fmc_can::BusSpec;
 use fmc_devices::{AnyClock, Arm, ErrorType, JointCommands, JointStates, Timestamp, WallClock};
 use fmc_powercube::guard::Guarded;
-use fmc_rt::{StopCause, StopSignal};
 use fmc_powercube::{ChainConfig, ModuleTorqueMap, PowerCubeChain, PowerCubeError};
+use fmc_rt::{StopCause, StopSignal};
 
 use super::Parts;
 use crate::cell::Backend;

@@ -521,12 +521,11 @@ impl SimModule {
                 }
             }
             Injection::AngleNoise { sigma_rad, seed } => {
-                self.angle_noise = (sigma_rad.is_finite() && sigma_rad > 0.0).then_some(
-                    AngleNoise {
+                self.angle_noise =
+                    (sigma_rad.is_finite() && sigma_rad > 0.0).then_some(AngleNoise {
                         sigma_rad,
                         state: seed,
-                    },
-                );
+                    });
             }
         }
     }
@@ -1376,7 +1375,10 @@ mod tests {
         let sd = (a.iter().map(|x| (x - truth - mean).powi(2)).sum::<f64>() / n).sqrt();
         assert!(mean.abs() < 4.0 * sigma / n.sqrt(), "mean {mean}");
         assert!((sd - sigma).abs() < 0.05 * sigma, "sd {sd} for {sigma}");
-        assert!((m.position() - truth).abs() < 1e-9, "the plant is untouched");
+        assert!(
+            (m.position() - truth).abs() < 1e-9,
+            "the plant is untouched"
+        );
         m.inject(Injection::AngleNoise {
             sigma_rad: 0.0,
             seed: 7,
