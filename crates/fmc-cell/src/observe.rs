@@ -246,14 +246,14 @@ pub type HandPush = Box<dyn FnMut(f64, &Pose) -> Vector6<f64> + Send>;
 /// modules halted if the loop fails or panics (the guard dropped unfinished).
 pub(crate) struct GuardObserver {
     guard: Option<fmc_powercube::guard::MotionGuard<crate::backend::hardware::SharedChain>>,
-    signal: fmc_powercube::guard::StopSignal,
+    signal: fmc_rt::StopSignal,
 }
 
 impl GuardObserver {
     /// Arms the watchdog of `chain`'s modules and installs the process's signal handling.
     pub(crate) fn new(
         chain: crate::backend::hardware::SharedChain,
-        signal: fmc_powercube::guard::StopSignal,
+        signal: fmc_rt::StopSignal,
     ) -> Result<GuardObserver, CellError> {
         let guard = fmc_powercube::guard::MotionGuard::new(chain)
             .map_err(|e| CellError::device("arming the modules' watchdog", e))?;
