@@ -11,7 +11,7 @@ use std::ops::Range;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
-use crate::error::{TaskError, TaskWarning};
+use crate::error::{KeyPlaces, Place, Reason, TaskError, TaskWarning};
 
 /// A TOML value with the spans of every nested key and value.
 #[derive(Debug, Clone)]
@@ -72,23 +72,25 @@ impl<'de> serde::Deserialize<'de> for Node {
     }
 }
 
-pub(crate) use fmc_math::files::line_of;
-
-/// The document: its text (for line numbers), where the error messages say it is, and
-/// the warnings its reading collects.
+/// The document: its text (for line numbers), where the error messages say it is, the
+/// warnings its reading collects and the places of the keys it reads.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Doc<'a> {
     pub text: &'a str,
     pub file: &'a str,
     pub warnings: &'a RefCell<Vec<TaskWarning>>,
+    pub places: &'a RefCell<KeyPlaces>,
 }
 
 impl<'a> Doc<'a> {
     /// Parses `text` into its root table.
     pub fn parse(self) -> Result<Tbl<'a>, TaskError> {
-        let root: Spanned<Node> = toml::from_str(self.text).map_err(|e| {
-            let line = e.span().map(|s| line_of(self.text, s.start));
-            TaskError::Parse(located(self.file, line, "", e.message().trim()))
+        let root: Spanned<Node> = toml::from_str(self.text).map_err(|e| TaskError::Syntax {
+            at: match e.span() {
+                Some(s) => Place::in_text(self.file, self.text, s, ""),
+                None => self.file_place(),
+            },
+            message: e.message().trim().to_string(),
         })?;
         let span = root.span();
         match root.into_inner() {
@@ -99,46 +101,48 @@ impl<'a> Doc<'a> {
                 map: m,
                 used: Vec::new(),
             }),
-            _ => Err(TaskError::Parse(located(
-                self.file,
-                None,
-                "",
-                "not a TOML table",
-            ))),
+            _ => Err(TaskError::Syntax {
+                at: self.file_place(),
+                message: "not a TOML table".into(),
+            }),
         }
     }
 
+    /// The file itself, as a place.
+    fn file_place(&self) -> Place {
+        Place {
+            file: self.file.to_string(),
+            ..Place::default()
+        }
+    }
+
+    /// The place of `span`, about `key` (with its table path).
+    pub fn place(&self, span: &Range<usize>, key: &str) -> Place {
+        Place::in_text(self.file, self.text, span.clone(), key)
+    }
+
     /// An error at `span` about `key`.
-    pub fn invalid(&self, span: &Range<usize>, key: &str, msg: impl fmt::Display) -> TaskError {
-        TaskError::Invalid(located(
-            self.file,
-            Some(line_of(self.text, span.start)),
-            key,
-            &msg.to_string(),
-        ))
+    pub fn invalid(
+        &self,
+        span: &Range<usize>,
+        key: &str,
+        reason: Reason,
+        msg: impl fmt::Display,
+    ) -> TaskError {
+        TaskError::Invalid {
+            at: self.place(span, key),
+            reason,
+            message: msg.to_string(),
+        }
     }
 
     /// Notes a warning at `span` about `key` (`full`: with its table path).
     pub fn warn(&self, span: &Range<usize>, key: &str, full: &str, msg: String) {
-        let line = Some(line_of(self.text, span.start));
         self.warnings.borrow_mut().push(TaskWarning {
-            at: place(self.file, line, full),
+            at: self.place(span, full),
             key: key.to_string(),
             message: msg,
         });
-    }
-}
-
-/// `file:line: key` (`file:line` without a key, `file` without a line).
-fn place(file: &str, line: Option<usize>, key: &str) -> String {
-    let at = match line {
-        Some(l) => format!("{file}:{l}"),
-        None => file.to_string(),
-    };
-    if key.is_empty() {
-        at
-    } else {
-        format!("{at}: {key}")
     }
 }
 
@@ -180,11 +184,7 @@ pub fn locate_key(text: &str, file: &str, table: &str, base: &str) -> Option<Str
     } else {
         format!("{table}.{}", k.get_ref())
     };
-    Some(place(file, Some(line_of(text, k.span().start)), &full))
-}
-
-fn located(file: &str, line: Option<usize>, key: &str, msg: &str) -> String {
-    format!("{}: {msg}", place(file, line, key))
+    Some(Place::in_text(file, text, k.span(), &full).to_string())
 }
 
 /// A physical quantity a key may carry, with the unit suffixes the format accepts and
@@ -266,13 +266,19 @@ impl<'a> Tbl<'a> {
     }
 
     /// An error about `key` (written without the table path) at `span`.
-    pub fn err(&self, span: &Range<usize>, key: &str, msg: impl fmt::Display) -> TaskError {
-        self.doc.invalid(span, &self.full(key), msg)
+    pub fn err(
+        &self,
+        span: &Range<usize>,
+        key: &str,
+        reason: Reason,
+        msg: impl fmt::Display,
+    ) -> TaskError {
+        self.doc.invalid(span, &self.full(key), reason, msg)
     }
 
     /// An error about the table itself.
-    pub fn err_here(&self, msg: impl fmt::Display) -> TaskError {
-        self.doc.invalid(&self.span, &self.path, msg)
+    pub fn err_here(&self, reason: Reason, msg: impl fmt::Display) -> TaskError {
+        self.doc.invalid(&self.span, &self.path, reason, msg)
     }
 
     /// A warning about `key` (written without the table path) at `span`.
@@ -310,11 +316,15 @@ impl<'a> Tbl<'a> {
         self.map.keys().any(|k| k.get_ref() == key)
     }
 
+    /// The value of `key`, marked read, its key's place noted for [`KeyPlaces`].
     fn take(&mut self, key: &str) -> Option<(Range<usize>, Node)> {
         let (k, v) = self.map.iter().find(|(k, _)| k.get_ref() == key)?;
         let out = (v.span(), v.get_ref().clone());
-        let _ = k;
-        self.used.push(key.to_string());
+        if !self.used.iter().any(|u| u == key) {
+            let at = self.doc.place(&k.span(), &self.full(key));
+            self.doc.places.borrow_mut().push(&self.path, key, at);
+            self.used.push(key.to_string());
+        }
         Some(out)
     }
 
@@ -331,7 +341,7 @@ impl<'a> Tbl<'a> {
                 map: m,
                 used: Vec::new(),
             })),
-            _ => Err(self.err(&span, key, "must be a table")),
+            _ => Err(self.err(&span, key, Reason::WrongType, "must be a table")),
         }
     }
 
@@ -341,7 +351,12 @@ impl<'a> Tbl<'a> {
             return Ok(Vec::new());
         };
         let Node::Array(items) = node else {
-            return Err(self.err(&span, key, "must be an array of tables ([[...]])"));
+            return Err(self.err(
+                &span,
+                key,
+                Reason::WrongType,
+                "must be an array of tables ([[...]])",
+            ));
         };
         let mut out = Vec::new();
         for (i, it) in items.into_iter().enumerate() {
@@ -354,7 +369,14 @@ impl<'a> Tbl<'a> {
                     map: m,
                     used: Vec::new(),
                 }),
-                _ => return Err(self.err(&s, key, "must be an array of tables ([[...]])")),
+                _ => {
+                    return Err(self.err(
+                        &s,
+                        key,
+                        Reason::WrongType,
+                        "must be an array of tables ([[...]])",
+                    ));
+                }
             }
         }
         Ok(out)
@@ -369,14 +391,15 @@ impl<'a> Tbl<'a> {
                 key: key.to_string(),
                 span,
             })),
-            Some((span, _)) => Err(self.err(&span, key, "must be a string")),
+            Some((span, _)) => Err(self.err(&span, key, Reason::WrongType, "must be a string")),
         }
     }
 
     /// A required string.
     pub fn req_string(&mut self, key: &str) -> Result<Read<String>, TaskError> {
-        self.string(key)?
-            .ok_or_else(|| self.err_here(format!("`{}` is required", self.full(key))))
+        self.string(key)?.ok_or_else(|| {
+            self.err_here(Reason::Missing, format!("`{}` is required", self.full(key)))
+        })
     }
 
     /// A boolean.
@@ -384,7 +407,9 @@ impl<'a> Tbl<'a> {
         match self.take(key) {
             None => Ok(None),
             Some((_, Node::Bool(b))) => Ok(Some(b)),
-            Some((span, _)) => Err(self.err(&span, key, "must be true or false")),
+            Some((span, _)) => {
+                Err(self.err(&span, key, Reason::WrongType, "must be true or false"))
+            }
         }
     }
 
@@ -393,7 +418,9 @@ impl<'a> Tbl<'a> {
         match self.take(key) {
             None => Ok(None),
             Some((_, Node::Int(i))) if i >= 0 => Ok(Some(i as u64)),
-            Some((span, _)) => Err(self.err(&span, key, "must be an integer >= 0")),
+            Some((span, _)) => {
+                Err(self.err(&span, key, Reason::WrongType, "must be an integer >= 0"))
+            }
         }
     }
 
@@ -412,7 +439,7 @@ impl<'a> Tbl<'a> {
                 map: m,
                 used: Vec::new(),
             }),
-            _ => Err(self.err(&span, key, "must be a table")),
+            _ => Err(self.err(&span, key, Reason::WrongType, "must be a table")),
         }
     }
 
@@ -465,6 +492,7 @@ impl<'a> Tbl<'a> {
                 Err(self.err(
                     &span,
                     k,
+                    Reason::Conflict,
                     format!(
                         "give `{}` in one unit only ({} are both set)",
                         base,
@@ -486,9 +514,10 @@ impl<'a> Tbl<'a> {
         let Some((span, node)) = self.take(&key) else {
             return Ok(None);
         };
-        let v = number(&node).ok_or_else(|| self.err(&span, &key, "must be a number"))?;
+        let v = number(&node)
+            .ok_or_else(|| self.err(&span, &key, Reason::WrongType, "must be a number"))?;
         if !v.is_finite() {
-            return Err(self.err(&span, &key, "must be finite"));
+            return Err(self.err(&span, &key, Reason::NotFinite, "must be finite"));
         }
         self.note_bare(base, &key, q, &span);
         Ok(Some(Read {
@@ -501,10 +530,10 @@ impl<'a> Tbl<'a> {
     /// A required number (see [`Tbl::num`]).
     pub fn req_num(&mut self, base: &str, q: Quantity<'_>) -> Result<Read<f64>, TaskError> {
         self.num(base, q)?.ok_or_else(|| {
-            self.err_here(format!(
-                "{} is required",
-                Self::spellings(&self.full(base), q)
-            ))
+            self.err_here(
+                Reason::Missing,
+                format!("{} is required", Self::spellings(&self.full(base), q)),
+            )
         })
     }
 
@@ -536,16 +565,18 @@ impl<'a> Tbl<'a> {
             (n, false) => format!("an array of {n} numbers"),
             (n, true) => format!("a number or an array of {n} numbers"),
         };
-        let values = values.ok_or_else(|| self.err(&span, &key, format!("must be {what}")))?;
+        let values = values
+            .ok_or_else(|| self.err(&span, &key, Reason::WrongType, format!("must be {what}")))?;
         if (n > 0 && values.len() != n) || values.is_empty() {
             return Err(self.err(
                 &span,
                 &key,
+                Reason::OutOfRange,
                 format!("must be {what} (has {})", values.len()),
             ));
         }
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(self.err(&span, &key, "every value must be finite"));
+            return Err(self.err(&span, &key, Reason::NotFinite, "every value must be finite"));
         }
         self.note_bare(base, &key, q, &span);
         Ok(Some(Read {
@@ -559,12 +590,9 @@ impl<'a> Tbl<'a> {
     pub fn finish(self) -> Result<(), TaskError> {
         for k in self.map.keys() {
             if !self.used.iter().any(|u| u == k.get_ref()) {
-                return Err(TaskError::Parse(located(
-                    self.doc.file,
-                    Some(line_of(self.doc.text, k.span().start)),
-                    &self.full(k.get_ref()),
-                    "unknown key (docs/task-format.md lists every key)",
-                )));
+                return Err(TaskError::UnknownKey {
+                    at: self.doc.place(&k.span(), &self.full(k.get_ref())),
+                });
             }
         }
         Ok(())
@@ -586,11 +614,13 @@ mod tests {
     #[test]
     fn units_lines_and_unknown_keys() {
         let warnings = RefCell::new(Vec::new());
+        let places = RefCell::new(KeyPlaces::new("f.toml"));
         let text = "a = 1\n[t]\nspeed_mm_per_s = 2.5\nx_m = [1, 2, 3]\nbogus = 3\n";
         let doc = Doc {
             text,
             file: "f.toml",
             warnings: &warnings,
+            places: &places,
         };
         let mut root = doc.parse().unwrap();
         let mut t = root.table("t").unwrap().unwrap();
@@ -605,6 +635,7 @@ mod tests {
             text: "v_n = 1\nv_lbf = 2\n",
             file: "g",
             warnings: &warnings,
+            places: &places,
         };
         let e = two
             .parse()
@@ -617,14 +648,29 @@ mod tests {
             text: "v_n = nan\n",
             file: "g",
             warnings: &warnings,
+            places: &places,
         };
         assert!(nan.parse().unwrap().num("v", FORCE).is_err());
         let bad = Doc {
             text: "v_n = [1, 2\n",
             file: "h",
             warnings: &warnings,
+            places: &places,
         };
-        assert!(matches!(bad.parse(), Err(TaskError::Parse(m)) if m.starts_with("h:")));
+        let Err(TaskError::Syntax { at, .. }) = bad.parse() else {
+            panic!("a syntax error")
+        };
+        assert_eq!((at.file.as_str(), at.line), ("h", Some(1)));
+        assert!(at.column.is_some() && at.key.is_empty(), "{at:?}");
+        // Every key read is placed, with its table path.
+        let p = places.borrow();
+        let speed = p.find("t", "speed").unwrap();
+        assert_eq!(
+            (speed.key.as_str(), speed.line),
+            ("t.speed_mm_per_s", Some(3))
+        );
+        assert!(p.find("t", "x").is_some() && p.find("t", "bogus").is_none());
+        drop(p);
         assert!(warnings.borrow().is_empty(), "{:?}", warnings.borrow());
     }
 
@@ -655,10 +701,12 @@ mod tests {
             units: &[("n", 1.0), ("lbf", LBF), ("", LBF)],
         };
         let warnings = RefCell::new(Vec::new());
+        let places = RefCell::new(KeyPlaces::new("f.toml"));
         let doc = Doc {
             text: "[r]\nvalue = 5.0\nother_n = 1.0\n",
             file: "f.toml",
             warnings: &warnings,
+            places: &places,
         };
         let mut root = doc.parse().unwrap();
         let mut r = root.table("r").unwrap().unwrap();
@@ -668,7 +716,8 @@ mod tests {
         // A key without a unit where the quantity has none is no warning.
         let w = warnings.borrow();
         assert_eq!(w.len(), 1, "{w:?}");
-        assert_eq!(w[0].at, "f.toml:2: r.value");
+        assert_eq!(w[0].at.to_string(), "f.toml:2: r.value");
+        assert_eq!((w[0].at.line, w[0].at.column), (Some(2), Some(9)));
         assert_eq!(
             w[0].to_string(),
             "f.toml:2: r.value: `value` has no unit in its name and is read in lbf: spell it `value_lbf`, or `value_n` in SI"

@@ -22,7 +22,7 @@ use crate::doc::{
     ANGLE, ANGULAR_SPEED, Doc, FORCE, LENGTH, MOMENT, NONE, Node, Quantity, RATE, Read, SPEED,
     TIME, Tbl,
 };
-use crate::error::{TaskError, TaskWarning};
+use crate::error::{KeyPlaces, Reason, TaskError, TaskWarning};
 use crate::profile::Profile;
 use crate::spec::{
     AXIS_NAMES, AxisSpec, Condition, ContactTask, Exit, FixtureGeometry, LawSpec,
@@ -73,6 +73,9 @@ pub struct Task {
     pub reference: Profile,
     /// The floor of that reference, N.
     pub dead_band: f64,
+    /// Where each key of the task file is (file, line, column, span), for messages about
+    /// a value that only a cell can judge; empty for a task made in code.
+    pub places: KeyPlaces,
 }
 
 impl Task {
@@ -84,8 +87,10 @@ impl Task {
     /// [`Task::load_with_warnings`] are dropped.
     ///
     /// # Errors
-    /// [`TaskError::Io`]; [`TaskError::Parse`] for malformed TOML or an unknown key, and
-    /// [`TaskError::Invalid`] for a bad value, both naming `file:line: key`.
+    /// [`TaskError::Io`] (with the path and the I/O error); [`TaskError::Syntax`] for
+    /// malformed TOML, [`TaskError::UnknownKey`] and [`TaskError::Invalid`] for a bad
+    /// value (with its [`Reason`](crate::Reason)), each with its
+    /// [`Place`](crate::Place) and displayed as `file:line: key: message`.
     pub fn load(path: &Path) -> Result<Self, TaskError> {
         Self::load_with_warnings(path).map(|(t, _)| t)
     }
@@ -99,8 +104,13 @@ impl Task {
     /// As [`Task::load`].
     pub fn load_with_warnings(path: &Path) -> Result<(Self, Vec<TaskWarning>), TaskError> {
         // The one bounded reader: at most MAX_FILE_BYTES; the error names file and limit.
-        let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES)
-            .map_err(|e| TaskError::Io(format!("{}: {e}", path.display())))?;
+        let text =
+            fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES).map_err(|e| {
+                TaskError::Io {
+                    path: path.to_path_buf(),
+                    source: std::sync::Arc::new(e),
+                }
+            })?;
         let base = path.parent().unwrap_or(Path::new("."));
         Self::parse_with_warnings(&text, base, &path.display().to_string())
     }
@@ -131,14 +141,17 @@ impl Task {
         file: &str,
     ) -> Result<(Self, Vec<TaskWarning>), TaskError> {
         let warnings = RefCell::new(Vec::new());
+        let places = RefCell::new(KeyPlaces::new(file));
         let doc = Doc {
             text,
             file,
             warnings: &warnings,
+            places: &places,
         };
         let mut root = doc.parse()?;
-        let task = read_task(&mut root, base)?;
+        let mut task = read_task(&mut root, base)?;
         root.finish()?;
+        task.places = places.into_inner();
         Ok((task, warnings.into_inner()))
     }
 
@@ -269,6 +282,7 @@ impl Task {
             phases,
             reference: c.reference,
             dead_band: c.dead_band,
+            places: KeyPlaces::default(),
         }
     }
 
@@ -329,7 +343,7 @@ fn ensure(ok: bool, t: &Tbl<'_>, r: &Read<f64>, msg: &str) -> Result<f64, TaskEr
     if ok {
         Ok(r.value)
     } else {
-        Err(t.err(&r.span, &r.key, msg))
+        Err(t.err(&r.span, &r.key, Reason::OutOfRange, msg))
     }
 }
 
@@ -348,7 +362,12 @@ fn vec3(v: &[f64]) -> Vector3<f64> {
 fn unit3(t: &Tbl<'_>, r: &Read<Vec<f64>>) -> Result<Vector3<f64>, TaskError> {
     let v = vec3(&r.value);
     if v.norm() < 1e-9 {
-        return Err(t.err(&r.span, &r.key, "must be a non-zero vector"));
+        return Err(t.err(
+            &r.span,
+            &r.key,
+            Reason::OutOfRange,
+            "must be a non-zero vector",
+        ));
     }
     Ok(v.normalize())
 }
@@ -386,6 +405,7 @@ fn read_task(root: &mut Tbl<'_>, base: &Path) -> Result<Task, TaskError> {
                 return Err(root.err(
                     &r.span,
                     "plant",
+                    Reason::UnknownName,
                     format!("`{other}`: expected `position-servo` or `rigid-body`"),
                 ));
             }
@@ -396,7 +416,7 @@ fn read_task(root: &mut Tbl<'_>, base: &Path) -> Result<Task, TaskError> {
     let mut task = if root.has("phase") {
         for legacy in ["approach", "law", "reference", "transition", "retract"] {
             if let Some(t) = root.table(legacy)? {
-                return Err(t.err_here(format!(
+                return Err(t.err_here(Reason::Structure, format!(
                     "`[{legacy}]` belongs to the contact form; a task with `[[phase]]` gives every phase its own law"
                 )));
             }
@@ -451,6 +471,7 @@ fn read_start(root: &mut Tbl<'_>) -> Result<Option<StartPose>, TaskError> {
                 return Err(s.err(
                     &o.span,
                     &o.key,
+                    Reason::Conflict,
                     "give the start as joints or as a tool pose, not both",
                 ));
             }
@@ -466,15 +487,19 @@ fn read_start(root: &mut Tbl<'_>) -> Result<Option<StartPose>, TaskError> {
             return Err(s.err(
                 &q.span,
                 &q.key,
+                Reason::Conflict,
                 "give the start as joints or as a tool pose, not both",
             ));
         }
         (None, None) => {
-            return Err(s.err_here(format!(
-                "give {} or {}",
-                Tbl::spellings("q", ANGLE),
-                Tbl::spellings("tool_position", LENGTH)
-            )));
+            return Err(s.err_here(
+                Reason::Missing,
+                format!(
+                    "give {} or {}",
+                    Tbl::spellings("q", ANGLE),
+                    Tbl::spellings("tool_position", LENGTH)
+                ),
+            ));
         }
     };
     s.finish()?;
@@ -491,7 +516,12 @@ fn read_limits(root: &mut Tbl<'_>) -> Result<TaskLimits, TaskError> {
             Some(r) if r.value.iter().all(|x| *x > 0.0) => {
                 Ok(Some([r.value[0], r.value[1], r.value[2]]))
             }
-            Some(r) => Err(l.err(&r.span, &r.key, "every limit must be > 0")),
+            Some(r) => Err(l.err(
+                &r.span,
+                &r.key,
+                Reason::OutOfRange,
+                "every limit must be > 0",
+            )),
         }
     };
     let f = l.nums("max_force", FORCE, 3, true)?;
@@ -508,7 +538,12 @@ fn read_limits(root: &mut Tbl<'_>) -> Result<TaskLimits, TaskError> {
         (None, None) => None,
         (Some(lo), Some(hi)) => {
             if lo.value.iter().zip(&hi.value).any(|(a, b)| a >= b) {
-                return Err(l.err(&hi.span, &hi.key, "every maximum must exceed its minimum"));
+                return Err(l.err(
+                    &hi.span,
+                    &hi.key,
+                    Reason::OutOfRange,
+                    "every maximum must exceed its minimum",
+                ));
             }
             Some((
                 [lo.value[0], lo.value[1], lo.value[2]],
@@ -519,6 +554,7 @@ fn read_limits(root: &mut Tbl<'_>) -> Result<TaskLimits, TaskError> {
             return Err(l.err(
                 &r.span,
                 &r.key,
+                Reason::Conflict,
                 "give both `workspace_min_m` and `workspace_max_m`",
             ));
         }
@@ -556,6 +592,7 @@ fn read_redundancy(root: &mut Tbl<'_>) -> Result<Option<Redundancy>, TaskError> 
                 return Err(r.err(
                     &c.span,
                     "criterion",
+                    Reason::UnknownName,
                     format!("`{other}`: expected `joint-range`, `manipulability` or `none`"),
                 ));
             }
@@ -567,7 +604,14 @@ fn read_redundancy(root: &mut Tbl<'_>) -> Result<Option<Redundancy>, TaskError> 
     };
     let weights = match r.nums("weights", NONE, 0, false)? {
         Some(w) if w.value.iter().all(|x| *x > 0.0) => Some(w.value),
-        Some(w) => return Err(r.err(&w.span, &w.key, "every weight must be > 0")),
+        Some(w) => {
+            return Err(r.err(
+                &w.span,
+                &w.key,
+                Reason::OutOfRange,
+                "every weight must be > 0",
+            ));
+        }
         None => None,
     };
     r.finish()?;
@@ -703,11 +747,11 @@ fn gain(t: &mut Tbl<'_>, g: &GainKeys, dt: f64, n: usize) -> Result<Option<Vec<f
     match r {
         None => Ok(None),
         Some(r) if !r.value.iter().all(|x| *x >= 0.0) => {
-            Err(t.err(&r.span, &r.key, "a gain must be >= 0"))
+            Err(t.err(&r.span, &r.key, Reason::OutOfRange, "a gain must be >= 0"))
         }
         Some(r) if !r.value.iter().all(|x| x.is_finite() && *x <= bound) => Err(t.err(
             &r.span,
-            &r.key,
+            &r.key, Reason::OutOfRange,
             if moment {
                 "a gain must be finite and at most 0.2 rad/(N·m) per control cycle (loop gain 2 on a 10 N·m/rad contact: beyond it the loop diverges)"
             } else {
@@ -774,9 +818,10 @@ fn force_law(
                 gain(t, &KV, dt, 1)?.map(|v| v[0])
             };
             if kd.is_some() && kv.is_some() {
-                return Err(
-                    t.err_here("give the derivative gain as `kd_...` or `kv_...`, not both")
-                );
+                return Err(t.err_here(
+                    Reason::Conflict,
+                    "give the derivative gain as `kd_...` or `kv_...`, not both",
+                ));
             }
             let ki = gain(t, ki_k, dt, 1)?.map(|v| v[0]).unwrap_or(0.0);
             Ok(Some(LawSpec::Pid {
@@ -821,6 +866,7 @@ fn profile(
             return Err(t.err(
                 &kind.span,
                 "kind",
+                Reason::UnknownName,
                 format!(
                     "`{other}`: expected constant, step, trapezoid, rectified-sine{}",
                     if force { " or pcb-insertion" } else { "" }
@@ -842,11 +888,19 @@ fn axis(t: &mut Tbl<'_>, name: &str, rotational: bool) -> Result<AxisSpec, TaskE
             return Err(t.err(
                 &span,
                 name,
+                Reason::UnknownName,
                 format!("`{s}`: an axis is \"hold\" or a table"),
             ));
         }
         Node::Table(_) => t.child(name, span, node)?,
-        _ => return Err(t.err(&span, name, "an axis is \"hold\" or a table")),
+        _ => {
+            return Err(t.err(
+                &span,
+                name,
+                Reason::WrongType,
+                "an axis is \"hold\" or a table",
+            ));
+        }
     };
     let (force_q, speed_q, pos_q, force_word) = if rotational {
         (MOMENT, ANGULAR_SPEED, ANGLE, "moment")
@@ -888,11 +942,11 @@ fn axis(t: &mut Tbl<'_>, name: &str, rotational: bool) -> Result<AxisSpec, TaskE
         (Some(s), true) => s,
         (None, _) => {
             // A misspelt key (`forse_n`) is the likelier mistake: name it first.
-            let e = a.err_here(one);
+            let e = a.err_here(Reason::Missing, one);
             a.finish()?;
             return Err(e);
         }
-        _ => return Err(a.err_here(one)),
+        _ => return Err(a.err_here(Reason::Conflict, one)),
     };
     a.finish()?;
     Ok(spec)
@@ -904,7 +958,7 @@ fn axis(t: &mut Tbl<'_>, name: &str, rotational: bool) -> Result<AxisSpec, TaskE
 fn read_contact_form(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
     let mut ap = root
         .table("approach")?
-        .ok_or_else(|| root.err_here("a task has `[[phase]]` tables, or `[approach]`, `[law]` and `[reference]` (the contact form)"))?;
+        .ok_or_else(|| root.err_here(Reason::Structure, "a task has `[[phase]]` tables, or `[approach]`, `[law]` and `[reference]` (the contact form)"))?;
     let direction = match ap.nums("direction", NONE, 3, false)? {
         Some(r) => unit3(&ap, &r)?,
         None => Vector3::new(0.0, 0.0, -1.0),
@@ -937,12 +991,12 @@ fn read_contact_form(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
     };
     let mut law_t = root
         .table("law")?
-        .ok_or_else(|| root.err_here("the contact form needs `[law]`"))?;
+        .ok_or_else(|| root.err_here(Reason::Missing, "the contact form needs `[law]`"))?;
     let kind = law_t.req_string("kind")?;
     if kind.value != "pid" && kind.value != "compliant" {
         return Err(law_t.err(
             &kind.span,
-            "kind",
+            "kind", Reason::UnknownName,
             format!(
                 "`{}`: the contact form's law is `pid` or `compliant`; the other laws are written as `[[phase]]` tasks",
                 kind.value
@@ -950,7 +1004,7 @@ fn read_contact_form(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
         ));
     }
     let law = force_law(&mut law_t, &kind.value, dt, false)?.ok_or_else(|| {
-        law_t.err_here("the gain `kp_m_per_s_per_n` (or a per-cycle spelling such as the thesis's `kp_mm_per_lbf`) is required")
+        law_t.err_here(Reason::Missing, "the gain `kp_m_per_s_per_n` (or a per-cycle spelling such as the thesis's `kp_mm_per_lbf`) is required")
     })?;
     let floor = match law_t.num("dead_band", FORCE_LEGACY)? {
         Some(r) => non_negative(r, &law_t)?,
@@ -959,12 +1013,14 @@ fn read_contact_form(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
     law_t.finish()?;
     let mut rt = root
         .table("reference")?
-        .ok_or_else(|| root.err_here("the contact form needs `[reference]`"))?;
+        .ok_or_else(|| root.err_here(Reason::Missing, "the contact form needs `[reference]`"))?;
     // The contact form's profile values are in lbf when they carry no unit (as the
     // chapter-4 fixtures were written), or in the unit their key names.
     let reference = profile(&mut rt, FORCE_LEGACY, TIME_LEGACY, true)?;
     rt.finish()?;
-    reference.validate().map_err(|m| root.err_here(m))?;
+    reference
+        .validate()
+        .map_err(|m| root.err_here(Reason::OutOfRange, m))?;
     let (contact_time, retract_distance, retract_speed) = match root.table("retract")? {
         Some(mut r) => {
             let a = positive(r.req_num("after_contact", TIME)?, &r)?;
@@ -1024,7 +1080,10 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
     };
     let mut tables = root.tables("phase")?;
     if tables.is_empty() {
-        return Err(root.err_here("`[[phase]]`: a task has at least one phase"));
+        return Err(root.err_here(
+            Reason::Structure,
+            "`[[phase]]`: a task has at least one phase",
+        ));
     }
     let names: Vec<Read<String>> = tables
         .iter_mut()
@@ -1035,6 +1094,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
             return Err(tables[i].err(
                 &n.span,
                 "name",
+                Reason::Conflict,
                 "`done` is the end of the task, not a phase name",
             ));
         }
@@ -1042,6 +1102,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
             return Err(tables[i].err(
                 &n.span,
                 "name",
+                Reason::Conflict,
                 format!("a second phase named `{}`", n.value),
             ));
         }
@@ -1057,6 +1118,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
                 t.err(
                     &r.span,
                     &r.key,
+                    Reason::UnknownName,
                     format!(
                         "no phase named `{}` (phases: {}, or `done`)",
                         r.value,
@@ -1120,7 +1182,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
                 });
             }
             if exits.is_empty() || (guard.is_some() && exits.len() == 1) {
-                return Err(u.err_here("`until` needs a condition: `contact_n`, `force_below_n`, `moved_m` or `after_s`"));
+                return Err(u.err_here(Reason::Missing, "`until` needs a condition: `contact_n`, `force_below_n`, `moved_m` or `after_s`"));
             }
             u.finish()?;
         }
@@ -1140,7 +1202,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
         if let Some(first) = phases.first()
             && first.law.is_torque_level() != law.is_torque_level()
         {
-            return Err(t.err_here(
+            return Err(t.err_here(Reason::Structure,
                 "a task's phases are all torque-level (impedance, active-stiffness) or all position-based: one controller runs the task",
             ));
         }
@@ -1191,6 +1253,7 @@ fn read_phases(root: &mut Tbl<'_>, dt: f64) -> Result<Task, TaskError> {
         phases,
         reference,
         dead_band: floor,
+        places: KeyPlaces::default(),
     })
 }
 
@@ -1244,21 +1307,27 @@ fn read_law(
                 return Err(t.err(
                     &kind.span,
                     "kind",
+                    Reason::Structure,
                     "a `move` phase has no force axis (use `pid`, `compliant` or `hybrid`)",
                 ));
             }
             if k != "move" && !(any_force || any_moment) {
-                return Err(t.err_here(format!(
-                    "a `{k}` phase needs at least one force axis in `[phase.axes]`"
-                )));
+                return Err(t.err_here(
+                    Reason::Structure,
+                    format!("a `{k}` phase needs at least one force axis in `[phase.axes]`"),
+                ));
             }
             if any_force && force.is_none() {
                 return Err(t.err_here(
+                    Reason::Missing,
                     "force axes need the gain `kp_m_per_s_per_n` (or a per-cycle spelling)",
                 ));
             }
             if any_moment && moment.is_none() {
-                return Err(t.err_here("moment axes need the gain `kp_rad_per_s_per_nm`"));
+                return Err(t.err_here(
+                    Reason::Missing,
+                    "moment axes need the gain `kp_rad_per_s_per_nm`",
+                ));
             }
             let db = dead_band6(t)?;
             let floor = match t.num("reference_floor", FORCE)? {
@@ -1302,7 +1371,10 @@ fn read_law(
         }
         "accommodation" => {
             let g = gain(t, &GAIN, dt, 3)?.ok_or_else(|| {
-                t.err_here("accommodation needs `gain_m_per_s_per_n` (a number or three)")
+                t.err_here(
+                    Reason::Missing,
+                    "accommodation needs `gain_m_per_s_per_n` (a number or three)",
+                )
             })?;
             let gr = gain(t, &GAIN_MOMENT, dt, 3)?;
             PhaseLaw::Accommodation {
@@ -1312,10 +1384,18 @@ fn read_law(
         }
         "spring" => {
             let c = t.nums("compliance", COMPLIANCE, 3, true)?.ok_or_else(|| {
-                t.err_here("a spring needs `compliance_m_per_n` (a number or three)")
+                t.err_here(
+                    Reason::Missing,
+                    "a spring needs `compliance_m_per_n` (a number or three)",
+                )
             })?;
             if c.value.iter().any(|x| *x < 0.0) {
-                return Err(t.err(&c.span, &c.key, "a compliance must be >= 0"));
+                return Err(t.err(
+                    &c.span,
+                    &c.key,
+                    Reason::OutOfRange,
+                    "a compliance must be >= 0",
+                ));
             }
             let cr = t
                 .nums("compliance", ROT_COMPLIANCE, 3, true)?
@@ -1328,7 +1408,7 @@ fn read_law(
                     p.value[0], p.value[1], p.value[2], o.value[0], o.value[1], o.value[2],
                 )),
                 (Some(r), None) | (None, Some(r)) => {
-                    return Err(t.err(&r.span, &r.key, "give both `equilibrium_position_m` and `equilibrium_rpy_deg`, or neither (the pose the phase begins with)"));
+                    return Err(t.err(&r.span, &r.key, Reason::Conflict, "give both `equilibrium_position_m` and `equilibrium_rpy_deg`, or neither (the pose the phase begins with)"));
                 }
             };
             PhaseLaw::Spring {
@@ -1339,19 +1419,23 @@ fn read_law(
         }
         "plane-fixture" | "line-fixture" => {
             let g = gain(t, &GAIN, dt, 3)?.ok_or_else(|| {
-                t.err_here("a fixture needs `gain_m_per_s_per_n` (a number or three)")
+                t.err_here(
+                    Reason::Missing,
+                    "a fixture needs `gain_m_per_s_per_n` (a number or three)",
+                )
             })?;
             let plane = k == "plane-fixture";
             let n_points = if plane { 3 } else { 2 };
             let pts = t.nums("points", LENGTH, 3 * n_points, false);
-            let pts = match pts {
-                Ok(p) => p,
-                Err(_) => {
-                    return Err(t.err_here(format!(
+            let pts =
+                match pts {
+                    Ok(p) => p,
+                    Err(_) => {
+                        return Err(t.err_here(Reason::OutOfRange, format!(
                         "`points_m` is {n_points} points, written flat: [x1, y1, z1, x2, ...]"
                     )));
-                }
-            };
+                    }
+                };
             let dir_key = if plane { "normal" } else { "direction" };
             let dir = t.nums(dir_key, NONE, 3, false)?;
             let geometry = match (pts, dir) {
@@ -1371,8 +1455,13 @@ fn read_law(
                         FixtureGeometry::LineDirection(d)
                     }
                 }
-                _ => {
-                    return Err(t.err_here(format!(
+                (p, _) => {
+                    let reason = if p.is_some() {
+                        Reason::Conflict
+                    } else {
+                        Reason::Missing
+                    };
+                    return Err(t.err_here(reason, format!(
                         "a {k} needs `points_m` or `{dir_key}` (through the tool point where the phase begins), one of them"
                     )));
                 }
@@ -1387,10 +1476,13 @@ fn read_law(
         "admittance" => {
             let m = t.nums("mass", MASS, 3, true)?.map(|r| r.value);
             let d = t.nums("damping", DAMPING, 3, true)?.ok_or_else(|| {
-                t.err_here("admittance needs `damping_n_s_per_m` (a number or three, > 0)")
+                t.err_here(
+                    Reason::Missing,
+                    "admittance needs `damping_n_s_per_m` (a number or three, > 0)",
+                )
             })?;
             if d.value.iter().any(|x| *x <= 0.0) {
-                return Err(t.err(&d.span, &d.key, "damping must be > 0"));
+                return Err(t.err(&d.span, &d.key, Reason::OutOfRange, "damping must be > 0"));
             }
             let k_lin = t.nums("stiffness", STIFFNESS, 3, true)?.map(|r| r.value);
             let mi = t.nums("inertia", INERTIA, 3, true)?.map(|r| r.value);
@@ -1408,7 +1500,7 @@ fn read_law(
                 .chain(damping.iter())
                 .any(|x| *x < 0.0)
             {
-                return Err(t.err_here("admittance parameters must be >= 0"));
+                return Err(t.err_here(Reason::OutOfRange, "admittance parameters must be >= 0"));
             }
             PhaseLaw::Admittance {
                 mass,
@@ -1419,23 +1511,29 @@ fn read_law(
         }
         "impedance" | "active-stiffness" => {
             let k_lin = t.nums("stiffness", STIFFNESS, 3, true)?.ok_or_else(|| {
-                t.err_here(format!(
-                    "`{k}` needs `stiffness_n_per_m` (a number or three)"
-                ))
+                t.err_here(
+                    Reason::Missing,
+                    format!("`{k}` needs `stiffness_n_per_m` (a number or three)"),
+                )
             })?;
             let k_rot = t
                 .nums("stiffness", ROT_STIFFNESS, 3, true)?
                 .map(|r| r.value);
             let stiffness = six(Some(k_lin.value), k_rot);
             if stiffness.iter().any(|x| *x < 0.0) {
-                return Err(t.err(&k_lin.span, &k_lin.key, "stiffness must be >= 0"));
+                return Err(t.err(
+                    &k_lin.span,
+                    &k_lin.key,
+                    Reason::OutOfRange,
+                    "stiffness must be >= 0",
+                ));
             }
             if k == "impedance" {
                 let d_lin = t.nums("damping", DAMPING, 3, true)?.map(|r| r.value);
                 let d_rot = t.nums("damping", ROT_DAMPING, 3, true)?.map(|r| r.value);
                 let damping = six(d_lin, d_rot);
                 if damping.iter().any(|x| *x < 0.0) {
-                    return Err(t.err_here("damping must be >= 0"));
+                    return Err(t.err_here(Reason::OutOfRange, "damping must be >= 0"));
                 }
                 PhaseLaw::Impedance { stiffness, damping }
             } else {
@@ -1467,6 +1565,7 @@ fn read_law(
                                 return Err(t.err(
                                     &span,
                                     "joint_damping_nm_s_per_rad",
+                                    Reason::OutOfRange,
                                     "must be a number >= 0 or one per joint",
                                 ));
                             }
@@ -1480,7 +1579,7 @@ fn read_law(
             }
         }
         other => {
-            return Err(t.err(&kind.span, "kind", format!(
+            return Err(t.err(&kind.span, "kind", Reason::UnknownName, format!(
                 "`{other}`: expected move, guarded-approach, pid, compliant, hybrid, accommodation, spring, plane-fixture, line-fixture, admittance, impedance or active-stiffness"
             )));
         }

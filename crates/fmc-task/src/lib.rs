@@ -30,7 +30,7 @@ mod profile;
 mod spec;
 
 pub use doc::locate_key;
-pub use error::{TaskError, TaskWarning};
+pub use error::{KeyPlaces, Place, Reason, TaskError, TaskWarning};
 pub use file::Task;
 pub use phases::{Phase, PhaseMachine, PhasePlan};
 pub use profile::{Profile, pcb_insertion};

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use fmc_math::units::{M_PER_MM, N_PER_LBF};
 use fmc_task::{
-    AxisSpec, Condition, FixtureGeometry, LawSpec, PhaseLaw, Profile, StartPose, Task, TaskError,
+    AxisSpec, Condition, FixtureGeometry, KeyPlaces, LawSpec, PhaseLaw, Profile, Reason, StartPose,
+    Task, TaskError,
 };
 
 fn tasks() -> PathBuf {
@@ -21,6 +22,12 @@ fn parse(text: &str) -> Result<Task, TaskError> {
 
 fn err(text: &str) -> String {
     parse(text).unwrap_err().to_string()
+}
+
+/// The task without the places of its keys: the same task written with other keys.
+fn unplaced(mut t: Task) -> Task {
+    t.places = KeyPlaces::default();
+    t
 }
 
 const HEAD: &str = "name = 'x'\nrobot = 'r.toml'\nrate_hz = 15\nduration_s = 10\n";
@@ -246,6 +253,91 @@ fn the_phase_form_reaches_every_law() {
 }
 
 #[test]
+fn errors_are_typed_with_their_place_and_reason() {
+    // A bad value: the key path, the file, line, column and span, and the reason.
+    let text = format!(
+        "{HEAD}[[phase]]\nname='a'\nkind='pid'\nkp_m_per_s_per_n=-1\n[phase.axes]\nz = {{ force_n = 5 }}\n"
+    );
+    let e = parse(&text).unwrap_err();
+    let TaskError::Invalid { at, reason, .. } = &e else {
+        panic!("{e:?}")
+    };
+    assert_eq!(*reason, Reason::OutOfRange);
+    assert_eq!(at.key, "phase[1].kp_m_per_s_per_n");
+    assert_eq!(
+        (at.file.as_str(), at.line, at.column),
+        ("t.toml", Some(8), Some(18))
+    );
+    assert_eq!(&text[at.span.clone().unwrap()], "-1");
+    assert_eq!(e.reason(), Some(Reason::OutOfRange));
+    assert_eq!(e.place(), Some(at));
+    // A missing key, a name the format does not know, two spellings at once.
+    let missing = parse(&format!("{HEAD}[[phase]]\nname='a'\nkind='impedance'\n")).unwrap_err();
+    assert_eq!(missing.reason(), Some(Reason::Missing));
+    assert_eq!(missing.place().unwrap().key, "phase[1]");
+    let unknown = parse(&format!("{HEAD}[[phase]]\nname='a'\nkind='wobble'\n")).unwrap_err();
+    assert_eq!(unknown.reason(), Some(Reason::UnknownName));
+    assert_eq!(unknown.place().unwrap().key, "phase[1].kind");
+    // Malformed TOML: the place of the parser's error, no key.
+    let e = parse("name = 'x'\nrate_hz = [1,\n").unwrap_err();
+    let TaskError::Syntax { at, .. } = &e else {
+        panic!("{e:?}")
+    };
+    assert!(
+        at.line.is_some() && at.column.is_some() && at.key.is_empty(),
+        "{at:?}"
+    );
+    // An unknown key, with its place.
+    let e = parse(&format!(
+        "{HEAD}bogus = 1\n[[phase]]\nname='a'\nkind='move'\n"
+    ))
+    .unwrap_err();
+    assert!(
+        matches!(&e, TaskError::UnknownKey { at } if at.key == "bogus" && at.line == Some(5)),
+        "{e:?}"
+    );
+    // A file that cannot be read keeps its path and the I/O error.
+    let missing = tasks().join("no-such-task.toml");
+    let e = Task::load(&missing).unwrap_err();
+    let TaskError::Io { path, source } = &e else {
+        panic!("{e:?}")
+    };
+    assert_eq!(path, &missing);
+    assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+    assert!(std::error::Error::source(&e).is_some());
+}
+
+#[test]
+fn a_loaded_task_knows_where_its_keys_are() {
+    let path = tasks().join("surface-following.toml");
+    let t = Task::load(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(t.places.file(), path.display().to_string());
+    let name = t.places.find("", "name").unwrap();
+    assert_eq!(name.key, "name");
+    assert_eq!(&text[name.span.clone().unwrap()], "name");
+    assert_eq!(
+        name.line,
+        Some(
+            text[..name.span.clone().unwrap().start]
+                .matches('\n')
+                .count()
+                + 1
+        )
+    );
+    // Every key read is placed, tables by their path (1-based phase indices).
+    assert!(t.places.find("", "phase").is_some());
+    assert!(t.places.find("phase[1]", "kind").is_some());
+    assert!(t.places.find("", "no_such_key").is_none());
+    for at in t.places.iter() {
+        let span = at.span.clone().unwrap();
+        let key = at.key.rsplit('.').next().unwrap();
+        let key = key.split('[').next().unwrap();
+        assert_eq!(&text[span], key, "{at:?}");
+    }
+}
+
+#[test]
 fn errors_name_the_file_the_line_and_the_key() {
     let e = err(&format!(
         "{HEAD}bogus = 1\n[[phase]]\nname='a'\nkind='move'\n"
@@ -384,7 +476,10 @@ fn per_cycle_gains_whose_keys_do_not_say_so_load_unchanged_and_are_warned_about(
         "{CONTACT}[law]\nkind='pid'\nkp_mm_per_lbf_per_cycle = 0.1\nkv_mm_per_lbf = 0.1\nki_mm_per_lbf_per_cycle = 0.01\n[reference]\nkind='constant'\nvalue_lbf=5\n"
     );
     // The same task either way.
-    assert_eq!(parse(&legacy).unwrap(), parse(&named).unwrap());
+    assert_eq!(
+        unplaced(parse(&legacy).unwrap()),
+        unplaced(parse(&named).unwrap())
+    );
     assert_eq!(
         warnings(&legacy),
         [
@@ -411,7 +506,10 @@ fn bare_keys_without_a_unit_load_unchanged_and_are_warned_about() {
     let named = format!(
         "{CONTACT}[law]\nkind='pid'\nkp_m_per_s_per_n=1e-4\ndead_band_lbf = 0.45\n[reference]\nkind='rectified-sine'\namplitude_lbf = 3.0\nperiod_s = 50.0\n"
     );
-    assert_eq!(parse(&bare).unwrap(), parse(&named).unwrap());
+    assert_eq!(
+        unplaced(parse(&bare).unwrap()),
+        unplaced(parse(&named).unwrap())
+    );
     assert_eq!(
         warnings(&bare),
         [
