@@ -59,10 +59,16 @@ impl ContactPlane {
         if !(point.iter().all(|x| x.is_finite()) && normal.iter().all(|x| x.is_finite()))
             || normal.norm() < 1e-12
         {
-            return Err(SimError::Invalid("plane point/normal".into()));
+            return Err(SimError::Invalid {
+                setting: "plane point and normal",
+                requirement: "finite, with a non-zero normal",
+            });
         }
         if !(ok(stiffness) && stiffness > 0.0 && ok(damping) && ok(friction)) {
-            return Err(SimError::Invalid("plane stiffness/damping/friction".into()));
+            return Err(SimError::Invalid {
+                setting: "plane stiffness, damping and friction",
+                requirement: "finite, stiffness > 0, damping and friction >= 0",
+            });
         }
         Ok(Self {
             point,
@@ -172,9 +178,10 @@ impl HandSpec {
         if ok {
             Ok(())
         } else {
-            Err(SimError::Invalid(
-                "hand: force_n finite, start_s >= 0, duration_s > 0, ramp_s >= 0".into(),
-            ))
+            Err(SimError::Invalid {
+                setting: "hand",
+                requirement: "force_n finite, start_s >= 0, duration_s > 0, ramp_s >= 0",
+            })
         }
     }
 }
@@ -228,9 +235,10 @@ impl EnvironmentFile {
     /// Parses TOML text.
     ///
     /// # Errors
-    /// [`SimError::Parse`].
+    /// [`SimError::Parse`] (with the line and column) for malformed TOML or an unknown
+    /// key, [`SimError::Invalid`] for a bad hand push.
     pub fn parse(text: &str) -> Result<Self, SimError> {
-        let e: Self = toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
+        let e: Self = toml::from_str(text).map_err(|e| SimError::toml(text, &e))?;
         for h in &e.hand {
             h.check()?;
         }
@@ -243,12 +251,22 @@ impl EnvironmentFile {
     /// Reads a file (at most [`EnvironmentFile::MAX_FILE_BYTES`]).
     ///
     /// # Errors
-    /// [`SimError::Io`] (also for a file over the limit, naming it), [`SimError::Parse`].
+    /// [`SimError::Io`] with the path and the I/O error (also for a file over the limit,
+    /// naming it); [`SimError::InFile`] with the path around an error of
+    /// [`EnvironmentFile::parse`].
     pub fn load(path: &Path) -> Result<Self, SimError> {
         // The one bounded reader: at most MAX_FILE_BYTES; the error names the limit.
-        let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES)
-            .map_err(|e| SimError::Io(format!("{}: {e}", path.display())))?;
-        Self::parse(&text).map_err(|e| SimError::Parse(format!("{}: {e}", path.display())))
+        let text =
+            fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES).map_err(|e| {
+                SimError::Io {
+                    path: path.to_path_buf(),
+                    source: std::sync::Arc::new(e),
+                }
+            })?;
+        Self::parse(&text).map_err(|e| SimError::InFile {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        })
     }
 
     /// The planes, each with the series stiffness of eq. 3-9 given the sensor's axial
@@ -337,6 +355,25 @@ mod tests {
             assert_eq!(env.name, name);
             assert_eq!(env.planes(1.75127e7).unwrap().len(), 1);
         }
-        assert!(EnvironmentFile::parse("name = \"x\"\nbogus = 1\n").is_err());
+        let e = EnvironmentFile::parse("name = \"x\"\nbogus = 1\n").unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SimError::Parse {
+                    line: 2,
+                    column: 1,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        let missing = Path::new("no-such-environment.toml");
+        let e = EnvironmentFile::load(missing).unwrap_err();
+        assert!(
+            matches!(&e, SimError::Io { path, source }
+                if path == missing && source.kind() == std::io::ErrorKind::NotFound),
+            "{e:?}"
+        );
+        assert_eq!(e.path(), Some(missing));
     }
 }

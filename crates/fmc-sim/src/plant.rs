@@ -116,9 +116,10 @@ struct InnerLoop {
 impl InnerLoop {
     fn new(chain: &Chain, omega: f64) -> Result<Self, SimError> {
         if !omega.is_finite() || omega < 0.0 {
-            return Err(SimError::Invalid(format!(
-                "inner-loop frequency {omega} rad/s: must be finite and >= 0"
-            )));
+            return Err(SimError::Invalid {
+                setting: "inner-loop frequency",
+                requirement: "finite and >= 0 rad/s",
+            });
         }
         Ok(Self {
             kp: omega * omega,
@@ -142,9 +143,10 @@ impl InnerLoop {
             .chain(qd_des)
             .any(|x| !x.is_finite())
         {
-            return Err(SimError::Invalid(
-                "non-finite joint state or reference in the inner loop".into(),
-            ));
+            return Err(SimError::Invalid {
+                setting: "inner-loop joint state and reference",
+                requirement: "finite",
+            });
         }
         for i in 0..self.a.len() {
             self.a[i] = self.kd * (qd_des[i] - qd[i]) + self.kp * (q_des[i] - q[i]);
@@ -255,12 +257,9 @@ impl RigidPlant {
             };
             self.tau[i] = t + self.external[i];
         }
-        self.rigid
-            .set_torques(&self.tau)
-            .map_err(|e| SimError::Dynamics(e.to_string()))?;
+        self.rigid.set_torques(&self.tau)?;
         self.rk4
-            .step_mechanical(&mut self.rigid, self.t, &mut self.q, &mut self.qd, dt)
-            .map_err(|e| SimError::Dynamics(e.to_string()))?;
+            .step_mechanical(&mut self.rigid, self.t, &mut self.q, &mut self.qd, dt)?;
         self.t += dt;
         Ok(())
     }

@@ -214,12 +214,16 @@ impl World {
     pub fn new(chain: Arc<Chain>, config: WorldConfig) -> Result<Self, SimError> {
         let n = chain.dof();
         if config.q0.len() != n || !config.q0.iter().all(|x| x.is_finite()) {
-            return Err(SimError::Invalid(
-                "q0 must have one finite value per joint".into(),
-            ));
+            return Err(SimError::Invalid {
+                setting: "q0",
+                requirement: "one finite value per joint",
+            });
         }
         if !(config.substep > 0.0 && config.substep <= 0.01) {
-            return Err(SimError::Invalid("substep must be in (0, 10 ms]".into()));
+            return Err(SimError::Invalid {
+                setting: "substep",
+                requirement: "in (0, 10 ms]",
+            });
         }
         let plant = match config.fidelity {
             Fidelity::PositionServo(p) => Plant::Servo(ServoPlant::new(&config.q0, p)),
@@ -417,9 +421,10 @@ impl World {
     /// [`SimError::Invalid`] for a wrong length or a non-finite value.
     pub fn follow(&mut self, q: &[f64], t_s: f64) -> Result<(), SimError> {
         if q.len() != self.chain.dof() || !q.iter().all(|x| x.is_finite()) || !t_s.is_finite() {
-            return Err(SimError::Invalid(
-                "followed joints need one finite value per joint and a finite time".into(),
-            ));
+            return Err(SimError::Invalid {
+                setting: "followed joints",
+                requirement: "one finite value per joint and a finite time",
+            });
         }
         let before = self.tool.translation;
         self.tool = *forward_kinematics(&self.chain, &mut self.kin, q);
