@@ -48,7 +48,7 @@ pub enum CellError {
     },
     /// The simulation could not be built or advanced.
     #[error("simulation: {0}")]
-    Sim(String),
+    Sim(#[from] fmc_sim::SimError),
     /// The controller could not be built.
     #[error("controller: {0}")]
     Control(#[from] fmc_control::ControlError),
@@ -81,12 +81,6 @@ impl CellError {
             key: key.to_string(),
             message: message.into(),
         }
-    }
-}
-
-impl From<fmc_sim::SimError> for CellError {
-    fn from(e: fmc_sim::SimError) -> Self {
-        CellError::Sim(e.to_string())
     }
 }
 

@@ -57,7 +57,7 @@ pub const NOMINAL_TOOL_POSITION_M: [f64; 3] = [0.28, 0.0, -0.229_496_732_002_876
 /// surface.
 ///
 /// # Errors
-/// [`SimError::Invalid`] when the arm cannot reach the nominal tool pose.
+/// [`SimError::Setup`] when the arm cannot reach the nominal tool pose.
 pub fn nominal_start(chain: &Chain) -> Result<Vec<f64>, SimError> {
     use fmc_kinematics::{ChainData, IkOptions, forward_kinematics, solve_ik};
     let target = Pose {
@@ -88,10 +88,13 @@ pub fn nominal_start(chain: &Chain) -> Result<Vec<f64>, SimError> {
         ..Default::default()
     };
     let sol = solve_ik(chain, &mut data, &target, &seed, &options).map_err(|e| {
-        SimError::Invalid(format!(
-            "the experiments' nominal tool pose ({}, {}, {}) m, pointing down: {e}",
-            NOMINAL_TOOL_POSITION_M[0], NOMINAL_TOOL_POSITION_M[1], NOMINAL_TOOL_POSITION_M[2]
-        ))
+        SimError::setup(
+            format!(
+                "the experiments' nominal tool pose ({}, {}, {}) m, pointing down",
+                NOMINAL_TOOL_POSITION_M[0], NOMINAL_TOOL_POSITION_M[1], NOMINAL_TOOL_POSITION_M[2]
+            ),
+            e,
+        )
     })?;
     Ok(sol.q.as_slice().to_vec())
 }
@@ -160,14 +163,13 @@ impl Rig {
     /// the locked joints of a URDF (`docs/model-format.md`, "Your robot's URDF").
     ///
     /// # Errors
-    /// As [`Rig::new`]; [`SimError::Io`] also for options that do not fit the file.
+    /// As [`Rig::new`]; [`SimError::Model`] also for options that do not fit the file.
     pub fn with_options(
         robot: &Path,
         robot_options: &LoadOptions,
         config: RigConfig,
     ) -> Result<Self, SimError> {
-        let model =
-            fmc_model::load_with(robot, robot_options).map_err(|e| SimError::Io(e.to_string()))?;
+        let model = fmc_model::load_with(robot, robot_options)?;
         let chain = Arc::new(Chain::from_model(&model));
         let q0 = if config.q0.is_empty() {
             nominal_start(&chain)?
@@ -209,7 +211,7 @@ impl Rig {
             WrenchProcessor::new(),
             AnyClock::Sim(bed.clock()),
         );
-        let cfg = |e: fmc_devices::ConfigError| SimError::Invalid(e.to_string());
+        let cfg = |e: fmc_devices::ConfigError| SimError::setup("sensor pipeline", e);
         ft.processor_mut()
             .set_spatial_transform(mount)
             .map_err(cfg)?;
@@ -221,7 +223,7 @@ impl Rig {
         // the tool weight at this orientation).
         if config.faults == Faults::default() {
             ft.auto_bias(100)
-                .map_err(|e| SimError::Invalid(format!("auto-bias: {e}")))?;
+                .map_err(|e| SimError::setup("auto-bias", e))?;
         }
         if config.moving_average > 1 {
             ft.processor_mut()
@@ -266,7 +268,8 @@ impl Rig {
     ) -> Result<RunRecord, SimError> {
         let dt = ctl.dt();
         let sensor_rate = self.sensor_rate_hz;
-        let mut runner = LoopRunner::new(1.0 / dt).map_err(|e| SimError::Invalid(e.to_string()))?;
+        let mut runner =
+            LoopRunner::new(1.0 / dt).map_err(|e| SimError::setup("control loop", e))?;
         // The world advances inside the cycle (in sensor-rate pieces); the runner's pacer
         // is the world itself, already at each deadline when it is asked.
         let mut pacer = self.bed.clone();

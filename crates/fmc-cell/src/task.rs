@@ -64,7 +64,7 @@ pub fn run_task_in(
             sensor_rate_hz: 240.0,
         },
     )?;
-    let inv = |e: ControlError| SimError::Invalid(e.to_string());
+    let inv = |e: ControlError| SimError::setup("controller", e);
     let law = TaskLaw::new(task).map_err(inv)?;
     let dt = 1.0 / task.rate_hz;
     let sup = Supervisor::new(SafetyLimits::thesis_defaults(rig.joint_limits())).map_err(inv)?;

@@ -210,20 +210,28 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         && (task.tip.is_some() || !task.lock.is_empty());
     let mut cell = match Cell::build(&spec, &task.robot, &world) {
         Ok(c) => c,
-        // The task file's own `tip` or `lock` does not fit its robot: name the key.
+        // The task file's own `tip` or `lock` does not fit its robot: name the key (the
+        // lock when the tip alone makes the model, else the tip), where the loader found it.
         Err(e @ fmc_cell::CellError::Model(_)) if from_file => {
-            let file = args.task.display().to_string();
-            let at = fmc_math::files::read_to_string_bounded(&args.task, Task::MAX_FILE_BYTES)
-                .ok()
-                .and_then(|text| {
-                    let key = if task.tip.is_some() && !e.to_string().contains("lock \"") {
-                        "tip"
-                    } else {
-                        "lock"
+            let key = match (&task.tip, task.lock.is_empty()) {
+                (None, _) => "lock",
+                (Some(_), true) => "tip",
+                (Some(tip), false) => {
+                    let tip_alone = fmc_model::LoadOptions {
+                        tip: Some(tip.clone()),
+                        lock: Default::default(),
                     };
-                    fmc_task::locate_key(&text, &file, "", key)
-                })
-                .unwrap_or(file);
+                    if fmc_model::load_with(&task.robot, &tip_alone).is_ok() {
+                        "lock"
+                    } else {
+                        "tip"
+                    }
+                }
+            };
+            let at = task
+                .places
+                .find("", key)
+                .map_or_else(|| task.places.file().to_string(), ToString::to_string);
             anyhow::bail!("{at}: {e}");
         }
         Err(e) => {
@@ -231,7 +239,7 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         }
     };
     // A reference the limits would stop at is refused before the arm moves.
-    crate::task::refuse_references_above_limits(&task, &args.task, &cell.limits_for(&task))?;
+    crate::task::refuse_references_above_limits(&task, &cell.limits_for(&task))?;
     let options = fmc_cell::RunOptions {
         record: args.record.clone(),
         record_queue: args.record_queue,

@@ -16,8 +16,8 @@ use fmc_control::{PositionForceController, Resolver, SafetyLimits, Supervisor, T
 use fmc_math::nalgebra::Vector3;
 use fmc_sim::EnvironmentFile;
 use fmc_task::{
-    AXIS_NAMES, AxisSpec, Condition, FixtureGeometry, LawSpec, PhaseLaw, Profile, StartPose, Task,
-    locate_key,
+    AXIS_NAMES, AxisSpec, Condition, FixtureGeometry, KeyPlaces, LawSpec, PhaseLaw, Profile,
+    StartPose, Task,
 };
 
 /// Task files.
@@ -57,24 +57,37 @@ pub fn run(cmd: TaskCommand, out: &mut impl Write) -> Result<()> {
     }
 }
 
-/// Where a key of the task file is (`file:line: key`), else the file's name.
-struct Source {
-    file: String,
-    text: String,
+/// Where a key of the task file is (`file:line: key`, from the places the loader noted),
+/// else the file's name.
+struct Source<'t> {
+    places: &'t KeyPlaces,
 }
 
-impl Source {
+impl<'t> Source<'t> {
+    fn of(task: &'t Task) -> Self {
+        Source {
+            places: &task.places,
+        }
+    }
+
+    fn file(&self) -> &str {
+        self.places.file()
+    }
+
     fn at(&self, table: &str, bases: &[&str]) -> String {
         bases
             .iter()
-            .find_map(|b| locate_key(&self.text, &self.file, table, b))
-            .unwrap_or_else(|| {
-                if table.is_empty() {
-                    self.file.clone()
-                } else {
-                    format!("{}: {table}", self.file)
-                }
-            })
+            .find_map(|b| self.places.find(table, b))
+            .map_or_else(
+                || {
+                    if table.is_empty() {
+                        self.file().to_string()
+                    } else {
+                        format!("{}: {table}", self.file())
+                    }
+                },
+                ToString::to_string,
+            )
     }
 }
 
@@ -92,12 +105,6 @@ fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
     for w in &warnings {
         crate::note!("warning: {w}");
     }
-    let src = Source {
-        file: a.file.display().to_string(),
-        // The loader has read it (bounded) just now.
-        text: fmc_math::files::read_to_string_bounded(&a.file, Task::MAX_FILE_BYTES)
-            .map_err(|e| anyhow!("{}: {e}", a.file.display()))?,
-    };
     if let Some(r) = &a.robot {
         task.robot = r.clone();
         task.tip = None;
@@ -111,7 +118,7 @@ fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
         task.tip = options.tip;
         task.lock = options.lock.into_iter().collect();
     }
-    let checked = check_on_cell(&task, a, &src)?;
+    let checked = check_on_cell(&task, a, &Source::of(&task))?;
     print_task(&task, out)?;
     print_cell(&task, &checked, out)?;
     if !warnings.is_empty() {
@@ -226,9 +233,9 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
             ));
         }
         fmc_control::TorqueTaskController::new(cell.chain().clone(), task, supervisor)
-            .map_err(|e| anyhow!("{}: {e}", src.file))?;
+            .map_err(|e| anyhow!("{}: {e}", src.file()))?;
     } else {
-        let law = TaskLaw::new(task).map_err(|e| anyhow!("{}: {e}", src.file))?;
+        let law = TaskLaw::new(task).map_err(|e| anyhow!("{}: {e}", src.file()))?;
         let resolver =
             Resolver::for_task(&Arc::new(cell.chain().clone()), task.redundancy.as_ref())
                 .map_err(|e| anyhow!("{}: {e}", src.at("redundancy", &["weights", "criterion"])))?;
@@ -239,7 +246,7 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
             supervisor,
             task.period(),
         )
-        .map_err(|e| anyhow!("{}: {e}", src.file))?;
+        .map_err(|e| anyhow!("{}: {e}", src.file()))?;
     }
     check_references(task, &limits, src)?;
     // The start tool point inside the workspace box that applies (else the run stops at
@@ -301,26 +308,17 @@ fn bare(e: &CellError) -> String {
     }
 }
 
-/// Refuses, before a run, a force (moment) reference of the task file at `path` above the
+/// Refuses, before a run, a force (moment) reference of a loaded task file above the
 /// limit that applies on the cell (`limits`, from [`Cell::limits_for`]); the error names
 /// the file, line and key.
-pub(crate) fn refuse_references_above_limits(
-    task: &Task,
-    path: &Path,
-    limits: &SafetyLimits,
-) -> Result<()> {
-    let src = Source {
-        file: path.display().to_string(),
-        text: fmc_math::files::read_to_string_bounded(path, Task::MAX_FILE_BYTES)
-            .map_err(|e| anyhow!("{}: {e}", path.display()))?,
-    };
-    check_references(task, limits, &src)
+pub(crate) fn refuse_references_above_limits(task: &Task, limits: &SafetyLimits) -> Result<()> {
+    check_references(task, limits, &Source::of(task))
 }
 
 /// Refuses a force (moment) reference whose largest value exceeds the force (moment)
 /// limit that applies on a base axis: the run would stop at it.
 fn check_references(task: &Task, limits: &SafetyLimits, src: &Source) -> Result<()> {
-    let contact_form = locate_key(&src.text, &src.file, "", "phase").is_none();
+    let contact_form = src.places.find("", "phase").is_none();
     for (i, p) in task.phases.iter().enumerate() {
         let mut refs: Vec<(usize, f64, Vector3<f64>)> = Vec::new();
         match &p.law {

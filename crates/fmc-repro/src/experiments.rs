@@ -758,8 +758,7 @@ pub fn force_control_with(
             out.push(contact_experiment(spec, reading, robot, options, env)?);
         }
     }
-    let model = fmc_model::load_with(robot, options)
-        .map_err(|e| ReproError::Sim(fmc_sim::SimError::Io(e.to_string())))?;
+    let model = fmc_model::load_with(robot, options).map_err(|e| ReproError::Sim(e.into()))?;
     let label = match &options.tip {
         Some(tip) => format!("{} (tip {tip})", model.name),
         None => model.name.clone(),
