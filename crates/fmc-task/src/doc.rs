@@ -86,10 +86,10 @@ impl<'a> Doc<'a> {
     /// Parses `text` into its root table.
     pub fn parse(self) -> Result<Tbl<'a>, TaskError> {
         let root: Spanned<Node> = toml::from_str(self.text).map_err(|e| TaskError::Syntax {
-            at: match e.span() {
+            at: Box::new(match e.span() {
                 Some(s) => Place::in_text(self.file, self.text, s, ""),
                 None => self.file_place(),
-            },
+            }),
             message: e.message().trim().to_string(),
         })?;
         let span = root.span();
@@ -102,7 +102,7 @@ impl<'a> Doc<'a> {
                 used: Vec::new(),
             }),
             _ => Err(TaskError::Syntax {
-                at: self.file_place(),
+                at: Box::new(self.file_place()),
                 message: "not a TOML table".into(),
             }),
         }
@@ -130,7 +130,7 @@ impl<'a> Doc<'a> {
         msg: impl fmt::Display,
     ) -> TaskError {
         TaskError::Invalid {
-            at: self.place(span, key),
+            at: Box::new(self.place(span, key)),
             reason,
             message: msg.to_string(),
         }
@@ -591,7 +591,7 @@ impl<'a> Tbl<'a> {
         for k in self.map.keys() {
             if !self.used.iter().any(|u| u == k.get_ref()) {
                 return Err(TaskError::UnknownKey {
-                    at: self.doc.place(&k.span(), &self.full(k.get_ref())),
+                    at: Box::new(self.doc.place(&k.span(), &self.full(k.get_ref()))),
                 });
             }
         }

@@ -122,7 +122,7 @@ pub enum TaskError {
     #[error("{at}: {message}")]
     Syntax {
         /// Where the parser stopped.
-        at: Place,
+        at: Box<Place>,
         /// The parser's message.
         message: String,
     },
@@ -130,13 +130,13 @@ pub enum TaskError {
     #[error("{at}: unknown key (docs/task-format.md lists every key)")]
     UnknownKey {
         /// The key, with its table path.
-        at: Place,
+        at: Box<Place>,
     },
     /// A value is refused: where, why, and what to write instead.
     #[error("invalid task: {at}: {message}")]
     Invalid {
         /// The key (or the table) with its table path.
-        at: Place,
+        at: Box<Place>,
         /// The category of the refusal.
         reason: Reason,
         /// What is wrong, for a person.

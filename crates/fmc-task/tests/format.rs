@@ -270,7 +270,7 @@ fn errors_are_typed_with_their_place_and_reason() {
     );
     assert_eq!(&text[at.span.clone().unwrap()], "-1");
     assert_eq!(e.reason(), Some(Reason::OutOfRange));
-    assert_eq!(e.place(), Some(at));
+    assert_eq!(e.place(), Some(&**at));
     // A missing key, a name the format does not know, two spellings at once.
     let missing = parse(&format!("{HEAD}[[phase]]\nname='a'\nkind='impedance'\n")).unwrap_err();
     assert_eq!(missing.reason(), Some(Reason::Missing));
