@@ -146,47 +146,6 @@ impl<'a> Doc<'a> {
     }
 }
 
-/// Where a key is in a task file's text: `file:line: table.key` for the first key of the
-/// table `table` (a dotted path as errors write it, `phase[2].axes.z`; `""` for the top
-/// level) that is `base` or `base_UNIT` (`q_deg` for `q`), or `None` when there is none
-/// (or the text is not TOML). For messages about a value that a loaded task holds but
-/// only a cell can judge (a start pose out of reach, a force reference above the force
-/// limit), so that they name the place as the loader's errors do.
-pub fn locate_key(text: &str, file: &str, table: &str, base: &str) -> Option<String> {
-    let root: Spanned<Node> = toml::from_str(text).ok()?;
-    let mut node = root.into_inner();
-    for seg in table.split('.').filter(|s| !s.is_empty()) {
-        let (name, index) = match seg.split_once('[') {
-            Some((n, rest)) => (n, Some(rest.strip_suffix(']')?.parse::<usize>().ok()?)),
-            None => (seg, None),
-        };
-        let Node::Table(m) = node else {
-            return None;
-        };
-        let (_, v) = m.into_iter().find(|(k, _)| k.get_ref() == name)?;
-        node = match (index, v.into_inner()) {
-            (None, n) => n,
-            (Some(i), Node::Array(a)) => a.into_iter().nth(i.checked_sub(1)?)?.into_inner(),
-            _ => return None,
-        };
-    }
-    let Node::Table(m) = node else {
-        return None;
-    };
-    let (k, _) = m.iter().find(|(k, _)| {
-        let k = k.get_ref();
-        k == base
-            || k.strip_prefix(base)
-                .is_some_and(|rest| rest.starts_with('_'))
-    })?;
-    let full = if table.is_empty() {
-        k.get_ref().clone()
-    } else {
-        format!("{table}.{}", k.get_ref())
-    };
-    Some(Place::in_text(file, text, k.span(), &full).to_string())
-}
-
 /// A physical quantity a key may carry, with the unit suffixes the format accepts and
 /// their factors to SI.
 #[derive(Debug, Clone, Copy)]
@@ -672,27 +631,6 @@ mod tests {
         assert!(p.find("t", "x").is_some() && p.find("t", "bogus").is_none());
         drop(p);
         assert!(warnings.borrow().is_empty(), "{:?}", warnings.borrow());
-    }
-
-    #[test]
-    fn keys_are_located_by_table_path_and_base() {
-        let text = "name = 'x'\n[start]\nq_deg = [1, 2]\n[[phase]]\nname = 'a'\n[[phase]]\nname = 'b'\n[phase.axes]\nz = { force_n = 5 }\n";
-        assert_eq!(
-            locate_key(text, "t", "", "name").as_deref(),
-            Some("t:1: name")
-        );
-        assert_eq!(
-            locate_key(text, "t", "start", "q").as_deref(),
-            Some("t:3: start.q_deg")
-        );
-        assert_eq!(
-            locate_key(text, "t", "phase[2].axes.z", "force").as_deref(),
-            Some("t:9: phase[2].axes.z.force_n")
-        );
-        assert_eq!(locate_key(text, "t", "phase[1].axes", "z"), None);
-        assert_eq!(locate_key(text, "t", "phase[3]", "name"), None);
-        assert_eq!(locate_key(text, "t", "start", "q_d"), None);
-        assert_eq!(locate_key("= bad", "t", "", "name"), None);
     }
 
     #[test]

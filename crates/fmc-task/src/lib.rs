@@ -29,7 +29,6 @@ mod phases;
 mod profile;
 mod spec;
 
-pub use doc::locate_key;
 pub use error::{KeyPlaces, Place, Reason, TaskError, TaskWarning};
 pub use file::Task;
 pub use phases::{Phase, PhaseMachine, PhasePlan};

@@ -338,6 +338,25 @@ fn a_loaded_task_knows_where_its_keys_are() {
 }
 
 #[test]
+fn keys_are_found_by_table_path_and_base() {
+    let t = parse(&format!(
+        "{HEAD}[start]\nq_deg = [1, 2]\n[[phase]]\nname = 'a'\nkind = 'move'\n[[phase]]\nname = 'b'\nkind = 'pid'\nkp_m_per_s_per_n = 1e-4\n[phase.axes]\nz = {{ force_n = 5 }}\n"
+    ))
+    .unwrap();
+    let at = |table: &str, base: &str| t.places.find(table, base).map(ToString::to_string);
+    assert_eq!(at("", "name").as_deref(), Some("t.toml:1: name"));
+    assert_eq!(at("start", "q").as_deref(), Some("t.toml:6: start.q_deg"));
+    assert_eq!(
+        at("phase[2].axes.z", "force").as_deref(),
+        Some("t.toml:15: phase[2].axes.z.force_n")
+    );
+    assert_eq!(at("phase[1].axes", "z"), None);
+    assert_eq!(at("phase[3]", "name"), None);
+    assert_eq!(at("start", "q_d"), None);
+    assert_eq!(t.places.file(), "t.toml");
+}
+
+#[test]
 fn errors_name_the_file_the_line_and_the_key() {
     let e = err(&format!(
         "{HEAD}bogus = 1\n[[phase]]\nname='a'\nkind='move'\n"
