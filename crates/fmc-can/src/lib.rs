@@ -67,7 +67,8 @@ pub use socketcand::{
 pub use spec::{BusSpec, BusSpecError, OpenError, SOCKETCAND_CONNECT_TIMEOUT};
 pub use timing::{BitRate, frame_bits, frame_time};
 pub use virtual_bus::{
-    BusStats, ClockMode, CycleUsage, NodeCloser, VirtualBus, VirtualBusError, VirtualNode,
+    BusDevice, BusStats, ClockMode, CycleUsage, DeviceHandle, NodeCloser, Outbox, VirtualBus,
+    VirtualBusError, VirtualNode,
 };
 
 /// An identifier acceptance filter: a frame with identifier `id` passes when

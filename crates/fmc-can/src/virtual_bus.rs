@@ -35,6 +35,13 @@
 //! for exactly that: it receives nothing and never holds simulated time, so a control
 //! loop can keep one next to the nodes its drivers own.
 //!
+//! **Devices.** A [`BusDevice`] ([`VirtualBus::device`]) is a participant without a
+//! thread: the bus runs it, on the thread that moves bus time, when a frame for it ends
+//! and at the wake-up times it asks for, and its frames arbitrate at once. At one bus
+//! instant the frame ends first, then the due wake-ups, in attachment order; devices never
+//! run concurrently, so a simulator built of devices (simulated modules, a plant sampled
+//! at fixed instants) gives the same frames at the same times under any load.
+//!
 //! ```
 //! use std::time::Duration;
 //! use fmc_devices::{CanBus, CanFrame, CanId, Clock, Timestamp};
@@ -194,6 +201,59 @@ impl CycleUsage {
     }
 }
 
+/// A participant the bus runs itself, in lock step with bus time ([`VirtualBus::device`]):
+/// no thread of its own, so nothing about it depends on scheduling. The bus calls it
+/// while it holds its own lock, on whichever thread moves bus time (on a simulated bus,
+/// the thread whose `recv` or `wait_until` made time move): frames that pass its filters
+/// as their last bit arrives, and a wake-up at the time it asks for. It must not call
+/// back into the bus (that would deadlock); it sends through its [`Outbox`], and those
+/// frames arbitrate at once, as a reply queued the instant the request ended.
+pub trait BusDevice: Send {
+    /// Handles `frame`, delivered at bus time `now` (the end of its transmission).
+    fn on_frame(&mut self, now: Timestamp, frame: &CanFrame, out: &mut Outbox<'_>);
+
+    /// The bus time at which the device next wants to run without a frame (`None`:
+    /// only when a frame comes). Polled after every event; a time already passed runs it
+    /// at once.
+    fn next_wake(&self) -> Option<Timestamp> {
+        None
+    }
+
+    /// Runs the device at bus time `now` (at or after [`BusDevice::next_wake`]). It is
+    /// woken at most once per bus instant, so a wake-up it does not move on waits for the
+    /// next event.
+    fn on_wake(&mut self, now: Timestamp, out: &mut Outbox<'_>) {
+        let _ = (now, out);
+    }
+}
+
+/// Where a [`BusDevice`] puts the frames it sends: its transmit queue on the bus.
+pub struct Outbox<'a> {
+    tx: &'a mut VecDeque<CanFrame>,
+}
+
+impl Outbox<'_> {
+    /// Queues `frame` for transmission (it arbitrates like any node's frame).
+    ///
+    /// # Errors
+    /// [`VirtualBusError::TxFull`] when [`TX_QUEUE_LEN`] frames are queued.
+    pub fn send(&mut self, frame: &CanFrame) -> Result<(), VirtualBusError> {
+        if self.tx.len() >= TX_QUEUE_LEN {
+            return Err(VirtualBusError::TxFull);
+        }
+        self.tx.push_back(*frame);
+        Ok(())
+    }
+}
+
+impl core::fmt::Debug for Outbox<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Outbox")
+            .field("queued", &self.tx.len())
+            .finish()
+    }
+}
+
 struct Slot {
     rx: VecDeque<(CanFrame, u64)>,
     tx: VecDeque<CanFrame>,
@@ -211,6 +271,10 @@ struct Slot {
     group: usize,
     /// The thread that last sent or received on this node.
     user: Option<ThreadId>,
+    /// A device run by the bus itself ([`VirtualBus::device`]); `None` for a node.
+    device: Option<Box<dyn BusDevice>>,
+    /// The bus time the device last woke at (it is woken at most once per instant).
+    woken_at: Option<u64>,
 }
 
 struct InFlight {
@@ -342,6 +406,14 @@ impl Shared {
             if s.group == f.group || s.closed || !CanFilter::any_matches(&s.filters, raw) {
                 continue;
             }
+            if let Some(d) = s.device.as_mut() {
+                d.on_frame(
+                    Timestamp::from_nanos(now),
+                    &f.frame,
+                    &mut Outbox { tx: &mut s.tx },
+                );
+                continue;
+            }
             if s.rx.len() >= RX_QUEUE_LEN {
                 s.rx.pop_front();
                 overruns += 1;
@@ -359,12 +431,57 @@ impl Shared {
     fn advance_to(&self, st: &mut State, t: u64) {
         loop {
             self.start_next(st);
-            match &st.inflight {
-                Some(f) if f.end <= t => self.complete(st),
+            let frame_end = st.inflight.as_ref().map(|f| f.end);
+            let wake = Self::next_wake(st);
+            match frame_end.into_iter().chain(wake).min() {
+                Some(e) if e <= t => self.event(st, e, frame_end),
                 _ => break,
             }
         }
         self.set_now(st, t);
+    }
+
+    /// The event at bus time `at`: the frame in flight ends (`frame_end == Some(at)`) or
+    /// time moves there; then the devices due wake, and the next frame starts.
+    fn event(&self, st: &mut State, at: u64, frame_end: Option<u64>) {
+        if frame_end.is_some_and(|e| e <= at) {
+            self.complete(st);
+        } else {
+            self.set_now(st, at);
+        }
+        Self::wake_devices(st);
+        self.start_next(st);
+    }
+
+    /// The earliest wake-up a device asks for, in bus time (ns); a device already woken
+    /// at this instant is not due again before time moves.
+    fn next_wake(st: &State) -> Option<u64> {
+        let now = st.now;
+        st.slots
+            .iter()
+            .flatten()
+            .filter(|s| !s.closed)
+            .filter_map(|s| {
+                let w = s.device.as_ref()?.next_wake()?.as_nanos();
+                (w > now || s.woken_at != Some(now)).then_some(w)
+            })
+            .min()
+    }
+
+    /// Wakes every device whose wake-up is due by now, in attachment order.
+    fn wake_devices(st: &mut State) {
+        let now = st.now;
+        for s in st.slots.iter_mut().flatten() {
+            if s.closed || s.woken_at == Some(now) {
+                continue;
+            }
+            if let Some(d) = s.device.as_mut()
+                && d.next_wake().is_some_and(|w| w.as_nanos() <= now)
+            {
+                s.woken_at = Some(now);
+                d.on_wake(Timestamp::from_nanos(now), &mut Outbox { tx: &mut s.tx });
+            }
+        }
     }
 
     /// Whether every node that holds simulated time waits. A node last used by a thread
@@ -387,6 +504,7 @@ impl Shared {
     fn sim_step(&self, st: &mut State) {
         self.start_next(st);
         let frame_end = st.inflight.as_ref().map(|f| f.end);
+        let wake = Self::next_wake(st);
         let deadline = st
             .slots
             .iter()
@@ -394,18 +512,10 @@ impl Shared {
             .filter(|s| s.clocked && !s.closed)
             .filter_map(|s| s.waiting)
             .min();
-        let t = match (frame_end, deadline) {
-            (Some(a), Some(b)) => a.min(b),
-            (Some(a), None) => a,
-            (None, Some(b)) => b,
-            (None, None) => return,
+        let Some(t) = frame_end.into_iter().chain(wake).chain(deadline).min() else {
+            return;
         };
-        if frame_end.is_some_and(|e| e <= t) {
-            self.complete(st);
-            self.start_next(st);
-        } else {
-            self.set_now(st, t);
-        }
+        self.event(st, t, frame_end);
         let now = st.now;
         for s in st.slots.iter_mut().flatten() {
             if s.clocked && s.waiting.is_some_and(|d| d <= now) {
@@ -495,6 +605,17 @@ impl VirtualBus {
         group: Option<usize>,
         filters: Vec<CanFilter>,
     ) -> VirtualNode {
+        self.attach_device(clocked, holds, group, filters, None)
+    }
+
+    fn attach_device(
+        &self,
+        clocked: bool,
+        holds: bool,
+        group: Option<usize>,
+        filters: Vec<CanFilter>,
+        device: Option<Box<dyn BusDevice>>,
+    ) -> VirtualNode {
         let mut st = self.shared.lock();
         let mut slot = Slot {
             rx: VecDeque::new(),
@@ -507,6 +628,8 @@ impl VirtualBus {
             closed: false,
             group: 0,
             user: None,
+            device,
+            woken_at: None,
         };
         let idx = st
             .slots
@@ -549,6 +672,27 @@ impl VirtualBus {
     /// sit beside the nodes a driver owns without stalling the bus.
     pub fn pacer(&self) -> VirtualNode {
         self.attach(true, false, None, vec![CanFilter::NONE])
+    }
+
+    /// Attaches `device`, run by the bus itself in lock step with bus time ([`BusDevice`]):
+    /// it gets every frame of other nodes that passes `filters` (none: every frame) at the
+    /// end of its transmission, and its wake-ups at their times, and its frames arbitrate
+    /// as a node's. It never holds simulated time, so on a simulated bus some clocked node
+    /// must wait for time to move — and as the device has no thread, everything it does
+    /// happens at the same bus times and in the same order however loaded the machine is.
+    /// It runs until the handle is dropped.
+    pub fn device(
+        &self,
+        filters: &[CanFilter],
+        device: impl BusDevice + 'static,
+    ) -> DeviceHandle {
+        let node = self.attach_device(false, false, None, filters.to_vec(), Some(Box::new(device)));
+        {
+            // Due wake-ups run at the next event.
+            let mut st = self.shared.lock();
+            Shared::notify_waiting(&mut st);
+        }
+        DeviceHandle { node }
     }
 
     /// The bit rate.
@@ -666,6 +810,27 @@ impl core::fmt::Debug for VirtualNode {
         f.debug_struct("VirtualNode")
             .field("index", &self.idx)
             .finish()
+    }
+}
+
+/// A device attached to a [`VirtualBus`] ([`VirtualBus::device`]); dropping it detaches
+/// the device (its queued frames are dropped with it).
+pub struct DeviceHandle {
+    node: VirtualNode,
+}
+
+impl core::fmt::Debug for DeviceHandle {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("DeviceHandle")
+            .field("index", &self.node.idx)
+            .finish()
+    }
+}
+
+impl DeviceHandle {
+    /// The bus the device is on.
+    pub fn bus(&self) -> VirtualBus {
+        self.node.bus()
     }
 }
 
@@ -804,10 +969,12 @@ impl VirtualNode {
                     None => Duration::from_secs(3600),
                 };
                 slot.waiting = Some(u64::MAX);
-                // Paced: wake for the end of the frame in flight (someone must deliver it).
-                let wait = match (&st.inflight, sh.mode) {
-                    (Some(f), ClockMode::Paced) => {
-                        remaining.min(Duration::from_nanos(f.end.saturating_sub(now)))
+                // Paced: wake for the end of the frame in flight and for a device's
+                // wake-up (someone must run them).
+                let next = st.inflight.as_ref().map(|f| f.end).into_iter().chain(Shared::next_wake(&st)).min();
+                let wait = match (next, sh.mode) {
+                    (Some(e), ClockMode::Paced) => {
+                        remaining.min(Duration::from_nanos(e.saturating_sub(now)))
                     }
                     _ => remaining,
                 };
@@ -1151,6 +1318,70 @@ mod tests {
         drop(pacer);
         t.join().unwrap();
         o.join().unwrap();
+    }
+
+    /// Answers 0x100 with 0x101 and, at each wake-up (1 ms apart until 3 ms), sends 0x300.
+    struct Echo {
+        wakes: Arc<Mutex<Vec<Timestamp>>>,
+        next: Option<Timestamp>,
+    }
+
+    impl BusDevice for Echo {
+        fn on_frame(&mut self, _: Timestamp, frame: &CanFrame, out: &mut Outbox<'_>) {
+            out.send(&CanFrame::new(CanId::new(frame.id().raw() + 1).unwrap(), frame.data()).unwrap())
+                .unwrap();
+        }
+        fn next_wake(&self) -> Option<Timestamp> {
+            self.next
+        }
+        fn on_wake(&mut self, now: Timestamp, out: &mut Outbox<'_>) {
+            self.wakes.lock().unwrap().push(now);
+            self.next = self
+                .next
+                .map(|t| t + Duration::from_millis(1))
+                .filter(|t| *t <= Timestamp::from_millis(3));
+            out.send(&f(0x300, 0)).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_device_answers_the_instant_a_frame_ends_and_wakes_on_time() {
+        let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+        let mut host = bus.node();
+        let wakes = Arc::new(Mutex::new(Vec::new()));
+        let device = bus.device(
+            &[CanFilter::new(0x100, 0x7ff)],
+            Echo {
+                wakes: Arc::clone(&wakes),
+                next: Some(Timestamp::from_millis(1)),
+            },
+        );
+        // No thread: the host's wait runs the device. 115 bits out, 115 back, no gap.
+        host.send(&f(0x100, 6)).unwrap();
+        let r = host.recv_timestamped(Duration::from_secs(1)).unwrap().unwrap();
+        assert_eq!(r.frame.id().raw(), 0x101);
+        assert_eq!(r.at, Timestamp::from_micros(230));
+        // Woken at 1, 2 and 3 ms, each wake-up's 55-bit frame at once on the bus.
+        for k in 1..=3 {
+            let r = host.recv_timestamped(Duration::from_secs(1)).unwrap().unwrap();
+            assert_eq!(r.frame.id().raw(), 0x300);
+            assert_eq!(r.at, Timestamp::from_micros(1000 * k + 55));
+        }
+        assert_eq!(
+            *wakes.lock().unwrap(),
+            [1, 2, 3].map(Timestamp::from_millis).to_vec()
+        );
+        // Its own frames and frames its filter refuses do not reach it.
+        host.send(&f(0x200, 0)).unwrap();
+        assert!(host.recv(Duration::from_millis(5)).unwrap().is_none());
+        assert_eq!(bus.now(), Timestamp::from_micros(3055 + 5000));
+        // Detached: nothing answers.
+        assert_eq!(bus.node_count(), 2);
+        drop(device);
+        host.send(&f(0x100, 6)).unwrap();
+        assert!(host.recv(Duration::from_millis(1)).unwrap().is_none());
+        assert_eq!(bus.node_count(), 1);
+        assert_eq!(bus.stats().frames, 1 + 1 + 3 + 1 + 1);
     }
 
     #[test]

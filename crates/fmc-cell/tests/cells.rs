@@ -33,8 +33,9 @@ fn the_regulation_task_on_the_sim_and_hil_presets_agrees() {
         let run = cell.run(&task).unwrap();
         let m = &run.metrics;
         // The mean over the last 10 s: the hil run's modules hold the force in a small
-        // friction limit cycle about the target, whose phase at the end differs between
-        // runs (docs/performance.md), so the one-second final force is looser.
+        // friction limit cycle about the target, whose phase at the end the sim preset's
+        // plant does not share (docs/performance.md), so the one-second final force is
+        // looser.
         let tail: Vec<f64> = run
             .records
             .iter()
@@ -90,9 +91,7 @@ fn the_hil_preset_repeats_its_contact_and_force() {
     let (ca, a) = run(0);
     let (cb, b) = run(1);
     // The same contact cycle and the same force within 2 % of the 5 lbf target at every
-    // cycle. On an idle machine two runs agree to a millinewton or bit for bit; under load
-    // they have differed by up to 0.1 N: a race between the simulated modules' threads
-    // and the world's sampler is not yet removed (docs/performance.md).
+    // cycle (the runs agree bit for bit, idle or loaded: tests/determinism.rs).
     assert_eq!(ca, cb);
     assert_eq!(a.len(), b.len());
     let worst = a

@@ -6,11 +6,20 @@
 //!   [`PowerCubeChain`] over M5 frames; the Net F/T simulator of fmc-ati on the same
 //!   clock, streaming RDT records to the real [`fmc_ati::NetFt`] driver through its
 //!   in-process datagram link. The contact world (fmc-sim's [`World`]: planes with the
-//!   series stiffness of eq. 3-9, tool weight, bias, seeded noise) follows the modules:
-//!   the pacer advances the bus in steps of the sensor's stream period and, at each, puts
-//!   the world at the modules' true joint angles and takes one sensor reading, which the
-//!   Net F/T simulator sends in the record due at that time. Nothing waits on the wall
-//!   clock: a run is as fast as the CPU allows and the same on a loaded machine.
+//!   series stiffness of eq. 3-9, tool weight, bias, seeded noise) follows the modules: at
+//!   every instant of the sensor's stream period it is put at the modules' true joint
+//!   angles and takes one sensor reading, which the Net F/T simulator sends in the record
+//!   due at that time.
+//!
+//!   **Lock step, one thread.** The modules ([`SimArm::lock_step`]) and the world's
+//!   sampler are devices the bus runs itself ([`fmc_can::BusDevice`]), in bus-time order:
+//!   a module handles a frame the instant its last bit arrives, the sampler wakes at each
+//!   stream instant — also those that fall inside the chain's exchange, while the control
+//!   loop waits for replies. Everything runs on the control loop's thread, whose waits
+//!   (on the chain's node and on the pacer node) are what move bus time, so the same seed
+//!   gives the same frames at the same bus times, the same records and the same run, bit
+//!   for bit, on an idle or a loaded machine. Nothing waits on the wall clock: a run is as
+//!   fast as the CPU allows.
 //! * **[`ModuleWorld`]** is that world, shared with the wall-clock server of
 //!   [`crate::serve`] (`fmc sim cell`), where the Net F/T simulator asks for the wrench
 //!   at the modules' positions of the moment.
@@ -20,8 +29,8 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 use fmc_ati::{NetFtSimConfig, SimTimeNetFtSimulator};
-use fmc_can::{BitRate, VirtualBus, VirtualNode};
-use fmc_devices::{AnyClock, Clock, ErrorType, Pacer, SimClock, Timestamp};
+use fmc_can::{BitRate, BusDevice, CanFilter, Outbox, VirtualBus, VirtualNode};
+use fmc_devices::{AnyClock, CanFrame, Clock, ErrorType, Pacer, SimClock, Timestamp};
 use fmc_kinematics::Chain;
 use fmc_math::Wrench;
 use fmc_math::nalgebra::Vector3;
@@ -156,8 +165,8 @@ impl GroundTruth for ModuleWorld {
     }
 }
 
-/// Readings of the world at the pacer's stream times, for the Net F/T simulator: the
-/// record due at time t carries the reading nearest to t.
+/// Readings of the world at the stream instants ([`Sampler`]), for the Net F/T simulator:
+/// the record due at time t carries the reading nearest to t.
 #[derive(Debug, Default)]
 struct Readings {
     queue: VecDeque<(Timestamp, Wrench)>,
@@ -181,15 +190,47 @@ impl Readings {
     }
 }
 
-/// The `hil` pacer: waits on a bus node in bus time, in steps of the stream period, and
-/// samples the world at each step.
-struct HilPacer {
-    node: VirtualNode,
+/// The world's sampler, run by the bus ([`BusDevice`]): at each stream instant
+/// `origin + k · period` it puts the world at the modules' angles and queues the reading
+/// for the Net F/T simulator. It receives no frames and sends none.
+struct Sampler {
     world: ModuleWorld,
     readings: Arc<Mutex<Readings>>,
     period_ns: f64,
     origin: Timestamp,
     next: u64,
+}
+
+impl Sampler {
+    /// Stream instant `k`.
+    fn instant(&self, k: u64) -> Timestamp {
+        self.origin + Duration::from_nanos((k as f64 * self.period_ns) as u64)
+    }
+}
+
+impl BusDevice for Sampler {
+    fn on_frame(&mut self, _: Timestamp, _: &CanFrame, _: &mut Outbox<'_>) {}
+
+    fn next_wake(&self) -> Option<Timestamp> {
+        Some(self.instant(self.next))
+    }
+
+    fn on_wake(&mut self, now: Timestamp, _: &mut Outbox<'_>) {
+        // Every instant due by now, each at its own time (the bus wakes the sampler at
+        // each one, so this is one).
+        while self.instant(self.next) <= now {
+            let ts = self.instant(self.next);
+            let w = self.world.sample(ts);
+            lock(&self.readings).push(ts, w);
+            self.next += 1;
+        }
+    }
+}
+
+/// The `hil` pacer: waits on a bus node in bus time (the bus runs the modules and the
+/// world's sampler meanwhile).
+struct HilPacer {
+    node: VirtualNode,
 }
 
 impl Clock for HilPacer {
@@ -204,16 +245,6 @@ impl ErrorType for HilPacer {
 
 impl Pacer for HilPacer {
     fn wait_until(&mut self, deadline: Timestamp) -> Result<(), DeviceError> {
-        loop {
-            let ts = self.origin + Duration::from_nanos((self.next as f64 * self.period_ns) as u64);
-            if ts > deadline {
-                break;
-            }
-            self.node.wait_until(ts).map_err(DeviceError::new)?;
-            let w = self.world.sample(ts);
-            lock(&self.readings).push(ts, w);
-            self.next += 1;
-        }
         self.node.wait_until(deadline).map_err(DeviceError::new)
     }
 }
@@ -270,7 +301,7 @@ pub(crate) fn build(
     // The Net F/T first: its stream is started (the driver's handshake waits for the
     // first record, moving the clock by one record period) before any other participant
     // shares the clock, so that afterwards only the bus moves simulated time. The world's
-    // readings reach the records through `readings`, filled by the pacer.
+    // readings reach the records through `readings`, filled by the sampler.
     let readings = Arc::new(Mutex::new(Readings::default()));
     // The world's sensor model adds the noise and the bias.
     let cfg = NetFtSimConfig {
@@ -294,25 +325,29 @@ pub(crate) fn build(
         .start_realtime(0)
         .map_err(|e| CellError::device("starting the Net F/T stream", e))?;
     let bus = VirtualBus::simulated(BitRate::M1, clock.clone());
-    let modules =
-        SimArm::thesis(&bus).map_err(|e| CellError::device("starting the simulated modules", e))?;
+    let modules = SimArm::thesis_specs()
+        .and_then(|specs| SimArm::lock_step(&bus, specs))
+        .map_err(|e| CellError::device("starting the simulated modules", e))?;
     let mut arm = PowerCubeChain::discover(bus.node(), ChainConfig::default())
         .map_err(|e| CellError::device("PowerCube chain", e))?;
     arm.home_all(Duration::from_secs(60))
         .map_err(|e| CellError::device("homing", e))?;
     let mw = ModuleWorld::new(model, chain, &modules, start_q, world)?;
     let origin = bus.now();
-    let pacer = HilPacer {
-        node: bus.pacer(),
-        world: mw.clone(),
-        readings,
-        period_ns: 1e9 / f64::from(cfg.rate_hz),
-        origin,
-        next: 1,
-    };
     // The world starts where the modules are.
     let w0 = mw.sample(origin);
-    lock(&pacer.readings).push(origin, w0);
+    lock(&readings).push(origin, w0);
+    let sampler = bus.device(
+        &[CanFilter::NONE],
+        Sampler {
+            world: mw.clone(),
+            readings,
+            period_ns: 1e9 / f64::from(cfg.rate_hz),
+            origin,
+            next: 1,
+        },
+    );
+    let pacer = HilPacer { node: bus.pacer() };
     let inject = {
         let faults = box_.faults();
         let mw = mw.clone();
@@ -329,7 +364,12 @@ pub(crate) fn build(
         truth: Some(Box::new(mw)),
         // Dropped after the arm and the sensor (fields drop in order): the driver says
         // goodbye to modules that still run.
-        keep: vec![Box::new(box_), Box::new(modules), Box::new(bus)],
+        keep: vec![
+            Box::new(box_),
+            Box::new(sampler),
+            Box::new(modules),
+            Box::new(bus),
+        ],
         inject: Some(inject),
     })
 }

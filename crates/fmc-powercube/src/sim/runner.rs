@@ -1,6 +1,8 @@
 //! Running simulated modules on a bus: [`SimRunner`] serves modules on any
 //! [`CanBus`] + [`Clock`] (a virtual-bus node, a socketcand client, a SocketCAN
-//! socket) in a thread; [`SimArm`] puts one module per node on a [`VirtualBus`];
+//! socket) in a thread; [`SimArm`] puts one module per node on a [`VirtualBus`], each in
+//! a thread of its own ([`SimArm::spawn`]) or run by the bus in lock step with bus time
+//! ([`SimArm::lock_step`], no thread: the same frames at the same times under any load);
 //! [`open_bus`] opens a [`BusSpec`] with the simulated arm a `sim[:N]` spec asks for.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -8,12 +10,12 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use fmc_devices::{CanBus, Clock, Error, ErrorKind};
+use fmc_devices::{CanBus, CanFrame, Clock, Error, ErrorKind, Timestamp};
 use thiserror::Error;
 
 use super::module::{Injection, SimModule};
 use super::spec::{ModuleSpec, SpecError};
-use crate::bus::{AnyBus, BusSpec, OpenError, VirtualBus};
+use crate::bus::{AnyBus, BusDevice, BusSpec, DeviceHandle, OpenError, Outbox, VirtualBus};
 use crate::codec::ModuleId;
 
 /// How long a runner waits for a frame before it advances its modules anyway (bus time);
@@ -21,14 +23,17 @@ use crate::codec::ModuleId;
 /// ([`SimModule::watchdog_deadline`]), so an expired watchdog stops the joint on time.
 pub const IDLE_TICK: Duration = Duration::from_millis(10);
 
+/// How far past a comm-watchdog deadline a module is woken: the module's test is
+/// `elapsed > timeout`.
+const WATCHDOG_MARGIN: Duration = Duration::from_micros(300);
+
 /// How long to wait for the next frame: [`IDLE_TICK`], or until just past the earliest
 /// watchdog deadline if that comes sooner.
-fn next_wait(modules: &[SharedModule], now: fmc_devices::Timestamp) -> Duration {
+fn next_wait(modules: &[SharedModule], now: Timestamp) -> Duration {
     let mut wait = IDLE_TICK;
     for m in modules {
         if let Some(d) = lock(m).watchdog_deadline() {
-            // Just past it: the module's test is `elapsed > timeout`.
-            let due = d.saturating_duration_since(now) + Duration::from_micros(300);
+            let due = d.saturating_duration_since(now) + WATCHDOG_MARGIN;
             wait = wait.min(due);
         }
     }
@@ -222,8 +227,58 @@ impl Drop for SimRunner {
     }
 }
 
-/// Simulated modules on a [`VirtualBus`], one bus node and thread per module (so their
-/// replies arbitrate as separate CAN nodes do).
+/// One simulated module run by a [`VirtualBus`] itself ([`BusDevice`]): it handles each
+/// frame at the instant its last bit arrives and queues the reply then; it is woken just
+/// past its comm-watchdog deadline, so an expired watchdog stops the joint on time on a
+/// quiet bus (between frames the plant is advanced when asked: a frame, a wake-up, or
+/// whoever holds the [`SharedModule`]).
+struct ModuleDevice {
+    module: SharedModule,
+}
+
+impl BusDevice for ModuleDevice {
+    fn on_frame(&mut self, now: Timestamp, frame: &CanFrame, out: &mut Outbox<'_>) {
+        let reply = lock(&self.module).handle(now, frame);
+        if let Some(r) = reply
+            && let Err(e) = out.send(&r)
+        {
+            tracing::warn!(error = %e, "simulated module could not reply");
+        }
+    }
+
+    fn next_wake(&self) -> Option<Timestamp> {
+        lock(&self.module)
+            .watchdog_deadline()
+            .map(|d| d + WATCHDOG_MARGIN)
+    }
+
+    fn on_wake(&mut self, now: Timestamp, _: &mut Outbox<'_>) {
+        lock(&self.module).advance_to(now);
+    }
+}
+
+/// How a [`SimArm`] serves one module.
+enum Member {
+    /// A node and a thread of its own.
+    Thread(SimRunner),
+    /// Run by the bus ([`ModuleDevice`]).
+    Device(SharedModule, DeviceHandle),
+}
+
+impl core::fmt::Debug for Member {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Member::Thread(r) => r.fmt(f),
+            Member::Device(_, d) => d.fmt(f),
+        }
+    }
+}
+
+/// Simulated modules on a [`VirtualBus`], one bus node per module (so their replies
+/// arbitrate as separate CAN nodes do): each served by a thread of its own
+/// ([`SimArm::spawn`], for any bus and any clock), or run by the bus in lock step with bus
+/// time ([`SimArm::lock_step`], for a simulated bus whose results must not depend on
+/// scheduling).
 ///
 /// ```
 /// use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
@@ -235,11 +290,12 @@ impl Drop for SimRunner {
 /// ```
 #[derive(Debug)]
 pub struct SimArm {
-    runners: Vec<(ModuleId, SimRunner)>,
+    runners: Vec<(ModuleId, Member)>,
 }
 
 impl SimArm {
-    /// Modules `(id, spec)` on `bus`.
+    /// Modules `(id, spec)` on `bus`, each served by a thread of its own on a node of its
+    /// own.
     ///
     /// # Errors
     /// [`SimError`] for an invalid spec, a duplicate id, or a thread that cannot start.
@@ -247,16 +303,64 @@ impl SimArm {
         bus: &VirtualBus,
         modules: Vec<(ModuleId, ModuleSpec)>,
     ) -> Result<SimArm, SimError> {
-        let mut runners: Vec<(ModuleId, SimRunner)> = Vec::with_capacity(modules.len());
+        SimArm::make(modules, |m| {
+            let node = bus.node();
+            let closer = node.closer();
+            let r = SimRunner::spawn(node, vec![m], Some(Box::new(move || closer.close())))?;
+            Ok(Member::Thread(r))
+        })
+    }
+
+    /// Modules `(id, spec)` on `bus`, run by the bus itself in lock step with bus time
+    /// ([`VirtualBus::device`]): no threads, each module handles a frame at the instant
+    /// its last bit arrives (on the thread that moved bus time there) and its reply
+    /// arbitrates at once. On a simulated bus the same requests give the same replies at
+    /// the same bus times, bit for bit, on an idle or a loaded machine. Bus time moves
+    /// only while the host waits on a clocked node ([`VirtualBus::node`]), so a host on an
+    /// unclocked node needs [`SimArm::spawn`].
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
+    /// use fmc_powercube::link::M5Link;
+    /// use fmc_powercube::sim::SimArm;
+    ///
+    /// let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+    /// let arm = SimArm::lock_step(&bus, SimArm::thesis_specs()?)?;
+    /// let found = M5Link::new(bus.node()).scan(Duration::from_millis(5))?;
+    /// assert_eq!(found.len(), 6);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SimError`] for an invalid spec or a duplicate id.
+    pub fn lock_step(
+        bus: &VirtualBus,
+        modules: Vec<(ModuleId, ModuleSpec)>,
+    ) -> Result<SimArm, SimError> {
+        SimArm::make(modules, |m| {
+            let module: SharedModule = Arc::new(Mutex::new(m));
+            let device = bus.device(
+                &[],
+                ModuleDevice {
+                    module: Arc::clone(&module),
+                },
+            );
+            Ok(Member::Device(module, device))
+        })
+    }
+
+    fn make(
+        modules: Vec<(ModuleId, ModuleSpec)>,
+        mut serve: impl FnMut(SimModule) -> Result<Member, SimError>,
+    ) -> Result<SimArm, SimError> {
+        let mut runners: Vec<(ModuleId, Member)> = Vec::with_capacity(modules.len());
         for (id, spec) in modules {
             if runners.iter().any(|(i, _)| *i == id) {
                 return Err(SimError::DuplicateId(id));
             }
             let m = SimModule::new(id, spec)?;
-            let node = bus.node();
-            let closer = node.closer();
-            let r = SimRunner::spawn(node, vec![m], Some(Box::new(move || closer.close())))?;
-            runners.push((id, r));
+            runners.push((id, serve(m)?));
         }
         Ok(SimArm { runners })
     }
@@ -276,6 +380,19 @@ impl SimArm {
     /// # Errors
     /// [`SimError`].
     pub fn first_n(bus: &VirtualBus, n: usize) -> Result<SimArm, SimError> {
+        SimArm::spawn(bus, SimArm::first_n_specs(n)?)
+    }
+
+    /// The modules of [`SimArm::thesis`], for [`SimArm::spawn`] or [`SimArm::lock_step`].
+    ///
+    /// # Errors
+    /// [`SimError`].
+    pub fn thesis_specs() -> Result<Vec<(ModuleId, ModuleSpec)>, SimError> {
+        SimArm::first_n_specs(6)
+    }
+
+    /// The modules of [`SimArm::first_n`].
+    fn first_n_specs(n: usize) -> Result<Vec<(ModuleId, ModuleSpec)>, SimError> {
         let arm = ModuleSpec::thesis_arm()?;
         let mut modules = Vec::with_capacity(n);
         for (k, id) in ModuleId::all().take(n.min(31)).enumerate() {
@@ -285,7 +402,7 @@ impl SimArm {
             };
             modules.push((id, spec));
         }
-        SimArm::spawn(bus, modules)
+        Ok(modules)
     }
 
     /// The addresses, in order.
@@ -298,7 +415,10 @@ impl SimArm {
         self.runners
             .iter()
             .find(|(i, _)| *i == id)
-            .and_then(|(_, r)| r.modules().first())
+            .and_then(|(_, r)| match r {
+                Member::Thread(r) => r.modules().first(),
+                Member::Device(m, _) => Some(m),
+            })
     }
 
     /// Runs `f` on the module at `id` (locked).
@@ -311,8 +431,11 @@ impl SimArm {
         self.with_module(id, |m| m.inject(what)).is_some()
     }
 
-    /// Whether every module thread is still serving.
+    /// Whether every module thread is still serving (a module run by the bus always is).
     pub fn is_running(&self) -> bool {
-        self.runners.iter().all(|(_, r)| r.is_running())
+        self.runners.iter().all(|(_, r)| match r {
+            Member::Thread(r) => r.is_running(),
+            Member::Device(..) => true,
+        })
     }
 }
