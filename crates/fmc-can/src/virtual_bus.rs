@@ -681,11 +681,7 @@ impl VirtualBus {
     /// must wait for time to move — and as the device has no thread, everything it does
     /// happens at the same bus times and in the same order however loaded the machine is.
     /// It runs until the handle is dropped.
-    pub fn device(
-        &self,
-        filters: &[CanFilter],
-        device: impl BusDevice + 'static,
-    ) -> DeviceHandle {
+    pub fn device(&self, filters: &[CanFilter], device: impl BusDevice + 'static) -> DeviceHandle {
         let node = self.attach_device(false, false, None, filters.to_vec(), Some(Box::new(device)));
         {
             // Due wake-ups run at the next event.
@@ -971,7 +967,13 @@ impl VirtualNode {
                 slot.waiting = Some(u64::MAX);
                 // Paced: wake for the end of the frame in flight and for a device's
                 // wake-up (someone must run them).
-                let next = st.inflight.as_ref().map(|f| f.end).into_iter().chain(Shared::next_wake(&st)).min();
+                let next = st
+                    .inflight
+                    .as_ref()
+                    .map(|f| f.end)
+                    .into_iter()
+                    .chain(Shared::next_wake(&st))
+                    .min();
                 let wait = match (next, sh.mode) {
                     (Some(e), ClockMode::Paced) => {
                         remaining.min(Duration::from_nanos(e.saturating_sub(now)))
@@ -1328,8 +1330,10 @@ mod tests {
 
     impl BusDevice for Echo {
         fn on_frame(&mut self, _: Timestamp, frame: &CanFrame, out: &mut Outbox<'_>) {
-            out.send(&CanFrame::new(CanId::new(frame.id().raw() + 1).unwrap(), frame.data()).unwrap())
-                .unwrap();
+            out.send(
+                &CanFrame::new(CanId::new(frame.id().raw() + 1).unwrap(), frame.data()).unwrap(),
+            )
+            .unwrap();
         }
         fn next_wake(&self) -> Option<Timestamp> {
             self.next
@@ -1358,12 +1362,18 @@ mod tests {
         );
         // No thread: the host's wait runs the device. 115 bits out, 115 back, no gap.
         host.send(&f(0x100, 6)).unwrap();
-        let r = host.recv_timestamped(Duration::from_secs(1)).unwrap().unwrap();
+        let r = host
+            .recv_timestamped(Duration::from_secs(1))
+            .unwrap()
+            .unwrap();
         assert_eq!(r.frame.id().raw(), 0x101);
         assert_eq!(r.at, Timestamp::from_micros(230));
         // Woken at 1, 2 and 3 ms, each wake-up's 55-bit frame at once on the bus.
         for k in 1..=3 {
-            let r = host.recv_timestamped(Duration::from_secs(1)).unwrap().unwrap();
+            let r = host
+                .recv_timestamped(Duration::from_secs(1))
+                .unwrap()
+                .unwrap();
             assert_eq!(r.frame.id().raw(), 0x300);
             assert_eq!(r.at, Timestamp::from_micros(1000 * k + 55));
         }

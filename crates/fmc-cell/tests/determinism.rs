@@ -119,6 +119,10 @@ fn the_hil_preset_gives_the_same_record_bit_for_bit_idle_or_loaded() {
                 first[c]
             );
         }
-        assert_eq!(f.to_bits(), final_force.to_bits(), "final force {f} vs {final_force} N");
+        assert_eq!(
+            f.to_bits(),
+            final_force.to_bits(),
+            "final force {f} vs {final_force} N"
+        );
     }
 }

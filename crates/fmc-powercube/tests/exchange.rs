@@ -166,3 +166,65 @@ fn a_loop_paced_by_the_simulated_bus_keeps_its_period() {
     assert_eq!(bus.clock().now(), pacer.now());
     assert!((st.as_slice()[0].velocity - 0.05).abs() < 0.01, "{st:?}");
 }
+
+/// A closed velocity loop through `exchange` on lock-step modules (no module threads):
+/// every state as bits, and the bus time and frame count at the end.
+fn lock_step_loop(cycles: usize) -> (Vec<u64>, Duration, u64) {
+    let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+    let _sim = SimArm::lock_step(&bus, SimArm::thesis_specs().unwrap()).unwrap();
+    let mut chain = PowerCubeChain::discover(bus.node(), ChainConfig::default()).unwrap();
+    chain.home_all(LONG).unwrap();
+    let mut pacer = bus.pacer();
+    let mut st = JointStates::new(6);
+    let mut bits = Vec::new();
+    let t0 = bus.now();
+    for k in 0..cycles {
+        // Toward 0.3 rad on every joint, proportionally.
+        let mut cmd = JointCommands::new(6);
+        for j in 0..6 {
+            let v = (2.0 * (0.3 - st.as_slice()[j].position)).clamp(-0.5, 0.5);
+            cmd.set(j, JointCommand::velocity(v).unwrap()).unwrap();
+        }
+        exchange(&mut chain, &cmd, &mut st).unwrap();
+        bits.extend(
+            st.as_slice()
+                .iter()
+                .flat_map(|s| [s.position.to_bits(), s.velocity.to_bits()]),
+        );
+        pacer
+            .wait_until(t0 + Duration::from_millis(2 * (k as u64 + 1)))
+            .unwrap();
+    }
+    (bits, bus.now() - t0, bus.stats().frames)
+}
+
+#[test]
+fn lock_step_modules_answer_the_same_bit_for_bit_beside_busy_threads() {
+    let quiet = lock_step_loop(300);
+    // Two loops at once, beside threads that keep the cores busy.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let burners: Vec<_> = (0..4)
+        .map(|_| {
+            let stop = std::sync::Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut x = 1u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                }
+                x
+            })
+        })
+        .collect();
+    let other = std::thread::spawn(|| lock_step_loop(300));
+    let loaded = lock_step_loop(300);
+    let other = other.join().unwrap();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for b in burners {
+        b.join().unwrap();
+    }
+    // 300 cycles of 2 ms in bus time, 12 frames each after discovery and homing.
+    assert_eq!(quiet.1, Duration::from_millis(600));
+    assert!(quiet.0.iter().any(|b| f64::from_bits(*b) > 0.25));
+    assert_eq!(loaded, quiet);
+    assert_eq!(other, quiet);
+}
