@@ -73,7 +73,7 @@ impl Load {
                         for _ in 0..10_000 {
                             x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
                         }
-                        if x % 7 == 0 {
+                        if x.is_multiple_of(7) {
                             std::thread::yield_now();
                         }
                     }
