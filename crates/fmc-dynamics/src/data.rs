@@ -3,6 +3,8 @@
 use fmc_kinematics::{Chain, ChainData, Hessian};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Vector3};
 
+use crate::rnea::LinkMotion;
+
 /// Workspace of the dynamics algorithms for one [`Chain`]: the kinematic workspace plus
 /// every buffer RNEA, CRBA, forward dynamics and the influence-coefficient form need. Sized
 /// once by [`DynamicsData::new`]; no algorithm allocates after that.
@@ -23,9 +25,7 @@ pub struct DynamicsData {
     /// Kinematic workspace (frames, axes, Jacobians).
     pub kinematics: ChainData,
     // RNEA, per body (index body − 1), base frame.
-    pub(crate) omega: Vec<Vector3<f64>>,
-    pub(crate) omega_dot: Vec<Vector3<f64>>,
-    pub(crate) acc_origin: Vec<Vector3<f64>>,
+    pub(crate) motion: Vec<LinkMotion>,
     pub(crate) force: Vec<Vector3<f64>>,
     pub(crate) moment: Vec<Vector3<f64>>,
     pub(crate) com_world: Vec<Vector3<f64>>,
@@ -91,9 +91,6 @@ impl DynamicsData {
         let m3 = size_of::<Matrix3<f64>>();
         let f = size_of::<f64>();
         let per_body = [
-            &self.omega,
-            &self.omega_dot,
-            &self.acc_origin,
             &self.force,
             &self.moment,
             &self.com_world,
@@ -102,6 +99,7 @@ impl DynamicsData {
         .iter()
         .map(|v| v.capacity() * v3)
         .sum::<usize>()
+            + self.motion.capacity() * size_of::<LinkMotion>()
             + (self.inertia_world.capacity() + self.comp_inertia.capacity()) * m3
             + self.comp_mass.capacity() * f;
         let vectors = [
@@ -147,9 +145,7 @@ impl DynamicsData {
         DynamicsData {
             n,
             kinematics: ChainData::new(chain),
-            omega: vec![Vector3::zeros(); n],
-            omega_dot: vec![Vector3::zeros(); n],
-            acc_origin: vec![Vector3::zeros(); n],
+            motion: vec![LinkMotion::default(); n],
             force: vec![Vector3::zeros(); n],
             moment: vec![Vector3::zeros(); n],
             com_world: vec![Vector3::zeros(); n],
@@ -182,6 +178,12 @@ impl DynamicsData {
     /// Joint torques of the last inverse dynamics ([`crate::rnea`]).
     pub fn tau(&self) -> &DVector<f64> {
         &self.tau
+    }
+
+    /// The motion of every body (index body − 1) from the outward pass of the last
+    /// inverse dynamics ([`crate::rnea`] and its variants; [`crate::outward_pass`]).
+    pub fn link_motion(&self) -> &[LinkMotion] {
+        &self.motion
     }
 
     /// The mass matrix of the last [`crate::mass_matrix`] (full, symmetric).

@@ -2,7 +2,9 @@
 //! ways that must agree:
 //!
 //! * the recursive Newton-Euler algorithm ([`rnea`], [`gravity_torques`],
-//!   [`coriolis_centrifugal`], [`rnea_with_tool_load`]);
+//!   [`coriolis_centrifugal`], [`rnea_with_tool_load`]), whose outward pass
+//!   ([`outward_pass`]: link velocities and accelerations) also feeds the joint-torque
+//!   regressor of `fmc-ident`;
 //! * the composite rigid body algorithm for the mass matrix ([`mass_matrix`]) plus the RNEA
 //!   bias;
 //! * the Thomas-Tesar influence-coefficient (GKIC) form on the g- and h-functions of
@@ -58,4 +60,6 @@ pub use gkic::{PointLoad, coriolis_matrix, effective_inertia, gkic_torque, inert
 pub use integrate::{MechanicalSystem, OdeSystem, Rk4, SemiImplicitEuler};
 pub use motor::{DcMotor, MotorState};
 pub use plant::ArmPlant;
-pub use rnea::{coriolis_centrifugal, gravity_torques, rnea, rnea_with_tool_load};
+pub use rnea::{
+    LinkMotion, coriolis_centrifugal, gravity_torques, outward_pass, rnea, rnea_with_tool_load,
+};

@@ -1,6 +1,6 @@
 //! Inverse dynamics by the recursive Newton-Euler algorithm.
 
-use fmc_kinematics::{Chain, forward_kinematics};
+use fmc_kinematics::{Chain, ChainData, forward_kinematics};
 use fmc_math::Wrench;
 use fmc_model::JointKind;
 use nalgebra::{DVector, Matrix3, Vector3};
@@ -204,41 +204,86 @@ pub(crate) fn rotate_inertia(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64>
     Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
 }
 
-/// The RNEA passes on frames and link quantities from [`prepare`].
+/// The motion of one body from the outward pass of RNEA ([`outward_pass`]), base axes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LinkMotion {
+    /// Angular velocity `ω_j` of the body, base axes, rad/s.
+    pub omega: Vector3<f64>,
+    /// Angular acceleration `ω̇_j` of the body, base axes, rad/s².
+    pub omega_dot: Vector3<f64>,
+    /// Linear acceleration `a_j` of the body's frame origin `o_j` (the origin of frame
+    /// `j`, on the joint's axis), base axes, m/s², including the base acceleration the
+    /// pass started from (`−g` for inverse dynamics under gravity).
+    pub acc_origin: Vector3<f64>,
+}
+
+/// The outward pass of the recursive Newton-Euler algorithm (base-frame formulation): the
+/// angular velocity, angular acceleration and frame-origin acceleration of every body,
+/// from the base (at rest, accelerating at `base_acceleration`, m/s², base axes) out to
+/// the tool, into `motion[j]` for body `j + 1`. Per joint `j` with base-frame axis `z_j`
+/// at `o_j`, from the previous body's `ω, ω̇, a` at `o_{j−1}`:
+///
+/// * the previous body's point at `o_j`: `a_j = a + ω̇ × r + ω × (ω × r)`, `r = o_j − o_{j−1}`;
+/// * revolute: `ω_j = ω + z_j q̇_j`, `ω̇_j = ω̇ + z_j q̈_j + ω × z_j q̇_j`;
+/// * prismatic: `ω_j = ω`, `ω̇_j = ω̇`, `a_j += 2 q̇_j ω × z_j + z_j q̈_j`.
+///
+/// This is the one velocity/acceleration recursion of the workspace: [`rnea`] and its
+/// variants (start `−g` or zero) and the joint-torque regressor of `fmc-ident` both run
+/// it. Frames and axes come from `kinematics`, which must hold a
+/// [`forward_kinematics`] of this chain at the state's `q`. Allocates nothing.
+///
+/// # Panics
+/// If `kinematics`, `qd`, `qdd` or `motion` does not match the chain's DOF (a programming
+/// error).
+///
+/// ```
+/// use fmc_dynamics::{LinkMotion, outward_pass};
+/// use fmc_kinematics::{Chain, ChainData, forward_kinematics};
+/// let model = fmc_model::load(std::path::Path::new("../../fixtures/robots/powercube.toml"))?;
+/// let chain = Chain::from_model(&model);
+/// let mut kinematics = ChainData::new(&chain);
+/// let q = [0.1, -0.4, 0.8, 0.0, 0.5, 0.0];
+/// forward_kinematics(&chain, &mut kinematics, &q);
+/// let mut motion = vec![LinkMotion::default(); chain.dof()];
+/// let qd = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+/// let at_rest = nalgebra::Vector3::zeros();
+/// outward_pass(&chain, &kinematics, &qd, &[0.0; 6], &at_rest, &mut motion);
+/// // Only joint 1 turns: every body spins at 0.5 rad/s about its axis.
+/// let w = kinematics.joint_axis(0) * 0.5;
+/// assert!(motion.iter().all(|m| (m.omega - w).norm() < 1e-15));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[track_caller]
-pub(crate) fn run_prepared(
+pub fn outward_pass(
     chain: &Chain,
-    data: &mut DynamicsData,
+    kinematics: &ChainData,
     qd: &[f64],
     qdd: &[f64],
-    opts: Options<'_>,
+    base_acceleration: &Vector3<f64>,
+    motion: &mut [LinkMotion],
 ) {
     let n = chain.dof();
+    assert_eq!(
+        kinematics.dof(),
+        n,
+        "ChainData was made for a chain with a different number of joints"
+    );
     assert!(
         qd.len() == n && qdd.len() == n,
         "qd and qdd must have one value per joint"
     );
-    let joints = chain.joints();
-    let links = chain.links();
-
-    // Outward pass. The base is at rest; gravity enters as an upward acceleration of the
-    // base (so every body feels −g).
+    assert_eq!(motion.len(), n, "motion must have one entry per body");
     let mut omega = Vector3::zeros();
     let mut omega_dot = Vector3::zeros();
-    let mut acc = if opts.gravity {
-        -chain.gravity()
-    } else {
-        Vector3::zeros()
-    };
+    let mut acc = *base_acceleration;
     let mut origin = Vector3::zeros();
-    for j in 0..n {
-        let frame = data.kinematics.frame(j + 1);
-        let o = frame.translation;
-        let z = *data.kinematics.joint_axis(j);
+    for (j, (joint, out)) in chain.joints().iter().zip(motion.iter_mut()).enumerate() {
+        let o = kinematics.frame(j + 1).translation;
+        let z = *kinematics.joint_axis(j);
         let r = o - origin;
         // Acceleration of the body-(j) point at o.
         let mut a = acc + omega_dot.cross(&r) + omega.cross(&omega.cross(&r));
-        match joints[j].kind {
+        match joint.kind {
             JointKind::Revolute => {
                 let wz = z * qd[j];
                 omega_dot += z * qdd[j] + omega.cross(&wz);
@@ -250,13 +295,52 @@ pub(crate) fn run_prepared(
         }
         acc = a;
         origin = o;
+        *out = LinkMotion {
+            omega,
+            omega_dot,
+            acc_origin: acc,
+        };
+    }
+}
+
+/// The RNEA passes on frames and link quantities from [`prepare`].
+#[track_caller]
+pub(crate) fn run_prepared(
+    chain: &Chain,
+    data: &mut DynamicsData,
+    qd: &[f64],
+    qdd: &[f64],
+    opts: Options<'_>,
+) {
+    let n = chain.dof();
+    let links = chain.links();
+    let joints = chain.joints();
+
+    // Outward pass (which checks the slices' lengths). The base is at rest; gravity enters as an upward acceleration of the
+    // base (so every body feels −g). Then each body's Newton-Euler force and moment.
+    let base_acceleration = if opts.gravity {
+        -chain.gravity()
+    } else {
+        Vector3::zeros()
+    };
+    outward_pass(
+        chain,
+        &data.kinematics,
+        qd,
+        qdd,
+        &base_acceleration,
+        &mut data.motion,
+    );
+    for (j, link) in links.iter().enumerate() {
+        let LinkMotion {
+            omega,
+            omega_dot,
+            acc_origin,
+        } = data.motion[j];
         let rc = data.com_world[j];
         let iw = data.inertia_world[j];
-        let a_com = acc + omega_dot.cross(&rc) + omega.cross(&omega.cross(&rc));
-        data.omega[j] = omega;
-        data.omega_dot[j] = omega_dot;
-        data.acc_origin[j] = acc;
-        data.force[j] = a_com * links[j].mass;
+        let a_com = acc_origin + omega_dot.cross(&rc) + omega.cross(&omega.cross(&rc));
+        data.force[j] = a_com * link.mass;
         data.moment[j] = iw * omega_dot + omega.cross(&(iw * omega));
     }
 

@@ -16,9 +16,9 @@
 //!
 //! # Equations (Atkeson, An and Hollerbach 1986; Khalil and Dombre 2002, ch. 14)
 //!
-//! The outward pass is RNEA's (`fmc_dynamics::rnea`, base frame): angular velocity `ω_j`,
-//! angular acceleration `ω̇_j` and the acceleration `a_j` of the frame origin `o_j`, with
-//! gravity entering as an upward acceleration of the base. Rotated into link `j`'s frame
+//! The outward pass is RNEA's own ([`fmc_dynamics::outward_pass`], base frame): angular
+//! velocity `ω_j`, angular acceleration `ω̇_j` and the acceleration `a_j` of the frame
+//! origin `o_j`, with gravity entering as an upward acceleration of the base. Rotated into link `j`'s frame
 //! (`R_j`: link frame to base), with `ω, ω̇, a` now in link axes, the Newton-Euler wrench of
 //! the link about its origin is linear in `θ_j`:
 //!
@@ -34,7 +34,7 @@
 //!
 //! No allocation after [`RegressorData::new`].
 
-use fmc_dynamics::{Friction, FrictionLaw};
+use fmc_dynamics::{Friction, FrictionLaw, LinkMotion, outward_pass};
 use fmc_kinematics::{Chain, ChainData, forward_kinematics};
 use fmc_model::{JointKind, Link};
 use nalgebra::{DMatrix, Matrix3, Matrix4, SMatrix, Vector3};
@@ -280,7 +280,8 @@ pub fn parameter_names(chain: &Chain, terms: &FrictionTerms) -> Vec<String> {
 }
 
 /// The workspace of [`joint_torque_regressor`] for one chain and friction model: the
-/// kinematic workspace, the per-link wrench blocks and the `N × P` regressor
+/// kinematic workspace, the per-link motion of the outward pass, the per-link wrench
+/// blocks and the `N × P` regressor
 /// (`P = 10 N + N · terms.count()`). Sized once; the regressor allocates nothing after.
 #[derive(Debug, Clone)]
 pub struct RegressorData {
@@ -288,6 +289,8 @@ pub struct RegressorData {
     terms: FrictionTerms,
     /// Frames and joint axes of the last call (base frame).
     kinematics: ChainData,
+    /// Per link: `ω`, `ω̇` and the origin's acceleration (base axes) of the last call.
+    motion: Vec<LinkMotion>,
     /// Per link: the force block `F_j` (link axes, N per parameter unit).
     force: Vec<SMatrix<f64, 3, LINK_PARAMETERS>>,
     /// Per link: the moment block `N_j` about the link origin (link axes).
@@ -304,6 +307,7 @@ impl RegressorData {
             n,
             terms,
             kinematics: ChainData::new(chain),
+            motion: vec![LinkMotion::default(); n],
             force: vec![SMatrix::zeros(); n],
             moment: vec![SMatrix::zeros(); n],
             y: DMatrix::zeros(n, n * (LINK_PARAMETERS + terms.count())),
@@ -380,33 +384,20 @@ pub fn joint_torque_regressor<'a>(
     forward_kinematics(chain, &mut data.kinematics, q);
     let joints = chain.joints();
 
-    // Outward pass (as RNEA), then each link's wrench blocks in its own axes.
-    let mut omega = Vector3::zeros();
-    let mut omega_dot = Vector3::zeros();
-    let mut acc = -chain.gravity();
-    let mut origin = Vector3::zeros();
-    for j in 0..n {
-        let frame = data.kinematics.frame(j + 1);
-        let o = frame.translation;
-        let z = *data.kinematics.joint_axis(j);
-        let r = o - origin;
-        let mut a = acc + omega_dot.cross(&r) + omega.cross(&omega.cross(&r));
-        match joints[j].kind {
-            JointKind::Revolute => {
-                let wz = z * qd[j];
-                omega_dot += z * qdd[j] + omega.cross(&wz);
-                omega += wz;
-            }
-            JointKind::Prismatic => {
-                a += omega.cross(&z) * (2.0 * qd[j]) + z * qdd[j];
-            }
-        }
-        acc = a;
-        origin = o;
-        let rot = frame.rotation.matrix();
-        let w = rot.tr_mul(&omega);
-        let wd = rot.tr_mul(&omega_dot);
-        let al = rot.tr_mul(&acc);
+    // RNEA's outward pass, then each link's wrench blocks in its own axes.
+    outward_pass(
+        chain,
+        &data.kinematics,
+        qd,
+        qdd,
+        &(-chain.gravity()),
+        &mut data.motion,
+    );
+    for (j, motion) in data.motion.iter().enumerate() {
+        let rot = data.kinematics.frame(j + 1).rotation.matrix();
+        let w = rot.tr_mul(&motion.omega);
+        let wd = rot.tr_mul(&motion.omega_dot);
+        let al = rot.tr_mul(&motion.acc_origin);
         let sw = skew(&w);
         let f = &mut data.force[j];
         let nm = &mut data.moment[j];
