@@ -27,6 +27,7 @@ use anyhow::{Context, Result, bail};
 use fmc_dynamics::{DynamicsData, mass_matrix, rnea};
 use fmc_kinematics::{Chain, ChainData, compute_jacobian, forward_kinematics};
 use fmc_model::LoadOptions;
+use fmc_signal::SplitMix64;
 use serde_json::{Value, json};
 
 use crate::pinocchio::{self, PIN_VERSION};
@@ -285,7 +286,7 @@ fn fmc_side(r: &Robot, urdf: &Path, n_states: usize, seed: u64) -> Result<(Value
     let loaded = fmc_model::load_with_report(urdf, &options)?;
     let chain = Chain::from_model(&loaded.model);
     let n = chain.dof();
-    let mut rng = SplitMix(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut kin = ChainData::new(&chain);
     let mut dynamics = DynamicsData::new(&chain);
     let mut states_json = Vec::new();
@@ -299,11 +300,11 @@ fn fmc_side(r: &Robot, urdf: &Path, n_states: usize, seed: u64) -> Result<(Value
                 } else {
                     (-std::f64::consts::PI, std::f64::consts::PI)
                 };
-                lo + (hi - lo) * rng.unit()
+                rng.uniform_in(lo, hi)
             })
             .collect();
-        let qd: Vec<f64> = (0..n).map(|_| 4.0 * rng.unit() - 2.0).collect();
-        let qdd: Vec<f64> = (0..n).map(|_| 4.0 * rng.unit() - 2.0).collect();
+        let qd: Vec<f64> = (0..n).map(|_| rng.uniform_in(-2.0, 2.0)).collect();
+        let qdd: Vec<f64> = (0..n).map(|_| rng.uniform_in(-2.0, 2.0)).collect();
         let t = *forward_kinematics(&chain, &mut kin, &q);
         let rot = t.rotation.matrix();
         let p = vec![t.translation.x, t.translation.y, t.translation.z];
@@ -515,21 +516,6 @@ fn print_table(rows: &[Row], states: usize) {
         let _ = writeln!(s, "  {}", if r.problems.is_empty() { "yes" } else { "NO" });
     }
     print!("{s}");
-}
-
-/// A small seeded generator (SplitMix64) for the states.
-struct SplitMix(u64);
-
-impl SplitMix {
-    /// A uniform deviate in [0, 1).
-    fn unit(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 #[cfg(test)]

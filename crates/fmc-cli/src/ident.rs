@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_devices::{ErrorType, JointCommand, JointModule, JointState, WallClock};
 use fmc_ident::{
-    BarLoad, CurrentTorquePlan, IdentError, InertiaCorrection, SplitMix, StaticLimits,
+    BarLoad, CurrentTorquePlan, IdentError, InertiaCorrection, SplitMix64, StaticLimits,
     TrifilarPendulum, fit_current_torque, knife_edge_com, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
@@ -159,7 +159,7 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
 struct NoisyAngle<J> {
     inner: J,
     sigma_rad: f64,
-    rng: SplitMix,
+    rng: SplitMix64,
 }
 
 impl<J: ErrorType> ErrorType for NoisyAngle<J> {
@@ -169,7 +169,7 @@ impl<J: ErrorType> ErrorType for NoisyAngle<J> {
 impl<J: JointModule> JointModule for NoisyAngle<J> {
     fn state(&mut self) -> Result<JointState, J::Error> {
         let mut s = self.inner.state()?;
-        s.position += self.sigma_rad * self.rng.normal();
+        s.position += self.sigma_rad * self.rng.gaussian();
         Ok(s)
     }
     fn command(&mut self, c: JointCommand) -> Result<(), J::Error> {
@@ -298,7 +298,7 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         let mut joint = NoisyAngle {
             inner: Watched(&mut guard),
             sigma_rad: noise_rad,
-            rng: SplitMix::new(a.sim_seed),
+            rng: SplitMix64::new(a.sim_seed),
         };
         match vb {
             Some(vb) => run_current_torque(&mut joint, &mut vb.pacer(), &plan)?,

@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::estimate::DynamicsIdentError;
 use crate::regressor::{FrictionTerms, RegressorData, joint_torque_regressor, parameter_names};
-use crate::rng::SplitMix;
+use fmc_signal::SplitMix64;
 
 /// Relative size, after column scaling, below which a column's new direction counts as
 /// dependent.
@@ -59,14 +59,14 @@ impl BaseParameters {
         let p = data.parameters();
         let states = states.max(2 * p / n + 10);
         let mut w = DMatrix::zeros(states * n, p);
-        let mut rng = SplitMix::new(seed);
+        let mut rng = SplitMix64::new(seed);
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for s in 0..states {
             for i in 0..n {
                 let (lo, hi) = chain.limits_of(i);
-                q[i] = rng.range(lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
-                qd[i] = rng.range(-2.0, 2.0);
-                qdd[i] = rng.range(-5.0, 5.0);
+                q[i] = rng.uniform_in(lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+                qd[i] = rng.uniform_in(-2.0, 2.0);
+                qdd[i] = rng.uniform_in(-5.0, 5.0);
             }
             let y = joint_torque_regressor(chain, &mut data, &q, &qd, &qdd);
             w.view_mut((s * n, 0), (n, p)).copy_from(y);

@@ -23,7 +23,7 @@ use nalgebra::DMatrix;
 use crate::base::BaseParameters;
 use crate::estimate::DynamicsIdentError;
 use crate::regressor::{FrictionTerms, RegressorData, joint_torque_regressor};
-use crate::rng::SplitMix;
+use fmc_signal::SplitMix64;
 
 /// A finite Fourier series trajectory for every joint.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,10 +136,10 @@ impl FourierTrajectory {
         seed: u64,
     ) -> FourierTrajectory {
         let n = limits.q_min.len();
-        let mut rng = SplitMix::new(seed);
+        let mut rng = SplitMix64::new(seed);
         let mut coeffs = || {
             (0..harmonics)
-                .map(|_| rng.range(-1.0, 1.0))
+                .map(|_| rng.uniform_in(-1.0, 1.0))
                 .collect::<Vec<f64>>()
         };
         let a: Vec<Vec<f64>> = (0..n).map(|_| coeffs()).collect();
@@ -290,7 +290,7 @@ pub fn optimise_excitation(
     limits: &ExcitationLimits,
     options: &ExcitationOptions,
 ) -> Result<Excitation, DynamicsIdentError> {
-    let mut rng = SplitMix::new(options.seed);
+    let mut rng = SplitMix64::new(options.seed);
     let cost = |t: &FourierTrajectory| excitation_condition(chain, base, terms, t, options.samples);
     let mut best: Option<(FourierTrajectory, f64)> = None;
     for _ in 0..options.starts.max(1) {
@@ -319,7 +319,7 @@ pub fn optimise_excitation(
                 .fold(0.0, f64::max)
                 .max(1e-6);
             for x in cand.a[i].iter_mut().chain(cand.b[i].iter_mut()) {
-                *x += sigma * size * rng.normal();
+                *x += sigma * size * rng.gaussian();
             }
         }
         cand.scale_to(limits);

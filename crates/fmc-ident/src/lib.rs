@@ -27,7 +27,6 @@ mod estimate;
 mod excitation;
 mod recording;
 mod regressor;
-mod rng;
 mod robot_toml;
 pub use base::BaseParameters;
 pub use estimate::{
@@ -46,5 +45,8 @@ pub use regressor::{
     joint_torque_regressor, link_from_parameters, link_parameters, parameter_names,
     physical_inconsistency, pseudo_inertia,
 };
-pub use rng::SplitMix;
+/// The workspace's one seeded generator, which the random states, excitation starts and
+/// simulated measurement noise of this crate draw from (re-exported for the callers that
+/// seed a simulated procedure).
+pub use fmc_signal::SplitMix64;
 pub use robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};

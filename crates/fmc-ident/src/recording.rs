@@ -18,7 +18,7 @@ use fmc_dynamics::{DynamicsData, MechanicalSystem, Rk4, rnea};
 
 use crate::estimate::{Dataset, DynamicsIdentError, IdentifiedArm};
 use crate::excitation::FourierTrajectory;
-use crate::rng::SplitMix;
+use fmc_signal::SplitMix64;
 
 /// A recorded run.
 #[derive(Debug, Clone, PartialEq)]
@@ -267,7 +267,7 @@ pub fn simulate_run(
     let mut tau = vec![0.0; n];
     let mut command = vec![0.0; n];
     let mut held = vec![0.0; n];
-    let mut rng = SplitMix::new(seed);
+    let mut rng = SplitMix64::new(seed);
     let steps = (duration / dt).round() as usize;
     let mut rec = Recording {
         n,
@@ -290,14 +290,14 @@ pub fn simulate_run(
         }
         rec.t.push(t);
         for i in 0..n {
-            rec.q.push(q[i] + noise.position * rng.normal());
+            rec.q.push(q[i] + noise.position * rng.gaussian());
         }
         // The torque is held over each step, so at a sample instant it steps from the
         // previous step's value to this one's; the mean of the two is the torque the
         // positions' central differences see (the held value alone lags by half a step).
         for i in 0..n {
             rec.tau
-                .push(0.5 * (held[i] + tau[i]) + noise.torque * rng.normal());
+                .push(0.5 * (held[i] + tau[i]) + noise.torque * rng.gaussian());
         }
         held.copy_from_slice(&tau);
         if step == steps {

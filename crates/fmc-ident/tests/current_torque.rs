@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use fmc_devices::{ErrorType, JointCommand, JointModule, JointState};
 use fmc_ident::{
-    BarLoad, CurrentTorquePlan, CurrentTorquePoint, IdentError, StaticLimits, Sweep,
+    BarLoad, CurrentTorquePlan, CurrentTorquePoint, IdentError, SplitMix64, StaticLimits, Sweep,
     fit_current_torque, run_current_torque,
 };
 use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus};
@@ -26,25 +26,11 @@ const UNIT_MAP: CurrentTorqueMap = CurrentTorqueMap {
     torque_per_amp: 1.0,
 };
 
-/// Adds Gaussian noise of `sigma` rad to the angle read (a deterministic generator).
+/// Adds Gaussian noise of `sigma` rad to the angle read (the workspace's seeded generator).
 struct NoisyAngle<J> {
     inner: J,
     sigma: f64,
-    state: u64,
-}
-
-impl<J> NoisyAngle<J> {
-    fn gauss(&mut self) -> f64 {
-        let mut next = || {
-            self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let (u1, u2) = (next().max(1e-300), next());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
+    rng: SplitMix64,
 }
 
 impl<J: ErrorType> ErrorType for NoisyAngle<J> {
@@ -54,7 +40,7 @@ impl<J: ErrorType> ErrorType for NoisyAngle<J> {
 impl<J: JointModule> JointModule for NoisyAngle<J> {
     fn state(&mut self) -> Result<JointState, Self::Error> {
         let mut s = self.inner.state()?;
-        s.position += self.sigma * self.gauss();
+        s.position += self.sigma * self.rng.gaussian();
         Ok(s)
     }
     fn command(&mut self, c: JointCommand) -> Result<(), Self::Error> {
@@ -113,7 +99,7 @@ fn identify(spec: ModuleSpec, load: BarLoad, sigma: f64) -> Outcome {
     let mut joint = NoisyAngle {
         inner: m,
         sigma,
-        state: 7,
+        rng: SplitMix64::new(7),
     };
     let mut pacer = r.bus.pacer();
     let points = run_current_torque(&mut joint, &mut pacer, &plan).unwrap();

@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use fmc_ident::{
-    CalibrationRun, InertiaCorrection, Shape, SplitMix, TrifilarPendulum, knife_edge_com,
+    CalibrationRun, InertiaCorrection, Shape, SplitMix64, TrifilarPendulum, knife_edge_com,
 };
 use fmc_math::units::STANDARD_GRAVITY;
 
@@ -199,13 +199,13 @@ fn timed(period: f64, cycles: u32, resolution: f64) -> f64 {
 }
 
 /// The file a user writes for the rig: every length and mass read with its error.
-fn measured_rig(rng: &mut SplitMix, d_plate: f64) -> TrifilarPendulum {
+fn measured_rig(rng: &mut SplitMix64, d_plate: f64) -> TrifilarPendulum {
     let (dl, dr, dm) = (0.002, 0.001, 0.005);
     TrifilarPendulum {
-        string_length_m: L_TRUE + dl * rng.normal(),
-        string_radius_m: R_TRUE + dr * rng.normal(),
-        plate_mass_kg: MP_TRUE + dm * rng.normal(),
-        plate_inertia_kgm2: JP_TRUE + d_plate * rng.normal(),
+        string_length_m: L_TRUE + dl * rng.gaussian(),
+        string_radius_m: R_TRUE + dr * rng.gaussian(),
+        plate_mass_kg: MP_TRUE + dm * rng.gaussian(),
+        plate_inertia_kgm2: JP_TRUE + d_plate * rng.gaussian(),
         period_resolution_s: 0.1,
         string_length_uncertainty_m: dl,
         string_radius_uncertainty_m: dr,
@@ -228,13 +228,13 @@ fn truth() -> TrifilarPendulum {
 #[test]
 fn the_stated_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
     let true_rig = truth();
-    let mut rng = SplitMix::new(0x3_1_1_2);
+    let mut rng = SplitMix64::new(0x3_1_1_2);
     let runs = 4000;
     let (mut covered, mut covered_timed, mut old_covered) = (0, 0, 0);
     for _ in 0..runs {
-        let (m, j) = (rng.range(2.0, 10.0), rng.range(0.02, 0.3));
+        let (m, j) = (rng.uniform_in(2.0, 10.0), rng.uniform_in(0.02, 0.3));
         let t = timed(true_rig.period_of(MP_TRUE + m, JP_TRUE + j), 10, 0.1);
-        let m_read = m + 0.005 * rng.normal();
+        let m_read = m + 0.005 * rng.gaussian();
         // The plate inertia from a file (known to 5e-3 kg*m^2) ...
         let p = measured_rig(&mut rng, 0.005);
         let r = p.measure(m_read, t, 10, None).unwrap();
@@ -279,7 +279,7 @@ fn the_corrected_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
     let shapes = InertiaCorrection::load_runs(&fixture("trifilar-calibration.toml")).unwrap();
     let k = 0.299744 / 0.268634;
     let true_rig = truth();
-    let mut rng = SplitMix::new(0xD);
+    let mut rng = SplitMix64::new(0xD);
     let runs = 1500;
     let (mut covered, mut old_covered) = (0, 0);
     let mut worst_rel = 0.0f64;
@@ -288,11 +288,11 @@ fn the_corrected_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
         let cal: Vec<CalibrationRun> = shapes
             .iter()
             .map(|s| {
-                let m = s.mass_kg * rng.range(0.9, 1.1);
+                let m = s.mass_kg * rng.uniform_in(0.9, 1.1);
                 let jt = s.shape.inertia(m);
                 let t = true_rig.period_of(MP_TRUE + m, k * (JP_TRUE + jt));
                 CalibrationRun {
-                    mass_kg: m + 0.005 * rng.normal(),
+                    mass_kg: m + 0.005 * rng.gaussian(),
                     period_s: timed(t, 10, 0.1),
                     cycles: 10,
                     ..s.clone()
@@ -300,10 +300,10 @@ fn the_corrected_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
             })
             .collect();
         let (c, _) = InertiaCorrection::fit(&p, &cal).unwrap();
-        let (m, j) = (rng.range(2.0, 10.0), rng.range(0.015, 0.3));
+        let (m, j) = (rng.uniform_in(2.0, 10.0), rng.uniform_in(0.015, 0.3));
         let t = timed(true_rig.period_of(MP_TRUE + m, k * (JP_TRUE + j)), 10, 0.1);
         let r = p
-            .measure(m + 0.005 * rng.normal(), t, 10, Some(&c))
+            .measure(m + 0.005 * rng.gaussian(), t, 10, Some(&c))
             .unwrap();
         let err = (r.corrected_kgm2 - j).abs();
         worst_rel = worst_rel.max(err / j);

@@ -367,15 +367,9 @@ fn the_reduced_model_moves_as_the_full_tree_at_the_locked_configuration() {
     let held: HashMap<&str, f64> = [("side", FRAC_PI_2), ("grip", 0.02), ("grip_b", -0.01)]
         .into_iter()
         .collect();
-    let mut seed = 0x1234_5678_u64;
-    let mut unit = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = fmc_signal::SplitMix64::new(0x1234_5678);
     for _ in 0..50 {
-        let q = [6.0 * unit() - 3.0, 6.0 * unit() - 3.0];
+        let q = [rng.uniform_in(-3.0, 3.0), rng.uniform_in(-3.0, 3.0)];
         let full = tree_bodies(URDF, &["j1", "j2"], &q, &held);
         let reduced = chain_bodies(&loaded.model, &q);
         let (m_full, g_full) = mass_and_gravity(&full, 2);

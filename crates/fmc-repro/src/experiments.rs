@@ -20,7 +20,7 @@ use fmc_criteria::response::slope_through_origin;
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{M_PER_MM, N_PER_LBF, mm_per_lbf_to_m_per_n};
 use fmc_model::LoadOptions;
-use fmc_sim::{EnvironmentFile, Faults, Fidelity, Rng, ServoParams};
+use fmc_sim::{EnvironmentFile, Faults, Fidelity, ServoParams, SplitMix64};
 use fmc_task::{ContactTask, LawSpec, Profile, Task};
 
 use crate::error::ReproError;
@@ -251,7 +251,7 @@ pub fn virtual_spring(robot: &Path, options: &LoadOptions) -> Result<Experiment,
     let mut rig = rig(robot, options, None, 42)?;
     let eq = rig.tool_pose();
     let mut ctl = controller(&rig, VirtualSpring::thesis(eq), rate)?;
-    let mut rng = Rng::new(4242);
+    let mut rng = SplitMix64::new(4242);
     let world = rig.bed.world.clone();
     let mut push = Vector6::zeros();
     let rec = rig.run(&mut ctl, (30.0 * rate) as u64, |_, k, _| {
@@ -343,7 +343,7 @@ pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment
     let fixture = VirtualFixture::plane(pts, Vector3::new(k, k, 1.5 * k), lbf(0.25))?;
     let check = fixture.clone();
     let mut ctl = controller(&rig, fixture, rate)?;
-    let mut rng = Rng::new(4343);
+    let mut rng = SplitMix64::new(4343);
     let world = rig.bed.world.clone();
     let rec = rig.run(&mut ctl, (20.0 * rate) as u64, |_, k, _| {
         if k % 15 == 0 {

@@ -10,7 +10,7 @@ use fmc_control::{
 use fmc_criteria::response::{overshoot_pct, settling_time, slope_through_origin};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{lbf_to_n, mm_per_lbf_to_m_per_n};
-use fmc_sim::{Faults, Rng};
+use fmc_sim::{Faults, SplitMix64};
 
 fn fz_ref() -> Vector6<f64> {
     Vector6::new(0.0, 0.0, lbf_to_n(5.0), 0.0, 0.0, 0.0)
@@ -62,7 +62,7 @@ fn virtual_fixture_keeps_the_tool_on_its_plane_under_random_pushes() {
     let fixture = VirtualFixture::plane(pts, Vector3::new(k, k, 1.5 * k), lbf_to_n(0.25)).unwrap();
     let check = fixture.clone();
     let mut ctl = common::controller(&rig, fixture, 15.0);
-    let mut rng = Rng::new(99);
+    let mut rng = SplitMix64::new(99);
     let mut push = Vector3::zeros();
     let mut next = 0.0;
     let world = rig.bed.world.clone();

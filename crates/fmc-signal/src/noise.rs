@@ -15,7 +15,7 @@
 /// `0xE220_A839_7B1D_CDAF`).
 ///
 /// Helpers: [`uniform`](Self::uniform) in `[0, 1)` from the top 53 bits,
-/// [`gaussian`](Self::gaussian) by Box-Muller (two uniforms per deviate),
+/// [`uniform_in`](Self::uniform_in) in `[lo, hi)`, [`gaussian`](Self::gaussian) by Box-Muller (two uniforms per deviate),
 /// [`normal`](Self::normal), and [`below`](Self::below) for small integer ranges. None of
 /// them allocates.
 ///
@@ -55,6 +55,12 @@ impl SplitMix64 {
     /// over `2⁵³` (every value a multiple of `2⁻⁵³`).
     pub fn uniform(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// A uniform deviate in `[lo, hi)`: `lo + (hi − lo) ·` [`uniform`](Self::uniform)
+    /// (one draw; `lo` itself for `lo = hi`).
+    pub fn uniform_in(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
     }
 
     /// A standard normal deviate (mean 0, standard deviation 1) by the Box-Muller
@@ -104,6 +110,18 @@ mod tests {
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
         assert!((mean - 0.5).abs() < 0.005, "mean {mean}");
         assert!((var - 1.0 / 12.0).abs() < 0.002, "variance {var}");
+    }
+
+    #[test]
+    fn uniform_in_scales_the_unit_draw() {
+        let (mut a, mut b) = (SplitMix64::new(11), SplitMix64::new(11));
+        for _ in 0..1000 {
+            let u = a.uniform();
+            let x = b.uniform_in(-2.0, 6.0);
+            assert_eq!(x, -2.0 + 8.0 * u);
+            assert!((-2.0..6.0).contains(&x));
+        }
+        assert_eq!(a.uniform_in(3.0, 3.0), 3.0);
     }
 
     #[test]

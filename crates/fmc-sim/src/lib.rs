@@ -55,9 +55,9 @@ pub use contact::{
     PlaneSpec, series_stiffness,
 };
 pub use error::SimError;
-/// The workspace's seeded generator ([`fmc_signal::SplitMix64`]) under this crate's
-/// former name for it.
-pub use fmc_signal::SplitMix64 as Rng;
+/// The workspace's one seeded generator, re-exported for the callers that randomise a
+/// simulated run (pushes, fault schedules) with it.
+pub use fmc_signal::SplitMix64;
 pub use plant::{JointTarget, Plant, RigidPlant, ServoParams, ServoPlant};
 pub use world::{
     ExternalForce, Faults, Fidelity, STREAM_QUEUE_LEN, SensorModel, SharedWorld, SimArm,
