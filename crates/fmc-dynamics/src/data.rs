@@ -90,15 +90,10 @@ impl DynamicsData {
         let v3 = size_of::<Vector3<f64>>();
         let m3 = size_of::<Matrix3<f64>>();
         let f = size_of::<f64>();
-        let per_body = [
-            &self.force,
-            &self.moment,
-            &self.com_world,
-            &self.comp_h,
-        ]
-        .iter()
-        .map(|v| v.capacity() * v3)
-        .sum::<usize>()
+        let per_body = [&self.force, &self.moment, &self.com_world, &self.comp_h]
+            .iter()
+            .map(|v| v.capacity() * v3)
+            .sum::<usize>()
             + self.motion.capacity() * size_of::<LinkMotion>()
             + (self.inertia_world.capacity() + self.comp_inertia.capacity()) * m3
             + self.comp_mass.capacity() * f;

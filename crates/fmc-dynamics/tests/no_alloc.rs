@@ -1,12 +1,14 @@
-//! RNEA, CRBA, forward dynamics, the GKIC arrays, energies and integrator steps allocate
-//! nothing on a prepared `DynamicsData`: a counting global allocator proves it.
+//! RNEA (and its outward pass), CRBA, forward dynamics, the GKIC arrays, energies and
+//! integrator steps allocate nothing on a prepared `DynamicsData`: a counting global
+//! allocator proves it.
 
 mod common;
 
 use fmc_dynamics::{
     ArmPlant, DynamicsData, Friction, Rk4, SemiImplicitEuler, coriolis_centrifugal,
     coriolis_matrix, effective_inertia, forward_dynamics, gkic_torque, gravity_torques,
-    inertia_power, kinetic_energy, mass_matrix, potential_energy, rnea, rnea_with_tool_load,
+    inertia_power, kinetic_energy, mass_matrix, outward_pass, potential_energy, rnea,
+    rnea_with_tool_load,
 };
 use fmc_math::Wrench;
 use nalgebra::DVector;
@@ -31,9 +33,14 @@ fn dynamics_hot_path_allocates_nothing() {
         let mut rk = Rk4::new(2 * n);
         let mut eu = SemiImplicitEuler::new(n);
         let (mut qs, mut qds) = (q.clone(), qd.clone());
+        let mut kin = fmc_kinematics::ChainData::new(&chain);
+        fmc_kinematics::forward_kinematics(&chain, &mut kin, &q);
+        let mut motion = vec![fmc_dynamics::LinkMotion::default(); n];
+        let g = -chain.gravity();
         let allocations = fmc_testkit::allocations_in(|| {
             for _ in 0..50 {
                 rnea(&chain, &mut data, &q, &qd, &qdd);
+                outward_pass(&chain, &kin, &qd, &qdd, &g, &mut motion);
                 rnea_with_tool_load(&chain, &mut data, &q, &qd, &qdd, &w);
                 gravity_torques(&chain, &mut data, &q);
                 coriolis_centrifugal(&chain, &mut data, &q, &qd);

@@ -39,14 +39,14 @@ pub use excitation::{
     Excitation, ExcitationLimits, ExcitationOptions, FourierTrajectory, excitation_condition,
     optimise_excitation,
 };
+/// The workspace's one seeded generator, which the random states, excitation starts and
+/// simulated measurement noise of this crate draw from (re-exported for the callers that
+/// seed a simulated procedure).
+pub use fmc_signal::SplitMix64;
 pub use recording::{Recording, SensorNoise, simulate_run, zero_phase_lowpass};
 pub use regressor::{
     FrictionTerms, LINK_PARAMETER_NAMES, LINK_PARAMETERS, RegressorData, chain_parameters,
     joint_torque_regressor, link_from_parameters, link_parameters, parameter_names,
     physical_inconsistency, pseudo_inertia,
 };
-/// The workspace's one seeded generator, which the random states, excitation starts and
-/// simulated measurement noise of this crate draw from (re-exported for the callers that
-/// seed a simulated procedure).
-pub use fmc_signal::SplitMix64;
 pub use robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};
