@@ -243,11 +243,11 @@ fn seven_dof_default_run_is_made_physical_and_keeps_its_base_parameters() {
     let dir = temp_dir("seven");
     let robot = "fixtures/robots/redundant7.urdf";
     // The default run, whose closest full parameters are physical, and a noisier one
-    // (0.5 N·m) whose closest full parameters are not (links 3 and 7), so the completion
+    // (0.5 N·m) whose closest full parameters are not (links 5 and 7), so the completion
     // is applied.
     for (tag, extra, completed) in [
         ("default", &[][..], false),
-        ("noisy", &["--noise-nm", "0.5", "--seed", "3"][..], true),
+        ("noisy", &["--noise-nm", "0.5", "--seed", "8"][..], true),
     ] {
         let out = dir.join(format!("{tag}.toml"));
         let mut args = vec![
