@@ -28,7 +28,6 @@ mod excitation;
 mod procedure;
 mod recording;
 mod regressor;
-mod rng;
 mod robot_toml;
 pub use base::BaseParameters;
 pub use estimate::{
@@ -41,6 +40,10 @@ pub use excitation::{
     Excitation, ExcitationLimits, ExcitationOptions, FourierTrajectory, excitation_condition,
     optimise_excitation,
 };
+/// The workspace's one seeded generator, which the random states, excitation starts and
+/// simulated measurement noise of this crate draw from (re-exported for the callers that
+/// seed a simulated procedure).
+pub use fmc_signal::SplitMix64;
 pub use procedure::{
     CompletionOutcome, DynamicsIdentOptions, DynamicsIdentReport, ExcitationDesign, FileProvenance,
     FilterOptions, IdentifiedFiles, Refusal, RunReport, RunSource, SimulatedFriction,
@@ -52,5 +55,4 @@ pub use regressor::{
     joint_torque_regressor, link_from_parameters, link_parameters, parameter_names,
     physical_inconsistency, pseudo_inertia,
 };
-pub use rng::SplitMix;
 pub use robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};

@@ -23,7 +23,7 @@ use fmc_criteria::response::slope_through_origin;
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_math::units::{M_PER_MM, N_PER_LBF, mm_per_lbf_to_m_per_n};
 use fmc_model::LoadOptions;
-use fmc_sim::{EnvironmentFile, Rng};
+use fmc_sim::{EnvironmentFile, SplitMix64};
 use fmc_task::{ContactTask, LawSpec, Profile, Task};
 
 use crate::error::ReproError;
@@ -341,7 +341,7 @@ pub fn virtual_spring(robot: &Path, options: &LoadOptions) -> Result<Experiment,
     let mut cell = cell(robot, options, None, 42)?;
     let eq = cell.start_tool_pose();
     let mut ctl = controller(&cell, VirtualSpring::thesis(eq), rate)?;
-    let mut rng = Rng::new(4242);
+    let mut rng = SplitMix64::new(4242);
     let mut push = Vector6::zeros();
     let rec = run_pushed(
         &mut cell,
@@ -440,7 +440,7 @@ pub fn virtual_fixture(robot: &Path, options: &LoadOptions) -> Result<Experiment
     let fixture = VirtualFixture::plane(pts, Vector3::new(k, k, 1.5 * k), lbf(0.25))?;
     let check = fixture.clone();
     let mut ctl = controller(&cell, fixture, rate)?;
-    let mut rng = Rng::new(4343);
+    let mut rng = SplitMix64::new(4343);
     let rec = run_pushed(
         &mut cell,
         &mut ctl,

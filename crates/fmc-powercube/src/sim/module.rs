@@ -106,26 +106,19 @@ pub enum Injection {
     },
 }
 
-/// Seeded standard normal draws (SplitMix64 and Box–Muller) for
+/// Seeded standard normal draws (the workspace's SplitMix64, Box–Muller) for
 /// [`Injection::AngleNoise`].
 #[derive(Debug, Clone, Copy)]
 struct AngleNoise {
     sigma_rad: f64,
-    state: u64,
+    rng: fmc_signal::SplitMix64,
 }
 
 impl AngleNoise {
-    fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// A uniform draw in (0, 1].
+    /// A uniform draw in (0, 1] (the top 53 bits of the generator's next word, plus one,
+    /// over 2⁵³).
     fn uniform(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+        ((self.rng.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
     }
 
     /// One draw of the noise, rad.
@@ -524,7 +517,7 @@ impl SimModule {
                 self.angle_noise =
                     (sigma_rad.is_finite() && sigma_rad > 0.0).then_some(AngleNoise {
                         sigma_rad,
-                        state: seed,
+                        rng: fmc_signal::SplitMix64::new(seed),
                     });
             }
         }
