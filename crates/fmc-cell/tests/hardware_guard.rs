@@ -288,3 +288,38 @@ fn a_stop_request_during_the_move_to_the_start_pose_leaves_the_arm_holding_short
     probe.assert_holding();
     assert!(served.is_running());
 }
+
+/// Every device answers before anything moves: with the Net F/T silent, building the
+/// hardware cell fails on the sensor, and no module has moved (no homing).
+#[test]
+fn a_silent_sensor_stops_the_cell_before_homing() {
+    let task = task();
+    let served = serve(&task);
+    let mut probe = Probe::connect(&served);
+    let before: Vec<f64> = probe
+        .0
+        .iter_mut()
+        .map(|m| m.status().unwrap().position)
+        .collect();
+    let mut spec = served
+        .hardware_spec(
+            fmc_testkit::fixture("robots/powercube.toml"),
+            Duration::from_millis(60),
+            Duration::from_millis(100),
+        )
+        .unwrap();
+    // A UDP port that is bound and never answers.
+    let silent = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    if let fmc_cell::SensorSpec::NetFt { address, .. } = &mut spec.sensor {
+        *address = silent.local_addr().unwrap();
+    }
+    let e = Cell::build(&spec, &PathBuf::new(), &SimWorld::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("F/T sensor before homing"), "{e}");
+    std::thread::sleep(Duration::from_millis(300));
+    for (m, q0) in probe.0.iter_mut().zip(before) {
+        let q = m.status().unwrap().position;
+        assert!((q - q0).abs() < 1e-6, "{:?} moved from {q0} to {q}", m.id());
+    }
+}

@@ -201,7 +201,10 @@ fn noisy_seven_dof_run_is_completed_with_its_base_parameters_kept() {
     let r = identify_dynamics(
         &l.model,
         &simulation(0.5, None),
-        &options(FrictionTerms::none(), 3),
+        // Seed 8: the noisy 7-DOF case of `fmc ident dynamics`'s own test, whose closest
+        // parameters are not physical and whose completion succeeds (at 0.5 N·m of noise
+        // most seeds' base parameters admit no physical body).
+        &options(FrictionTerms::none(), 8),
         &|_| {},
     )
     .expect("identification");

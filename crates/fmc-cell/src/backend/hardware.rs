@@ -15,7 +15,9 @@ use fmc_ati::netft::SideChannel;
 use fmc_ati::{NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
 use fmc_can::AnyBus;
 use fmc_can::BusSpec;
-use fmc_devices::{AnyClock, Arm, ErrorType, JointCommands, JointStates, Timestamp, WallClock};
+use fmc_devices::{
+    AnyClock, Arm, ErrorType, ForceTorqueSensor, JointCommands, JointStates, Timestamp, WallClock,
+};
 use fmc_powercube::guard::Guarded;
 use fmc_powercube::{ChainConfig, ModuleTorqueMap, PowerCubeChain, PowerCubeError};
 use fmc_rt::{StopCause, StopSignal};
@@ -191,12 +193,18 @@ pub(crate) fn build(
     };
     let mut chain = PowerCubeChain::discover_with_maps(bus_handle, cfg, torque_maps)
         .map_err(|e| CellError::device(format!("PowerCube modules on {bus}"), e))?;
+    // Every device is opened and read before anything moves: a sensor that does not
+    // answer stops the cell here, with the arm where it was.
+    let mut sensor = sensor(sensor_spec, clock)?;
+    sensor.read().map_err(|e| CellError::Device {
+        what: "reading the F/T sensor before homing".into(),
+        source: e,
+    })?;
     if *home {
         chain
             .home_all(std::time::Duration::from_secs(60))
             .map_err(|e| CellError::device("homing", e))?;
     }
-    let sensor = sensor(sensor_spec, clock)?;
     let shared = SharedChain(Arc::new(Mutex::new(chain)));
     let parts = Parts {
         backend: Backend::Hardware,
