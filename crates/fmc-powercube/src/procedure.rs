@@ -2,7 +2,7 @@
 //! which modules a command acts on ([`select_targets`]), guarded homing ([`home`]), a
 //! move to a checked target ([`move_to`]) and a held velocity, current or torque
 //! ([`hold`]). Each moving procedure runs the module inside a
-//! [`MotionGuard`](crate::guard::MotionGuard) — comm watchdog armed while it moves,
+//! [`MotionGuard`] — comm watchdog armed while it moves,
 //! velocity 0 at the normal end and on a [`StopSignal`] (SIGINT / SIGTERM / SIGHUP, from
 //! `fmc_rt::termination`), HALT on an error or a panic — and says how it ended; what to
 //! print and which ends are failures stay with the caller.
