@@ -17,7 +17,7 @@ use fmc_model::RobotModel;
 use fmc_signal::{BiasEstimator6, BiasProgress};
 
 use crate::erased::{DynArm, DynPacer, DynSensor};
-use crate::error::CellError;
+use crate::error::{BiasError, CellError, StartError, StartOrigin, Unsupported};
 use crate::file::CellSpec;
 
 /// What a simulated cell knows that a controller does not: the true contact force and
@@ -201,10 +201,12 @@ fn start_joints(spec: &CellSpec, chain: &Chain) -> Result<Vec<f64>, CellError> {
         .collect();
     let q = match (&spec.start_q, &spec.start_pose) {
         (Some(q), _) if q.len() != n => {
-            return Err(CellError::Invalid(format!(
-                "start_deg has {} values; the robot has {n} joints",
-                q.len(),
-            )));
+            return Err(StartError::JointCount {
+                origin: StartOrigin::Cell,
+                given: q.len(),
+                expected: n,
+            }
+            .into());
         }
         (Some(q), _) => q.clone(),
         (None, Some(pose)) => {
@@ -227,13 +229,14 @@ fn start_joints(spec: &CellSpec, chain: &Chain) -> Result<Vec<f64>, CellError> {
     for (i, v) in q.iter().enumerate() {
         let (lo, hi) = chain.limits_of(i);
         if !(lo..=hi).contains(v) {
-            return Err(CellError::Invalid(format!(
-                "start pose: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
-                i + 1,
-                v.to_degrees(),
-                lo.to_degrees(),
-                hi.to_degrees()
-            )));
+            return Err(StartError::OutsideLimits {
+                origin: StartOrigin::Cell,
+                joint: i + 1,
+                value_rad: *v,
+                lower_rad: lo,
+                upper_rad: hi,
+            }
+            .into());
         }
     }
     Ok(q)
@@ -262,8 +265,7 @@ impl Cell {
     /// an environment file.
     pub fn build(spec: &CellSpec, robot: &Path, world: &SimWorld) -> Result<Cell, CellError> {
         let robot = spec.robot.clone().unwrap_or_else(|| robot.to_path_buf());
-        let model = fmc_model::load_with(&robot, &spec.robot_options)
-            .map_err(|e| CellError::Model(e.to_string()))?;
+        let model = fmc_model::load_with(&robot, &spec.robot_options).map_err(CellError::Model)?;
         let chain = Chain::from_model(&model);
         let start_q = start_joints(spec, &chain)?;
         let (parts, guarded) = crate::backend::build(spec, &model, &chain, &start_q, world)?;
@@ -276,10 +278,7 @@ impl Cell {
             .ft_sensor
             .as_ref()
             .map_or(Pose::IDENTITY, |s| s.tool_from_sensor);
-        let cfg = |e: fmc_devices::ConfigError| CellError::Invalid(e.to_string());
-        ft.processor_mut()
-            .set_spatial_transform(mount)
-            .map_err(cfg)?;
+        ft.processor_mut().set_spatial_transform(mount)?;
         ft.processor_mut().apply_transform(WrenchFrame::BaseAligned);
         ft.set_stale_after(spec.processing.stale_after);
         // The rated capacity: a reading at it is saturated, and the stop names the axis,
@@ -288,8 +287,7 @@ impl Cell {
             let cap = fmc_devices::SensorCapacity::new(
                 Vector3::new(c.transverse_force, c.transverse_force, c.axial_force),
                 Vector3::repeat(c.torque),
-            )
-            .map_err(cfg)?;
+            )?;
             ft.processor_mut().set_capacity(Some(cap));
         }
         Ok(Cell {
@@ -390,17 +388,20 @@ impl Cell {
     /// start pose; the orientation, when not given, is the one at that pose).
     ///
     /// # Errors
-    /// [`CellError::Invalid`] for the wrong number of joints, a joint outside its limits,
-    /// or a tool pose the arm cannot reach.
+    /// [`CellError::Start`]: [`StartError::JointCount`] for the wrong number of joints,
+    /// [`StartError::OutsideLimits`] for a joint outside its limits, or
+    /// [`StartError::Unreachable`] for a tool pose the arm cannot reach.
     pub fn set_start(&mut self, start: &fmc_task::StartPose) -> Result<(), CellError> {
         let n = self.chain.dof();
         let q = match start {
             fmc_task::StartPose::Joints(q) => {
                 if q.len() != n {
-                    return Err(CellError::Invalid(format!(
-                        "the task's start pose has {} joint values; the robot has {n} joints",
-                        q.len()
-                    )));
+                    return Err(StartError::JointCount {
+                        origin: StartOrigin::Task,
+                        given: q.len(),
+                        expected: n,
+                    }
+                    .into());
                 }
                 q.clone()
             }
@@ -426,11 +427,9 @@ impl Cell {
                     &self.start_q,
                     &options,
                 )
-                .map_err(|e| {
-                    CellError::Invalid(format!(
-                        "the task's start tool pose ({:.4}, {:.4}, {:.4}) m: {e}",
-                        position.x, position.y, position.z
-                    ))
+                .map_err(|e| StartError::Unreachable {
+                    position_m: *position,
+                    source: e,
                 })?;
                 sol.q.as_slice().to_vec()
             }
@@ -438,13 +437,14 @@ impl Cell {
         for (i, v) in q.iter().enumerate() {
             let (lo, hi) = self.chain.limits_of(i);
             if !(v.is_finite() && (lo..=hi).contains(v)) {
-                return Err(CellError::Invalid(format!(
-                    "the task's start pose: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
-                    i + 1,
-                    v.to_degrees(),
-                    lo.to_degrees(),
-                    hi.to_degrees()
-                )));
+                return Err(StartError::OutsideLimits {
+                    origin: StartOrigin::Task,
+                    joint: i + 1,
+                    value_rad: *v,
+                    lower_rad: lo,
+                    upper_rad: hi,
+                }
+                .into());
             }
         }
         self.start_q = q;
@@ -457,14 +457,14 @@ impl Cell {
     /// `docs/reliability.md`).
     ///
     /// # Errors
-    /// [`CellError::Invalid`] on a hardware cell.
+    /// [`CellError::Unsupported`] ([`Unsupported::NoFaultInjection`]) on a hardware cell.
     pub fn schedule_fault(&mut self, cycle: u64, fault: InjectedFault) -> Result<(), CellError> {
         if self.inject.is_none() {
-            return Err(CellError::Invalid(format!(
-                "cell `{}` ({}) cannot inject faults",
-                self.spec.name,
-                self.backend.name()
-            )));
+            return Err(Unsupported::NoFaultInjection {
+                cell: self.spec.name.clone(),
+                backend: self.backend.name(),
+            }
+            .into());
         }
         self.scheduled.push((cycle, fault));
         Ok(())
@@ -547,14 +547,14 @@ impl Cell {
     /// gravity wrench) and switches the smoothing on.
     ///
     /// # Errors
-    /// [`CellError::Device`] if the arm does not reach the start pose within
-    /// `timeout` (on the cell's clock), or the sensor fails during the bias.
+    /// [`StartError::Timeout`] if the arm does not reach the start pose within `timeout`
+    /// (on the cell's clock); [`CellError::Device`] if a device fails; [`CellError::Bias`]
+    /// if the sensor is loaded at the bias ([`BiasError::Loaded`]), reads a non-finite
+    /// value or gives no bias in time.
     pub fn prepare(&mut self, timeout: Duration) -> Result<(), CellError> {
         match self.prepare_checked(timeout)? {
             None => Ok(()),
-            Some(r) => Err(CellError::Invalid(format!(
-                "the sensor cannot be biased: {r}"
-            ))),
+            Some(r) => Err(BiasError::Loaded(r).into()),
         }
     }
 
@@ -569,13 +569,8 @@ impl Cell {
         }
         let mut kin = ChainData::new(&self.chain);
         let tool = *forward_kinematics(&self.chain, &mut kin, &self.start_q);
-        self.ft
-            .set_tool_orientation(tool.rotation)
-            .map_err(|e| CellError::Invalid(e.to_string()))?;
-        self.ft
-            .processor_mut()
-            .set_smoothing(Smoothing::None)
-            .map_err(|e| CellError::Invalid(e.to_string()))?;
+        self.ft.set_tool_orientation(tool.rotation)?;
+        self.ft.processor_mut().set_smoothing(Smoothing::None)?;
         // Readings queued while the arm moved are not at rest: drop them.
         let mut dropped = 0u64;
         while self
@@ -598,8 +593,7 @@ impl Cell {
         if n > 1 {
             self.ft
                 .processor_mut()
-                .set_smoothing(Smoothing::MovingAverage { points: n })
-                .map_err(|e| CellError::Invalid(e.to_string()))?;
+                .set_smoothing(Smoothing::MovingAverage { points: n })?;
         }
         Ok(None)
     }
@@ -659,7 +653,7 @@ impl Cell {
         }
         let mut cmd = JointCommands::new(n);
         cmd.set_positions(&self.start_q)
-            .map_err(|e| CellError::Invalid(e.to_string()))?;
+            .map_err(StartError::Command)?;
         self.arm
             .write(&cmd)
             .map_err(dev("moving to the start pose"))?;
@@ -694,10 +688,11 @@ impl Cell {
                     .zip(&self.start_q)
                     .map(|(s, q)| (s.position - q).abs())
                     .fold(0.0, f64::max);
-                return Err(CellError::Invalid(format!(
-                    "the arm did not reach the start pose within {timeout:?} (worst joint {:.2}° away)",
-                    worst.to_degrees()
-                )));
+                return Err(StartError::Timeout {
+                    timeout,
+                    worst_rad: worst,
+                }
+                .into());
             }
         }
     }
@@ -705,14 +700,14 @@ impl Cell {
     /// Sets the sensor bias from `samples` raw readings at rest (the thesis averages about
     /// 100), pacing the cell while a streaming sensor has none queued.
     fn bias(&mut self, samples: usize) -> Result<Option<fmc_control::StopReason>, CellError> {
-        let mut est =
-            BiasEstimator6::new(samples).map_err(|e| CellError::Invalid(e.to_string()))?;
+        let mut est = BiasEstimator6::new(samples).map_err(BiasError::Estimator)?;
         let dev = |e: crate::erased::DeviceError| CellError::Device {
             what: "biasing the sensor".into(),
             source: e,
         };
         let poll = Duration::from_millis(1);
-        let deadline = self.pacer.now() + Duration::from_secs(10);
+        let within = Duration::from_secs(10);
+        let deadline = self.pacer.now() + within;
         loop {
             // A streaming sensor's queued samples first; while none is queued, the cell
             // paces (1 ms steps) so the stream runs on. A sensor that has queued nothing
@@ -731,7 +726,7 @@ impl Cell {
                 self.pacer.wait_until(t).map_err(dev)?;
             };
             if self.pacer.now() > deadline {
-                return Err(CellError::Invalid("no bias within 10 s of readings".into()));
+                return Err(BiasError::Timeout { within }.into());
             }
             let v = s.wrench.to_vector();
             if s.status.contains(fmc_devices::StatusFlags::SATURATED) {
@@ -739,19 +734,16 @@ impl Cell {
                 return Ok(Some(fmc_control::saturated(&s, cap.as_ref())));
             }
             if !v.iter().all(|x| x.is_finite()) {
-                return Err(CellError::Invalid(
-                    "a sensor reading during the bias is not finite".into(),
-                ));
+                return Err(BiasError::NotFinite.into());
             }
-            match est.push(v).map_err(|e| CellError::Invalid(e.to_string()))? {
+            match est.push(v).map_err(BiasError::Estimator)? {
                 BiasProgress::Complete(e) => {
                     if let Some(stop) = self.bias_load(&e.mean) {
                         return Ok(Some(stop));
                     }
                     let bias = self
                         .ft
-                        .set_bias_from_mean(fmc_math::Wrench::from_vector(&e.mean))
-                        .map_err(|e| CellError::Invalid(e.to_string()))?;
+                        .set_bias_from_mean(fmc_math::Wrench::from_vector(&e.mean))?;
                     tracing::info!(samples, ?bias, "sensor biased");
                     return Ok(None);
                 }

@@ -11,7 +11,7 @@ use fmc_math::nalgebra::{Vector3, Vector6};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::error::CellError;
+use crate::error::{CellError, FileReason, Unsupported};
 
 /// Where the F/T sensor's calibration comes from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -234,7 +234,7 @@ impl CellSpec {
     ///   240 Hz to the real Net F/T driver, all on one simulated clock.
     ///
     /// # Errors
-    /// [`CellError::Invalid`] for another name.
+    /// [`CellError::Unsupported`] ([`Unsupported::NoPreset`]) for another name.
     pub fn preset(name: &str) -> Result<CellSpec, CellError> {
         let (sensor, arm) = match name {
             "sim" => (
@@ -246,10 +246,10 @@ impl CellSpec {
                 ArmSpec::SimulatedPowerCube,
             ),
             other => {
-                return Err(CellError::Invalid(format!(
-                    "no preset `{other}` (presets: {})",
-                    PRESETS.join(", ")
-                )));
+                return Err(Unsupported::NoPreset {
+                    name: other.to_string(),
+                }
+                .into());
             }
         };
         Ok(CellSpec {
@@ -300,14 +300,14 @@ impl CellSpec {
     /// # Errors
     /// As [`CellSpec::load`].
     pub fn parse(text: &str, path: &Path) -> Result<CellSpec, CellError> {
-        let raw: RawCell = toml::from_str(text).map_err(|e| {
+        let raw: RawCell = toml::from_str(text).map_err(|e: toml::de::Error| {
             let key = e.message().split('`').nth(1).unwrap_or("").to_string();
-            CellError::in_file(path, text, e.span(), &key, e.message().trim())
+            CellError::in_file(path, text, e.span(), &key, FileReason::Syntax(e))
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &str| base.join(p);
-        let bad = |span: core::ops::Range<usize>, key: &str, msg: String| {
-            CellError::in_file(path, text, Some(span), key, msg)
+        let bad = |span: core::ops::Range<usize>, key: &str, reason: FileReason| {
+            CellError::in_file(path, text, Some(span), key, reason)
         };
         let sensor_span = raw.sensor.span();
         let rs = raw.sensor.into_inner();
@@ -323,14 +323,19 @@ impl CellSpec {
                     bad(
                         sensor_span.clone(),
                         "sensor.address",
-                        "a Net F/T needs `address = \"HOST:PORT\"`".into(),
+                        FileReason::Missing {
+                            needs: "a Net F/T needs `address = \"HOST:PORT\"`",
+                        },
                     )
                 })?;
                 let address: SocketAddr = a.get_ref().parse().map_err(|e| {
                     bad(
                         a.span(),
                         "sensor.address",
-                        format!("`{}` is not HOST:PORT ({e})", a.get_ref()),
+                        FileReason::NotAddress {
+                            value: a.get_ref().clone(),
+                            source: e,
+                        },
                     )
                 })?;
                 let calibration = match &rs.calibration {
@@ -352,21 +357,25 @@ impl CellSpec {
                     bad(
                         sensor_span.clone(),
                         "sensor.port",
-                        "a serial controller needs `port`".into(),
+                        FileReason::Missing {
+                            needs: "a serial controller needs `port`",
+                        },
                     )
                 })?;
                 let config = rs.calibration.ok_or_else(|| {
                     bad(
                         sensor_span.clone(),
                         "sensor.calibration",
-                        "a serial controller needs `calibration = \"FILE\"` (it cannot report its own)".into(),
+                        FileReason::Missing {
+                            needs: "a serial controller needs `calibration = \"FILE\"` (it cannot report its own)",
+                        },
                     )
                 })?;
                 if config.get_ref() == "device" {
                     return Err(bad(
                         config.span(),
                         "sensor.calibration",
-                        "a serial controller cannot report its calibration: give a file".into(),
+                        FileReason::SerialCalibrationFromDevice,
                     ));
                 }
                 SensorSpec::Serial {
@@ -379,7 +388,11 @@ impl CellSpec {
                 return Err(bad(
                     rs.kind.span(),
                     "sensor.kind",
-                    format!("unknown sensor kind `{other}` (sim, sim-netft, netft, serial)"),
+                    FileReason::UnknownKind {
+                        item: "sensor",
+                        value: other.to_string(),
+                        choices: "sim, sim-netft, netft, serial",
+                    },
                 ));
             }
         };
@@ -389,7 +402,7 @@ impl CellSpec {
                     return Err(bad(
                         n.span(),
                         "sensor.bias_samples",
-                        "must be at least 2".into(),
+                        FileReason::TooSmall { min: 2 },
                     ));
                 }
                 Some(n) => *n.get_ref(),
@@ -401,7 +414,7 @@ impl CellSpec {
                     return Err(bad(
                         ms.span(),
                         "sensor.stale_after_ms",
-                        "must be > 0".into(),
+                        FileReason::NotPositiveDuration,
                     ));
                 }
                 Some(ms) => Some(Duration::from_secs_f64(ms.get_ref() * 1e-3)),
@@ -421,8 +434,9 @@ impl CellSpec {
                     bad(
                         arm_span.clone(),
                         "arm.bus",
-                        "a PowerCube arm needs `bus` (socketcan:IF or socketcand:HOST:PORT/BUS)"
-                            .into(),
+                        FileReason::Missing {
+                            needs: "a PowerCube arm needs `bus` (socketcan:IF or socketcand:HOST:PORT/BUS)",
+                        },
                     )
                 })?;
                 if !(bus.get_ref().starts_with("socketcan:")
@@ -431,10 +445,9 @@ impl CellSpec {
                     return Err(bad(
                         bus.span(),
                         "arm.bus",
-                        format!(
-                            "`{}`: a hardware bus is socketcan:IF or socketcand:HOST:PORT/BUS",
-                            bus.get_ref()
-                        ),
+                        FileReason::NotHardwareBus {
+                            value: bus.get_ref().clone(),
+                        },
                     ));
                 }
                 ArmSpec::PowerCube {
@@ -449,9 +462,11 @@ impl CellSpec {
                 return Err(bad(
                     ra.kind.span(),
                     "arm.kind",
-                    format!(
-                        "unknown arm kind `{other}` (servo-plant, rigid-plant, sim-powercube, powercube)"
-                    ),
+                    FileReason::UnknownKind {
+                        item: "arm",
+                        value: other.to_string(),
+                        choices: "servo-plant, rigid-plant, sim-powercube, powercube",
+                    },
                 ));
             }
         };
@@ -461,7 +476,7 @@ impl CellSpec {
                 return Err(bad(
                     t.span(),
                     "arm.torque_maps",
-                    "current-torque map files are for a `powercube` arm".into(),
+                    FileReason::TorqueMapsNeedPowerCube,
                 ));
             }
             Some(t) => {
@@ -476,11 +491,11 @@ impl CellSpec {
                             bad(
                                 file.span(),
                                 &name,
-                                format!("`{key}`: the key is a module address 1..31"),
+                                FileReason::NotModuleAddress { key: key.clone() },
                             )
                         })?;
                     let map = fmc_powercube::ModuleTorqueMap::load(id, &resolve(file.get_ref()))
-                        .map_err(|e| bad(file.span(), &name, e.to_string()))?;
+                        .map_err(|e| bad(file.span(), &name, FileReason::TorqueMap(e)))?;
                     maps.push(map);
                 }
                 maps
@@ -488,11 +503,7 @@ impl CellSpec {
         };
         let start_q = match ra.start_deg {
             Some(q) if !q.get_ref().iter().all(|x| x.is_finite()) => {
-                return Err(bad(
-                    q.span(),
-                    "arm.start_deg",
-                    "every value must be finite".into(),
-                ));
+                return Err(bad(q.span(), "arm.start_deg", FileReason::NotFinite));
             }
             Some(q) => Some(q.get_ref().iter().map(|d| d.to_radians()).collect()),
             None => None,
@@ -517,7 +528,7 @@ impl CellSpec {
                     return Err(bad(
                         n.span(),
                         "safety.stale_cycles",
-                        "must be at least 1".into(),
+                        FileReason::TooSmall { min: 1 },
                     ));
                 }
                 Some(n) => Some(*n.get_ref()),
@@ -541,7 +552,10 @@ impl CellSpec {
                         return Err(bad(
                             p.span(),
                             "safety.joint_limit",
-                            format!("`{other}`: clamp or refuse"),
+                            FileReason::NotAChoice {
+                                value: other.to_string(),
+                                expected: "clamp or refuse",
+                            },
                         ));
                     }
                 },
@@ -558,8 +572,7 @@ impl CellSpec {
                         return Err(bad(
                             lo.span(),
                             "safety.workspace_min_m",
-                            "the workspace box needs finite corners with min < max on every axis"
-                                .into(),
+                            FileReason::Workspace,
                         ));
                     }
                     Some((*lo.get_ref(), *hi.get_ref()))
@@ -568,7 +581,7 @@ impl CellSpec {
                     return Err(bad(
                         x.span(),
                         "safety.workspace_min_m",
-                        "give both workspace_min_m and workspace_max_m".into(),
+                        FileReason::WorkspaceCorner,
                     ));
                 }
             },
@@ -583,7 +596,9 @@ impl CellSpec {
                     return Err(bad(
                         value.span(),
                         &format!("lock.{name}"),
-                        format!("{} is not a finite number (rad or m)", value.get_ref()),
+                        FileReason::LockNotFinite {
+                            value: *value.get_ref(),
+                        },
                     ));
                 }
                 robot_options.lock.insert(name.clone(), *value.get_ref());
@@ -596,13 +611,7 @@ impl CellSpec {
                 .map(|t| ("tip", t.span()))
                 .or_else(|| raw.lock.as_ref().map(|l| ("lock", l.span())));
             if let Some((key, span)) = given {
-                return Err(bad(
-                    span,
-                    key,
-                    "`tip` and `lock` are for the cell's own `robot`: give `robot` too (the \
-                     task's robot takes the task's)"
-                        .into(),
-                ));
+                return Err(bad(span, key, FileReason::NeedsRobot));
             }
         }
         let spec = CellSpec {
@@ -633,7 +642,9 @@ impl CellSpec {
                         return Err(bad(
                             p.span(),
                             "realtime.priority",
-                            format!("{} is outside 1..=99 (SCHED_FIFO)", p.get_ref()),
+                            FileReason::Priority {
+                                value: *p.get_ref(),
+                            },
                         ));
                     }
                     let policy = match r.policy.as_ref().map(|p| p.get_ref().as_str()) {
@@ -643,7 +654,10 @@ impl CellSpec {
                             return Err(bad(
                                 r.policy.as_ref().map_or(span.clone(), Spanned::span),
                                 "realtime.policy",
-                                format!("`{other}`: expected `enforce` or `ignore`"),
+                                FileReason::NotAChoice {
+                                    value: other.to_string(),
+                                    expected: "expected `enforce` or `ignore`",
+                                },
                             ));
                         }
                     };
@@ -652,7 +666,7 @@ impl CellSpec {
                         return Err(bad(
                             r.spin_us.as_ref().map_or(span, Spanned::span),
                             "realtime.spin_us",
-                            format!("{spin} µs of spin is more than 10 ms"),
+                            FileReason::Spin { spin_us: spin },
                         ));
                     }
                     Some(fmc_rt::RtConfig {
@@ -672,7 +686,7 @@ impl CellSpec {
 
     /// Which sensors go with which arms: a simulated plant has the simulated sensor, the
     /// simulated PowerCube the simulated Net F/T, hardware a hardware sensor.
-    fn check_pairing(&self) -> Result<(), String> {
+    fn check_pairing(&self) -> Result<(), FileReason> {
         let ok = matches!(
             (&self.arm, &self.sensor),
             (
@@ -686,21 +700,11 @@ impl CellSpec {
                 SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }
             )
         );
-        if ok {
-            Ok(())
-        } else {
-            Err(
-                "this arm and sensor do not make a cell: servo-plant and rigid-plant take \
-                 sensor kind `sim`, sim-powercube takes `sim-netft`, powercube takes `netft` \
-                 or `serial` (to run hardware devices against simulators, serve them with \
-                 `fmc sim cell`)"
-                    .into(),
-            )
-        }
+        if ok { Ok(()) } else { Err(FileReason::Pairing) }
     }
 }
 
-type Bad<'a> = dyn Fn(core::ops::Range<usize>, &str, String) -> CellError + 'a;
+type Bad<'a> = dyn Fn(core::ops::Range<usize>, &str, FileReason) -> CellError + 'a;
 
 fn positive(
     v: Option<Spanned<f64>>,
@@ -714,7 +718,9 @@ fn positive(
         Some(x) => Err(bad(
             x.span(),
             key,
-            format!("{} must be finite and > 0", x.get_ref()),
+            FileReason::NotPositive {
+                value: *x.get_ref(),
+            },
         )),
     }
 }
@@ -738,11 +744,7 @@ fn finite3(
     match v {
         None => Ok(None),
         Some(x) if x.get_ref().iter().all(|a| a.is_finite() && *a > 0.0) => Ok(Some(*x.get_ref())),
-        Some(x) => Err(bad(
-            x.span(),
-            key,
-            "every limit must be finite and > 0".into(),
-        )),
+        Some(x) => Err(bad(x.span(), key, FileReason::LimitsNotPositive)),
     }
 }
 

@@ -49,7 +49,9 @@ pub use cell::{
     SimWorld, nominal_tool_pose,
 };
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
-pub use error::CellError;
+pub use error::{
+    BiasError, BusError, CellError, FileReason, StartError, StartOrigin, TaskMismatch, Unsupported,
+};
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
 pub use metrics::{
     ContactMetrics, MotionMetrics, contact_metrics, force_phases, motion_metrics, run_metrics,

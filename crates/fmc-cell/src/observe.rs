@@ -205,7 +205,7 @@ impl RunObserver for Recording {
         if let Some(r) = self.recorder.take() {
             self.summary = Some(
                 r.finish(end.stop.map(|r| r.code()))
-                    .map_err(|e| CellError::Task(e.to_string()))?,
+                    .map_err(CellError::Record)?,
             );
         }
         Ok(())
@@ -229,7 +229,7 @@ impl RunObserver for Live {
         if let Some(l) = self.server.take() {
             self.summary = Some(
                 l.finish(end.stop.map(|r| r.code()))
-                    .map_err(|e| CellError::Task(e.to_string()))?,
+                    .map_err(CellError::Live)?,
             );
         }
         Ok(())

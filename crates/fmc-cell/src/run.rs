@@ -17,7 +17,7 @@ use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_task::Task;
 
 use crate::cell::{Backend, Cell, GroundTruth};
-use crate::error::CellError;
+use crate::error::{CellError, TaskMismatch};
 use crate::metrics::{
     ContactMetrics, MotionMetrics, force_phases, motion_metrics, run_metrics, task_metrics,
 };
@@ -131,7 +131,7 @@ impl Cell {
     /// As [`Cell::run`], recorded and paced as `options` says.
     ///
     /// # Errors
-    /// As [`Cell::run`]; [`CellError::Task`] when the recording cannot be written or a
+    /// As [`Cell::run`]; [`CellError::Record`] when the recording cannot be written or a
     /// real-time setting fails under [`fmc_rt::RtPolicy::Enforce`]. A run that fails
     /// leaves no recording.
     pub fn run_with(&mut self, task: &Task, options: &RunOptions) -> Result<CellRun, CellError> {
@@ -151,10 +151,12 @@ impl Cell {
         observers: &mut [&mut dyn RunObserver],
     ) -> Result<CellRun, CellError> {
         if task.rate_hz > self.spec.max_rate_hz {
-            return Err(CellError::Task(format!(
-                "the task runs at {} Hz; cell `{}` runs at most {} Hz",
-                task.rate_hz, self.spec.name, self.spec.max_rate_hz
-            )));
+            return Err(TaskMismatch::RateTooHigh {
+                task_hz: task.rate_hz,
+                cell: self.spec.name.clone(),
+                max_hz: self.spec.max_rate_hz,
+            }
+            .into());
         }
         if let Some(start) = &task.start {
             self.set_start(start)?;
@@ -164,10 +166,11 @@ impl Cell {
         let plan = LoopPlan::for_task(task);
         if task.phases.iter().any(|p| p.law.is_torque_level()) {
             if !matches!(self.spec.arm, crate::file::ArmSpec::RigidPlant { .. }) {
-                return Err(CellError::Task(format!(
-                    "task `{}` is torque-level (impedance, active stiffness): it needs an arm that takes joint torques, and cell `{}`'s arm takes positions; run it on a rigid-body plant (`plant = \"rigid-body\"` in the task, or `[arm] kind = \"rigid-plant\"` in the cell)",
-                    task.name, self.spec.name
-                )));
+                return Err(TaskMismatch::TorqueLevel {
+                    task: task.name.clone(),
+                    cell: self.spec.name.clone(),
+                }
+                .into());
             }
             let mut ctl = TorqueTaskController::new(self.chain.clone(), task, supervisor)?;
             self.task_run(task, &mut ctl, limits, &plan, options, observers)
@@ -302,7 +305,7 @@ impl Cell {
                             options.record_queue
                         },
                     )
-                    .map_err(|e| CellError::Task(e.to_string()))?,
+                    .map_err(CellError::Record)?,
                 ),
             },
             dt,
@@ -485,7 +488,7 @@ impl Cell {
                 Ok(None)
             }
             Some(cfg) => {
-                let report = fmc_rt::apply(cfg).map_err(|e| CellError::Task(e.to_string()))?;
+                let report = fmc_rt::apply(cfg)?;
                 // The deadline pacer keeps the cell's wall clock (its origin), so the
                 // sensor's staleness and the loop's timestamps stay on one time base.
                 let wall = match &self.clock {
@@ -597,8 +600,7 @@ fn start_live(
     config: &fmc_live::LiveConfig,
     info: &fmc_record::RunInfo,
 ) -> Result<fmc_live::LiveServer, CellError> {
-    let live =
-        fmc_live::LiveServer::start(config, info).map_err(|e| CellError::Task(e.to_string()))?;
+    let live = fmc_live::LiveServer::start(config, info)?;
     if !config.wait_for_client.is_zero() {
         tracing::info!(url = %live.url(), wait = ?config.wait_for_client, "waiting for a live client");
         if !live.wait_for_subscriber(config.wait_for_client) {

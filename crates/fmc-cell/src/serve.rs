@@ -15,7 +15,7 @@ use fmc_powercube::sim::SimArm;
 
 use crate::backend::hil::ModuleWorld;
 use crate::cell::{GroundTruth, SimWorld};
-use crate::error::CellError;
+use crate::error::{BusError, CellError, Unsupported};
 
 /// How to serve a simulated cell. The robot file is read with the default load options
 /// (its one candidate tip, joints off the chain at 0); [`SimulatedCell::serve_with`] takes
@@ -78,21 +78,26 @@ impl SimulatedCell {
     ///
     /// # Errors
     /// As [`SimulatedCell::serve`]; [`CellError::Model`] also for options that do not fit
-    /// the file.
+    /// the file; [`CellError::Bus`] ([`BusError::Serve`]) if the socketcand server cannot
+    /// start.
     pub fn serve_with(
         config: &ServeConfig,
         robot_options: &LoadOptions,
     ) -> Result<SimulatedCell, CellError> {
-        let model = fmc_model::load_with(&config.robot, robot_options)
-            .map_err(|e| CellError::Model(e.to_string()))?;
+        let model = fmc_model::load_with(&config.robot, robot_options).map_err(CellError::Model)?;
         let chain = Chain::from_model(&model);
         let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
         let modules = SimArm::thesis(&bus)
             .map_err(|e| CellError::device("starting the simulated modules", e))?;
         let q0 = vec![0.0; chain.dof()];
         let world = ModuleWorld::new(&model, &chain, &modules, &q0, &config.world)?;
-        let server = SocketcandServer::spawn(config.can, bus.clone(), &config.bus_name)
-            .map_err(|e| CellError::Invalid(format!("socketcand server on {}: {e}", config.can)))?;
+        let server =
+            SocketcandServer::spawn(config.can, bus.clone(), &config.bus_name).map_err(|e| {
+                BusError::Serve {
+                    addr: config.can,
+                    source: e,
+                }
+            })?;
         let mut cfg = NetFtSimConfig::new(config.netft);
         cfg.http_bind = Some(config.http.unwrap_or_else(|| {
             let mut a = config.netft;
@@ -143,7 +148,7 @@ impl SimulatedCell {
     /// the Net F/T over UDP (`sensor_timeout`), calibrated through the HTTP side channel.
     ///
     /// # Errors
-    /// [`CellError::Invalid`] when the cell is served without the HTTP side channel (its
+    /// [`Unsupported::NoSideChannel`] when the cell is served without the HTTP side channel (its
     /// calibration then has to come from a file: set [`SensorSpec::NetFt`]'s yourself).
     ///
     /// [`SensorSpec::NetFt`]: crate::SensorSpec::NetFt
@@ -153,11 +158,7 @@ impl SimulatedCell {
         cycle_deadline: std::time::Duration,
         sensor_timeout: std::time::Duration,
     ) -> Result<crate::CellSpec, CellError> {
-        let http = self.http_addr().ok_or_else(|| {
-            CellError::Invalid(
-                "the simulated cell serves no HTTP side channel: give the sensor's calibration file".into(),
-            )
-        })?;
+        let http = self.http_addr().ok_or(Unsupported::NoSideChannel)?;
         let mut spec = crate::CellSpec::preset("sim")?;
         spec.name = "served".into();
         spec.robot = Some(robot);

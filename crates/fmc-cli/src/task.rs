@@ -299,11 +299,15 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
     })
 }
 
-/// A cell error's message without the "invalid cell" of [`CellError::Invalid`] (what is
-/// invalid here is the task on this cell).
+/// A cell error's message without the "invalid cell" of the start pose, unsupported,
+/// bias, pipeline and bus errors (what is invalid here is the task on this cell).
 fn bare(e: &CellError) -> String {
     match e {
-        CellError::Invalid(m) => m.clone(),
+        CellError::Start(e) => e.to_string(),
+        CellError::Unsupported(e) => e.to_string(),
+        CellError::Bias(e) => e.to_string(),
+        CellError::Pipeline(e) => e.to_string(),
+        CellError::Bus(e) => e.to_string(),
         other => other.to_string(),
     }
 }

@@ -23,7 +23,7 @@ use fmc_rt::{StopCause, StopSignal};
 use super::Parts;
 use crate::cell::Backend;
 use crate::erased::{DynSensor, Erased};
-use crate::error::CellError;
+use crate::error::{BusError, CellError, Unsupported};
 use crate::file::{ArmSpec, CalibrationSource, SensorSpec};
 
 /// A hardware cell's PowerCube chain, shared between the cell's arm (every [`Arm`] call
@@ -155,9 +155,9 @@ fn sensor(spec: &SensorSpec, clock: WallClock) -> Result<DynSensor, CellError> {
                 .map_err(|e| CellError::device(format!("serial F/T on {port}: streaming"), e))?;
             Ok(Box::new(Erased(stream)))
         }
-        SensorSpec::Simulated { .. } | SensorSpec::SimulatedNetFt { .. } => Err(
-            CellError::Invalid("a hardware arm needs a hardware sensor (netft or serial)".into()),
-        ),
+        SensorSpec::Simulated { .. } | SensorSpec::SimulatedNetFt { .. } => {
+            Err(Unsupported::HardwareArmNeedsHardwareSensor.into())
+        }
     }
 }
 
@@ -176,15 +176,16 @@ pub(crate) fn build(
         cycle_deadline,
     } = arm
     else {
-        return Err(CellError::Invalid("not a hardware arm".into()));
+        return Err(Unsupported::NotHardwareArm.into());
     };
     let clock = WallClock::new();
     let spec: BusSpec = bus
         .parse()
-        .map_err(|e: fmc_can::BusSpecError| CellError::Invalid(e.to_string()))?;
-    let bus_handle = spec
-        .open()
-        .map_err(|e| CellError::Invalid(format!("opening {bus}: {e}")))?;
+        .map_err(|e: fmc_can::BusSpecError| BusError::Spec(e))?;
+    let bus_handle = spec.open().map_err(|e| BusError::Open {
+        bus: bus.clone(),
+        source: e,
+    })?;
     let cfg = ChainConfig {
         cycle_deadline: *cycle_deadline,
         ..ChainConfig::default()

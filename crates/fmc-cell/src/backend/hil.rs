@@ -43,7 +43,7 @@ use super::Parts;
 use super::sim::{planes, sensor_model, servo};
 use crate::cell::{Backend, GroundTruth, SimWorld};
 use crate::erased::{DeviceError, Erased};
-use crate::error::CellError;
+use crate::error::{CellError, Unsupported};
 
 /// The contact world of a simulated cell whose joints are simulated PowerCube modules: it
 /// follows the modules' true angles ([`World::follow`]) and reads the simulated sensor
@@ -87,11 +87,11 @@ impl ModuleWorld {
             .filter_map(|id| arm.module(*id).cloned())
             .collect();
         if modules.len() != chain.dof() {
-            return Err(CellError::Invalid(format!(
-                "{} simulated modules for a robot of {} joints",
-                modules.len(),
-                chain.dof()
-            )));
+            return Err(Unsupported::ModuleCount {
+                modules: modules.len(),
+                joints: chain.dof(),
+            }
+            .into());
         }
         let w = World::new(
             Arc::new(chain.clone()),

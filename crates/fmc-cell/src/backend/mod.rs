@@ -9,7 +9,7 @@ use fmc_model::RobotModel;
 
 use crate::cell::{Backend, GroundTruth, SimWorld};
 use crate::erased::{DynArm, DynPacer, DynSensor};
-use crate::error::CellError;
+use crate::error::{CellError, Unsupported};
 use crate::file::{ArmSpec, CellSpec, SensorSpec};
 
 pub mod hardware;
@@ -76,9 +76,9 @@ pub(crate) fn build(
         (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
             hardware::build(&spec.arm, &spec.torque_maps, &spec.sensor).map(|(p, c)| (p, Some(c)))
         }
-        _ => Err(CellError::Invalid(format!(
-            "cell `{}`: this arm and sensor do not make a cell",
-            spec.name
-        ))),
+        _ => Err(Unsupported::NoCell {
+            cell: spec.name.clone(),
+        }
+        .into()),
     }
 }
