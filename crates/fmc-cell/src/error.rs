@@ -29,8 +29,7 @@ pub enum CellError {
         line: Option<usize>,
         /// The key, as a dotted path (`sensor.address`).
         key: String,
-        /// What is wrong.
-        #[source]
+        /// What is wrong (its text ends this error's, so it is not also the source).
         reason: FileReason,
     },
     /// A file could not be read.
@@ -287,9 +286,9 @@ pub enum TaskMismatch {
 #[non_exhaustive]
 pub enum FileReason {
     /// The file is not valid TOML for a cell (a syntax error, an unknown key, a value of
-    /// the wrong type).
+    /// the wrong type): the parser's error, shown by its message alone.
     #[error("{}", .0.message().trim())]
-    Syntax(#[source] toml::de::Error),
+    Syntax(toml::de::Error),
     /// A key this kind of device needs is missing; the text names it.
     #[error("{needs}")]
     Missing {
@@ -315,13 +314,12 @@ pub enum FileReason {
         expected: &'static str,
     },
     /// A socket address that is not `HOST:PORT`.
-    #[error("`{value}` is not HOST:PORT ({source})")]
+    #[error("`{value}` is not HOST:PORT ({error})")]
     NotAddress {
         /// The text given.
         value: String,
-        /// The parser's error.
-        #[source]
-        source: std::net::AddrParseError,
+        /// The parser's error (quoted in the text).
+        error: std::net::AddrParseError,
     },
     /// A serial controller's calibration from the device.
     #[error("a serial controller cannot report its calibration: give a file")]

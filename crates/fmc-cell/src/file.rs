@@ -334,7 +334,7 @@ impl CellSpec {
                         "sensor.address",
                         FileReason::NotAddress {
                             value: a.get_ref().clone(),
-                            source: e,
+                            error: e,
                         },
                     )
                 })?;
