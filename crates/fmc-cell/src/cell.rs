@@ -265,7 +265,7 @@ impl Cell {
     /// an environment file.
     pub fn build(spec: &CellSpec, robot: &Path, world: &SimWorld) -> Result<Cell, CellError> {
         let robot = spec.robot.clone().unwrap_or_else(|| robot.to_path_buf());
-        let model = fmc_model::load_with(&robot, &spec.robot_options).map_err(CellError::Model)?;
+        let model = fmc_model::load_with(&robot, &spec.robot_options)?;
         let chain = Chain::from_model(&model);
         let start_q = start_joints(spec, &chain)?;
         let (parts, guarded) = crate::backend::build(spec, &model, &chain, &start_q, world)?;

@@ -40,9 +40,9 @@ pub enum CellError {
         /// The OS's message.
         message: String,
     },
-    /// The robot model could not be loaded.
+    /// The robot model could not be loaded: the loader's error (boxed: it is large).
     #[error("robot model: {0}")]
-    Model(#[from] fmc_model::ModelError),
+    Model(#[source] Box<fmc_model::ModelError>),
     /// The start pose is invalid or was not reached.
     #[error("invalid cell: {0}")]
     Start(#[from] StartError),
@@ -286,24 +286,27 @@ pub enum TaskMismatch {
 #[non_exhaustive]
 pub enum FileReason {
     /// The file is not valid TOML for a cell (a syntax error, an unknown key, a value of
-    /// the wrong type): the parser's error, shown by its message alone.
+    /// the wrong type): the parser's error (boxed: it is large), shown by its message
+    /// alone.
     #[error("{}", .0.message().trim())]
-    Syntax(toml::de::Error),
+    Syntax(Box<toml::de::Error>),
     /// A key this kind of device needs is missing; the text names it.
     #[error("{needs}")]
     Missing {
         /// What is needed, as a sentence.
         needs: &'static str,
     },
-    /// An unknown `kind`.
-    #[error("unknown {item} kind `{value}` ({choices})")]
-    UnknownKind {
-        /// `sensor` or `arm`.
-        item: &'static str,
+    /// An unknown `sensor.kind`.
+    #[error("unknown sensor kind `{value}` (sim, sim-netft, netft, serial)")]
+    UnknownSensorKind {
         /// The kind given.
         value: String,
-        /// The kinds there are.
-        choices: &'static str,
+    },
+    /// An unknown `arm.kind`.
+    #[error("unknown arm kind `{value}` (servo-plant, rigid-plant, sim-powercube, powercube)")]
+    UnknownArmKind {
+        /// The kind given.
+        value: String,
     },
     /// A word that is not one of the choices.
     #[error("`{value}`: {expected}")]
@@ -366,9 +369,9 @@ pub enum FileReason {
         /// The key given.
         key: String,
     },
-    /// A current-torque map file could not be loaded.
+    /// A current-torque map file could not be loaded (boxed: the error is large).
     #[error("{0}")]
-    TorqueMap(#[source] fmc_powercube::MapFileError),
+    TorqueMap(#[source] Box<fmc_powercube::MapFileError>),
     /// A workspace box with a corner not finite or min ≥ max on an axis.
     #[error("the workspace box needs finite corners with min < max on every axis")]
     Workspace,
@@ -397,6 +400,12 @@ pub enum FileReason {
         "this arm and sensor do not make a cell: servo-plant and rigid-plant take sensor kind `sim`, sim-powercube takes `sim-netft`, powercube takes `netft` or `serial` (to run hardware devices against simulators, serve them with `fmc sim cell`)"
     )]
     Pairing,
+}
+
+impl From<fmc_model::ModelError> for CellError {
+    fn from(e: fmc_model::ModelError) -> CellError {
+        CellError::Model(Box::new(e))
+    }
 }
 
 impl CellError {

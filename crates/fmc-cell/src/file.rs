@@ -302,7 +302,7 @@ impl CellSpec {
     pub fn parse(text: &str, path: &Path) -> Result<CellSpec, CellError> {
         let raw: RawCell = toml::from_str(text).map_err(|e: toml::de::Error| {
             let key = e.message().split('`').nth(1).unwrap_or("").to_string();
-            CellError::in_file(path, text, e.span(), &key, FileReason::Syntax(e))
+            CellError::in_file(path, text, e.span(), &key, FileReason::Syntax(Box::new(e)))
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &str| base.join(p);
@@ -388,10 +388,8 @@ impl CellSpec {
                 return Err(bad(
                     rs.kind.span(),
                     "sensor.kind",
-                    FileReason::UnknownKind {
-                        item: "sensor",
+                    FileReason::UnknownSensorKind {
                         value: other.to_string(),
-                        choices: "sim, sim-netft, netft, serial",
                     },
                 ));
             }
@@ -462,10 +460,8 @@ impl CellSpec {
                 return Err(bad(
                     ra.kind.span(),
                     "arm.kind",
-                    FileReason::UnknownKind {
-                        item: "arm",
+                    FileReason::UnknownArmKind {
                         value: other.to_string(),
-                        choices: "servo-plant, rigid-plant, sim-powercube, powercube",
                     },
                 ));
             }
@@ -495,7 +491,7 @@ impl CellSpec {
                             )
                         })?;
                     let map = fmc_powercube::ModuleTorqueMap::load(id, &resolve(file.get_ref()))
-                        .map_err(|e| bad(file.span(), &name, FileReason::TorqueMap(e)))?;
+                        .map_err(|e| bad(file.span(), &name, FileReason::TorqueMap(Box::new(e))))?;
                     maps.push(map);
                 }
                 maps

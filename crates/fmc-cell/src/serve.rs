@@ -84,7 +84,7 @@ impl SimulatedCell {
         config: &ServeConfig,
         robot_options: &LoadOptions,
     ) -> Result<SimulatedCell, CellError> {
-        let model = fmc_model::load_with(&config.robot, robot_options).map_err(CellError::Model)?;
+        let model = fmc_model::load_with(&config.robot, robot_options)?;
         let chain = Chain::from_model(&model);
         let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
         let modules = SimArm::thesis(&bus)

@@ -30,9 +30,12 @@ fn sim_cell() -> Cell {
 fn a_robot_that_does_not_load_keeps_the_loaders_error() {
     let spec = CellSpec::preset("sim").unwrap();
     let e = Cell::build(&spec, Path::new("no-such-robot.toml"), &SimWorld::default()).unwrap_err();
-    assert!(matches!(e, CellError::Model(_)), "{e:?}");
+    let CellError::Model(m) = &e else {
+        panic!("{e:?}");
+    };
+    let m: &fmc_model::ModelError = m;
     let source = e.source().expect("the loader's error is the source");
-    assert!(source.downcast_ref::<fmc_model::ModelError>().is_some());
+    assert_eq!(source.to_string(), m.to_string());
     assert!(e.to_string().starts_with("robot model: "), "{e}");
 }
 
@@ -192,7 +195,7 @@ fn a_cell_files_bad_values_keep_a_typed_reason() {
 
     let e = file("[sensor]\nkind = \"laser\"\n[arm]\nkind = \"servo-plant\"\n");
     assert!(
-        matches!(&e, CellError::File { reason: FileReason::UnknownKind { item: "sensor", value, .. }, .. } if value == "laser"),
+        matches!(&e, CellError::File { reason: FileReason::UnknownSensorKind { value }, .. } if value == "laser"),
         "{e:?}"
     );
 }
