@@ -682,15 +682,22 @@ impl Cell {
                 return Ok(None);
             }
             if self.pacer.now() > t_end {
-                let worst = states
+                let (worst_joint, worst_rad) = states
                     .as_slice()
                     .iter()
                     .zip(&self.start_q)
                     .map(|(s, q)| (s.position - q).abs())
-                    .fold(0.0, f64::max);
+                    .enumerate()
+                    .fold(
+                        (1, 0.0),
+                        |(j, w), (i, d)| {
+                            if d > w { (i + 1, d) } else { (j, w) }
+                        },
+                    );
                 return Err(StartError::Timeout {
                     timeout,
-                    worst_rad: worst,
+                    worst_joint,
+                    worst_rad,
                 }
                 .into());
             }

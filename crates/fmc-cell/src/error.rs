@@ -159,7 +159,9 @@ pub enum StartError {
     Timeout {
         /// How long the cell waited (on its clock).
         timeout: Duration,
-        /// The largest distance of a joint from its start value then, rad (or m).
+        /// The joint farthest from its start value then, from 1.
+        worst_joint: usize,
+        /// Its distance from its start value, rad (or m).
         worst_rad: f64,
     },
 }

@@ -103,6 +103,34 @@ fn a_task_start_pose_names_its_count_joint_and_reach() {
 }
 
 #[test]
+fn an_arm_that_does_not_reach_the_start_pose_in_time_names_the_worst_joint() {
+    let mut cell = sim_cell();
+    let mut q = cell.start_q().to_vec();
+    q[1] += 0.5;
+    cell.set_start(&StartPose::Joints(q)).unwrap();
+    let e = cell
+        .prepare(std::time::Duration::from_millis(1))
+        .unwrap_err();
+    let CellError::Start(StartError::Timeout {
+        timeout,
+        worst_joint,
+        worst_rad,
+    }) = &e
+    else {
+        panic!("{e:?}");
+    };
+    assert_eq!(*timeout, std::time::Duration::from_millis(1));
+    assert_eq!(*worst_joint, 2);
+    assert!(*worst_rad > 0.3 && *worst_rad <= 0.5, "{worst_rad}");
+    assert!(
+        e.to_string().starts_with(
+            "invalid cell: the arm did not reach the start pose within 1ms (worst joint "
+        ),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_task_that_does_not_fit_the_cell_says_how() {
     let mut cell = sim_cell();
     let mut t = task("force-regulation");
