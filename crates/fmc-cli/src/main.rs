@@ -175,42 +175,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        Err(e) => {
-            use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
-                || matches!(
-                    e.kind(),
-                    ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
-                )
-            {
-                let _ = e.print();
-                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-                    ExitCode::from(2)
-                } else {
-                    ExitCode::SUCCESS
-                };
-            }
-            // One line: clap's first line names the argument and what is wrong with it.
-            // Some messages continue on the next lines (e.g. the list of missing
-            // arguments) and a "tip:" may follow (a similar command or flag): join
-            // everything before the usage block into one line.
-            let text = e.render().to_string();
-            let mut line = String::new();
-            for l in text.lines().map(str::trim) {
-                if l.starts_with("Usage:") || l.starts_with("For more information") {
-                    break;
-                }
-                if l.is_empty() {
-                    continue;
-                }
-                if !line.is_empty() {
-                    line.push_str(if l.starts_with("tip:") { "; " } else { " " });
-                }
-                line.push_str(l);
-            }
-            note!("{line} (see fmc --help)");
-            return ExitCode::from(2);
-        }
+        Err(e) => return refused_arguments(&e),
     };
     init_logging(&cli);
     fixtures::set_flag(cli.fixtures.clone());
@@ -255,6 +220,46 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// Help, version, or arguments clap refused: help and version print as clap renders them
+/// (exit 0, or 2 for help shown because an argument is missing); a refusal is one line on
+/// standard error and exit 2.
+fn refused_arguments(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+        || matches!(
+            e.kind(),
+            ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+        )
+    {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(2)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    // One line: clap's first line names the argument and what is wrong with it.
+    // Some messages continue on the next lines (e.g. the list of missing
+    // arguments) and a "tip:" may follow (a similar command or flag): join
+    // everything before the usage block into one line.
+    let text = e.render().to_string();
+    let mut line = String::new();
+    for l in text.lines().map(str::trim) {
+        if l.starts_with("Usage:") || l.starts_with("For more information") {
+            break;
+        }
+        if l.is_empty() {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(if l.starts_with("tip:") { "; " } else { " " });
+        }
+        line.push_str(l);
+    }
+    note!("{line} (see fmc --help)");
+    ExitCode::from(2)
 }
 
 /// Standard output, remembering whether a write found the pipe closed (so that a broken
