@@ -135,10 +135,12 @@ impl InjectedFault {
 pub const BIAS_LOAD_FRACTION: f64 = 0.05;
 
 /// The simulated world of a simulated cell: what the contact environment is and the seed
-/// of the sensor's noise. Hardware cells ignore it (their world is physical).
+/// of the sensor's noise. Hardware cells ignore it (their world is physical); a build
+/// without the `sim` feature has the seed only.
 #[derive(Debug, Clone, Default)]
 pub struct SimWorld {
     /// The contact environment (`None`: free space).
+    #[cfg(feature = "sim")]
     pub environment: Option<fmc_sim::EnvironmentFile>,
     /// Noise seed.
     pub seed: u64,
@@ -761,6 +763,7 @@ impl Cell {
 }
 
 #[cfg(test)]
+#[cfg(feature = "sim")]
 mod tests {
     use super::*;
 

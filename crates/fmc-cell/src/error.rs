@@ -68,6 +68,7 @@ pub enum CellError {
         source: DeviceError,
     },
     /// The simulation could not be built or advanced.
+    #[cfg(feature = "sim")]
     #[error("simulation: {0}")]
     Sim(#[from] fmc_sim::SimError),
     /// The controller could not be built.
@@ -203,6 +204,20 @@ pub enum Unsupported {
         cell: String,
         /// The backend's name.
         backend: &'static str,
+    },
+    /// The cell needs a backend this build does not have: fmc-cell was built without
+    /// the feature that compiles it (`sim` for the `sim` and `hil` backends, `hardware`
+    /// for the hardware backend).
+    #[error(
+        "cell `{cell}` runs on the {backend} backend, and this build has none: it was built without the `{feature}` feature"
+    )]
+    NotBuilt {
+        /// The cell's name.
+        cell: String,
+        /// The backend the cell needs (`sim`, `hil`, `hardware`).
+        backend: &'static str,
+        /// The feature that compiles it (`sim`, `hardware`).
+        feature: &'static str,
     },
     /// A served cell without the HTTP side channel cannot calibrate a Net F/T driver.
     #[error("the simulated cell serves no HTTP side channel: give the sensor's calibration file")]

@@ -40,9 +40,12 @@ mod file;
 mod metrics;
 mod observe;
 mod run;
+#[cfg(feature = "sim")]
 mod serve;
 
+#[cfg(feature = "sim")]
 pub use backend::hil::ModuleWorld;
+#[cfg(feature = "sim")]
 pub use backend::sim::PlantPacer;
 pub use cell::{
     BIAS_LOAD_FRACTION, Backend, Cell, GroundTruth, InjectedFault, NOMINAL_TOOL_POSITION_M,
@@ -59,4 +62,5 @@ pub use metrics::{
 };
 pub use observe::{AfterCycle, BeforeCycle, HandPush, RunEnd, RunObserver, RunStart};
 pub use run::{CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions};
+#[cfg(feature = "sim")]
 pub use serve::{ServeConfig, SimulatedCell};

@@ -13,7 +13,9 @@ use crate::error::{CellError, Unsupported};
 use crate::file::{ArmSpec, CellSpec, SensorSpec};
 
 pub mod hardware;
+#[cfg(feature = "sim")]
 pub mod hil;
+#[cfg(feature = "sim")]
 pub mod sim;
 
 /// The parts of a built backend.
@@ -35,12 +37,14 @@ pub(crate) type Injector = Box<dyn FnMut(crate::cell::InjectedFault) -> bool>;
 /// The external wrench that overloads the sensor in [`crate::InjectedFault::SensorSaturated`]:
 /// 3.2 kN upward on the tool (2.4 times the Gamma's 1,334 N axial capacity), as a surface
 /// above the tool would push.
+#[cfg(feature = "sim")]
 pub(crate) fn overload(_: f64, _: &fmc_math::Pose) -> fmc_math::nalgebra::Vector6<f64> {
     fmc_math::nalgebra::Vector6::new(0.0, 0.0, 3200.0, 0.0, 0.0, 0.0)
 }
 
 /// Builds the backend of `spec`, with a hardware cell's chain shared for the run's
-/// motion guard (`None`: a simulated backend, unguarded).
+/// motion guard (`None`: a simulated backend, unguarded). A backend this build was
+/// compiled without is [`Unsupported::NotBuilt`].
 pub(crate) fn build(
     spec: &CellSpec,
     model: &RobotModel,
@@ -48,8 +52,21 @@ pub(crate) fn build(
     start_q: &[f64],
     world: &SimWorld,
 ) -> Result<(Parts, Option<hardware::SharedChain>), CellError> {
+    #[cfg(feature = "sim")]
     let simulated = |p: Result<Parts, CellError>| p.map(|p| (p, None));
+    #[cfg(not(feature = "sim"))]
+    let _ = (model, chain, start_q, world);
+    #[cfg(not(all(feature = "sim", feature = "hardware")))]
+    let not_built = |backend: Backend, feature: &'static str| -> CellError {
+        Unsupported::NotBuilt {
+            cell: spec.name.clone(),
+            backend: backend.name(),
+            feature,
+        }
+        .into()
+    };
     match (&spec.arm, &spec.sensor) {
+        #[cfg(feature = "sim")]
         (ArmSpec::ServoPlant, SensorSpec::Simulated { rate_hz }) => simulated(sim::build(
             model,
             chain,
@@ -58,6 +75,7 @@ pub(crate) fn build(
             *rate_hz,
             world,
         )),
+        #[cfg(feature = "sim")]
         (ArmSpec::RigidPlant { omega_rad_per_s }, SensorSpec::Simulated { rate_hz }) => {
             simulated(sim::build(
                 model,
@@ -70,11 +88,25 @@ pub(crate) fn build(
                 world,
             ))
         }
+        #[cfg(feature = "sim")]
         (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { rate_hz }) => {
             simulated(hil::build(model, chain, start_q, *rate_hz, world))
         }
+        #[cfg(not(feature = "sim"))]
+        (ArmSpec::ServoPlant | ArmSpec::RigidPlant { .. }, SensorSpec::Simulated { .. }) => {
+            Err(not_built(Backend::Sim, "sim"))
+        }
+        #[cfg(not(feature = "sim"))]
+        (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { .. }) => {
+            Err(not_built(Backend::Hil, "sim"))
+        }
+        #[cfg(feature = "hardware")]
         (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
             hardware::build(&spec.arm, &spec.torque_maps, &spec.sensor).map(|(p, c)| (p, Some(c)))
+        }
+        #[cfg(not(feature = "hardware"))]
+        (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
+            Err(not_built(Backend::Hardware, "hardware"))
         }
         _ => Err(Unsupported::NoCell {
             cell: spec.name.clone(),
