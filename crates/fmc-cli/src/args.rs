@@ -223,6 +223,7 @@ pub fn finite<'a>(what: &str, values: impl IntoIterator<Item = &'a f64>) -> Resu
 /// Fails if a serialized result holds a `null`, naming its key: serde turns a NaN or an
 /// infinity into `null`, so for a result without optional fields (run summaries, energy
 /// ledgers) a `null` is exactly a number that is not finite.
+#[cfg(feature = "sim")]
 pub fn finite_json(what: &str, value: &serde_json::Value) -> Result<()> {
     fn walk(v: &serde_json::Value, at: &mut String) -> bool {
         match v {

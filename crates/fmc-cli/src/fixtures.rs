@@ -5,6 +5,10 @@
 //! variable — either of them, when given, is the only place looked in — then a `fixtures`
 //! directory beside the binary or in one of its parent directories (which covers
 //! `target/debug/fmc` inside the repository), then `fixtures` in the current directory.
+//!
+//! The commands that read default fixtures (`fmc reproduce`, `fmc fma`) are the `sim`
+//! feature's: a build without it keeps the `--fixtures` flag and uses none of the search.
+#![cfg_attr(not(feature = "sim"), allow(dead_code))]
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

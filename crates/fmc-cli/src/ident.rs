@@ -20,6 +20,7 @@ use fmc_powercube::codec::{ModuleId, ParamId};
 use fmc_powercube::guard::MotionGuard;
 use fmc_powercube::link::install_ack_filter;
 use fmc_powercube::procedure::{self, Ended};
+#[cfg(feature = "sim")]
 use fmc_powercube::sim::Injection;
 use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube};
 use serde_json::json;
@@ -169,7 +170,7 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     let rig = checked_rig(&a)?;
     let load = rig.0;
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
-    let (mut bus, sim) = fmc_powercube::sim::open_bus(&a.bus).context("opening the bus")?;
+    let (mut bus, sim) = crate::powercube::open_spec(&a.bus).context("opening the bus")?;
     install_ack_filter(&mut bus).context("setting CAN filters")?;
     let vb = bus.virtual_bus();
     let cfg = ModuleConfig {
@@ -297,10 +298,11 @@ fn plan_for(
 /// The sweep of [`run_current_torque`] on the module inside a motion guard (homed first
 /// on a simulated bus or with `--home`), stopped on SIGINT / SIGTERM / SIGHUP: the
 /// procedure's next read or command through the guard fails and the module is halted.
+#[cfg_attr(not(feature = "sim"), allow(unused_variables))]
 fn sweep_guarded(
     a: &CurrentTorqueArgs,
     m: PowerCube<&mut fmc_powercube::bus::AnyBus>,
-    sim: Option<&fmc_powercube::sim::SimArm>,
+    sim: Option<&crate::powercube::SimArm>,
     vb: Option<fmc_powercube::bus::VirtualBus>,
     plan: &CurrentTorquePlan,
     (load, noise_rad): (BarLoad, f64),
@@ -323,6 +325,7 @@ fn sweep_guarded(
         }
     }
     ticker.stage(&format!("{} current steps up and down", a.steps));
+    #[cfg(feature = "sim")]
     if let Some(arm) = sim {
         // The simulated rig: the bar and weight hung on the module after homing, and the
         // angle read with the thesis's reading error if asked.

@@ -33,6 +33,7 @@ macro_rules! note_inline {
 mod args;
 mod dynamics;
 mod fixtures;
+#[cfg(feature = "sim")]
 mod fma;
 mod ft;
 mod ident;
@@ -43,8 +44,10 @@ mod model;
 mod output;
 mod powercube;
 mod progress;
+#[cfg(feature = "sim")]
 mod reproduce;
 mod run;
+#[cfg(feature = "sim")]
 mod sim;
 mod task;
 
@@ -143,6 +146,7 @@ enum Command {
     /// ATI force/torque sensors: read samples, calibrate a tool.
     #[command(subcommand)]
     Ft(ft::FtCommand),
+    #[cfg(feature = "sim")]
     /// Run a device simulator on its own (ATI serial controller, Net F/T, PowerCube arm),
     /// or a whole simulated cell served as hardware.
     #[command(subcommand)]
@@ -159,10 +163,12 @@ enum Command {
     /// Recordings of runs (`fmc run TASK --record FILE.mcap`): topics, and a topic as CSV.
     #[command(subcommand)]
     Log(log::LogCommand),
+    #[cfg(feature = "sim")]
     /// Multi-input actuators: the force/motion actuator's gear train, simulation,
     /// comparison of actuator classes, performance envelopes.
     #[command(subcommand)]
     Fma(fma::FmaCommand),
+    #[cfg(feature = "sim")]
     /// Reproduce the thesis's experiments on the simulated testbed (all of them when no
     /// subcommand is given, into `--out`, default `target/fmc-report/`).
     Reproduce(reproduce::ReproduceArgs),
@@ -189,6 +195,13 @@ fn main() -> ExitCode {
                 } else {
                     ExitCode::SUCCESS
                 };
+            }
+            #[cfg(not(feature = "sim"))]
+            if let Some(name) = without_sim(&e) {
+                note!(
+                    "`fmc {name}` is not in this build: fmc was built without the `sim` feature (see fmc --help)"
+                );
+                return ExitCode::from(2);
             }
             // One line: clap's first line names the argument and what is wrong with it.
             // Some messages continue on the next lines (e.g. the list of missing
@@ -226,12 +239,15 @@ fn main() -> ExitCode {
         Command::Dynamics(a) => dynamics::dynamics(a, &mut out),
         Command::Simulate(a) => dynamics::simulate(a, &mut out),
         Command::Ft(cmd) => ft::run(cmd, &mut out),
+        #[cfg(feature = "sim")]
         Command::Sim(cmd) => sim::run(cmd, &mut out),
         Command::Powercube(cmd) => powercube::run(cmd, &mut out),
         Command::Run(a) => run::run(a, &mut out),
         Command::Task(cmd) => task::run(cmd, &mut out),
         Command::Log(cmd) => log::run(cmd, &mut out),
+        #[cfg(feature = "sim")]
         Command::Fma(cmd) => fma::run(cmd, &mut out),
+        #[cfg(feature = "sim")]
         Command::Reproduce(cmd) => reproduce::run(cmd, &mut out),
         Command::Ident(cmd) => ident::run(cmd, &mut out),
     };
@@ -254,6 +270,24 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         }
+    }
+}
+
+/// The commands of the `sim` feature.
+#[cfg(not(feature = "sim"))]
+const SIM_COMMANDS: [&str; 3] = ["sim", "fma", "reproduce"];
+
+/// The command `e` says is unknown, when it is one of a build with the `sim` feature.
+#[cfg(not(feature = "sim"))]
+fn without_sim(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue, ErrorKind};
+    match (e.kind(), e.get(ContextKind::InvalidSubcommand)) {
+        (ErrorKind::InvalidSubcommand, Some(ContextValue::String(name)))
+            if SIM_COMMANDS.contains(&name.as_str()) =>
+        {
+            Some(name.clone())
+        }
+        _ => None,
     }
 }
 

@@ -12,13 +12,15 @@
 //! checks and prints.
 
 use std::io::Write;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+#[cfg(feature = "sim")]
+use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+#[cfg(feature = "sim")]
 use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::procedure::{self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint};
-use fmc_powercube::sim::SimArm;
 use fmc_powercube::{ModuleTorqueMap, PowerCubeError, RecoverOptions};
 use fmc_rt::StopSignal;
 
@@ -26,11 +28,14 @@ mod args;
 mod bus;
 mod show;
 
+#[cfg(feature = "sim")]
+pub use args::SimPowercubeArgs;
 use args::{
     BusArgs, HomeArgs, MoveArgs, RecoverArgs, StatusArgs, TorqueArgs, positive, run_of, scale,
     secs, torque_maps, wire,
 };
-pub use args::{PowercubeCommand, SimPowercubeArgs, parse_bus};
+pub use args::{PowercubeCommand, parse_bus};
+pub(crate) use bus::{SimArm, open_spec};
 use bus::{is_real, motion_targets_named, open_bus, open_module, scan, targets};
 use show::{Units, info_json, status_json, status_line};
 
@@ -423,6 +428,7 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
 }
 
 /// `fmc sim powercube`: a simulated arm on a paced virtual bus, served over socketcand.
+#[cfg(feature = "sim")]
 pub fn serve_sim(a: SimPowercubeArgs, out: &mut dyn Write) -> Result<()> {
     if !(1..=31).contains(&a.modules) {
         crate::usage!("--modules {} must be 1..=31", a.modules);

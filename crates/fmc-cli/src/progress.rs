@@ -3,7 +3,9 @@
 //! command succeeds ([`flush_final_lines`]) — a command that fails writes its one error
 //! line and nothing else.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+#[cfg(feature = "sim")]
+use std::sync::atomic::AtomicUsize;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -38,7 +40,9 @@ pub fn flush_final_lines() {
 }
 
 /// A progress line on standard error: `label  42 %`, redrawn in place when standard error
-/// is a terminal; otherwise (a log file, a pipe) nothing but the final line.
+/// is a terminal; otherwise (a log file, a pipe) nothing but the final line (the
+/// experiments of `fmc reproduce`, a `sim` feature's command).
+#[cfg(feature = "sim")]
 pub struct Progress {
     label: String,
     total: usize,
@@ -47,6 +51,7 @@ pub struct Progress {
     live: bool,
 }
 
+#[cfg(feature = "sim")]
 impl Progress {
     /// A progress line for `total` units of work.
     pub fn new(label: &str, total: usize) -> Progress {

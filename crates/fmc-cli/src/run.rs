@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use fmc_cell::{Cell, CellRun, CellSpec, SimWorld};
+#[cfg(feature = "sim")]
 use fmc_sim::EnvironmentFile;
 use fmc_task::Task;
 
@@ -196,11 +197,13 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         None => CellSpec::preset(args.backend.preset())?,
     };
     spec.apply_task(&task);
+    #[cfg(feature = "sim")]
     let environment = match spec.environment.as_ref().or(task.environment.as_ref()) {
         Some(p) if spec.is_simulated() => Some(EnvironmentFile::load(p)?),
         _ => None,
     };
     let world = SimWorld {
+        #[cfg(feature = "sim")]
         environment,
         seed: task.seed,
     };

@@ -14,6 +14,7 @@ use clap::{Args, Subcommand};
 use fmc_cell::{ArmSpec, Cell, CellError, CellSpec, SensorSpec, SimWorld};
 use fmc_control::{PositionForceController, Resolver, SafetyLimits, Supervisor, TaskLaw};
 use fmc_math::nalgebra::Vector3;
+#[cfg(feature = "sim")]
 use fmc_sim::EnvironmentFile;
 use fmc_task::{
     AXIS_NAMES, AxisSpec, Condition, FixtureGeometry, KeyPlaces, LawSpec, PhaseLaw, Profile,
@@ -150,6 +151,7 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
         build.realtime = None;
     }
     // As a run: a simulated cell's world has the environment; a hardware cell's is physical.
+    #[cfg(feature = "sim")]
     let environment = match spec.environment.as_ref().or(task.environment.as_ref()) {
         Some(p) if spec.is_simulated() => Some(EnvironmentFile::load(p).map_err(|e| {
             let at = if spec.environment.is_some() {
@@ -162,6 +164,7 @@ fn check_on_cell(task: &Task, a: &CheckArgs, src: &Source) -> Result<Checked> {
         _ => None,
     };
     let world = SimWorld {
+        #[cfg(feature = "sim")]
         environment,
         seed: task.seed,
     };

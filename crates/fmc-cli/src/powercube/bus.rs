@@ -9,7 +9,10 @@ use fmc_powercube::bus::{AnyBus, BusSpec};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
 use fmc_powercube::procedure::{self, TargetScan};
-use fmc_powercube::sim::{SimArm, SimError};
+#[cfg(feature = "sim")]
+pub(crate) use fmc_powercube::sim::SimArm;
+#[cfg(feature = "sim")]
+use fmc_powercube::sim::SimError;
 use fmc_powercube::{ModuleConfig, ModuleTorqueMap, PowerCube};
 
 use super::args::BusArgs;
@@ -36,16 +39,39 @@ pub(super) fn is_real(spec: &BusSpec) -> bool {
     matches!(spec, BusSpec::SocketCan { .. } | BusSpec::Socketcand { .. })
 }
 
-/// Opens the bus of `--bus` (the library's `fmc_powercube::sim::open_bus`), logging its
-/// frames when `--log-can` says so, and installs the filter that passes module replies
-/// only.
+/// A simulated arm: none in a build without the `sim` feature.
+#[cfg(not(feature = "sim"))]
+pub(crate) type SimArm = std::convert::Infallible;
+
+/// Opens the bus `spec` names, with the simulated modules of `sim[:N]` (the library's
+/// `fmc_powercube::sim::open_bus`).
+#[cfg(feature = "sim")]
+pub(crate) fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>), SimError> {
+    fmc_powercube::sim::open_bus(spec)
+}
+
+/// Opens the bus `spec` names; a build without the `sim` feature has no simulated
+/// modules and refuses `sim[:N]` (a bus nothing would answer on).
+#[cfg(not(feature = "sim"))]
+pub(crate) fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>)> {
+    if matches!(spec, BusSpec::Sim { .. }) {
+        crate::usage!("--bus {spec}: this fmc was built without the `sim` feature");
+    }
+    Ok((spec.open()?, None))
+}
+
+/// Opens the bus of `--bus` ([`open_spec`]), logging its frames when `--log-can` says
+/// so, and installs the filter that passes module replies only.
 pub(super) fn open_bus(args: &BusArgs) -> Result<OpenBus> {
     let spec = &args.bus;
-    let (bus, sim) = fmc_powercube::sim::open_bus(spec).map_err(|e| match e {
+    #[cfg(feature = "sim")]
+    let (bus, sim) = open_spec(spec).map_err(|e| match e {
         // Names the interface or server already.
         SimError::Open(e) => anyhow::Error::new(e),
         e => anyhow::Error::new(e).context("starting the simulated modules"),
     })?;
+    #[cfg(not(feature = "sim"))]
+    let (bus, sim) = open_spec(spec)?;
     let mut bus = match &args.log_can {
         Some(path) => {
             let iface = match spec {
