@@ -1,7 +1,9 @@
 //! Project automation, run as `cargo xtask <command>` (the alias lives in
 //! `.cargo/config.toml`).
 //!
-//! * `ci`: formatting check, clippy with warnings denied on all targets, every test
+//! * `ci`: formatting check, clippy with warnings denied on all targets, clippy of the
+//!   hardware build (fmc-cli and fmc-cell with `--no-default-features --features
+//!   hardware`: no simulator compiled; `tidy.rs` checks its dependency graph), every test
 //!   (cargo-nextest when installed, else `cargo test`), doc tests, and the API docs with
 //!   warnings denied. This is what `.ci/run` calls.
 //! * `bench [--quick] [FILTER]`: runs the criterion benchmarks and writes
@@ -78,7 +80,7 @@ fn usage() -> &'static str {
     "usage: cargo xtask <command>\n\
      \n\
      commands:\n\
-     \x20 ci                     fmt check, clippy -D warnings, all tests, doc tests, docs -D warnings\n\
+     \x20 ci                     fmt check, clippy -D warnings (and of the hardware build), all tests, doc tests, docs -D warnings\n\
      \x20 bench [--quick] [F]    criterion benchmarks (filter F) -> target/bench-summary.json\n\
      \x20 hil [TASK]             a task on the sim and hil cells (metrics must agree, hil on\n\
      \x20                        simulated time >= 20x real time) and over the hardware path\n\
@@ -149,6 +151,25 @@ fn ci() -> Result<()> {
             "clippy",
             "--workspace",
             "--all-targets",
+            "--locked",
+            "--",
+            "-D",
+            "warnings",
+        ],
+        &[],
+    )?;
+    // The hardware build (docs/architecture.md, "Features"): libraries only, no test
+    // targets (they run simulators), so only the crates whose features change rebuild.
+    cargo(
+        &[
+            "clippy",
+            "-p",
+            "fmc-cli",
+            "-p",
+            "fmc-cell",
+            "--no-default-features",
+            "--features",
+            "fmc-cli/hardware,fmc-cell/hardware",
             "--locked",
             "--",
             "-D",

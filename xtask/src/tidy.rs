@@ -295,6 +295,81 @@ mod tests {
         );
     }
 
+    /// The packages of the hardware-only `fmc` (`-p fmc-cli --no-default-features
+    /// --features hardware`, normal dependencies, as cargo resolves them for that package
+    /// alone) with each one's enabled features.
+    fn hardware_build_packages() -> BTreeMap<String, BTreeSet<String>> {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+        let out = std::process::Command::new(cargo)
+            .current_dir(root())
+            .args([
+                "tree",
+                "-p",
+                "fmc-cli",
+                "--no-default-features",
+                "--features",
+                "hardware",
+                "-e",
+                "normal",
+                "--prefix",
+                "none",
+                "-f",
+                "{p} [{f}]",
+            ])
+            .output()
+            .expect("running cargo tree");
+        assert!(
+            out.status.success(),
+            "cargo tree failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut packages: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            let (Some(name), Some(features)) = (
+                line.split_whitespace().next(),
+                line.rsplit_once('[').and_then(|(_, f)| f.split_once(']')),
+            ) else {
+                continue;
+            };
+            packages.entry(name.to_string()).or_default().extend(
+                features
+                    .0
+                    .split(',')
+                    .filter(|f| !f.is_empty())
+                    .map(str::to_string),
+            );
+        }
+        packages
+    }
+
+    /// docs/architecture.md, "Features": a hardware build compiles no simulator.
+    #[test]
+    fn the_hardware_build_compiles_no_simulator() {
+        let packages = hardware_build_packages();
+        assert!(
+            packages.contains_key("fmc-cli") && packages.contains_key("fmc-cell"),
+            "the hardware build's graph lists fmc-cli and fmc-cell: {packages:?}"
+        );
+        for sim in ["fmc-sim", "fmc-repro", "fmc-fma"] {
+            assert!(
+                !packages.contains_key(sim),
+                "the hardware build of fmc-cli depends on {sim}"
+            );
+        }
+        for device in ["fmc-powercube", "fmc-ati", "fmc-cell"] {
+            let features = packages.get(device);
+            assert!(
+                features.is_some_and(|f| !f.contains("sim")),
+                "the hardware build of fmc-cli has {device} with features {features:?}"
+            );
+        }
+        // The hardware backend's real bus is there.
+        assert!(
+            packages["fmc-powercube"].contains("socketcan"),
+            "the hardware build has no SocketCAN backend"
+        );
+    }
+
     fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
         let mut out = Vec::new();
         if let Ok(rd) = std::fs::read_dir(dir) {
