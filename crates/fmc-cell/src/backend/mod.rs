@@ -114,3 +114,54 @@ pub(crate) fn build(
         .into()),
     }
 }
+
+/// What a build without one of the backends says (run with `--no-default-features
+/// --features hardware`, or `--features sim`).
+#[cfg(test)]
+#[cfg(not(all(feature = "sim", feature = "hardware")))]
+mod tests {
+    use crate::{Cell, CellError, CellSpec, SimWorld, Unsupported};
+
+    fn build(spec: &CellSpec) -> Result<Cell, CellError> {
+        let robot = fmc_testkit::fixture("robots/powercube.toml");
+        Cell::build(spec, &robot, &SimWorld::default())
+    }
+
+    #[cfg(not(feature = "sim"))]
+    #[test]
+    fn a_build_without_sim_refuses_the_simulated_presets_by_name() {
+        for (preset, backend) in [("sim", "sim"), ("hil", "hil")] {
+            let spec = CellSpec::preset(preset).unwrap();
+            let e = build(&spec).unwrap_err();
+            assert!(
+                matches!(
+                    &e,
+                    CellError::Unsupported(Unsupported::NotBuilt { backend: b, feature: "sim", .. })
+                        if *b == backend
+                ),
+                "{e}"
+            );
+            assert!(e.to_string().contains("without the `sim` feature"), "{e}");
+        }
+    }
+
+    #[cfg(not(feature = "hardware"))]
+    #[test]
+    fn a_build_without_hardware_refuses_a_hardware_cell_by_name() {
+        let text = "[sensor]\nkind = \"netft\"\naddress = \"127.0.0.1:49152\"\n\
+                    calibration = \"device\"\n[arm]\nkind = \"powercube\"\nbus = \"socketcan:can0\"\n";
+        let spec = CellSpec::parse(text, std::path::Path::new("lab.toml")).unwrap();
+        let e = build(&spec).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                CellError::Unsupported(Unsupported::NotBuilt {
+                    backend: "hardware",
+                    feature: "hardware",
+                    ..
+                })
+            ),
+            "{e}"
+        );
+    }
+}
