@@ -76,6 +76,10 @@ pub enum CellError {
     /// The task does not fit this cell.
     #[error("task: {0}")]
     Task(#[from] TaskMismatch),
+    /// The task is refused on this cell before it runs ([`crate::Cell::check`]): the key
+    /// it is about and why (boxed: it is large).
+    #[error("{0}")]
+    Refused(Box<crate::check::Refusal>),
     /// The run's recording could not be started or finished.
     #[error("task: {0}")]
     Record(#[from] fmc_record::RecordError),
@@ -273,13 +277,21 @@ pub enum TaskMismatch {
     },
     /// A torque-level task on an arm that takes positions.
     #[error(
-        "task `{task}` is torque-level (impedance, active stiffness): it needs an arm that takes joint torques, and cell `{cell}`'s arm takes positions; run it on a rigid-body plant (`plant = \"rigid-body\"` in the task, or `[arm] kind = \"rigid-plant\"` in the cell)"
+        "`{kind}` is torque-level: it needs an arm that takes joint torques, and cell `{cell}`'s arm takes positions; {}",
+        if *own_plant {
+            "the task's `plant = \"rigid-body\"` applies to simulated plants, and this cell's arm is its own: run it on a cell whose arm is a simulated plant (`sim`)"
+        } else {
+            "give the task `plant = \"rigid-body\"` (on a cell whose arm is a simulated plant), or run it on a cell whose `[arm] kind = \"rigid-plant\"`"
+        }
     )]
     TorqueLevel {
-        /// The task's name.
-        task: String,
+        /// The kind of the first torque-level phase, as the task file writes it.
+        kind: String,
         /// The cell's name.
         cell: String,
+        /// Whether the task asks for a rigid-body plant and the cell's arm is its own
+        /// (simulated modules or hardware), which the task's `plant` does not replace.
+        own_plant: bool,
     },
 }
 

@@ -34,6 +34,7 @@
 
 mod backend;
 mod cell;
+mod check;
 mod erased;
 mod error;
 mod file;
@@ -41,6 +42,7 @@ mod metrics;
 mod observe;
 mod run;
 mod serve;
+mod session;
 
 pub use backend::hil::ModuleWorld;
 pub use backend::sim::PlantPacer;
@@ -48,15 +50,22 @@ pub use cell::{
     BIAS_LOAD_FRACTION, Backend, Cell, GroundTruth, InjectedFault, NOMINAL_TOOL_POSITION_M,
     SimWorld, nominal_tool_pose,
 };
+pub use check::{
+    CheckWarning, Refusal, Refused, TaskCheck, TaskControl, TaskKey, check_references,
+};
 pub use erased::{DeviceError, DynArm, DynPacer, DynSensor, Erased};
 pub use error::{
     BiasError, BusError, CellError, FileReason, StartError, StartOrigin, TaskMismatch, Unsupported,
 };
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
 pub use metrics::{
-    ContactMetrics, MotionMetrics, contact_metrics, force_phases, motion_metrics, run_metrics,
+    ContactMetrics, Ending, MotionMetrics, contact_metrics, force_phases, motion_metrics, run_metrics,
     task_metrics,
 };
 pub use observe::{AfterCycle, BeforeCycle, HandPush, RunEnd, RunObserver, RunStart};
-pub use run::{CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions};
+pub use run::{CSV_HEADER, CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions, RunQuantity};
 pub use serve::{ServeConfig, SimulatedCell};
+pub use session::{CellChoice, Session, SessionOptions};
+/// A contact environment file (`fixtures/environments/*.toml`) of a simulated world
+/// ([`SimWorld::environment`]).
+pub use fmc_sim::EnvironmentFile;

@@ -59,8 +59,86 @@ pub struct ContactMetrics {
     pub rms_error_n: f64,
     /// Largest true normal force, N.
     pub peak_force_n: f64,
-    /// Why the run ended: `completed` or a stop code.
-    pub stopped: String,
+    /// Why the run ended: completed, or the safe stop ([`Ending::code`]: `completed` or
+    /// the stop's code).
+    pub stopped: Ending,
+}
+
+/// How a run ended: it completed, or a safe stop ended it. Shown (and serialized) as its
+/// [`Ending::code`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Ending {
+    /// The run ran its whole duration.
+    #[default]
+    Completed,
+    /// A safe stop ended it.
+    Stopped(StopReason),
+}
+
+impl Ending {
+    /// The ending of a run that stopped at `stop` (`None`: it completed).
+    pub fn of(stop: Option<StopReason>) -> Ending {
+        stop.map_or(Ending::Completed, Ending::Stopped)
+    }
+
+    /// `completed`, or the stop's code ([`StopReason::code`]: `force-limit`, ...).
+    pub fn code(&self) -> &'static str {
+        match self {
+            Ending::Completed => "completed",
+            Ending::Stopped(r) => r.code(),
+        }
+    }
+
+    /// The safe stop, if one ended the run.
+    pub fn stop(&self) -> Option<StopReason> {
+        match self {
+            Ending::Completed => None,
+            Ending::Stopped(r) => Some(*r),
+        }
+    }
+}
+
+impl core::fmt::Display for Ending {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.code())
+    }
+}
+
+impl PartialEq<&str> for Ending {
+    fn eq(&self, other: &&str) -> bool {
+        self.code() == *other
+    }
+}
+
+impl serde::Serialize for Ending {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.code())
+    }
+}
+
+/// The metrics as a map of [`ContactMetrics::pairs`] (`null` where `None`) and `stopped`.
+impl serde::Serialize for ContactMetrics {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(16))?;
+        for (k, v) in self.pairs() {
+            m.serialize_entry(k, &v)?;
+        }
+        m.serialize_entry("stopped", &self.stopped)?;
+        m.end()
+    }
+}
+
+/// The metrics as a map of [`MotionMetrics::pairs`] (`null` where `None`).
+impl serde::Serialize for MotionMetrics {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(6))?;
+        for (k, v) in self.pairs() {
+            m.serialize_entry(k, &v)?;
+        }
+        m.end()
+    }
 }
 
 impl ContactMetrics {
@@ -117,10 +195,9 @@ pub fn contact_metrics(
     dt: f64,
     stop: Option<StopReason>,
 ) -> ContactMetrics {
-    let stopped = stop.map_or_else(|| "completed".to_string(), |s| s.code().to_string());
     let mut m = ContactMetrics {
         contact_time_s: contact,
-        stopped,
+        stopped: Ending::of(stop),
         ..ContactMetrics::default()
     };
     m.peak_force_n = series.iter().map(|s| s.1).fold(0.0, f64::max);

@@ -5,19 +5,16 @@
 //! observers ([`RunObserver`]) hooked into every cycle.
 
 use std::ops::ControlFlow;
-use std::sync::Arc;
 use std::time::Duration;
 
-use fmc_control::{
-    CycleStats, LoopRunner, PositionForceController, Resolver, SafetyLimits, StopReason,
-    Supervisor, TaskController, TaskLaw, TorqueTaskController,
-};
+use fmc_control::{CycleStats, LoopRunner, SafetyLimits, StopReason, TaskController};
 use fmc_devices::{Clock as _, ErrorKind, PipelineStats};
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_task::Task;
 
 use crate::cell::{Backend, Cell, GroundTruth};
-use crate::error::{CellError, TaskMismatch};
+use crate::check::TaskControl;
+use crate::error::CellError;
 use crate::metrics::{
     ContactMetrics, MotionMetrics, force_phases, motion_metrics, run_metrics, task_metrics,
 };
@@ -51,6 +48,10 @@ pub struct CycleRecord {
 /// The result of a run on a cell ([`Cell::run`]).
 #[derive(Debug, Clone)]
 pub struct CellRun {
+    /// The task's name.
+    pub task: String,
+    /// The cell's name.
+    pub cell: String,
     /// The backend it ran on (`sim`, `hil`, `hardware`).
     pub backend: &'static str,
     /// The names of the task's phases (then `done`), indexed by [`CycleRecord::phase`].
@@ -98,6 +99,214 @@ pub struct CellRun {
     pub live: Option<fmc_live::LiveSummary>,
 }
 
+/// A number of a run that must be finite to be reported ([`CellRun::non_finite`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunQuantity {
+    /// A metric, by its key ([`ContactMetrics::pairs`], [`MotionMetrics::pairs`]).
+    Metric(&'static str),
+    /// A loop statistic (`mean_period_s`, ..., `wall_s`).
+    LoopStatistic(&'static str),
+}
+
+impl core::fmt::Display for RunQuantity {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RunQuantity::Metric(k) => write!(f, "the metric {k}"),
+            RunQuantity::LoopStatistic(k) => write!(f, "the loop statistic {k}"),
+        }
+    }
+}
+
+/// The columns of [`CellRun::csv`].
+pub const CSV_HEADER: &str = "t_s,force_N,reference_N,z_m,x_m,y_m,phase_index";
+
+impl CellRun {
+    /// The first number of the run's report that is not finite, and which (every metric,
+    /// then the loop statistics and the wall time; a stop's value and limit are not
+    /// numbers when a device fault has none, and are not counted): a run whose report
+    /// would hold one is out of the range where its computation means anything.
+    pub fn non_finite(&self) -> Option<(RunQuantity, f64)> {
+        let metrics = self.metrics.pairs().into_iter().chain(self.motion.pairs());
+        for (k, v) in metrics {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Some((RunQuantity::Metric(k), v));
+            }
+        }
+        let l = &self.loop_stats;
+        [
+            ("mean_period_s", l.mean_period_s),
+            ("max_jitter_s", l.max_jitter_s),
+            ("mean_busy_s", l.mean_busy_s),
+            ("max_busy_s", l.max_busy_s),
+            ("wall_s", self.wall_s),
+        ]
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(k, v)| (RunQuantity::LoopStatistic(k), v))
+    }
+
+    /// The time series as CSV ([`CSV_HEADER`]: the true normal force, its reference, the
+    /// tool position, the phase counted from 0 as [`CellRun::phases`]), one line per
+    /// cycle, numbers as [`fmc_math::files::csv_number`] prints them.
+    pub fn csv(&self) -> String {
+        use fmc_math::files::csv_number as num;
+        let mut s = format!("{CSV_HEADER}\n");
+        for r in &self.records {
+            s.push_str(&format!(
+                "{},{},{},{},{},{},{}\n",
+                num(r.t),
+                num(r.normal_force),
+                num(r.reference),
+                num(r.position.z),
+                num(r.position.x),
+                num(r.position.y),
+                r.phase
+            ));
+        }
+        s
+    }
+
+    /// Writes [`CellRun::csv`] to `path`, whole or not at all
+    /// ([`fmc_math::files::write_atomic`]).
+    ///
+    /// # Errors
+    /// [`CellError::Io`] if the file cannot be written.
+    pub fn write_csv(&self, path: &std::path::Path) -> Result<(), CellError> {
+        fmc_math::files::write_atomic(path, self.csv().as_bytes()).map_err(|e| CellError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+}
+
+/// The run's report (`fmc run --json`, without its `schema`): the task, backend and cell,
+/// the metrics ([`ContactMetrics`] and [`MotionMetrics`] in one map, with `force_phases`,
+/// `contact_made`, and `rms_error_N` null for a task without a force phase: it has no
+/// reference to err from), the phases, the stop (code, message, axis, value, limit and
+/// cycle; null numbers where a stop has none), the loop and sensor counters, the wall
+/// time and the recording.
+impl serde::Serialize for CellRun {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let l = &self.loop_stats;
+        let n = &self.sensor_stats;
+        let mut m = s.serialize_map(Some(14))?;
+        m.serialize_entry("task", &self.task)?;
+        m.serialize_entry("backend", self.backend)?;
+        m.serialize_entry("cell", &self.cell)?;
+        m.serialize_entry("metrics", &RunMetrics(self))?;
+        m.serialize_entry("phases", &self.phases)?;
+        m.serialize_entry("stop_detail", &self.stop.map(|r| format!("{r:?}")))?;
+        m.serialize_entry(
+            "stop",
+            &self.stop.map(|r| {
+                let d = r.detail();
+                StopJson {
+                    code: r.code(),
+                    message: r.to_string(),
+                    axis: d.axis,
+                    value: d.value.is_finite().then_some(d.value),
+                    limit: d.limit.is_finite().then_some(d.limit),
+                    cycle: self.stop_cycle,
+                }
+            }),
+        )?;
+        m.serialize_entry("hold_failed", &self.hold_failed.map(|k| k.to_string()))?;
+        m.serialize_entry(
+            "loop",
+            &LoopJson {
+                cycles: l.cycles,
+                overruns: l.overruns,
+                mean_period_s: l.mean_period_s,
+                max_jitter_s: l.max_jitter_s,
+                mean_busy_s: l.mean_busy_s,
+                max_busy_s: l.max_busy_s,
+            },
+        )?;
+        m.serialize_entry(
+            "sensor",
+            &SensorJson {
+                delivered: n.delivered,
+                repeated: n.repeated,
+                stale: n.stale,
+                saturated: n.saturated,
+                sensor_errors: n.sensor_errors,
+            },
+        )?;
+        m.serialize_entry("wall_s", &self.wall_s)?;
+        m.serialize_entry(
+            "recording",
+            &self.recording.as_ref().map(|r| RecordingJson {
+                file: r.path.display().to_string(),
+                cycles: r.cycles,
+                dropped: r.dropped,
+                messages: r.messages,
+            }),
+        )?;
+        m.end()
+    }
+}
+
+/// The metrics map of a run's report.
+struct RunMetrics<'a>(&'a CellRun);
+
+impl serde::Serialize for RunMetrics<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let run = self.0;
+        let no_force = run.force_phases.is_empty();
+        let mut m = s.serialize_map(None)?;
+        for (k, v) in run.metrics.pairs() {
+            let v = if no_force && k == "rms_error_N" { None } else { v };
+            m.serialize_entry(k, &v)?;
+        }
+        m.serialize_entry("stopped", &run.metrics.stopped)?;
+        for (k, v) in run.motion.pairs() {
+            m.serialize_entry(k, &v)?;
+        }
+        m.serialize_entry("force_phases", &run.force_phases)?;
+        m.serialize_entry("contact_made", &run.contact_made)?;
+        m.end()
+    }
+}
+
+#[derive(serde::Serialize)]
+struct StopJson {
+    code: &'static str,
+    message: String,
+    axis: &'static str,
+    value: Option<f64>,
+    limit: Option<f64>,
+    cycle: Option<u64>,
+}
+
+#[derive(serde::Serialize)]
+struct LoopJson {
+    cycles: u64,
+    overruns: u64,
+    mean_period_s: f64,
+    max_jitter_s: f64,
+    mean_busy_s: f64,
+    max_busy_s: f64,
+}
+
+#[derive(serde::Serialize)]
+struct SensorJson {
+    delivered: u64,
+    repeated: u64,
+    stale: u64,
+    saturated: u64,
+    sensor_errors: u64,
+}
+
+#[derive(serde::Serialize)]
+struct RecordingJson {
+    file: String,
+    cycles: u64,
+    dropped: u64,
+    messages: u64,
+}
+
 /// How to run a task beyond the task and the cell ([`Cell::run_with`]).
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -118,12 +327,13 @@ pub struct RunOptions {
 }
 
 impl Cell {
-    /// Runs `task` on this cell: prepares the cell (start pose, bias), then runs the
-    /// task's law at the task's rate for its duration or until a safe stop.
+    /// Runs `task` on this cell: checks it ([`Cell::check`]: the same refusals), prepares
+    /// the cell (start pose, bias), then runs the task's law at the task's rate for its
+    /// duration or until a safe stop.
     ///
     /// # Errors
-    /// [`CellError`] if the cell cannot be prepared, the task does not fit the cell, or
-    /// time cannot advance; a safe stop is not an error (it is in [`CellRun::stop`]).
+    /// [`CellError::Refused`] for a task the check refuses; [`CellError`] if the cell
+    /// cannot be prepared or time cannot advance; a safe stop is not an error (it is in [`CellRun::stop`]).
     pub fn run(&mut self, task: &Task) -> Result<CellRun, CellError> {
         self.run_observed(task, &RunOptions::default(), &mut [])
     }
@@ -150,42 +360,16 @@ impl Cell {
         options: &RunOptions,
         observers: &mut [&mut dyn RunObserver],
     ) -> Result<CellRun, CellError> {
-        if task.rate_hz > self.spec.max_rate_hz {
-            return Err(TaskMismatch::RateTooHigh {
-                task_hz: task.rate_hz,
-                cell: self.spec.name.clone(),
-                max_hz: self.spec.max_rate_hz,
-            }
-            .into());
-        }
-        if let Some(start) = &task.start {
-            self.set_start(start)?;
-        }
-        let limits = self.limits_for(task);
-        let supervisor = Supervisor::new(limits.clone())?;
+        // The check's refusals are the run's, and its controller the one that runs.
+        let (check, control) = self.checked(task)?;
         let plan = LoopPlan::for_task(task);
-        if task.phases.iter().any(|p| p.law.is_torque_level()) {
-            if !matches!(self.spec.arm, crate::file::ArmSpec::RigidPlant { .. }) {
-                return Err(TaskMismatch::TorqueLevel {
-                    task: task.name.clone(),
-                    cell: self.spec.name.clone(),
-                }
-                .into());
+        match control {
+            TaskControl::Position(mut ctl) => {
+                self.task_run(task, &mut *ctl, check.limits, &plan, options, observers)
             }
-            let mut ctl = TorqueTaskController::new(self.chain.clone(), task, supervisor)?;
-            self.task_run(task, &mut ctl, limits, &plan, options, observers)
-        } else {
-            let law = TaskLaw::new(task)?;
-            let resolver =
-                Resolver::for_task(&Arc::new(self.chain.clone()), task.redundancy.as_ref())?;
-            let mut ctl = PositionForceController::new(
-                self.chain.clone(),
-                law,
-                resolver,
-                supervisor,
-                1.0 / task.rate_hz,
-            )?;
-            self.task_run(task, &mut ctl, limits, &plan, options, observers)
+            TaskControl::Torque(mut ctl) => {
+                self.task_run(task, &mut *ctl, check.limits, &plan, options, observers)
+            }
         }
     }
 
@@ -212,6 +396,8 @@ impl Cell {
         };
         metrics.peak_force_n = metrics.peak_force_n.max(run.stop_force_n);
         Ok(CellRun {
+            task: task.name.clone(),
+            cell: self.spec.name.clone(),
             backend: run.backend.name(),
             force_phases: forcing.iter().map(|&i| plan.phases[i].clone()).collect(),
             contact_made: (!forcing.is_empty()).then_some(contact_made),

@@ -6,8 +6,8 @@ use std::error::Error as _;
 use std::path::{Path, PathBuf};
 
 use fmc_cell::{
-    Cell, CellError, CellSpec, FileReason, SimWorld, StartError, StartOrigin, TaskMismatch,
-    Unsupported,
+    Cell, CellError, CellSpec, FileReason, Refused, SimWorld, StartError, StartOrigin, TaskKey,
+    TaskMismatch, Unsupported,
 };
 use fmc_math::nalgebra::Vector3;
 use fmc_task::{StartPose, Task};
@@ -136,18 +136,22 @@ fn a_task_that_does_not_fit_the_cell_says_how() {
     let mut t = task("force-regulation");
     t.rate_hz = 5000.0;
     let e = cell.run(&t).unwrap_err();
-    let CellError::Task(TaskMismatch::RateTooHigh {
+    let CellError::Refused(r) = &e else {
+        panic!("{e:?}");
+    };
+    let Refused::Mismatch(TaskMismatch::RateTooHigh {
         task_hz,
         cell: name,
         max_hz,
-    }) = &e
+    }) = &r.error
     else {
         panic!("{e:?}");
     };
     assert_eq!((*task_hz, name.as_str(), *max_hz), (5000.0, "sim", 1000.0));
+    assert_eq!(r.key, TaskKey::task("", &["rate"]));
     assert_eq!(
         e.to_string(),
-        "task: the task runs at 5000 Hz; cell `sim` runs at most 1000 Hz"
+        "the task runs at 5000 Hz; cell `sim` runs at most 1000 Hz"
     );
 
     let t = task("impedance-hand-push");
@@ -158,10 +162,19 @@ fn a_task_that_does_not_fit_the_cell_says_how() {
     )
     .unwrap();
     let e = cell.run(&t).unwrap_err();
+    let CellError::Refused(r) = &e else {
+        panic!("{e:?}");
+    };
     assert!(
-        matches!(&e, CellError::Task(TaskMismatch::TorqueLevel { task, cell })
-            if *task == t.name && cell == "hil"),
+        matches!(&r.error, Refused::Mismatch(TaskMismatch::TorqueLevel { kind, cell, own_plant: true })
+            if kind == "impedance" && cell == "hil"),
         "{e:?}"
+    );
+    // The task asks for the rigid-body plant, which this cell's own modules are not.
+    assert_eq!(r.key, TaskKey::task("", &["plant"]));
+    assert_eq!(
+        r.key.in_task(&t.places).unwrap(),
+        t.places.find("", "plant").unwrap().to_string()
     );
 }
 

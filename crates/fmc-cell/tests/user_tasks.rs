@@ -194,8 +194,34 @@ fn the_deburring_pass_stops_when_the_force_exceeds_its_limit() {
     // The same pass with a limit it must cross: 8 N is asked, the limit is 6 N.
     let mut t = task("deburring-pass");
     t.limits.max_force_n = Some([6.0; 3]);
-    let run = run_on(&t, "sim", &fmc_testkit::fixture("robots/powercube.toml"));
-    assert_eq!(run.metrics.stopped, "force-limit");
+    let spec = CellSpec::preset("sim").unwrap();
+    let world = SimWorld {
+        environment: t
+            .environment
+            .as_ref()
+            .map(|p| EnvironmentFile::load(p).unwrap()),
+        seed: t.seed,
+    };
+    let mut cell = Cell::build(&spec, &fmc_testkit::fixture("robots/powercube.toml"), &world).unwrap();
+    // A run refuses it before the arm moves: the reference is above the limit.
+    let e = cell.run(&t).unwrap_err();
+    assert!(
+        matches!(&e, fmc_cell::CellError::Refused(r)
+            if matches!(r.error, fmc_cell::Refused::ReferenceAboveLimit { value: 8.0, limit: 6.0, .. })),
+        "{e:?}"
+    );
+    // The run's controller in the one loop: the supervisor stops it at the limit.
+    if let Some(start) = &t.start {
+        cell.set_start(start).unwrap();
+    }
+    let fmc_cell::TaskControl::Position(mut ctl) = cell.controller_for(&t).unwrap() else {
+        panic!("a position-level task");
+    };
+    let plan = fmc_cell::LoopPlan::for_task(&t);
+    let run = cell
+        .run_controller(&mut *ctl, &plan, &fmc_cell::RunOptions::default(), &mut [])
+        .unwrap();
+    assert_eq!(run.stop.map(|r| r.code()), Some("force-limit"));
     // No cycle ran on a force above the limit (the stopping cycle is not recorded), and
     // it stopped as the force reached it, in the pass.
     assert!(run.records.iter().all(|r| r.measured[2].abs() <= 6.0));
@@ -205,7 +231,7 @@ fn the_deburring_pass_stops_when_the_force_exceeds_its_limit() {
         "stopped at {} N",
         last.measured[2]
     );
-    assert_eq!(run.phases[last.phase], "pass");
+    assert_eq!(plan.phases[last.phase], "pass");
 }
 
 #[test]

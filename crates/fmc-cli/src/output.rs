@@ -30,25 +30,8 @@ macro_rules! usage {
     };
 }
 
-/// A number as every CSV column prints it: rounded to 10 significant digits, then in the
-/// shortest form that reads back as that rounded value (`7.748969`, not
-/// `7.748968999999999`; `1.5e-7`, `2`); exponent form below 1e-5 and from 1e10 in
-/// magnitude. Bounded (at most 17 characters) and round-trippable: parsing the text and
-/// printing it again gives the same text.
-pub fn num(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    let r: f64 = format!("{x:.9e}").parse().unwrap_or(x);
-    if (1e-5..1e10).contains(&r.abs()) {
-        format!("{r}")
-    } else {
-        format!("{r:e}")
-    }
-}
+/// A number as every CSV column prints it ([`fmc_math::files::csv_number`]).
+pub use fmc_math::files::csv_number as num;
 
 /// `value` (an object) with `"schema": "fmc/<command>/v1"` added.
 pub fn with_schema(command: &str, value: serde_json::Value) -> serde_json::Value {

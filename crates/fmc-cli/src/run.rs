@@ -2,12 +2,11 @@
 //! file) on a cell and print its metrics.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
-use fmc_cell::{Cell, CellRun, CellSpec, SimWorld};
-use fmc_sim::EnvironmentFile;
+use fmc_cell::{CellChoice, CellRun, CellError};
 use fmc_task::Task;
 
 /// The built-in cells.
@@ -105,160 +104,42 @@ pub enum RtArg {
     Ignore,
 }
 
-/// JSON object of the metrics (plus `stopped`).
-pub fn metrics_json(m: &fmc_cell::ContactMetrics) -> serde_json::Value {
-    let mut map = serde_json::Map::new();
-    for (k, v) in m.pairs() {
-        map.insert(
-            k.to_string(),
-            v.map_or(serde_json::Value::Null, serde_json::Value::from),
-        );
-    }
-    map.insert("stopped".into(), serde_json::Value::from(m.stopped.clone()));
-    serde_json::Value::Object(map)
-}
-
-/// JSON object of a run's metrics: [`metrics_json`] with the motion metrics, the force
-/// phases the force metrics are taken over (`rms_error_N` is `null` for a task without
-/// one: it has no reference to err from) and whether a contact task made contact.
-fn run_metrics_json(run: &CellRun) -> serde_json::Value {
-    let mut v = metrics_json(&run.metrics);
-    if let Some(map) = v.as_object_mut() {
-        for (k, x) in run.motion.pairs() {
-            map.insert(
-                k.to_string(),
-                x.map_or(serde_json::Value::Null, serde_json::Value::from),
-            );
+impl RunArgs {
+    /// The run's options: recording, real-time settings and live view as the flags say.
+    fn options(&self) -> fmc_cell::RunOptions {
+        fmc_cell::RunOptions {
+            record: self.record.clone(),
+            record_queue: self.record_queue,
+            realtime: self.rt.map(|p| fmc_rt::RtConfig {
+                priority: Some(80),
+                lock_memory: true,
+                cpu: self.rt_cpu,
+                spin_margin: std::time::Duration::from_micros(100),
+                policy: match p {
+                    RtArg::Enforce => fmc_rt::RtPolicy::Enforce,
+                    RtArg::Ignore => fmc_rt::RtPolicy::Ignore,
+                },
+            }),
+            live: self.live.map(|addr| {
+                let mut c = fmc_live::LiveConfig::new(addr);
+                c.wait_for_client = std::time::Duration::from_secs_f64(self.live_wait);
+                c
+            }),
         }
-        if run.force_phases.is_empty() {
-            map.insert("rms_error_N".into(), serde_json::Value::Null);
-        }
-        map.insert(
-            "force_phases".into(),
-            serde_json::Value::from(run.force_phases.clone()),
-        );
-        map.insert(
-            "contact_made".into(),
-            run.contact_made
-                .map_or(serde_json::Value::Null, serde_json::Value::from),
-        );
     }
-    v
-}
-
-/// Writes `text` to `path` whole or not at all (a temporary file renamed into place).
-fn write_whole(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("csv.partial");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
-}
-
-fn write_csv(path: &Path, run: &CellRun) -> Result<()> {
-    use crate::output::num;
-    let mut s = String::from("t_s,force_N,reference_N,z_m,x_m,y_m,phase_index\n");
-    for r in &run.records {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{}\n",
-            num(r.t),
-            num(r.normal_force),
-            num(r.reference),
-            num(r.position.z),
-            num(r.position.x),
-            num(r.position.y),
-            r.phase
-        ));
-    }
-    write_whole(path, &s)
 }
 
 /// Runs the command.
 pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
-    let (mut task, warnings) = Task::load_with_warnings(&args.task)?;
-    for w in &warnings {
-        crate::note!("warning: {w}");
-    }
-    if let Some(r) = &args.robot {
-        // Another robot: the task's tip and locks name the task's own robot.
-        task.robot = r.clone();
-        task.tip = None;
-        task.lock.clear();
-    }
-    if args.robot.is_some() || !args.load.is_empty() {
-        // The flags read the robot file (a tip or a lock that does not fit it is a usage
-        // error, exit status 2, and a branching file without a tip says to give one).
-        let options = args.load.options()?;
-        crate::args::load_robot(&task.robot, &options)?;
-        task.tip = options.tip;
-        task.lock = options.lock.into_iter().collect();
-    }
-    let mut spec = match &args.cell {
-        Some(p) => CellSpec::load(p)?,
-        None => CellSpec::preset(args.backend.preset())?,
+    let (cell, cell_arg) = match &args.cell {
+        Some(p) => (CellChoice::File(p.clone()), p.display().to_string()),
+        None => (
+            CellChoice::Preset(args.backend.preset().into()),
+            args.backend.preset().to_string(),
+        ),
     };
-    spec.apply_task(&task);
-    let environment = match spec.environment.as_ref().or(task.environment.as_ref()) {
-        Some(p) if spec.is_simulated() => Some(EnvironmentFile::load(p)?),
-        _ => None,
-    };
-    let world = SimWorld {
-        environment,
-        seed: task.seed,
-    };
-    let from_file = args.robot.is_none()
-        && args.load.is_empty()
-        && spec.robot.is_none()
-        && (task.tip.is_some() || !task.lock.is_empty());
-    let mut cell = match Cell::build(&spec, &task.robot, &world) {
-        Ok(c) => c,
-        // The task file's own `tip` or `lock` does not fit its robot: name the key (the
-        // lock when the tip alone makes the model, else the tip), where the loader found it.
-        Err(e @ fmc_cell::CellError::Model(_)) if from_file => {
-            let key = match (&task.tip, task.lock.is_empty()) {
-                (None, _) => "lock",
-                (Some(_), true) => "tip",
-                (Some(tip), false) => {
-                    let tip_alone = fmc_model::LoadOptions {
-                        tip: Some(tip.clone()),
-                        lock: Default::default(),
-                    };
-                    if fmc_model::load_with(&task.robot, &tip_alone).is_ok() {
-                        "lock"
-                    } else {
-                        "tip"
-                    }
-                }
-            };
-            let at = task
-                .places
-                .find("", key)
-                .map_or_else(|| task.places.file().to_string(), ToString::to_string);
-            anyhow::bail!("{at}: {e}");
-        }
-        Err(e) => {
-            return Err(e).with_context(|| format!("building cell `{}`", spec.name));
-        }
-    };
-    // A reference the limits would stop at is refused before the arm moves.
-    crate::task::refuse_references_above_limits(&task, &cell.limits_for(&task))?;
-    let options = fmc_cell::RunOptions {
-        record: args.record.clone(),
-        record_queue: args.record_queue,
-        realtime: args.rt.map(|p| fmc_rt::RtConfig {
-            priority: Some(80),
-            lock_memory: true,
-            cpu: args.rt_cpu,
-            spin_margin: std::time::Duration::from_micros(100),
-            policy: match p {
-                RtArg::Enforce => fmc_rt::RtPolicy::Enforce,
-                RtArg::Ignore => fmc_rt::RtPolicy::Ignore,
-            },
-        }),
-        live: args.live.map(|addr| {
-            let mut c = fmc_live::LiveConfig::new(addr);
-            c.wait_for_client = std::time::Duration::from_secs_f64(args.live_wait);
-            c
-        }),
-    };
+    let s = crate::task::open(&args.task, cell, &cell_arg, args.robot.as_ref(), &args.load, false)?;
+    let (task, mut cell) = (s.task, s.cell);
     if let Some(addr) = args.live {
         eprintln!(
             "live view: ws://{addr} (Foxglove WebSocket, {})",
@@ -268,14 +149,32 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     // Progress on standard error for runs through the wire-level simulators or hardware
     // (the simulated testbed finishes in moments): redrawn on a terminal, else one line.
     let ticker = (args.cell.is_some() || args.backend != Backend::Sim)
-        .then(|| crate::progress::Ticker::start(&format!("run {} on {}", task.name, spec.name)));
-    let run = cell
-        .run_with(&task, &options)
-        .with_context(|| format!("running {} on `{}`", task.name, spec.name))?;
+        .then(|| crate::progress::Ticker::start(&format!("run {} on {}", task.name, s.spec.name)));
+    let run = cell.run_with(&task, &args.options()).map_err(|e| match e {
+        e @ CellError::Refused(_) => crate::task::refused(e, &task.places, &cell_arg),
+        e => anyhow::Error::from(e).context(format!("running {} on `{}`", task.name, s.spec.name)),
+    })?;
     if let Some(t) = ticker {
-        t.finish(&run.metrics.stopped);
+        t.finish(run.metrics.stopped.code());
     }
-    check_finite(&run)?;
+    if let Some((what, v)) = run.non_finite() {
+        crate::args::finite(&what.to_string(), &[v])?;
+    }
+    report_side_outputs(&run);
+    if let Some(p) = &args.csv {
+        run.write_csv(p)?;
+    }
+    if args.json {
+        let v = crate::output::with_schema("run", serde_json::to_value(&run)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+    } else {
+        print_run(&task, &run, out)?;
+    }
+    exit_status(&task, &run, out)
+}
+
+/// The recording's and the live view's summaries, on standard error.
+fn report_side_outputs(run: &CellRun) {
     if let Some(r) = &run.recording {
         eprintln!(
             "recorded {} cycles ({} dropped) to {}",
@@ -290,10 +189,11 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
             l.clients, l.refused, l.messages_sent, l.messages_dropped, l.queue_dropped
         );
     }
-    if let Some(p) = &args.csv {
-        write_csv(p, &run)?;
-    }
-    print_run(&task, &spec, &run, args.json, out)?;
+}
+
+/// Exits with [`SAFETY_STOP_EXIT`] after a safety stop and [`NO_CONTACT_EXIT`] after a
+/// contact task that never made contact (after the output, flushed); `Ok` otherwise.
+fn exit_status(task: &Task, run: &CellRun, out: &mut impl Write) -> Result<()> {
     if run.stop.is_some_and(|r| r.is_safety()) {
         // A safety stop is a result, not an error: its own exit status, after the output.
         out.flush()?;
@@ -314,28 +214,6 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     Ok(())
 }
 
-/// Fails unless every number [`print_run`] prints is finite, naming the quantity (a
-/// stop's value and limit are printed as `-` / `null` when they are not numbers: a device
-/// fault has none).
-fn check_finite(run: &CellRun) -> Result<()> {
-    for (k, v) in run.metrics.pairs().into_iter().chain(run.motion.pairs()) {
-        if let Some(v) = v {
-            crate::args::finite(&format!("the metric {k}"), &[v])?;
-        }
-    }
-    let l = &run.loop_stats;
-    for (k, v) in [
-        ("mean_period_s", l.mean_period_s),
-        ("max_jitter_s", l.max_jitter_s),
-        ("mean_busy_s", l.mean_busy_s),
-        ("max_busy_s", l.max_busy_s),
-        ("wall_s", run.wall_s),
-    ] {
-        crate::args::finite(&format!("the loop statistic {k}"), &[v])?;
-    }
-    Ok(())
-}
-
 /// A metric for a reader: four significant digits, exponent form below 1e-5 m
 /// (`0.0002507`, `9.988`, `7.6e-6`).
 fn significant(x: f64) -> String {
@@ -351,72 +229,21 @@ fn stop_number(x: f64) -> String {
     }
 }
 
-fn print_run(
-    task: &Task,
-    spec: &CellSpec,
-    run: &CellRun,
-    json: bool,
-    out: &mut impl Write,
-) -> Result<()> {
+/// The run's metrics as text, one per line (`-` where a metric does not apply).
+fn print_run(task: &Task, run: &CellRun, out: &mut impl Write) -> Result<()> {
     let m = &run.metrics;
-    if json {
-        let v = serde_json::json!({
-            "schema": "fmc/run/v1",
-            "task": task.name,
-            "backend": run.backend,
-            "cell": spec.name,
-            "metrics": run_metrics_json(run),
-            "phases": run.phases,
-            "stop_detail": run.stop.map(|r| format!("{r:?}")),
-            "stop": run.stop.map(|r| {
-                let d = r.detail();
-                serde_json::json!({
-                    "code": r.code(),
-                    "message": r.to_string(),
-                    "axis": d.axis,
-                    "value": d.value.is_finite().then_some(d.value),
-                    "limit": d.limit.is_finite().then_some(d.limit),
-                    "cycle": run.stop_cycle,
-                })
-            }),
-            "hold_failed": run.hold_failed.map(|k| k.to_string()),
-            "loop": {
-                "cycles": run.loop_stats.cycles,
-                "overruns": run.loop_stats.overruns,
-                "mean_period_s": run.loop_stats.mean_period_s,
-                "max_jitter_s": run.loop_stats.max_jitter_s,
-                "mean_busy_s": run.loop_stats.mean_busy_s,
-                "max_busy_s": run.loop_stats.max_busy_s,
-            },
-            "sensor": {
-                "delivered": run.sensor_stats.delivered,
-                "repeated": run.sensor_stats.repeated,
-                "stale": run.sensor_stats.stale,
-                "saturated": run.sensor_stats.saturated,
-                "sensor_errors": run.sensor_stats.sensor_errors,
-            },
-            "wall_s": run.wall_s,
-            "recording": run.recording.as_ref().map(|r| serde_json::json!({
-                "file": r.path.display().to_string(),
-                "cycles": r.cycles,
-                "dropped": r.dropped,
-                "messages": r.messages,
-            })),
-        });
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-        return Ok(());
-    }
     writeln!(
         out,
         "task {} ({} Hz, {} s, {} on cell {})",
-        task.name, task.rate_hz, task.duration, run.backend, spec.name
+        task.name, task.rate_hz, task.duration, run.backend, run.cell
     )?;
     let no_force = run.force_phases.is_empty();
     for (k, v) in m.pairs().into_iter().chain(run.motion.pairs()) {
         match v {
-            Some(_) if no_force && k == "rms_error_N" => writeln!(out, "  {k:<24} -")?,
-            Some(v) => writeln!(out, "  {k:<24} {}", significant(v))?,
-            None => writeln!(out, "  {k:<24} -")?,
+            Some(v) if !(no_force && k == "rms_error_N") => {
+                writeln!(out, "  {k:<24} {}", significant(v))?;
+            }
+            _ => writeln!(out, "  {k:<24} -")?,
         }
     }
     let phases = if no_force {

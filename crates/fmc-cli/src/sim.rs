@@ -187,10 +187,7 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
         // --- fmc-powercube (issue 6) ---
         SimCommand::Powercube(a) => crate::powercube::serve_sim(a, out),
         SimCommand::Cell(a) => {
-            let environment = match &a.environment {
-                Some(p) => Some(fmc_sim::EnvironmentFile::load(p)?),
-                None => None,
-            };
+            let world = fmc_cell::SimWorld::load(a.environment.as_deref(), a.seed)?;
             let robot = crate::fixtures::or_default(a.robot.as_deref(), "robots/powercube.toml")?;
             // Read here first, so that a tip or a lock the file does not take is a usage
             // error naming the flag, before anything is bound.
@@ -198,10 +195,7 @@ pub fn run(cmd: SimCommand, out: &mut dyn Write) -> Result<()> {
             crate::args::load_robot(&robot, &options)?;
             let config = fmc_cell::ServeConfig {
                 robot,
-                world: fmc_cell::SimWorld {
-                    environment,
-                    seed: a.seed,
-                },
+                world,
                 can: a.can,
                 bus_name: a.bus_name.clone(),
                 netft: a.netft,

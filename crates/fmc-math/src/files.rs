@@ -29,6 +29,26 @@ use std::io::{self, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// A number as every CSV column prints it: rounded to 10 significant digits, then in the
+/// shortest form that reads back as that rounded value (`7.748969`, not
+/// `7.748968999999999`; `1.5e-7`, `2`); exponent form below 1e-5 and from 1e10 in
+/// magnitude. Bounded (at most 17 characters) and round-trippable: parsing the text and
+/// printing it again gives the same text.
+pub fn csv_number(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let r: f64 = format!("{x:.9e}").parse().unwrap_or(x);
+    if (1e-5..1e10).contains(&r.abs()) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
 /// The largest input file fmc reads by default: 16 MiB. The largest published robot
 /// description in `cargo xtask models` is well under 1 MiB, and every task, cell,
 /// environment, module and calibration file is a few kilobytes; a file beyond this is a

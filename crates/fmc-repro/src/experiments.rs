@@ -809,7 +809,7 @@ pub fn contact_experiment(
                 ("ki_m_per_N_per_cycle", Some(ki)),
             ])
             .collect(),
-        stopped: m.stopped.clone(),
+        stopped: m.stopped.to_string(),
         columns: CONTACT_COLUMNS,
         series: run
             .records

@@ -22,6 +22,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod describe;
 mod doc;
 mod error;
 mod file;
@@ -29,6 +30,7 @@ mod phases;
 mod profile;
 mod spec;
 
+pub use describe::{Si, TaskDescription, lexically_normal};
 pub use error::{KeyPlaces, Place, Reason, TaskError, TaskWarning};
 pub use file::Task;
 pub use phases::{Phase, PhaseMachine, PhasePlan};
