@@ -170,7 +170,7 @@ fn build_text(cell: &str, e: &CellError) -> String {
 }
 
 impl Refusal {
-    pub(crate) fn new(key: TaskKey, error: Refused) -> CellError {
+    pub(crate) fn error(key: TaskKey, error: Refused) -> CellError {
         CellError::Refused(Box::new(Refusal { key, error }))
     }
 }
@@ -364,7 +364,7 @@ impl Cell {
     /// [`Cell::check`], and the controller it built for the run.
     pub(crate) fn checked(&mut self, task: &Task) -> Result<(TaskCheck, TaskControl), CellError> {
         if task.rate_hz > self.spec.max_rate_hz {
-            return Err(Refusal::new(
+            return Err(Refusal::error(
                 TaskKey::task("", &["rate"]),
                 Refused::Mismatch(TaskMismatch::RateTooHigh {
                     task_hz: task.rate_hz,
@@ -375,7 +375,7 @@ impl Cell {
         }
         if let Some(start) = &task.start {
             self.set_start(start).map_err(|e| match e {
-                CellError::Start(source) => Refusal::new(
+                CellError::Start(source) => Refusal::error(
                     match start {
                         StartPose::Joints(_) => TaskKey::task("start", &["q"]),
                         StartPose::Tool { .. } => TaskKey::task("start", &["tool_position"]),
@@ -403,7 +403,7 @@ impl Cell {
                         key: Some("safety.workspace_min_m"),
                     }
                 };
-                return Err(Refusal::new(
+                return Err(Refusal::error(
                     key,
                     Refused::StartOutsideWorkspace {
                         point: p,
@@ -451,7 +451,8 @@ impl Cell {
     /// ([`TaskMismatch::TorqueLevel`], naming the task's `plant` or the phase's `kind`), or
     /// a law, resolver or supervisor the controller refuses ([`Refused::Controller`]).
     pub fn controller_for(&self, task: &Task) -> Result<TaskControl, CellError> {
-        let at_file = |e: ControlError| Refusal::new(TaskKey::task_file(), Refused::Controller(e));
+        let at_file =
+            |e: ControlError| Refusal::error(TaskKey::task_file(), Refused::Controller(e));
         let supervisor = Supervisor::new(self.limits_for(task)).map_err(at_file)?;
         if let Some(i) = task.phases.iter().position(|p| p.law.is_torque_level()) {
             if !matches!(self.spec.arm, ArmSpec::RigidPlant { .. }) {
@@ -464,7 +465,7 @@ impl Cell {
                         self.spec.arm,
                         ArmSpec::SimulatedPowerCube | ArmSpec::PowerCube { .. }
                     );
-                return Err(Refusal::new(
+                return Err(Refusal::error(
                     key,
                     Refused::Mismatch(TaskMismatch::TorqueLevel {
                         kind: task.phases[i].kind.clone(),
@@ -473,14 +474,14 @@ impl Cell {
                     }),
                 ));
             }
-            let ctl = TorqueTaskController::new(self.chain.clone(), task, supervisor)
-                .map_err(at_file)?;
+            let ctl =
+                TorqueTaskController::new(self.chain.clone(), task, supervisor).map_err(at_file)?;
             return Ok(TaskControl::Torque(Box::new(ctl)));
         }
         let law = TaskLaw::new(task).map_err(at_file)?;
         let resolver = Resolver::for_task(&Arc::new(self.chain.clone()), task.redundancy.as_ref())
             .map_err(|e| {
-                Refusal::new(
+                Refusal::error(
                     TaskKey::task("redundancy", &["weights", "criterion"]),
                     Refused::Controller(e),
                 )
@@ -549,7 +550,7 @@ pub fn check_references(task: &Task, limits: &SafetyLimits) -> Result<(), CellEr
                             if moment { &["moment"] } else { &["force"] },
                         )
                     };
-                    return Err(Refusal::new(
+                    return Err(Refusal::error(
                         key,
                         Refused::ReferenceAboveLimit {
                             phase: p.name.clone(),

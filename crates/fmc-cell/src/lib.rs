@@ -58,14 +58,14 @@ pub use error::{
     BiasError, BusError, CellError, FileReason, StartError, StartOrigin, TaskMismatch, Unsupported,
 };
 pub use file::{ArmSpec, CalibrationSource, CellSpec, PRESETS, Processing, SafetySpec, SensorSpec};
+/// A contact environment file (`fixtures/environments/*.toml`) of a simulated world
+/// ([`SimWorld::environment`]).
+pub use fmc_sim::EnvironmentFile;
 pub use metrics::{
-    ContactMetrics, Ending, MotionMetrics, contact_metrics, force_phases, motion_metrics, run_metrics,
-    task_metrics,
+    ContactMetrics, Ending, MotionMetrics, contact_metrics, force_phases, motion_metrics,
+    run_metrics, task_metrics,
 };
 pub use observe::{AfterCycle, BeforeCycle, HandPush, RunEnd, RunObserver, RunStart};
 pub use run::{CSV_HEADER, CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions, RunQuantity};
 pub use serve::{ServeConfig, SimulatedCell};
 pub use session::{CellChoice, Session, SessionOptions};
-/// A contact environment file (`fixtures/environments/*.toml`) of a simulated world
-/// ([`SimWorld::environment`]).
-pub use fmc_sim::EnvironmentFile;

@@ -257,7 +257,11 @@ impl serde::Serialize for RunMetrics<'_> {
         let no_force = run.force_phases.is_empty();
         let mut m = s.serialize_map(None)?;
         for (k, v) in run.metrics.pairs() {
-            let v = if no_force && k == "rms_error_N" { None } else { v };
+            let v = if no_force && k == "rms_error_N" {
+                None
+            } else {
+                v
+            };
             m.serialize_entry(k, &v)?;
         }
         m.serialize_entry("stopped", &run.metrics.stopped)?;

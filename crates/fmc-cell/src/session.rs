@@ -192,7 +192,7 @@ impl Session {
                 TaskKey::task("", &["environment"])
             };
             match e {
-                CellError::Sim(e) => Refusal::new(key, Refused::Environment(e)),
+                CellError::Sim(e) => Refusal::error(key, Refused::Environment(e)),
                 other => other,
             }
         })?;
@@ -211,7 +211,7 @@ impl Session {
             } else {
                 TaskKey::Cell { key: None }
             };
-            Refusal::new(
+            Refusal::error(
                 key,
                 Refused::Build {
                     cell: spec.name.clone(),

@@ -1,7 +1,7 @@
 //! `Cell::check`: what a run refuses, refused before it, named by the key of the task
 //! file it is about; `Cell::run` refuses the same; a `Session` opens a task on a cell as
 //! the command line does.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::PathBuf;
 
@@ -41,7 +41,7 @@ fn sim_cell(task: &Task) -> Cell {
 fn refusal(e: &CellError) -> &Refusal {
     match e {
         CellError::Refused(r) => r,
-        other => panic!("{other:?}"),
+        other => panic!("not a refusal: {other:?}"),
     }
 }
 
@@ -75,15 +75,23 @@ fn a_reference_above_the_force_limit_is_refused_by_the_check_and_the_run() {
         format!("{}:12: phase[1].axes.z.force_n", path.display())
     );
     assert!(
-        e.to_string()
-            .starts_with("phase `press` asks up to 25 N along base z, above the force limit of 20 N that applies"),
+        e.to_string().starts_with(
+            "phase `press` asks up to 25 N along base z, above the force limit of 20 N that applies"
+        ),
         "{e}"
     );
     // The run refuses it the same way, before anything moves.
     let e = cell.run(&t).unwrap_err();
     let r = refusal(&e);
     assert!(
-        matches!(r.error, Refused::ReferenceAboveLimit { value: 25.0, limit: 20.0, .. }),
+        matches!(
+            r.error,
+            Refused::ReferenceAboveLimit {
+                value: 25.0,
+                limit: 20.0,
+                ..
+            }
+        ),
         "{e:?}"
     );
     assert_eq!(r.key, TaskKey::task("phase[1].axes.z", &["force"]));

@@ -202,7 +202,12 @@ fn the_deburring_pass_stops_when_the_force_exceeds_its_limit() {
             .map(|p| EnvironmentFile::load(p).unwrap()),
         seed: t.seed,
     };
-    let mut cell = Cell::build(&spec, &fmc_testkit::fixture("robots/powercube.toml"), &world).unwrap();
+    let mut cell = Cell::build(
+        &spec,
+        &fmc_testkit::fixture("robots/powercube.toml"),
+        &world,
+    )
+    .unwrap();
     // A run refuses it before the arm moves: the reference is above the limit.
     let e = cell.run(&t).unwrap_err();
     assert!(

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use fmc_cell::{CellChoice, CellRun, CellError};
+use fmc_cell::{CellChoice, CellError, CellRun};
 use fmc_task::Task;
 
 /// The built-in cells.
@@ -138,7 +138,14 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
             args.backend.preset().to_string(),
         ),
     };
-    let s = crate::task::open(&args.task, cell, &cell_arg, args.robot.as_ref(), &args.load, false)?;
+    let s = crate::task::open(
+        &args.task,
+        cell,
+        &cell_arg,
+        args.robot.as_ref(),
+        &args.load,
+        false,
+    )?;
     let (task, mut cell) = (s.task, s.cell);
     if let Some(addr) = args.live {
         eprintln!(

@@ -53,9 +53,7 @@ pub fn run(cmd: TaskCommand, out: &mut impl Write) -> Result<()> {
 fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
     let cell = CellChoice::parse(&a.cell);
     let mut s = open(&a.file, cell, &a.cell, a.robot.as_ref(), &a.load, true)?;
-    let checked = s
-        .check()
-        .map_err(|e| refused(e, &s.task.places, &a.cell))?;
+    let checked = s.check().map_err(|e| refused(e, &s.task.places, &a.cell))?;
     for w in &checked.warnings {
         let at = place(&w.key(), &s.task.places, &a.cell);
         crate::note!("warning: {at}: {w}");

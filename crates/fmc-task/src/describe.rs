@@ -69,7 +69,11 @@ impl fmt::Display for TaskDescription<'_> {
         let t = self.task;
         let rate = t.rate_hz;
         writeln!(out, "task {}: {}", t.name, t.description)?;
-        writeln!(out, "  robot        {}", lexically_normal(&t.robot).display())?;
+        writeln!(
+            out,
+            "  robot        {}",
+            lexically_normal(&t.robot).display()
+        )?;
         if let Some(tip) = &t.tip {
             writeln!(out, "  tip          {tip}")?;
         }
@@ -279,7 +283,9 @@ impl fmt::Display for TaskDescription<'_> {
                     writeln!(out, "      compliance [{}] m/N, rad/(N·m)", v6(compliance))?;
                     writeln!(out, "      band     [{}] N, N·m", v6(dead_band))?;
                     match equilibrium {
-                        Some(e) => writeln!(out, "      about    {:?} m", e.translation.as_slice())?,
+                        Some(e) => {
+                            writeln!(out, "      about    {:?} m", e.translation.as_slice())?
+                        }
                         None => writeln!(out, "      about    the pose the phase begins with")?,
                     }
                 }
