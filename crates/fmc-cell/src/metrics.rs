@@ -475,6 +475,19 @@ mod tests {
     }
 
     #[test]
+    fn an_ending_is_its_code() {
+        assert_eq!(Ending::of(None), Ending::Completed);
+        assert_eq!(Ending::Completed.code(), "completed");
+        let e = Ending::of(Some(StopReason::Requested));
+        assert_eq!(
+            (e.code(), e.stop()),
+            ("requested", Some(StopReason::Requested))
+        );
+        assert_eq!(e.to_string(), "requested");
+        assert_eq!(e, "requested");
+    }
+
+    #[test]
     fn regulation_metrics_of_a_hand_built_record() {
         let s = regulation();
         let m = contact_metrics(&s, Some(1.2), Some(10.0), None, 0.1, None);

@@ -8,7 +8,8 @@ use std::path::{Component, Path, PathBuf};
 use fmc_math::nalgebra::{Vector3, Vector6};
 
 use crate::{
-    AXIS_NAMES, AxisSpec, Condition, FixtureGeometry, LawSpec, PhaseLaw, Profile, StartPose, Task,
+    AXIS_NAMES, AxisSpec, Condition, FixtureGeometry, LawSpec, PhaseLaw, PhaseSpec, Profile,
+    StartPose, Task,
 };
 
 /// A task as fmc reads it, in SI ([`Task::describe`]); its [`Display`](fmt::Display) is the
@@ -66,6 +67,18 @@ pub fn lexically_normal(p: &Path) -> PathBuf {
 
 impl fmt::Display for TaskDescription<'_> {
     fn fmt(&self, out: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.header(out)?;
+        self.limits(out)?;
+        for (i, p) in self.task.phases.iter().enumerate() {
+            self.phase(out, i, p)?;
+        }
+        Ok(())
+    }
+}
+
+impl TaskDescription<'_> {
+    /// The robot, the rate, the start pose and the plant.
+    fn header(&self, out: &mut fmt::Formatter<'_>) -> fmt::Result {
         let t = self.task;
         let rate = t.rate_hz;
         writeln!(out, "task {}: {}", t.name, t.description)?;
@@ -123,6 +136,12 @@ impl fmt::Display for TaskDescription<'_> {
             };
             writeln!(out, "  plant        {name}")?;
         }
+        Ok(())
+    }
+
+    /// The task's limits, its redundancy resolution and its contact.
+    fn limits(&self, out: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let t = self.task;
         let l = &t.limits;
         if let Some(f) = l.max_force_n {
             writeln!(
@@ -177,211 +196,219 @@ impl fmt::Display for TaskDescription<'_> {
             g(t.contact_normal.z),
             profile(&t.reference, "N")
         )?;
-        for (i, p) in t.phases.iter().enumerate() {
-            if p.kind == p.law.name() {
-                writeln!(out, "  phase {} `{}`: {}", i + 1, p.name, p.kind)?;
-            } else {
-                writeln!(
-                    out,
-                    "  phase {} `{}`: {} (fmc runs it as `{}`)",
-                    i + 1,
-                    p.name,
-                    p.kind,
-                    p.law.name()
-                )?;
-            }
-            if p.frame != fmc_math::nalgebra::Rotation3::identity() {
-                let (rx, ry, rz) = p.frame.euler_angles();
-                writeln!(
-                    out,
-                    "      frame    roll-pitch-yaw ({}, {}, {}) rad",
-                    g(rx),
-                    g(ry),
-                    g(rz)
-                )?;
-            }
-            if p.gain_scale != 1.0 {
-                writeln!(
-                    out,
-                    "      scale    {} on the law's output",
-                    g(p.gain_scale)
-                )?;
-            }
-            if p.carry_state {
-                writeln!(out, "      carries  the previous phase's law state")?;
-            }
-            match &p.law {
-                PhaseLaw::TaskFrame {
-                    force,
-                    moment,
-                    axes,
-                    dead_band,
-                    reference_floor,
-                } => {
-                    if let Some(f) = force {
-                        writeln!(out, "      force    {}", law(f, rate, false))?;
-                    }
-                    if let Some(m) = moment {
-                        writeln!(out, "      moment   {}", law(m, rate, true))?;
-                    }
-                    if dead_band.0 > 0.0 || dead_band.1 > 0.0 {
-                        writeln!(
-                            out,
-                            "      band     {} N, {} N·m on the force error",
-                            g(dead_band.0),
-                            g(dead_band.1)
-                        )?;
-                    }
-                    if *reference_floor > 0.0 {
-                        writeln!(
-                            out,
-                            "      floor    force references >= {} N",
-                            g(*reference_floor)
-                        )?;
-                    }
-                    for (k, a) in axes.iter().enumerate() {
-                        let rot = k >= 3;
-                        let s = match a {
-                            AxisSpec::Hold => continue,
-                            AxisSpec::Force(pr) => {
-                                if rot {
-                                    format!("moment {}", profile(pr, "N·m"))
-                                } else {
-                                    format!("force {}", profile(pr, "N"))
-                                }
-                            }
-                            AxisSpec::Velocity(pr) => {
-                                format!(
-                                    "velocity {}",
-                                    profile(pr, if rot { "rad/s" } else { "m/s" })
-                                )
-                            }
-                            AxisSpec::Position(pr) => {
-                                format!(
-                                    "position offset {}",
-                                    profile(pr, if rot { "rad" } else { "m" })
-                                )
-                            }
-                        };
-                        writeln!(out, "      {:<8} {s}", AXIS_NAMES[k])?;
-                    }
-                    writeln!(out, "      (other axes held)")?;
-                }
-                PhaseLaw::Accommodation { gain, dead_band } => {
-                    writeln!(
-                        out,
-                        "      gain     [{}] m/s per N, rad/s per N·m",
-                        v6(&(gain * rate))
-                    )?;
-                    writeln!(out, "      band     [{}] N, N·m", v6(dead_band))?;
-                }
-                PhaseLaw::Spring {
-                    compliance,
-                    dead_band,
-                    equilibrium,
-                } => {
-                    writeln!(out, "      compliance [{}] m/N, rad/(N·m)", v6(compliance))?;
-                    writeln!(out, "      band     [{}] N, N·m", v6(dead_band))?;
-                    match equilibrium {
-                        Some(e) => {
-                            writeln!(out, "      about    {:?} m", e.translation.as_slice())?
-                        }
-                        None => writeln!(out, "      about    the pose the phase begins with")?,
-                    }
-                }
-                PhaseLaw::Fixture {
-                    geometry,
-                    gain,
-                    dead_band,
-                } => {
-                    let geo = match geometry {
-                        FixtureGeometry::PlanePoints(p) => format!(
-                            "plane through {} m",
-                            p.iter().map(point).collect::<Vec<_>>().join(", ")
-                        ),
-                        FixtureGeometry::PlaneNormal(n) => format!(
-                            "plane of normal ({}, {}, {}) through the start point",
-                            g(n.x),
-                            g(n.y),
-                            g(n.z)
-                        ),
-                        FixtureGeometry::LinePoints(p) => format!(
-                            "line through {} m",
-                            p.iter().map(point).collect::<Vec<_>>().join(", ")
-                        ),
-                        FixtureGeometry::LineDirection(d) => format!(
-                            "line along ({}, {}, {}) through the start point",
-                            g(d.x),
-                            g(d.y),
-                            g(d.z)
-                        ),
-                    };
-                    writeln!(out, "      on       {geo}")?;
-                    writeln!(
-                        out,
-                        "      gain     ({}, {}, {}) m/s per N; band {} N",
-                        g(gain.x * rate),
-                        g(gain.y * rate),
-                        g(gain.z * rate),
-                        g(*dead_band)
-                    )?;
-                }
-                PhaseLaw::Admittance {
-                    mass,
-                    damping,
-                    stiffness,
-                    reference,
-                } => {
-                    writeln!(out, "      mass     [{}] kg, kg·m²", v6(mass))?;
-                    writeln!(
-                        out,
-                        "      damping  [{}] N·s/m, N·m·s/rad (0: held)",
-                        v6(damping)
-                    )?;
-                    writeln!(out, "      stiffness [{}] N/m, N·m/rad", v6(stiffness))?;
-                    writeln!(out, "      reference [{}] N, N·m", v6(reference))?;
-                }
-                PhaseLaw::Impedance { stiffness, damping } => {
-                    writeln!(
-                        out,
-                        "      stiffness [{}] N/m, N·m/rad (torque level)",
-                        v6(stiffness)
-                    )?;
-                    writeln!(out, "      damping  [{}] N·s/m, N·m·s/rad", v6(damping))?;
-                }
-                PhaseLaw::ActiveStiffness {
-                    stiffness,
-                    joint_damping,
-                } => {
-                    writeln!(
-                        out,
-                        "      stiffness [{}] N/m, N·m/rad (torque level)",
-                        v6(stiffness)
-                    )?;
-                    writeln!(
-                        out,
-                        "      joint damping [{}] N·m·s/rad",
-                        joint_damping
-                            .iter()
-                            .map(|x| g(*x))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )?;
-                }
-            }
-            for e in &p.exits {
-                let target = t.phases.get(e.goto).map_or("done", |p| p.name.as_str());
-                let when = match e.when {
-                    Condition::Contact(f) => format!("normal force > {} N (contact)", g(f)),
-                    Condition::ForceBelow(f) => format!("normal force < {} N", g(f)),
-                    Condition::After(s) => format!("after {} s", g(s)),
-                    Condition::Moved(m) => format!("moved {} m", g(m)),
-                };
-                writeln!(out, "      until    {when} -> {target}")?;
-            }
+        Ok(())
+    }
+
+    /// Phase `i` (from 0): its kind, frame, law and exits.
+    fn phase(&self, out: &mut fmt::Formatter<'_>, i: usize, p: &PhaseSpec) -> fmt::Result {
+        let t = self.task;
+        if p.kind == p.law.name() {
+            writeln!(out, "  phase {} `{}`: {}", i + 1, p.name, p.kind)?;
+        } else {
+            writeln!(
+                out,
+                "  phase {} `{}`: {} (fmc runs it as `{}`)",
+                i + 1,
+                p.name,
+                p.kind,
+                p.law.name()
+            )?;
+        }
+        if p.frame != fmc_math::nalgebra::Rotation3::identity() {
+            let (rx, ry, rz) = p.frame.euler_angles();
+            writeln!(
+                out,
+                "      frame    roll-pitch-yaw ({}, {}, {}) rad",
+                g(rx),
+                g(ry),
+                g(rz)
+            )?;
+        }
+        if p.gain_scale != 1.0 {
+            writeln!(
+                out,
+                "      scale    {} on the law's output",
+                g(p.gain_scale)
+            )?;
+        }
+        if p.carry_state {
+            writeln!(out, "      carries  the previous phase's law state")?;
+        }
+        phase_law(out, &p.law, t.rate_hz)?;
+        for e in &p.exits {
+            let target = t.phases.get(e.goto).map_or("done", |p| p.name.as_str());
+            let when = match e.when {
+                Condition::Contact(f) => format!("normal force > {} N (contact)", g(f)),
+                Condition::ForceBelow(f) => format!("normal force < {} N", g(f)),
+                Condition::After(s) => format!("after {} s", g(s)),
+                Condition::Moved(m) => format!("moved {} m", g(m)),
+            };
+            writeln!(out, "      until    {when} -> {target}")?;
         }
         Ok(())
     }
+}
+
+/// A phase's law, its gains at `rate` (Hz) both rate-independent and per cycle.
+fn phase_law(out: &mut fmt::Formatter<'_>, pl: &PhaseLaw, rate: f64) -> fmt::Result {
+    match pl {
+        PhaseLaw::TaskFrame {
+            force,
+            moment,
+            axes,
+            dead_band,
+            reference_floor,
+        } => {
+            if let Some(f) = force {
+                writeln!(out, "      force    {}", law(f, rate, false))?;
+            }
+            if let Some(m) = moment {
+                writeln!(out, "      moment   {}", law(m, rate, true))?;
+            }
+            if dead_band.0 > 0.0 || dead_band.1 > 0.0 {
+                writeln!(
+                    out,
+                    "      band     {} N, {} N·m on the force error",
+                    g(dead_band.0),
+                    g(dead_band.1)
+                )?;
+            }
+            if *reference_floor > 0.0 {
+                writeln!(
+                    out,
+                    "      floor    force references >= {} N",
+                    g(*reference_floor)
+                )?;
+            }
+            for (k, a) in axes.iter().enumerate() {
+                let rot = k >= 3;
+                let s = match a {
+                    AxisSpec::Hold => continue,
+                    AxisSpec::Force(pr) => {
+                        if rot {
+                            format!("moment {}", profile(pr, "N·m"))
+                        } else {
+                            format!("force {}", profile(pr, "N"))
+                        }
+                    }
+                    AxisSpec::Velocity(pr) => {
+                        format!(
+                            "velocity {}",
+                            profile(pr, if rot { "rad/s" } else { "m/s" })
+                        )
+                    }
+                    AxisSpec::Position(pr) => {
+                        format!(
+                            "position offset {}",
+                            profile(pr, if rot { "rad" } else { "m" })
+                        )
+                    }
+                };
+                writeln!(out, "      {:<8} {s}", AXIS_NAMES[k])?;
+            }
+            writeln!(out, "      (other axes held)")?;
+        }
+        PhaseLaw::Accommodation { gain, dead_band } => {
+            writeln!(
+                out,
+                "      gain     [{}] m/s per N, rad/s per N·m",
+                v6(&(gain * rate))
+            )?;
+            writeln!(out, "      band     [{}] N, N·m", v6(dead_band))?;
+        }
+        PhaseLaw::Spring {
+            compliance,
+            dead_band,
+            equilibrium,
+        } => {
+            writeln!(out, "      compliance [{}] m/N, rad/(N·m)", v6(compliance))?;
+            writeln!(out, "      band     [{}] N, N·m", v6(dead_band))?;
+            match equilibrium {
+                Some(e) => writeln!(out, "      about    {:?} m", e.translation.as_slice())?,
+                None => writeln!(out, "      about    the pose the phase begins with")?,
+            }
+        }
+        PhaseLaw::Fixture {
+            geometry,
+            gain,
+            dead_band,
+        } => {
+            let geo = match geometry {
+                FixtureGeometry::PlanePoints(p) => format!(
+                    "plane through {} m",
+                    p.iter().map(point).collect::<Vec<_>>().join(", ")
+                ),
+                FixtureGeometry::PlaneNormal(n) => format!(
+                    "plane of normal ({}, {}, {}) through the start point",
+                    g(n.x),
+                    g(n.y),
+                    g(n.z)
+                ),
+                FixtureGeometry::LinePoints(p) => format!(
+                    "line through {} m",
+                    p.iter().map(point).collect::<Vec<_>>().join(", ")
+                ),
+                FixtureGeometry::LineDirection(d) => format!(
+                    "line along ({}, {}, {}) through the start point",
+                    g(d.x),
+                    g(d.y),
+                    g(d.z)
+                ),
+            };
+            writeln!(out, "      on       {geo}")?;
+            writeln!(
+                out,
+                "      gain     ({}, {}, {}) m/s per N; band {} N",
+                g(gain.x * rate),
+                g(gain.y * rate),
+                g(gain.z * rate),
+                g(*dead_band)
+            )?;
+        }
+        PhaseLaw::Admittance {
+            mass,
+            damping,
+            stiffness,
+            reference,
+        } => {
+            writeln!(out, "      mass     [{}] kg, kg·m²", v6(mass))?;
+            writeln!(
+                out,
+                "      damping  [{}] N·s/m, N·m·s/rad (0: held)",
+                v6(damping)
+            )?;
+            writeln!(out, "      stiffness [{}] N/m, N·m/rad", v6(stiffness))?;
+            writeln!(out, "      reference [{}] N, N·m", v6(reference))?;
+        }
+        PhaseLaw::Impedance { stiffness, damping } => {
+            writeln!(
+                out,
+                "      stiffness [{}] N/m, N·m/rad (torque level)",
+                v6(stiffness)
+            )?;
+            writeln!(out, "      damping  [{}] N·s/m, N·m·s/rad", v6(damping))?;
+        }
+        PhaseLaw::ActiveStiffness {
+            stiffness,
+            joint_damping,
+        } => {
+            writeln!(
+                out,
+                "      stiffness [{}] N/m, N·m/rad (torque level)",
+                v6(stiffness)
+            )?;
+            writeln!(
+                out,
+                "      joint damping [{}] N·m·s/rad",
+                joint_damping
+                    .iter()
+                    .map(|x| g(*x))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )?;
+        }
+    }
+    Ok(())
 }
 
 fn g(x: f64) -> String {
@@ -446,4 +473,62 @@ fn v6(v: &Vector6<f64>) -> String {
 /// A point as `(x, y, z)`.
 fn point(p: &Vector3<f64>) -> String {
     format!("({}, {}, {})", g(p.x), g(p.y), g(p.z))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    #[test]
+    fn numbers_read_as_reports_print_them() {
+        assert_eq!(Si(0.0).to_string(), "0");
+        assert_eq!(Si(15.0).to_string(), "15");
+        assert_eq!(Si(1.0 / 15.0).to_string(), "0.066667");
+        assert_eq!(Si(2.248_089_4e-5).to_string(), "2.2481e-5");
+        assert_eq!(Si(12_345.0).to_string(), "1.2345e4");
+    }
+
+    #[test]
+    fn paths_are_normalised_lexically() {
+        let n = |p: &str| lexically_normal(Path::new(p)).display().to_string();
+        assert_eq!(
+            n("fixtures/tasks/../robots/powercube.toml"),
+            "fixtures/robots/powercube.toml"
+        );
+        assert_eq!(n("./a/./b"), "a/b");
+        assert_eq!(n("../x"), "../x");
+        assert_eq!(n("/.."), "/");
+        assert_eq!(n("."), ".");
+    }
+
+    #[test]
+    fn a_phase_task_is_described_in_si_with_gains_per_cycle() {
+        let text = "name = 'press'\nrobot = 'r.toml'\nrate_hz = 50\nduration_s = 2\n\
+                    [[phase]]\nname = 'push'\nkind = 'pid'\nkp_m_per_s_per_n = 1e-3\n\
+                    [phase.axes]\nz = { force = { kind = 'trapezoid', peak_n = 10, total_s = 2 } }\n\
+                    [phase.until]\nafter_s = 1.5\n";
+        let t = Task::parse_named(text, Path::new("."), "t.toml").unwrap();
+        let d = t.describe().to_string();
+        let lines: Vec<&str> = d.lines().collect();
+        assert_eq!(lines[0], "task press: ");
+        assert!(d.contains("  robot        r.toml\n"), "{d}");
+        assert!(
+            d.contains("  rate         50 Hz (period 0.02 s), duration 2 s, seed "),
+            "{d}"
+        );
+        assert!(d.contains("  phase 1 `push`: pid\n"), "{d}");
+        // 1e-3 m/s per N at 50 Hz is 2e-5 m/N per cycle.
+        assert!(
+            d.contains("      force    pid: K_P 0.001 m/s per N (2.0000e-5 m/N per cycle)"),
+            "{d}"
+        );
+        assert!(
+            d.contains("      z        force trapezoid (eq. 5-24) peak 10 N over 2 s\n"),
+            "{d}"
+        );
+        assert!(d.contains("      (other axes held)\n"), "{d}");
+        assert!(d.contains("      until    after 1.5 s -> done\n"), "{d}");
+    }
 }
