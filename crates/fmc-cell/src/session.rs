@@ -43,6 +43,16 @@ impl CellChoice {
     }
 }
 
+/// The preset's name, or the cell file's path as given.
+impl core::fmt::Display for CellChoice {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            CellChoice::Preset(name) => f.write_str(name),
+            CellChoice::File(path) => write!(f, "{}", path.display()),
+        }
+    }
+}
+
 /// How to open a task ([`Session::open`]): on which cell, on which robot.
 #[derive(Debug, Clone)]
 pub struct SessionOptions {

@@ -184,6 +184,8 @@ fn a_session_opens_a_task_on_a_preset_or_on_a_hardware_cells_twin() {
     let cell = fmc_testkit::fixture("cells/socketcand-netft.toml");
     let mut options = SessionOptions::new(CellChoice::parse(cell.to_str().unwrap()));
     assert_eq!(options.cell, CellChoice::File(cell.clone()));
+    assert_eq!(options.cell.to_string(), cell.display().to_string());
+    assert_eq!(CellChoice::parse("hil").to_string(), "hil");
     options.twin = true;
     let (t, w) = options.load_task(&file).unwrap();
     let mut s = Session::open(t, w, &options).unwrap();

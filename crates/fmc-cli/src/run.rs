@@ -131,21 +131,11 @@ impl RunArgs {
 
 /// Runs the command.
 pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
-    let (cell, cell_arg) = match &args.cell {
-        Some(p) => (CellChoice::File(p.clone()), p.display().to_string()),
-        None => (
-            CellChoice::Preset(args.backend.preset().into()),
-            args.backend.preset().to_string(),
-        ),
+    let choice = match &args.cell {
+        Some(p) => CellChoice::File(p.clone()),
+        None => CellChoice::Preset(args.backend.preset().into()),
     };
-    let s = crate::task::open(
-        &args.task,
-        cell,
-        &cell_arg,
-        args.robot.as_ref(),
-        &args.load,
-        false,
-    )?;
+    let s = crate::task::open(&args.task, &choice, args.robot.as_ref(), &args.load, false)?;
     let (task, mut cell) = (s.task, s.cell);
     if let Some(addr) = args.live {
         eprintln!(
@@ -158,7 +148,7 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     let ticker = (args.cell.is_some() || args.backend != Backend::Sim)
         .then(|| crate::progress::Ticker::start(&format!("run {} on {}", task.name, s.spec.name)));
     let run = cell.run_with(&task, &args.options()).map_err(|e| match e {
-        e @ CellError::Refused(_) => crate::task::refused(e, &task.places, &cell_arg),
+        e @ CellError::Refused(_) => crate::task::refused(e, &task.places, &choice),
         e => anyhow::Error::from(e).context(format!("running {} on `{}`", task.name, s.spec.name)),
     })?;
     if let Some(t) = ticker {

@@ -52,10 +52,10 @@ pub fn run(cmd: TaskCommand, out: &mut impl Write) -> Result<()> {
 
 fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
     let cell = CellChoice::parse(&a.cell);
-    let mut s = open(&a.file, cell, &a.cell, a.robot.as_ref(), &a.load, true)?;
-    let checked = s.check().map_err(|e| refused(e, &s.task.places, &a.cell))?;
+    let mut s = open(&a.file, &cell, a.robot.as_ref(), &a.load, true)?;
+    let checked = s.check().map_err(|e| refused(e, &s.task.places, &cell))?;
     for w in &checked.warnings {
-        let at = place(&w.key(), &s.task.places, &a.cell);
+        let at = place(&w.key(), &s.task.places, &cell);
         crate::note!("warning: {at}: {w}");
     }
     write!(out, "{}{checked}", s.task.describe())?;
@@ -74,13 +74,12 @@ fn check(a: &CheckArgs, out: &mut impl Write) -> Result<()> {
 /// branching file without a tip says to give one), a refusal named as [`refused`] says.
 pub(crate) fn open(
     file: &Path,
-    cell: CellChoice,
-    cell_arg: &str,
+    cell: &CellChoice,
     robot: Option<&PathBuf>,
     load: &crate::args::LoadArgs,
     twin: bool,
 ) -> Result<Session> {
-    let mut options = SessionOptions::new(cell);
+    let mut options = SessionOptions::new(cell.clone());
     options.robot = robot.cloned();
     options.twin = twin;
     let (mut task, warnings) = options.load_task(file)?;
@@ -94,28 +93,28 @@ pub(crate) fn open(
         options.apply(&mut task);
     }
     let places = task.places.clone();
-    Session::open(task, warnings, &options).map_err(|e| refused(e, &places, cell_arg))
+    Session::open(task, warnings, &options).map_err(|e| refused(e, &places, cell))
 }
 
 /// A cell error as one line; a refusal named where it is: `file:line: key` of the task
-/// file (else the file), `CELL: key` of the cell file (`cell_arg` as given), or
+/// file (else the file), `CELL: key` of the cell (the preset or the file as given), or
 /// `--robot`; a cell that cannot be built around its robot as the cell's.
-pub(crate) fn refused(e: CellError, places: &KeyPlaces, cell_arg: &str) -> anyhow::Error {
+pub(crate) fn refused(e: CellError, places: &KeyPlaces, cell: &CellChoice) -> anyhow::Error {
     match e {
         CellError::Refused(r) => match (&r.key, &r.error) {
             (TaskKey::Cell { key: None }, Refused::Build { cell, source }) => {
                 anyhow!("building cell `{cell}`: {source}")
             }
-            (key, error) => anyhow!("{}: {error}", place(key, places, cell_arg)),
+            (key, error) => anyhow!("{}: {error}", place(key, places, cell)),
         },
         other => other.into(),
     }
 }
 
-fn place(key: &TaskKey, places: &KeyPlaces, cell_arg: &str) -> String {
+fn place(key: &TaskKey, places: &KeyPlaces, cell: &CellChoice) -> String {
     key.in_task(places).unwrap_or_else(|| match key {
-        TaskKey::Cell { key: Some(k) } => format!("{cell_arg}: {k}"),
+        TaskKey::Cell { key: Some(k) } => format!("{cell}: {k}"),
         TaskKey::RobotOverride => "--robot".into(),
-        _ => cell_arg.to_string(),
+        _ => cell.to_string(),
     })
 }
