@@ -63,6 +63,7 @@ assert_eq!(s.timestamp.as_nanos(), 142_857);
 mod calibration;
 mod error;
 pub mod netft;
+mod open;
 pub mod serial;
 #[cfg(feature = "sim")]
 pub mod sim;
@@ -72,6 +73,9 @@ pub use error::AtiError;
 pub use netft::{NetFt, NetFtConfig, NetFtStats};
 #[cfg(feature = "sim")]
 pub use netft::{NetFtSimConfig, NetFtSimulator, SimTimeNetFtSimulator};
+pub use open::{
+    BoxedSensor, OpenError, RDT_PORT, SensorAddress, SensorSpec, netft_address, open_sensor,
+};
 pub use serial::{SerialConfig, SerialFt, SerialFtStream, SerialStats};
 #[cfg(feature = "sim")]
 pub use serial::{SerialSimConfig, SerialSimulator};

@@ -2,19 +2,18 @@
 //! controller or Net F/T) through the fmc-devices pipeline.
 
 use std::io::{BufRead, Write};
-use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use fmc_ati::netft::SideChannel;
-use fmc_ati::serial::codec::Checksum;
-use fmc_ati::{AtiError, NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
-use fmc_devices::{ForceTorqueSensor, FtPipeline, Smoothing, ToolObservation, identify_tool};
+use fmc_ati::{BoxedSensor, OpenError, SensorAddress, SensorConfig, SensorSpec, open_sensor};
+use fmc_devices::{
+    ForceTorqueSensor, FtPipeline, Smoothing, identify_tool, read_tool_observations,
+    sensor_orientation_deg,
+};
 use fmc_math::nalgebra::Vector3;
 use fmc_math::units::STANDARD_GRAVITY;
-use fmc_math::{Pose, Wrench};
 use serde_json::json;
 
 use crate::args::{Numbers, finite, number_list, write_json};
@@ -114,72 +113,38 @@ pub struct CalibrateArgs {
     pub schema: &'static str,
 }
 
-type Sensor = Box<dyn ForceTorqueSensor<Error = AtiError>>;
-
-fn load_config(path: &Option<PathBuf>) -> Result<Option<SensorConfig>> {
-    match path {
-        None => Ok(None),
-        // Through the bounded reader (64 KiB); the error names the file.
-        Some(p) => Ok(Some(SensorConfig::load(p)?)),
-    }
-}
-
-fn netft_addr(text: &str) -> Result<SocketAddr> {
-    let with_port = if text.contains(':') {
-        text.to_string()
-    } else {
-        format!("{text}:49152")
+fn open(d: &DeviceArgs) -> Result<(BoxedSensor, Option<SensorConfig>)> {
+    // Through the bounded reader (64 KiB); the error names the file.
+    let config = d.config.as_deref().map(SensorConfig::load).transpose()?;
+    let address = match (&d.serial, &d.netft) {
+        (Some(port), _) => SensorAddress::Serial {
+            port: port.clone(),
+            baud: d.baud,
+            binary: d.binary,
+        },
+        (None, Some(host)) => SensorAddress::NetFt {
+            host: host.clone(),
+            http_port: (d.http_port != 0).then_some(d.http_port),
+        },
+        (None, None) => crate::usage!("give --serial PATH or --netft HOST[:PORT]"),
     };
-    with_port
-        .to_socket_addrs()
-        .with_context(|| format!("resolving `{text}`"))?
-        .next()
-        .with_context(|| format!("`{text}` has no address"))
-}
-
-fn open(d: &DeviceArgs) -> Result<(Sensor, Option<SensorConfig>)> {
-    let config = load_config(&d.config)?;
-    let timeout = Duration::from_millis(d.timeout_ms.max(1));
-    if let Some(path) = &d.serial {
-        let Some(cfg) = config else {
-            crate::usage!(
-                "--serial needs --config with the transducer's counts per unit ([calibration])"
-            );
-        };
-        let mut sc = SerialConfig::new(cfg.calibration);
-        if d.binary {
-            sc = sc.binary(Checksum::Sum8);
-        }
-        sc.timeout = timeout;
-        let ft = SerialFt::open(path, d.baud, sc)
-            .with_context(|| format!("F/T controller on {path}"))?;
-        let stream = ft.start_stream()?;
-        return Ok((Box::new(stream), config));
-    }
-    let Some(host) = &d.netft else {
-        crate::usage!("give --serial PATH or --netft HOST[:PORT]");
-    };
-    let addr = netft_addr(host)?;
-    let mut nc = NetFtConfig::new(addr);
-    nc.timeout = timeout;
-    nc.side_channel = if d.http_port == 0 {
-        SideChannel::None
-    } else {
-        SideChannel::Http { port: d.http_port }
-    };
-    nc.calibration = config.map(|c| c.calibration);
-    if d.http_port == 0 && nc.calibration.is_none() {
-        // Without the side channel and a configuration there is no calibration: assuming
-        // the default would turn counts into wrong forces silently.
-        crate::usage!(
+    let timeout = Duration::from_millis(d.timeout_ms);
+    match open_sensor(&SensorSpec {
+        address,
+        config,
+        timeout,
+    }) {
+        Ok(sensor) => Ok((sensor, config)),
+        Err(OpenError::SerialNeedsCalibration) => crate::usage!(
+            "--serial needs --config with the transducer's counts per unit ([calibration])"
+        ),
+        Err(OpenError::NetFtNeedsCalibration) => crate::usage!(
             "--http-port 0 (do not ask the Net F/T for its calibration) needs --config with \
              the sensor's [calibration]; or give the HTTP port (default 80) to read it from \
              the device"
-        );
+        ),
+        Err(e) => Err(e.into()),
     }
-    let mut ft = NetFt::connect(nc).with_context(|| format!("Net F/T at {addr}"))?;
-    ft.start_realtime(0)?;
-    Ok((Box::new(ft), config))
 }
 
 /// Runs an `fmc ft` command.
@@ -255,58 +220,15 @@ fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
 }
 
 fn orientation(deg: &[f64]) -> Result<fmc_math::nalgebra::Rotation3<f64>> {
-    if deg.len() != 3 {
-        crate::usage!("an orientation is rx,ry,rz (3 values), got {}", deg.len());
+    match deg {
+        &[rx, ry, rz] => Ok(sensor_orientation_deg([rx, ry, rz])),
+        _ => crate::usage!("an orientation is rx,ry,rz (3 values), got {}", deg.len()),
     }
-    Ok(Pose::from_fixed_angles(
-        0.0,
-        0.0,
-        0.0,
-        deg[0].to_radians(),
-        deg[1].to_radians(),
-        deg[2].to_radians(),
-    )
-    .rotation)
-}
-
-/// The largest observations file `fmc ft calibrate-tool --observations` reads: 1 MiB
-/// (a calibration has tens of lines).
-const OBSERVATIONS_MAX_BYTES: u64 = 1024 * 1024;
-
-fn read_observations(path: &std::path::Path) -> Result<Vec<ToolObservation>> {
-    let text = fmc_math::files::read_to_string_bounded(path, OBSERVATIONS_MAX_BYTES)
-        .with_context(|| format!("reading {}", path.display()))?;
-    let mut obs = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
-        }
-        let v = number_list(line)
-            .map_err(|e| anyhow::anyhow!("{}:{}: {e}", path.display(), i + 1))?
-            .0;
-        if v.len() != 9 {
-            bail!(
-                "{}:{}: expected 9 values (rx,ry,rz,fx,fy,fz,tx,ty,tz), got {}",
-                path.display(),
-                i + 1,
-                v.len()
-            );
-        }
-        obs.push(ToolObservation {
-            sensor_orientation: orientation(&v[..3])?,
-            wrench: Wrench::new(
-                Vector3::new(v[3], v[4], v[5]),
-                Vector3::new(v[6], v[7], v[8]),
-            ),
-        });
-    }
-    Ok(obs)
 }
 
 fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
     let obs = if let Some(path) = &a.observations {
-        read_observations(path)?
+        read_tool_observations(path)?
     } else {
         if a.orientations.len() < 3 {
             crate::usage!("give --orientation at least three times (one per pose)");
@@ -343,51 +265,10 @@ fn calibrate(a: CalibrateArgs, out: &mut dyn Write) -> Result<()> {
     finite("the tool centre of mass", c.iter())?;
     finite("the sensor offset", f0.iter().chain(t0.iter()))?;
     finite("the residual", id.residual_rms.to_vector().iter())?;
-    let r = id.residual_rms;
     if a.json {
-        write_json(
-            out,
-            &with_schema(
-                a.schema,
-                json!({
-                    "mass_kg": id.load.mass,
-                    "com_m": [c.x, c.y, c.z],
-                    "offset_force_N": [f0.x, f0.y, f0.z],
-                    "offset_torque_Nm": [t0.x, t0.y, t0.z],
-                    "residual_rms_force_N": [r.force.x, r.force.y, r.force.z],
-                    "residual_rms_torque_Nm": [r.torque.x, r.torque.y, r.torque.z],
-                    "observations": id.observations,
-                    "distinct_orientations": id.distinct_orientations,
-                }),
-            ),
-        )?;
+        write_json(out, &with_schema(a.schema, serde_json::to_value(id)?))?;
     } else {
-        writeln!(out, "mass            {:.5} kg", id.load.mass)?;
-        writeln!(
-            out,
-            "centre of mass  [{:.5} {:.5} {:.5}] m (sensor frame)",
-            c.x, c.y, c.z
-        )?;
-        writeln!(
-            out,
-            "offset force    [{:.4} {:.4} {:.4}] N",
-            f0.x, f0.y, f0.z
-        )?;
-        writeln!(
-            out,
-            "offset torque   [{:.5} {:.5} {:.5}] N·m",
-            t0.x, t0.y, t0.z
-        )?;
-        writeln!(
-            out,
-            "residual rms    [{:.4} {:.4} {:.4}] N  [{:.5} {:.5} {:.5}] N·m",
-            r.force.x, r.force.y, r.force.z, r.torque.x, r.torque.y, r.torque.z
-        )?;
-        writeln!(
-            out,
-            "observations    {} ({} distinct orientations)",
-            id.observations, id.distinct_orientations
-        )?;
+        write!(out, "{id}")?;
     }
     Ok(())
 }

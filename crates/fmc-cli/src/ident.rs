@@ -7,13 +7,16 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use crate::args::{Numbers, number_list};
+use crate::output::with_schema;
+use crate::progress::Ticker;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use fmc_devices::WallClock;
 use fmc_ident::{
-    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, IdentError,
-    InertiaCorrection, KnifeEdge, StaticLimits, TrifilarPendulum, TrifilarResult,
-    fit_current_torque, knife_edge_com, run_current_torque,
+    BarLoad, CurrentTorquePlan, CurrentTorquePoint, CurrentTorqueReport, IdentError,
+    InertiaCorrection, StaticLimits, TimedObject, TrifilarPendulum, TrifilarReport,
+    fit_current_torque, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
 use fmc_powercube::codec::{ModuleId, ParamId};
@@ -22,10 +25,6 @@ use fmc_powercube::link::install_ack_filter;
 use fmc_powercube::procedure::{self, Ended};
 use fmc_powercube::sim::Injection;
 use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube};
-use serde_json::json;
-
-use crate::args::{Numbers, number_list};
-use crate::progress::Ticker;
 
 /// `fmc ident ...`
 #[derive(Debug, Subcommand)]
@@ -155,16 +154,6 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
     }
 }
 
-/// What `fmc ident current-torque` ran and found, for its output.
-struct CurrentTorqueRun {
-    info: fmc_powercube::ModuleInfo,
-    load: BarLoad,
-    plan_max_current: f64,
-    static_current: f64,
-    points: Vec<CurrentTorquePoint>,
-    fit: CurrentTorqueFit,
-}
-
 fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     let rig = checked_rig(&a)?;
     let load = rig.0;
@@ -187,32 +176,34 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     let points = sweep_guarded(&a, m, sim.as_ref(), vb, &plan, rig, &ticker)?;
     let fit = fit_current_torque(&points)?;
     ticker.finish(&format!("{} points", points.len()));
-    let run = CurrentTorqueRun {
-        info,
-        load,
-        plan_max_current,
-        static_current,
-        points,
-        fit,
-    };
     if let Some(path) = &a.out {
         let map = CurrentTorqueMap {
-            dead_band: run.fit.dead_band_a,
-            torque_per_amp: run.fit.slope_nm_per_a,
+            dead_band: fit.dead_band_a,
+            torque_per_amp: fit.slope_nm_per_a,
         };
-        CurrentTorqueMapFile::new(
-            map,
-            Some(&run.info),
-            Some(run.fit.r2),
-            "fmc ident current-torque (thesis section 3.1.1.1)",
-        )
-        .write_atomic(path)?;
+        let made_by = "fmc ident current-torque (thesis section 3.1.1.1)";
+        CurrentTorqueMapFile::new(map, Some(&info), Some(fit.r2), made_by).write_atomic(path)?;
     }
+    let report = CurrentTorqueReport {
+        module: a.id,
+        serial: info.serial,
+        firmware: info.version,
+        module_max_current_a: info.max_current,
+        plan_max_current_a: plan_max_current,
+        static_current_a: static_current,
+        moment_nm: load.moment(),
+        sim_angle_noise_deg: a.sim_angle_noise_deg,
+        points,
+        fit,
+        map_file: a.out.as_ref().map(|p| p.display().to_string()),
+    };
     if a.json {
-        print_current_torque_json(&a, &run, out)
+        let v = with_schema("ident-current-torque", serde_json::to_value(&report)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else {
-        print_current_torque_text(&a, &run, out)
+        write!(out, "{report}")?;
     }
+    Ok(())
 }
 
 /// The bar and weight, the angle limits and the noise option, checked before the bus is
@@ -352,90 +343,6 @@ fn sweep_guarded(
     Ok(points)
 }
 
-fn print_current_torque_json(
-    a: &CurrentTorqueArgs,
-    r: &CurrentTorqueRun,
-    out: &mut dyn Write,
-) -> Result<()> {
-    let (info, fit) = (&r.info, &r.fit);
-    let v = json!({
-        "schema": "fmc/ident-current-torque/v1",
-        "module": a.id,
-        "serial": info.serial,
-        "firmware": format!("{:04x}", info.version),
-        "module_max_current_A": info.max_current,
-        "plan_max_current_A": r.plan_max_current,
-        "sim_angle_noise_deg": a.sim_angle_noise_deg,
-        "moment_Nm": r.load.moment(),
-        "static_current_A": r.static_current,
-        "dead_band_A": fit.dead_band_a,
-        "slope_Nm_per_A": fit.slope_nm_per_a,
-        "offset_Nm": fit.offset_nm,
-        "r2": fit.r2,
-        "rms_residual_Nm": fit.rms_residual_nm,
-        "hysteresis_mean_Nm": fit.hysteresis_mean_nm,
-        "hysteresis_max_Nm": fit.hysteresis_max_nm,
-        "hysteresis_per_level": fit.hysteresis_per_level,
-        "residuals_Nm": fit.residuals_nm,
-        "points": r.points
-            .iter()
-            .map(|p| json!({
-                "current_A": p.current_a,
-                "angle_rad": p.angle_rad,
-                "torque_Nm": p.torque_nm,
-                "sweep": p.sweep,
-            }))
-            .collect::<Vec<_>>(),
-        "map_file": a.out.as_ref().map(|p| p.display().to_string()),
-    });
-    writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-    Ok(())
-}
-
-fn print_current_torque_text(
-    a: &CurrentTorqueArgs,
-    r: &CurrentTorqueRun,
-    out: &mut dyn Write,
-) -> Result<()> {
-    let fit = &r.fit;
-    writeln!(
-        out,
-        "module {}: bar moment {:.3} N*m",
-        a.id,
-        r.load.moment()
-    )?;
-    writeln!(
-        out,
-        "  current A   angle deg   torque N*m   sweep   residual"
-    )?;
-    for (p, res) in r.points.iter().zip(&fit.residuals_nm) {
-        writeln!(
-            out,
-            "  {:9.3}   {:9.3}   {:10.3}   {:5}   {:+.3}",
-            p.current_a,
-            p.angle_rad.to_degrees(),
-            p.torque_nm,
-            format!("{:?}", p.sweep).to_lowercase(),
-            res
-        )?;
-    }
-    writeln!(
-        out,
-        "dead band {:.4} A, slope {:.4} N*m/A, offset {:.4} N*m, r2 {:.4}, hysteresis \
-         mean {:.3} N*m (max {:.3})",
-        fit.dead_band_a,
-        fit.slope_nm_per_a,
-        fit.offset_nm,
-        fit.r2,
-        fit.hysteresis_mean_nm,
-        fit.hysteresis_max_nm
-    )?;
-    if let Some(p) = &a.out {
-        writeln!(out, "map written to {}", p.display())?;
-    }
-    Ok(())
-}
-
 fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
     let mut p = TrifilarPendulum::load(&a.pendulum)?;
     if let Some(t0) = a.plate_period_s {
@@ -444,107 +351,32 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
         }
         p = p.with_plate_period(t0, a.plate_cycles)?;
     }
-    let correction = match &a.calibration {
-        Some(path) => {
-            let runs = InertiaCorrection::load_runs(path)?;
-            Some(InertiaCorrection::fit(&p, &runs)?)
-        }
+    let runs = match &a.calibration {
+        Some(path) => Some(InertiaCorrection::load_runs(path)?),
         None => None,
     };
-    let measured = match (a.mass_kg, a.period_s) {
-        (Some(m), Some(t)) => Some(p.measure(m, t, a.cycles, correction.as_ref().map(|c| &c.0))?),
+    let object = match (a.mass_kg, a.period_s) {
+        (Some(mass_kg), Some(period_s)) => Some(TimedObject {
+            mass_kg,
+            period_s,
+            cycles: a.cycles,
+        }),
         (None, None) => None,
         _ => crate::usage!("--mass-kg and --period-s go together"),
     };
     let mut trials = Vec::new();
     for k in &a.knife_edge {
-        let v = &k.0;
-        if v.len() != 3 {
-            crate::usage!("--knife-edge takes x,y,z");
+        match k.0[..] {
+            [x, y, z] => trials.push([x, y, z]),
+            _ => crate::usage!("--knife-edge takes x,y,z"),
         }
-        trials.push([v[0], v[1], v[2]]);
     }
-    let com = if trials.is_empty() {
-        None
-    } else {
-        Some(knife_edge_com(&trials)?)
-    };
+    let report = TrifilarReport::evaluate(p, runs.as_deref(), object, &trials)?;
     if a.json {
-        let v = json!({
-            "schema": "fmc/ident-trifilar/v1",
-            "pendulum": p,
-            "plate_inertia_kgm2": p.plate_inertia_kgm2,
-            "correction": correction.as_ref().map(|c| json!({
-                "a": c.0.a, "b": c.0.b, "rms_residual": c.0.rms_residual,
-                "residual_sd": c.0.residual_sd, "runs": c.0.runs,
-                "points": c.1.iter().map(|(x, e)| json!({"ratio": x, "error": e})).collect::<Vec<_>>(),
-            })),
-            "measurement": measured,
-            "knife_edge": com,
-        });
+        let v = with_schema("ident-trifilar", serde_json::to_value(&report)?);
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-        return Ok(());
-    }
-    print_trifilar_text(
-        &p,
-        correction.as_ref(),
-        measured.as_ref(),
-        com.as_ref(),
-        out,
-    )
-}
-
-fn print_trifilar_text(
-    p: &TrifilarPendulum,
-    correction: Option<&(InertiaCorrection, Vec<(f64, f64)>)>,
-    measured: Option<&TrifilarResult>,
-    com: Option<&KnifeEdge>,
-    out: &mut dyn Write,
-) -> Result<()> {
-    writeln!(
-        out,
-        "pendulum: L {} m, r {} m, plate {} kg, plate inertia {:.6} kg*m^2",
-        p.string_length_m, p.string_radius_m, p.plate_mass_kg, p.plate_inertia_kgm2
-    )?;
-    if let Some((c, pts)) = correction {
-        writeln!(
-            out,
-            "appendix-D correction e(x) = {:.4} + {:.4}/x from {} runs (rms {:.4}, residual sd \
-             {:.4})",
-            c.a, c.b, c.runs, c.rms_residual, c.residual_sd
-        )?;
-        for (x, e) in pts {
-            writeln!(out, "  ratio {x:8.4}  error {:+7.2} %", e * 100.0)?;
-        }
-    }
-    if let Some(r) = measured {
-        writeln!(
-            out,
-            "object: {:.6} kg*m^2 measured, {:.6} corrected (ratio {:.4}), +- {:.6} ({:.2} %: \
-             2dT/T = {:.2} %, total {:.2} %, plate +- {:.6}, correction {:.2} %)",
-            r.object_kgm2,
-            r.corrected_kgm2,
-            r.inertia_ratio,
-            r.object_uncertainty_kgm2,
-            r.object_relative_uncertainty * 100.0,
-            r.period_term * 100.0,
-            r.total_relative_uncertainty * 100.0,
-            r.plate_uncertainty_kgm2,
-            r.correction_term * 100.0
-        )?;
-    }
-    if let Some(c) = com {
-        writeln!(
-            out,
-            "centre of mass ({:.4}, {:.4}, {:.4}) m +- ({:.4}, {:.4}, {:.4}) from {} trial(s)",
-            c.com_m[0],
-            c.com_m[1],
-            c.com_m[2],
-            c.standard_error_m[0],
-            c.standard_error_m[1],
-            c.standard_error_m[2],
-            c.trials
-        )?;
+    } else {
+        write!(out, "{report}")?;
     }
     Ok(())
 }

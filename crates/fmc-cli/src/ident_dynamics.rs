@@ -12,15 +12,13 @@ use std::str::FromStr;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use fmc_ident::{
-    CompletionOptions, CompletionOutcome, DynamicsIdentOptions, DynamicsIdentReport,
-    ExcitationDesign, FileProvenance, FilterOptions, FourierTrajectory, FrictionTerms, Recording,
-    RunReport, RunSource, SensorNoise, SimulatedFriction, SimulationOptions, Validation,
-    base_parameter_unit, friction_path, identify_dynamics,
+    CompletionOptions, DynamicsIdentOptions, DynamicsIdentSummary, ExcitationDesign,
+    FileProvenance, FilterOptions, FrictionTerms, Recording, RunSource, SensorNoise,
+    SimulatedFriction, SimulationOptions, identify_dynamics,
 };
-use fmc_model::{Loaded, RobotModel};
-use serde_json::{Value, json};
 
 use crate::args::{RobotArgs, write_json};
+use crate::output::with_schema;
 use crate::progress::Ticker;
 
 /// The friction columns of the regressor.
@@ -252,308 +250,22 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
         }
         None => false,
     };
+    let summary = DynamicsIdentSummary {
+        report: &report,
+        prior: &loaded.model,
+        provenance: &provenance,
+        out: &a.out,
+        written,
+    };
     if a.json {
-        write_json(out, &json_report(&a, &loaded, &report, written))?;
+        let v = serde_json::to_value(summary).context("the report as JSON")?;
+        write_json(out, &with_schema("ident-dynamics", v))?;
     } else {
-        text_report(&a, &loaded.model, &report, written, out)?;
+        write!(out, "{summary}")?;
     }
     if let Err(refusal) = &report.model {
         out.flush()?;
         bail!("{}", refusal.message(&a.out));
-    }
-    Ok(())
-}
-
-fn validation_json(v: &Validation, what: &str) -> Value {
-    json!({
-        "trajectory": what,
-        "relative_rms": v.relative_rms,
-        "relative_rms_per_joint": v.joint_relative_rms,
-        "max_abs_error_Nm": v.max_abs,
-    })
-}
-
-fn trajectory_json(t: &FourierTrajectory) -> Value {
-    json!({
-        "base_frequency_Hz": t.base_frequency,
-        "period_s": t.period(),
-        "offsets_rad": t.offsets,
-        "sine_coefficients_rad_s": t.a,
-        "cosine_coefficients_rad_s": t.b,
-    })
-}
-
-/// The keys of the run: what was simulated, or the recording's samples.
-fn mode_json(a: &DynamicsIdentArgs, run: &RunReport) -> Value {
-    match run {
-        RunReport::Recorded {
-            recorded_samples,
-            held_out_samples,
-        } => json!({
-            "mode": "data",
-            "data": a.data.as_ref().map(|p| p.display().to_string()),
-            "recorded_samples": recorded_samples,
-            "held_out_samples": held_out_samples,
-        }),
-        RunReport::Simulated {
-            noise,
-            exact,
-            duration_s,
-            excitation,
-            friction,
-            friction_rate_s_per_rad,
-            true_beta,
-            ..
-        } => json!({
-            "mode": "simulate",
-            "noise_torque_Nm": noise.torque,
-            "noise_position_rad": noise.position,
-            "exact_samples": exact,
-            "simulated_duration_s": duration_s,
-            "excitation_condition_number": excitation.condition_number,
-            "excitation_initial_condition_number": excitation.initial_condition_number,
-            "excitation": trajectory_json(&excitation.trajectory),
-            "sim_friction": friction.map(|f| json!({
-                "coulomb_Nm": f.coulomb_nm,
-                "viscous_Nm_s_per_rad": f.viscous_nm_s_per_rad,
-                "drop_Nm": f.drop_nm,
-                "rate_s_per_rad": friction_rate_s_per_rad,
-            })),
-            "truth_representable": true_beta.is_some(),
-        }),
-    }
-}
-
-/// The base parameters and each joint's friction (with the truth when simulated).
-fn parameters_json(prior: &RobotModel, r: &DynamicsIdentReport) -> (Value, Value) {
-    let (true_beta, true_friction) = match &r.run {
-        RunReport::Simulated {
-            true_beta,
-            true_friction,
-            ..
-        } => (true_beta.as_ref(), true_friction.as_ref()),
-        RunReport::Recorded { .. } => (None, None),
-    };
-    let names = r.base.names();
-    let parameters: Vec<Value> = (0..r.base.len())
-        .map(|j| {
-            let mut p = json!({
-                "name": names[j],
-                "unit": base_parameter_unit(&names[j]),
-                "value": r.estimate.beta[j],
-                "std_dev": r.estimate.std_dev[j],
-            });
-            if let Some(t) = true_beta {
-                p["true_value"] = json!(t[j]);
-            }
-            p
-        })
-        .collect();
-    let nf = r.terms.count();
-    let friction: Vec<Value> = (0..prior.dof())
-        .map(|i| {
-            let mut o = serde_json::Map::new();
-            o.insert("joint".into(), json!(prior.joints[i].name));
-            for (k, (name, c)) in r.terms.names().iter().zip(r.friction_of(i)).enumerate() {
-                let u = if *name == "Fv" { "Nm_s_per_rad" } else { "Nm" };
-                o.insert(format!("{name}_{u}"), json!(c));
-                if let Some(t) = true_friction {
-                    o.insert(format!("true_{name}_{u}"), json!(t[i * nf + k]));
-                }
-            }
-            Value::Object(o)
-        })
-        .collect();
-    (json!(parameters), json!(friction))
-}
-
-/// The JSON output.
-fn json_report(
-    a: &DynamicsIdentArgs,
-    loaded: &Loaded,
-    r: &DynamicsIdentReport,
-    written: bool,
-) -> Value {
-    let prior = &loaded.model;
-    let est = &r.estimate;
-    let friction_names = r.terms.names();
-    let links = |bad: &[(usize, String)]| -> Vec<Value> {
-        bad.iter()
-            .map(|(j, why)| json!({"link": j + 1, "name": prior.links[*j].name, "reason": why}))
-            .collect()
-    };
-    let completion = match &r.completion {
-        CompletionOutcome::NotNeeded => json!({"applied": false}),
-        CompletionOutcome::Applied {
-            completion: c,
-            time_s,
-        } => json!({
-            "applied": true,
-            "rounds": c.iterations,
-            "base_parameter_change_rel": c.base_change,
-            "changed_links": c.changed_links.iter().map(|j| j + 1).collect::<Vec<_>>(),
-            "distance": c.distance,
-            "time_s": time_s,
-        }),
-        CompletionOutcome::Failed(e) => json!({"applied": false, "error": e}),
-    };
-    let what = r.validation_target();
-    let (parameters, friction) = parameters_json(prior, r);
-    let friction_out =
-        (written && r.terms.count() > 0).then(|| friction_path(&a.out).display().to_string());
-    let mut v = json!({
-        "schema": "fmc/ident-dynamics/v1",
-        "robot": a.robot.file.display().to_string(),
-        "friction_terms": friction_names,
-        "samples": est.samples,
-        "base_parameter_count": r.base.len(),
-        "full_parameter_count": r.base.full(),
-        "base_parameters": parameters,
-        "condition_number": est.condition_number,
-        "noise_sigma_Nm": est.joint_sigma,
-        "residual_rms_Nm": est.residual_rms,
-        "covariance_lags": est.covariance_lags,
-        "friction": friction,
-        "validation": validation_json(&r.validation, what),
-        "inconsistent_links": links(&r.inconsistent),
-        "closest_inconsistent_links": links(&r.closest_inconsistent),
-        "physical_completion": completion,
-        "validation_closest": validation_json(&r.validation_closest, what),
-        "negative_friction": r.negative_friction
-            .iter()
-            .map(|&(i, k)| json!({"joint": i + 1, "coefficient": friction_names[k]}))
-            .collect::<Vec<_>>(),
-        "physically_consistent": r.physically_consistent(),
-        "out": a.out.display().to_string(),
-        "written": written,
-        "friction_out": friction_out,
-        "tip": loaded.report.tip,
-        "locked_joints": loaded.report.locked.iter().map(|l| json!({"name": l.name, "value": l.value})).collect::<Vec<_>>(),
-    });
-    if let Some(e) = r.largest_base_parameter_error() {
-        v["largest_base_parameter_error_rel"] = json!(e);
-    }
-    if let (Value::Object(m), Value::Object(extra)) = (&mut v, mode_json(a, &r.run)) {
-        m.extend(extra);
-    }
-    v
-}
-
-/// The text output: the fit and its base parameters.
-fn text_report(
-    a: &DynamicsIdentArgs,
-    prior: &RobotModel,
-    r: &DynamicsIdentReport,
-    written: bool,
-    out: &mut dyn Write,
-) -> Result<()> {
-    let (base, est) = (&r.base, &r.estimate);
-    writeln!(
-        out,
-        "{}: {} base parameters of {}, {} samples, cond(W_B) {:.1}",
-        a.robot.file.display(),
-        base.len(),
-        base.full(),
-        est.samples,
-        est.condition_number
-    )?;
-    if let RunReport::Simulated {
-        excitation, noise, ..
-    } = &r.run
-    {
-        writeln!(
-            out,
-            "excitation: {} harmonics at {} Hz, cond {:.1} (best random start {:.1}); \
-             noise {} N*m, {} rad",
-            a.harmonics,
-            a.base_frequency_hz,
-            excitation.condition_number,
-            excitation.initial_condition_number,
-            noise.torque,
-            noise.position
-        )?;
-    }
-    writeln!(
-        out,
-        "  {:<40} {:>14} {:>12}  unit",
-        "base parameter", "estimate", "std dev"
-    )?;
-    for (j, name) in base.names().iter().enumerate() {
-        writeln!(
-            out,
-            "  {:<40} {:>14.6e} {:>12.3e}  {}",
-            name,
-            est.beta[j],
-            est.std_dev[j],
-            base_parameter_unit(name)
-        )?;
-    }
-    if let Some(e) = r.largest_base_parameter_error() {
-        writeln!(out, "largest base-parameter error (relative) {e:.3e}")?;
-    }
-    let sig: Vec<String> = est.joint_sigma.iter().map(|s| format!("{s:.4}")).collect();
-    writeln!(out, "noise sigma per joint, N*m: {}", sig.join(" "))?;
-    text_checks(a, prior, r, written, out)
-}
-
-/// The text output's validation, completion, friction and files.
-fn text_checks(
-    a: &DynamicsIdentArgs,
-    prior: &RobotModel,
-    r: &DynamicsIdentReport,
-    written: bool,
-    out: &mut dyn Write,
-) -> Result<()> {
-    let v = &r.validation;
-    let jr: Vec<String> = v
-        .joint_relative_rms
-        .iter()
-        .map(|s| format!("{s:.3e}"))
-        .collect();
-    writeln!(
-        out,
-        "validation on {}: relative RMS {:.3e} (per joint {}), max {:.3e} N*m",
-        r.validation_target(),
-        v.relative_rms,
-        jr.join(" "),
-        v.max_abs
-    )?;
-    if let CompletionOutcome::Applied { completion: c, .. } = &r.completion {
-        writeln!(
-            out,
-            "closest full parameters not physical (links {}): projected onto physical links \
-             in {} rounds, base parameters changed by {:.1e} (relative); held-out relative \
-             RMS {:.3e} before, {:.3e} after",
-            r.closest_links(),
-            c.iterations,
-            c.base_change,
-            r.validation_closest.relative_rms,
-            v.relative_rms
-        )?;
-    }
-    let names = r.terms.names();
-    for (i, joint) in prior
-        .joints
-        .iter()
-        .enumerate()
-        .filter(|_| !names.is_empty())
-    {
-        let c: Vec<String> = names
-            .iter()
-            .zip(r.friction_of(i))
-            .map(|(name, c)| format!("{name} {c:.4e}"))
-            .collect();
-        writeln!(out, "  friction {}: {}", joint.name, c.join(", "))?;
-    }
-    if written {
-        writeln!(out, "identified robot written to {}", a.out.display())?;
-        if r.terms.count() > 0 {
-            writeln!(
-                out,
-                "identified friction written to {}",
-                friction_path(&a.out).display()
-            )?;
-        }
     }
     Ok(())
 }

@@ -19,12 +19,16 @@ use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::procedure::{self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint};
 use fmc_powercube::sim::SimArm;
-use fmc_powercube::{ModuleTorqueMap, PowerCubeError, RecoverOptions};
+use fmc_powercube::{
+    InfoReport, ModuleStatus, ModuleTorqueMap, PositionUnit, PowerCubeError, RecoverOptions,
+    StatusReport,
+};
 use fmc_rt::StopSignal;
+
+use crate::output::with_schema;
 
 mod args;
 mod bus;
-mod show;
 
 use args::{
     BusArgs, HomeArgs, MoveArgs, RecoverArgs, StatusArgs, TorqueArgs, positive, run_of, scale,
@@ -32,7 +36,6 @@ use args::{
 };
 pub use args::{PowercubeCommand, SimPowercubeArgs, parse_bus};
 use bus::{is_real, motion_targets_named, open_bus, open_module, scan, targets};
-use show::{Units, info_json, status_json, status_line};
 
 /// The process's stop signal (installed before the bus is opened: a Ctrl-C during the
 /// scan then stops the command before it moves anything).
@@ -128,30 +131,26 @@ fn scan_modules(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     for id in found {
         rows.push(*open_module(&mut bus, id, &a.bus, None)?.info());
     }
+    let infos: Vec<InfoReport<'_>> = rows.iter().map(InfoReport).collect();
     if a.json {
-        let v: Vec<_> = rows.iter().map(info_json).collect();
-        let v = serde_json::json!({ "schema": "fmc/powercube-scan/v1", "modules": v });
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-        return Ok(());
+        let v = serde_json::json!({ "modules": infos });
+        return write_pretty(out, with_schema("powercube-scan", v));
     }
-    for i in rows {
-        let (kind, unit) = if i.is_linear() {
-            ("linear", "m")
-        } else {
-            ("rotary", "rad")
-        };
-        writeln!(
-            out,
-            "{:>2}  version {:04x}  serial {:>8}  {kind}  gear {:.0}  limits [{:+.3}, {:+.3}] {unit}",
-            i.id.get(),
-            i.version,
-            i.serial,
-            i.gear_ratio,
-            i.limits.0,
-            i.limits.1,
-        )?;
+    for i in infos {
+        writeln!(out, "{i}")?;
     }
     Ok(())
+}
+
+/// `value` as indented JSON, one line more.
+fn write_pretty(out: &mut dyn Write, value: serde_json::Value) -> Result<()> {
+    writeln!(out, "{}", serde_json::to_string_pretty(&value)?)?;
+    Ok(())
+}
+
+/// The status line (and record) of module `id` in unit `unit`.
+fn line(id: ModuleId, status: ModuleStatus, unit: PositionUnit) -> StatusReport {
+    StatusReport { id, status, unit }
 }
 
 /// `fmc powercube status`.
@@ -160,20 +159,15 @@ fn status(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     let mut rows = Vec::new();
     for id in targets(&mut bus, &a.bus)? {
         let mut m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, false);
-        rows.push((id, m.status()?, u));
+        let u = PositionUnit::of(m.info(), false);
+        rows.push(line(id, m.status()?, u));
     }
     if a.json {
-        let v: Vec<_> = rows
-            .iter()
-            .map(|(i, s, u)| status_json(*i, s, *u))
-            .collect();
-        let v = serde_json::json!({ "schema": "fmc/powercube-status/v1", "modules": v });
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-    } else {
-        for (i, s, u) in rows {
-            writeln!(out, "{}", status_line(i, &s, u))?;
-        }
+        let v = serde_json::json!({ "modules": rows });
+        return write_pretty(out, with_schema("powercube-status", v));
+    }
+    for r in rows {
+        writeln!(out, "{r}")?;
     }
     Ok(())
 }
@@ -186,9 +180,9 @@ fn home(a: &HomeArgs, out: &mut dyn Write) -> Result<()> {
     for id in targets(&mut bus, &a.bus)? {
         not_interrupted(&stop)?;
         let m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         match procedure::home_module(m, wait, &stop)? {
-            Ended::Done(s) => writeln!(out, "{}", status_line(id, &s, u))?,
+            Ended::Done(s) => writeln!(out, "{}", line(id, s, u))?,
             Ended::Stopped(_) => {
                 bail!("interrupted while homing {id}: halted (reset it before the next motion)")
             }
@@ -222,14 +216,14 @@ fn move_modules(a: &MoveArgs, out: &mut dyn Write) -> Result<()> {
     for id in targets(&mut bus, &a.bus)? {
         not_interrupted(&stop)?;
         let m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, a.deg);
+        let u = PositionUnit::of(m.info(), a.deg);
         match procedure::move_to(m, &spec, &stop)? {
             MoveEnd::Reached(s) | MoveEnd::Released(s) => {
-                writeln!(out, "{}", status_line(id, &s, u))?;
+                writeln!(out, "{}", line(id, s, u))?;
             }
             MoveEnd::StoppedHoming(_) => bail!("interrupted while homing {id}: stopped"),
             MoveEnd::Stopped(s, cause) => {
-                writeln!(out, "{}", status_line(id, &s, u))?;
+                writeln!(out, "{}", line(id, s, u))?;
                 bail!("interrupted by {cause} during the move: {id} stopped (velocity 0)");
             }
         }
@@ -265,7 +259,7 @@ fn hold_each(
         not_interrupted(&stop)?;
         let map = h.maps.and_then(|ms| ms.iter().find(|m| m.id == id));
         let m = open_module(&mut bus, id, h.bus, map)?;
-        let u = Units::of(&m, h.deg);
+        let u = PositionUnit::of(m.info(), h.deg);
         driven.push((id, m.info().torque_map));
         let (status, ran, stopped) = match procedure::hold(m, setpoint, h.home, h.run, &stop)
             .with_context(|| format!("{} on {id}", h.what))?
@@ -277,7 +271,7 @@ fn hold_each(
                 stopped,
             } => (status, ran, stopped),
         };
-        writeln!(out, "{}", status_line(id, &status, u))?;
+        writeln!(out, "{}", line(id, status, u))?;
         match (stopped, h.run) {
             (Some(cause), Run::For(_)) => bail!(
                 "interrupted by {cause} after {:.2} s of {}: {id} stopped (velocity 0)",
@@ -354,10 +348,10 @@ fn halt(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(a)?;
     for id in targets(&mut bus, a)? {
         let mut m = open_module(&mut bus, id, a, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         m.halt_module()?;
         let s = m.status()?;
-        writeln!(out, "{}", status_line(id, &s, u))?;
+        writeln!(out, "{}", line(id, s, u))?;
     }
     Ok(())
 }
@@ -367,7 +361,7 @@ fn reset(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(a)?;
     for id in targets(&mut bus, a)? {
         let mut m = open_module(&mut bus, id, a, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         // No one refreshes the watchdog after this command: a module left armed (a
         // killed `vel`) would halt again 100 ms after the RESET.
         if m.watchdog_enabled() {
@@ -375,7 +369,7 @@ fn reset(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
         }
         m.reset()?;
         let s = m.status()?;
-        writeln!(out, "{}", status_line(id, &s, u))?;
+        writeln!(out, "{}", line(id, s, u))?;
     }
     Ok(())
 }
@@ -394,11 +388,11 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     for id in targets(&mut bus, &a.bus)? {
         let mut m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         let r = m
             .recover(opts)
             .with_context(|| format!("{id} could not be recovered"))?;
-        writeln!(out, "{}  (before)", status_line(id, &r.before, u))?;
+        writeln!(out, "{}  (before)", line(id, r.before, u))?;
         if r.watchdog_disarmed {
             writeln!(out, "{:>2}  comm watchdog turned off", id.get())?;
         }
@@ -407,10 +401,10 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
             writeln!(
                 out,
                 "{n:>2}  moved back inside the soft limits to {t:+.5} {}",
-                u.text()
+                u.symbol()
             )?;
         }
-        writeln!(out, "{}", status_line(id, &r.after, u))?;
+        writeln!(out, "{}", line(id, r.after, u))?;
         if !r.ready() {
             let n = id.get();
             writeln!(

@@ -69,7 +69,8 @@ pub use processor::{
 pub use sample::{StatusFlags, WrenchFrame, WrenchSample};
 pub use time::{AnyClock, Clock, Pacer, SimClock, Timestamp, WallClock};
 pub use tool_id::{
-    IdentificationError, MIN_ORIENTATION_ANGLE_DEG, ToolIdentification, ToolObservation,
-    identify_tool,
+    IdentificationError, MIN_ORIENTATION_ANGLE_DEG, OBSERVATIONS_MAX_BYTES, ObservationsError,
+    ToolIdentification, ToolObservation, identify_tool, read_tool_observations,
+    sensor_orientation_deg,
 };
 pub use traits::{Arm, CanBus, ForceTorqueSensor, JointModule};

@@ -2,9 +2,13 @@
 //! static readings at several orientations (thesis section 3.1.2.2's tool-weight bias
 //! made orientation-independent; the least-squares method of Kubus, Kröger and Wahl).
 
+use std::fmt;
+use std::path::{Path, PathBuf};
+
 use fmc_math::dense::least_squares;
 use fmc_math::nalgebra::{DMatrix, DVector, Rotation3, Vector3};
-use fmc_math::{LinalgError, Wrench};
+use fmc_math::{LinalgError, Pose, Wrench};
+use serde::ser::{Serialize, SerializeMap, Serializer};
 use thiserror::Error;
 
 use crate::error::{Error, ErrorKind};
@@ -35,6 +39,154 @@ pub struct ToolIdentification {
     pub observations: usize,
     /// Number of distinct orientations among them.
     pub distinct_orientations: usize,
+}
+
+impl fmt::Display for ToolIdentification {
+    /// The tool, the offset and the residual, one quantity a line (sensor frame).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (c, f0, t0) = (self.load.com, self.offset.force, self.offset.torque);
+        let (rf, rt) = (self.residual_rms.force, self.residual_rms.torque);
+        writeln!(f, "mass            {:.5} kg", self.load.mass)?;
+        let com = format!("[{:.5} {:.5} {:.5}] m (sensor frame)", c.x, c.y, c.z);
+        writeln!(f, "centre of mass  {com}")?;
+        writeln!(f, "offset force    [{:.4} {:.4} {:.4}] N", f0.x, f0.y, f0.z)?;
+        writeln!(
+            f,
+            "offset torque   [{:.5} {:.5} {:.5}] N·m",
+            t0.x, t0.y, t0.z
+        )?;
+        writeln!(
+            f,
+            "residual rms    [{:.4} {:.4} {:.4}] N  [{:.5} {:.5} {:.5}] N·m",
+            rf.x, rf.y, rf.z, rt.x, rt.y, rt.z
+        )?;
+        writeln!(
+            f,
+            "observations    {} ({} distinct orientations)",
+            self.observations, self.distinct_orientations
+        )
+    }
+}
+
+impl Serialize for ToolIdentification {
+    /// `mass_kg`, `com_m`, `offset_force_N`, `offset_torque_Nm`, `residual_rms_force_N`,
+    /// `residual_rms_torque_Nm` (vectors as `[x, y, z]`), `observations`,
+    /// `distinct_orientations`.
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let xyz = |v: &Vector3<f64>| [v.x, v.y, v.z];
+        let mut m = s.serialize_map(Some(8))?;
+        m.serialize_entry("mass_kg", &self.load.mass)?;
+        m.serialize_entry("com_m", &xyz(&self.load.com))?;
+        m.serialize_entry("offset_force_N", &xyz(&self.offset.force))?;
+        m.serialize_entry("offset_torque_Nm", &xyz(&self.offset.torque))?;
+        m.serialize_entry("residual_rms_force_N", &xyz(&self.residual_rms.force))?;
+        m.serialize_entry("residual_rms_torque_Nm", &xyz(&self.residual_rms.torque))?;
+        m.serialize_entry("observations", &self.observations)?;
+        m.serialize_entry("distinct_orientations", &self.distinct_orientations)?;
+        m.end()
+    }
+}
+
+/// The sensor's orientation in the base from its fixed X-Y-Z angles `[rx, ry, rz]`,
+/// degrees (the angles of an observations file and of `--orientation`).
+pub fn sensor_orientation_deg(rx_ry_rz_deg: [f64; 3]) -> Rotation3<f64> {
+    let [rx, ry, rz] = rx_ry_rz_deg.map(f64::to_radians);
+    Pose::from_fixed_angles(0.0, 0.0, 0.0, rx, ry, rz).rotation
+}
+
+/// The largest observations file [`read_tool_observations`] reads: 1 MiB (a calibration
+/// has tens of lines).
+pub const OBSERVATIONS_MAX_BYTES: u64 = 1024 * 1024;
+
+/// Why an observations file could not be read; a line's error names the file and the
+/// line (from 1) as `FILE:LINE:`.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ObservationsError {
+    /// The file could not be read (or is larger than [`OBSERVATIONS_MAX_BYTES`], or not
+    /// UTF-8).
+    #[error("reading {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An entry of a line is not a number, or not finite.
+    #[error("{}:{line}: entry {entry} (`{text}`) is {}", path.display(), if *.not_a_number { "not a number" } else { "not finite" })]
+    Entry {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+        /// The entry, from 1.
+        entry: usize,
+        /// Its text.
+        text: String,
+        /// `true`: not a number; `false`: a number, but not finite.
+        not_a_number: bool,
+    },
+    /// A line without its nine values.
+    #[error("{}:{line}: expected 9 values (rx,ry,rz,fx,fy,fz,tx,ty,tz), got {got}", path.display())]
+    Count {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+        /// Values found.
+        got: usize,
+    },
+}
+
+/// Reads the observations of a tool identification from a file: per line
+/// `rx,ry,rz,fx,fy,fz,tx,ty,tz`, the sensor's fixed X-Y-Z angles in the base (degrees,
+/// [`sensor_orientation_deg`]) and the mean reading (N, N·m); `#` starts a comment and
+/// blank lines are skipped.
+///
+/// # Errors
+/// [`ObservationsError`] naming the file, and for a bad line the line and the entry.
+pub fn read_tool_observations(path: &Path) -> Result<Vec<ToolObservation>, ObservationsError> {
+    let text = fmc_math::files::read_to_string_bounded(path, OBSERVATIONS_MAX_BYTES).map_err(
+        |source| ObservationsError::Read {
+            path: path.to_path_buf(),
+            source,
+        },
+    )?;
+    let mut obs = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let mut v = Vec::with_capacity(9);
+        for (k, part) in line.split(',').map(str::trim).enumerate() {
+            match part.parse::<f64>() {
+                Ok(x) if x.is_finite() => v.push(x),
+                parsed => {
+                    return Err(ObservationsError::Entry {
+                        path: path.to_path_buf(),
+                        line: i + 1,
+                        entry: k + 1,
+                        text: part.to_string(),
+                        not_a_number: parsed.is_err(),
+                    });
+                }
+            }
+        }
+        let [rx, ry, rz, fx, fy, fz, tx, ty, tz] = v[..] else {
+            return Err(ObservationsError::Count {
+                path: path.to_path_buf(),
+                line: i + 1,
+                got: v.len(),
+            });
+        };
+        obs.push(ToolObservation {
+            sensor_orientation: sensor_orientation_deg([rx, ry, rz]),
+            wrench: Wrench::new(Vector3::new(fx, fy, fz), Vector3::new(tx, ty, tz)),
+        });
+    }
+    Ok(obs)
 }
 
 /// Why identification failed.

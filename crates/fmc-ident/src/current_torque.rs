@@ -278,10 +278,12 @@ pub enum Sweep {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CurrentTorquePoint {
     /// The current applied, A.
+    #[serde(rename = "current_A")]
     pub current_a: f64,
     /// The settled angle from vertical (mean of the still reads), rad.
     pub angle_rad: f64,
     /// The gravity torque at that angle, N·m.
+    #[serde(rename = "torque_Nm")]
     pub torque_nm: f64,
     /// Up or down.
     pub sweep: Sweep,
@@ -510,4 +512,84 @@ pub fn fit_current_torque(points: &[CurrentTorquePoint]) -> Result<CurrentTorque
         hysteresis_max_nm: hmax,
         hysteresis_per_level: levels,
     })
+}
+
+/// A current–torque identification as a report (`fmc/ident-current-torque/v1`'s keys,
+/// a unit in each numeric one): the module it ran on, the bar's moment, the plan's
+/// limits, the settled points and their fit. Displays as the text report: the points
+/// with their residuals, then the fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CurrentTorqueReport {
+    /// The module's address on its bus.
+    pub module: u8,
+    /// The module's serial number.
+    pub serial: u32,
+    /// Its firmware version (four hexadecimal digits in the report).
+    #[serde(serialize_with = "hex4")]
+    pub firmware: u16,
+    /// The module's rated current (MaxCur), A.
+    #[serde(rename = "module_max_current_A")]
+    pub module_max_current_a: f64,
+    /// The plan's largest current, A.
+    #[serde(rename = "plan_max_current_A")]
+    pub plan_max_current_a: f64,
+    /// The static current limit, A (thesis 3.1.1.1.3).
+    #[serde(rename = "static_current_A")]
+    pub static_current_a: f64,
+    /// The bar and weight's moment, N·m ([`BarLoad::moment`]).
+    #[serde(rename = "moment_Nm")]
+    pub moment_nm: f64,
+    /// The reading noise added to a simulated module's angles, degrees.
+    pub sim_angle_noise_deg: Option<f64>,
+    /// The settled points.
+    pub points: Vec<CurrentTorquePoint>,
+    /// Their fit.
+    #[serde(flatten)]
+    pub fit: CurrentTorqueFit,
+    /// Where the fitted map was written.
+    pub map_file: Option<String>,
+}
+
+fn hex4<S: serde::Serializer>(v: &u16, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{v:04x}"))
+}
+
+impl std::fmt::Display for CurrentTorqueReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let fit = &self.fit;
+        writeln!(
+            f,
+            "module {}: bar moment {:.3} N*m",
+            self.module, self.moment_nm
+        )?;
+        writeln!(f, "  current A   angle deg   torque N*m   sweep   residual")?;
+        for (p, res) in self.points.iter().zip(&fit.residuals_nm) {
+            let sweep = match p.sweep {
+                Sweep::Up => "up",
+                Sweep::Down => "down",
+            };
+            writeln!(
+                f,
+                "  {:9.3}   {:9.3}   {:10.3}   {sweep:5}   {res:+.3}",
+                p.current_a,
+                p.angle_rad.to_degrees(),
+                p.torque_nm,
+            )?;
+        }
+        writeln!(
+            f,
+            "dead band {:.4} A, slope {:.4} N*m/A, offset {:.4} N*m, r2 {:.4}, hysteresis \
+             mean {:.3} N*m (max {:.3})",
+            fit.dead_band_a,
+            fit.slope_nm_per_a,
+            fit.offset_nm,
+            fit.r2,
+            fit.hysteresis_mean_nm,
+            fit.hysteresis_max_nm
+        )?;
+        if let Some(p) = &self.map_file {
+            writeln!(f, "map written to {p}")?;
+        }
+        Ok(())
+    }
 }

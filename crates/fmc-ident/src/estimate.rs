@@ -840,14 +840,17 @@ pub fn identify_with(
     })
 }
 
-/// The torque error of `model` against `reference` on a trajectory.
-#[derive(Debug, Clone, PartialEq)]
+/// The torque error of `model` against `reference` on a trajectory (serialized with a
+/// unit in each key: `relative_rms`, `relative_rms_per_joint`, `max_abs_error_Nm`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Validation {
     /// `‖τ_model − τ_ref‖_RMS / ‖τ_ref‖_RMS` over all joints and samples.
     pub relative_rms: f64,
     /// The same ratio joint by joint.
+    #[serde(rename = "relative_rms_per_joint")]
     pub joint_relative_rms: Vec<f64>,
     /// Largest absolute torque difference, N·m.
+    #[serde(rename = "max_abs_error_Nm")]
     pub max_abs: f64,
 }
 

@@ -12,17 +12,18 @@ mod error;
 mod trifilar;
 
 pub use current_torque::{
-    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, HysteresisLevel, Settle,
-    StaticLimits, Sweep, fit_current_torque, run_current_torque,
+    BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, CurrentTorqueReport,
+    HysteresisLevel, Settle, StaticLimits, Sweep, fit_current_torque, run_current_torque,
 };
 pub use error::IdentError;
 pub use trifilar::{
-    CalibrationRun, InertiaCorrection, KnifeEdge, PlatePeriod, Shape, TrifilarPendulum,
-    TrifilarResult, knife_edge_com,
+    CalibrationRun, FittedCorrection, InertiaCorrection, KnifeEdge, PlatePeriod, Shape,
+    TimedObject, TrifilarPendulum, TrifilarReport, TrifilarResult, knife_edge_com,
 };
 
 // Arm dynamic parameters (joint-torque regressor, base parameters, excitation, estimation).
 mod base;
+mod dynamics_report;
 mod estimate;
 mod excitation;
 mod procedure;
@@ -30,6 +31,7 @@ mod recording;
 mod regressor;
 mod robot_toml;
 pub use base::BaseParameters;
+pub use dynamics_report::DynamicsIdentSummary;
 pub use estimate::{
     Completion, CompletionOptions, Dataset, DynamicsIdentError, Estimate, Identification,
     IdentifiedArm, Validation, closest_full_parameters, compare_torques, estimate, identify,

@@ -444,6 +444,162 @@ impl InertiaCorrection {
     }
 }
 
+/// The appendix-D correction with the runs it was fitted to: each run's inertia ratio
+/// and relative error `(x, e)` ([`InertiaCorrection::fit`]). Serializes as the
+/// correction's `a`, `b`, `rms_residual`, `residual_sd`, `runs` and the `points`
+/// (`ratio`, `error`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FittedCorrection {
+    /// The correction.
+    pub correction: InertiaCorrection,
+    /// Each calibration run's `(x, e)`.
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Serialize for FittedCorrection {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        #[derive(Serialize)]
+        struct Point {
+            ratio: f64,
+            error: f64,
+        }
+        let c = &self.correction;
+        let points: Vec<Point> = (self.points.iter())
+            .map(|&(ratio, error)| Point { ratio, error })
+            .collect();
+        let mut m = s.serialize_map(Some(6))?;
+        m.serialize_entry("a", &c.a)?;
+        m.serialize_entry("b", &c.b)?;
+        m.serialize_entry("rms_residual", &c.rms_residual)?;
+        m.serialize_entry("residual_sd", &c.residual_sd)?;
+        m.serialize_entry("runs", &c.runs)?;
+        m.serialize_entry("points", &points)?;
+        m.end()
+    }
+}
+
+/// The object on the plate: its mass, kg, its period, s, and the oscillations timed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimedObject {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Period, s.
+    pub period_s: f64,
+    /// Oscillations timed for that period.
+    pub cycles: u32,
+}
+
+/// A trifilar-pendulum session as a report: the pendulum (with the plate's measured
+/// period, if any), the appendix-D correction, the object's inertia and the knife-edge
+/// centre of mass, each when measured. Serializes to the keys of
+/// `fmc/ident-trifilar/v1`; displays as the text report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrifilarReport {
+    /// The pendulum.
+    pub pendulum: TrifilarPendulum,
+    /// The plate's inertia, kg·m² (from the file, or from the plate's period).
+    pub plate_inertia_kgm2: f64,
+    /// The correction fitted to calibration runs.
+    pub correction: Option<FittedCorrection>,
+    /// The object's inertia (corrected when there is a correction).
+    pub measurement: Option<TrifilarResult>,
+    /// The knife-edge centre of mass.
+    pub knife_edge: Option<KnifeEdge>,
+}
+
+impl TrifilarReport {
+    /// Evaluates a session on `pendulum`: the correction fitted to `calibration` runs,
+    /// the `object`'s inertia (eq. 3-5, corrected) and the centre of mass of the
+    /// knife-edge `trials` (none: no centre of mass).
+    ///
+    /// # Errors
+    /// What [`InertiaCorrection::fit`], [`TrifilarPendulum::measure`] and
+    /// [`knife_edge_com`] return.
+    pub fn evaluate(
+        pendulum: TrifilarPendulum,
+        calibration: Option<&[CalibrationRun]>,
+        object: Option<TimedObject>,
+        trials: &[[f64; 3]],
+    ) -> Result<Self, IdentError> {
+        let correction = match calibration {
+            Some(runs) => {
+                let (correction, points) = InertiaCorrection::fit(&pendulum, runs)?;
+                Some(FittedCorrection { correction, points })
+            }
+            None => None,
+        };
+        let c = correction.as_ref().map(|c| &c.correction);
+        let measurement = match object {
+            Some(o) => Some(pendulum.measure(o.mass_kg, o.period_s, o.cycles, c)?),
+            None => None,
+        };
+        let knife_edge = match trials {
+            [] => None,
+            t => Some(knife_edge_com(t)?),
+        };
+        Ok(TrifilarReport {
+            plate_inertia_kgm2: pendulum.plate_inertia_kgm2,
+            pendulum,
+            correction,
+            measurement,
+            knife_edge,
+        })
+    }
+}
+
+impl std::fmt::Display for TrifilarReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = &self.pendulum;
+        writeln!(
+            f,
+            "pendulum: L {} m, r {} m, plate {} kg, plate inertia {:.6} kg*m^2",
+            p.string_length_m, p.string_radius_m, p.plate_mass_kg, p.plate_inertia_kgm2
+        )?;
+        if let Some(FittedCorrection {
+            correction: c,
+            points,
+        }) = &self.correction
+        {
+            writeln!(
+                f,
+                "appendix-D correction e(x) = {:.4} + {:.4}/x from {} runs (rms {:.4}, \
+                 residual sd {:.4})",
+                c.a, c.b, c.runs, c.rms_residual, c.residual_sd
+            )?;
+            for (x, e) in points {
+                writeln!(f, "  ratio {x:8.4}  error {:+7.2} %", e * 100.0)?;
+            }
+        }
+        if let Some(r) = &self.measurement {
+            writeln!(
+                f,
+                "object: {:.6} kg*m^2 measured, {:.6} corrected (ratio {:.4}), +- {:.6} \
+                 ({:.2} %: 2dT/T = {:.2} %, total {:.2} %, plate +- {:.6}, correction {:.2} %)",
+                r.object_kgm2,
+                r.corrected_kgm2,
+                r.inertia_ratio,
+                r.object_uncertainty_kgm2,
+                r.object_relative_uncertainty * 100.0,
+                r.period_term * 100.0,
+                r.total_relative_uncertainty * 100.0,
+                r.plate_uncertainty_kgm2,
+                r.correction_term * 100.0
+            )?;
+        }
+        if let Some(c) = &self.knife_edge {
+            let (m, e) = (c.com_m, c.standard_error_m);
+            writeln!(
+                f,
+                "centre of mass ({:.4}, {:.4}, {:.4}) m +- ({:.4}, {:.4}, {:.4}) from {} \
+                 trial(s)",
+                m[0], m[1], m[2], e[0], e[1], e[2], c.trials
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// Knife-edge balance points along the module's three principal axes (thesis 3.1.1.2.1):
 /// the centre of mass is where the module balances on each axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

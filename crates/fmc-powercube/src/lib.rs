@@ -81,6 +81,7 @@ pub mod link;
 mod map_file;
 mod module;
 pub mod procedure;
+mod report;
 #[cfg(feature = "sim")]
 pub mod sim;
 
@@ -92,5 +93,6 @@ pub use module::{
     CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
     RecoverOptions, Recovery, state_error,
 };
+pub use report::{InfoReport, PositionUnit, StatusReport};
 #[cfg(feature = "sim")]
 pub use sim::ModuleSpec;
