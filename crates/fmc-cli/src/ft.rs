@@ -9,15 +9,14 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_ati::{BoxedSensor, OpenError, SensorAddress, SensorConfig, SensorSpec, open_sensor};
 use fmc_devices::{
-    ForceTorqueSensor, FtPipeline, Smoothing, identify_tool, read_tool_observations,
+    ForceTorqueSensor, FtPipeline, Smoothing, WrenchSample, identify_tool, read_tool_observations,
     sensor_orientation_deg,
 };
 use fmc_math::nalgebra::Vector3;
 use fmc_math::units::STANDARD_GRAVITY;
-use serde_json::json;
 
 use crate::args::{Numbers, finite, number_list, write_json};
-use crate::output::{num, with_schema};
+use crate::output::with_schema;
 
 /// `fmc ft ...`
 #[derive(Debug, Subcommand)]
@@ -169,51 +168,18 @@ fn read(a: ReadArgs, out: &mut dyn Write) -> Result<()> {
         p.auto_bias(100).context("bias")?;
     }
     if a.csv {
-        writeln!(out, "t_s,sequence,fx_N,fy_N,fz_N,tx_Nm,ty_Nm,tz_Nm,status")?;
+        writeln!(out, "{}", WrenchSample::CSV_HEADER)?;
     }
     for _ in 0..a.count {
         let s = p.read().context("reading")?;
-        let f = s.wrench.force;
-        let t = s.wrench.torque;
-        let time = s.timestamp.as_secs_f64();
-        finite(
-            &format!("the wrench of sample {}", s.sequence),
-            s.wrench.to_vector().iter(),
-        )?;
+        let what = format!("the wrench of sample {}", s.sequence);
+        finite(&what, s.wrench.to_vector().iter())?;
         if a.json {
-            write_json(
-                out,
-                &with_schema(
-                    "ft-read",
-                    json!({
-                        "t_s": time,
-                        "sequence": s.sequence,
-                        "force_N": [f.x, f.y, f.z],
-                        "torque_Nm": [t.x, t.y, t.z],
-                        "status": s.status.to_string(),
-                        "device_status": s.device_status,
-                    }),
-                ),
-            )?;
+            write_json(out, &with_schema("ft-read", serde_json::to_value(s)?))?;
         } else if a.csv {
-            let w: Vec<String> = [f.x, f.y, f.z, t.x, t.y, t.z]
-                .into_iter()
-                .map(num)
-                .collect();
-            writeln!(
-                out,
-                "{},{},{},{}",
-                num(time),
-                s.sequence,
-                w.join(","),
-                s.status
-            )?;
+            writeln!(out, "{}", s.csv_row())?;
         } else {
-            writeln!(
-                out,
-                "{:>8}  F [{:9.4} {:9.4} {:9.4}] N  T [{:8.5} {:8.5} {:8.5}] N·m  {}",
-                s.sequence, f.x, f.y, f.z, t.x, t.y, t.z, s.status
-            )?;
+            writeln!(out, "{s}")?;
         }
     }
     Ok(())

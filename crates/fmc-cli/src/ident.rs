@@ -197,11 +197,21 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         fit,
         map_file: a.out.as_ref().map(|p| p.display().to_string()),
     };
-    if a.json {
-        let v = with_schema("ident-current-torque", serde_json::to_value(&report)?);
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-    } else {
-        write!(out, "{report}")?;
+    print(out, a.json.then_some("ident-current-torque"), &report)
+}
+
+/// `report` as indented JSON under `"schema": "fmc/<schema>/v1"`, or as its text.
+fn print<T: serde::Serialize + std::fmt::Display>(
+    out: &mut dyn Write,
+    json_schema: Option<&str>,
+    report: &T,
+) -> Result<()> {
+    match json_schema {
+        Some(schema) => {
+            let v = with_schema(schema, serde_json::to_value(report)?);
+            writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+        }
+        None => write!(out, "{report}")?,
     }
     Ok(())
 }
@@ -372,11 +382,5 @@ fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {
         }
     }
     let report = TrifilarReport::evaluate(p, runs.as_deref(), object, &trials)?;
-    if a.json {
-        let v = with_schema("ident-trifilar", serde_json::to_value(&report)?);
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-    } else {
-        write!(out, "{report}")?;
-    }
-    Ok(())
+    print(out, a.json.then_some("ident-trifilar"), &report)
 }

@@ -137,12 +137,16 @@ fn positive(name: &str, v: f64) -> Result<()> {
 
 /// The options of the procedure from the arguments (usage errors before anything loads).
 fn options(a: &DynamicsIdentArgs) -> Result<(DynamicsIdentOptions, SimulationOptions)> {
-    positive("--base-frequency-hz", a.base_frequency_hz)?;
-    positive("--max-velocity-rad-s", a.max_velocity_rad_s)?;
-    positive("--max-acceleration-rad-s2", a.max_acceleration_rad_s2)?;
-    positive("--cutoff-hz", a.cutoff_hz)?;
-    positive("--torque-cutoff-hz", a.torque_cutoff_hz)?;
-    positive("--friction-v-eps", a.friction_v_eps)?;
+    for (flag, v) in [
+        ("--base-frequency-hz", a.base_frequency_hz),
+        ("--max-velocity-rad-s", a.max_velocity_rad_s),
+        ("--max-acceleration-rad-s2", a.max_acceleration_rad_s2),
+        ("--cutoff-hz", a.cutoff_hz),
+        ("--torque-cutoff-hz", a.torque_cutoff_hz),
+        ("--friction-v-eps", a.friction_v_eps),
+    ] {
+        positive(flag, v)?;
+    }
     if !(a.noise_nm.is_finite() && a.noise_nm >= 0.0) {
         crate::usage!("--noise-nm {}: expected a non-negative number", a.noise_nm);
     }

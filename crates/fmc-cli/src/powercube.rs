@@ -21,7 +21,7 @@ use fmc_powercube::procedure::{self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile,
 use fmc_powercube::sim::SimArm;
 use fmc_powercube::{
     InfoReport, ModuleStatus, ModuleTorqueMap, PositionUnit, PowerCubeError, RecoverOptions,
-    StatusReport,
+    RecoveryReport, StatusReport,
 };
 use fmc_rt::StopSignal;
 
@@ -76,27 +76,25 @@ fn run_command(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
         PowercubeCommand::Vel(a) => {
             motion_targets_named(&a.bus, "vel")?;
             let v = wire(a.vel * scale(a.deg), "--vel")?;
-            let hold = Hold {
-                bus: &a.bus,
-                deg: a.deg,
-                home: a.home,
-                run: run_of(a.duration, a.hold)?,
-                what: "velocity",
-                maps: None,
-            };
+            let hold = Hold::new(
+                &a.bus,
+                a.deg,
+                a.home,
+                run_of(a.duration, a.hold)?,
+                "velocity",
+            );
             hold_each(&hold, Setpoint::Velocity(v), out).map(|_| ())
         }
         PowercubeCommand::Cur(a) => {
             motion_targets_named(&a.bus, "cur")?;
             let amps = wire(a.amps, "--amps")?;
-            let hold = Hold {
-                bus: &a.bus,
-                deg: false,
-                home: a.home,
-                run: run_of(a.duration, a.hold)?,
-                what: "current",
-                maps: None,
-            };
+            let hold = Hold::new(
+                &a.bus,
+                false,
+                a.home,
+                run_of(a.duration, a.hold)?,
+                "current",
+            );
             hold_each(&hold, Setpoint::Current(amps), out).map(|_| ())
         }
         PowercubeCommand::Torque(a) => torque(&a, out),
@@ -241,6 +239,20 @@ struct Hold<'a> {
     maps: Option<&'a [ModuleTorqueMap]>,
 }
 
+impl<'a> Hold<'a> {
+    fn new(bus: &'a BusArgs, deg: bool, home: bool, run: Run, what: &'static str) -> Self {
+        let maps = None;
+        Hold {
+            bus,
+            deg,
+            home,
+            run,
+            what,
+            maps,
+        }
+    }
+}
+
 /// Holds `setpoint` on each target ([`procedure::hold`]), one after the other; gives
 /// back each driven module's current–torque map.
 fn hold_each(
@@ -318,12 +330,8 @@ fn torque(a: &TorqueArgs, out: &mut dyn Write) -> Result<()> {
     let nm = wire(a.nm, "--nm")?;
     let maps = torque_maps(&a.torque_map, a.bus.id)?;
     let hold = Hold {
-        bus: &a.bus,
-        deg: false,
-        home: a.home,
-        run: run_of(a.duration, a.hold)?,
-        what: "torque",
         maps: Some(&maps),
+        ..Hold::new(&a.bus, false, a.home, run_of(a.duration, a.hold)?, "torque")
     };
     for (id, map) in hold_each(&hold, Setpoint::Effort(nm), out)? {
         writeln!(
@@ -388,30 +396,11 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     for id in targets(&mut bus, &a.bus)? {
         let mut m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = PositionUnit::of(m.info(), false);
-        let r = m
+        let unit = PositionUnit::of(m.info(), false);
+        let recovery = m
             .recover(opts)
             .with_context(|| format!("{id} could not be recovered"))?;
-        writeln!(out, "{}  (before)", line(id, r.before, u))?;
-        if r.watchdog_disarmed {
-            writeln!(out, "{:>2}  comm watchdog turned off", id.get())?;
-        }
-        if let Some(t) = r.moved_back_to {
-            let n = id.get();
-            writeln!(
-                out,
-                "{n:>2}  moved back inside the soft limits to {t:+.5} {}",
-                u.symbol()
-            )?;
-        }
-        writeln!(out, "{}", line(id, r.after, u))?;
-        if !r.ready() {
-            let n = id.get();
-            writeln!(
-                out,
-                "{n:>2}  reset, not homed: home it next (fmc powercube home --id {n})"
-            )?;
-        }
+        write!(out, "{}", RecoveryReport { id, recovery, unit })?;
     }
     Ok(())
 }

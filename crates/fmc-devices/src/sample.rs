@@ -173,6 +173,51 @@ impl WrenchSample {
     }
 }
 
+impl WrenchSample {
+    /// The header of [`WrenchSample::csv_row`]: time (s on the reading clock), sequence,
+    /// force (N), torque (N·m), status.
+    pub const CSV_HEADER: &'static str = "t_s,sequence,fx_N,fy_N,fz_N,tx_Nm,ty_Nm,tz_Nm,status";
+
+    /// The sample as a CSV row under [`WrenchSample::CSV_HEADER`] (numbers as
+    /// [`fmc_math::text::num`]).
+    pub fn csv_row(&self) -> String {
+        let w: Vec<String> = (self.wrench.to_vector().iter())
+            .map(|x| fmc_math::text::num(*x))
+            .collect();
+        let t = fmc_math::text::num(self.timestamp.as_secs_f64());
+        format!("{t},{},{},{}", self.sequence, w.join(","), self.status)
+    }
+}
+
+impl fmt::Display for WrenchSample {
+    /// One line: the sequence, the force (N) and the torque (N·m), the status.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (w, t) = (self.wrench.force, self.wrench.torque);
+        write!(
+            f,
+            "{:>8}  F [{:9.4} {:9.4} {:9.4}] N  T [{:8.5} {:8.5} {:8.5}] N·m  {}",
+            self.sequence, w.x, w.y, w.z, t.x, t.y, t.z, self.status
+        )
+    }
+}
+
+impl serde::Serialize for WrenchSample {
+    /// `t_s` (the reading clock), `sequence`, `force_N` and `torque_Nm` (`[x, y, z]`),
+    /// `status` (its text) and `device_status`.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let (w, t) = (self.wrench.force, self.wrench.torque);
+        let mut m = s.serialize_map(Some(6))?;
+        m.serialize_entry("t_s", &self.timestamp.as_secs_f64())?;
+        m.serialize_entry("sequence", &self.sequence)?;
+        m.serialize_entry("force_N", &[w.x, w.y, w.z])?;
+        m.serialize_entry("torque_Nm", &[t.x, t.y, t.z])?;
+        m.serialize_entry("status", &self.status.to_string())?;
+        m.serialize_entry("device_status", &self.device_status)?;
+        m.end()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,5 +243,26 @@ mod tests {
         assert!(s.is_healthy());
         assert_eq!(s.frame, WrenchFrame::Sensor);
         assert_eq!(s.sequence, 7);
+    }
+
+    #[test]
+    fn a_sample_prints_as_a_line_a_csv_row_and_a_record() {
+        let w = Wrench::new(
+            fmc_math::nalgebra::Vector3::new(1.0, -2.0, 30.5),
+            fmc_math::nalgebra::Vector3::new(0.1, 0.0, -0.25),
+        );
+        let s = WrenchSample::new(w, 42).at(Timestamp::from_nanos(1_500_000_000));
+        assert_eq!(
+            s.to_string(),
+            "      42  F [   1.0000   -2.0000   30.5000] N  T [ 0.10000  0.00000 -0.25000] N·m  ok"
+        );
+        assert_eq!(s.csv_row(), "1.5,42,1,-2,30.5,0.1,0,-0.25,ok");
+        assert_eq!(WrenchSample::CSV_HEADER.split(',').count(), 9);
+        let v = serde_json::to_value(s).unwrap_or_default();
+        assert_eq!(v["t_s"], 1.5);
+        assert_eq!(v["force_N"], serde_json::json!([1.0, -2.0, 30.5]));
+        assert_eq!(v["torque_Nm"][2], -0.25);
+        assert_eq!(v["status"], "ok");
+        assert_eq!(v["device_status"], 0);
     }
 }

@@ -424,4 +424,64 @@ mod tests {
             Err(IdentificationError::NoMass { .. })
         ));
     }
+
+    fn write(tag: &str, text: &str) -> std::path::PathBuf {
+        let p = std::env::temp_dir().join(format!("fmc-tool-obs-{tag}-{}.csv", std::process::id()));
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn an_observations_file_reads_and_its_errors_name_the_line() {
+        let g = Vector3::new(0.0, 0.0, -9.80665);
+        let tool = ToolLoad::new(0.75, Vector3::new(0.01, 0.0, 0.05)).unwrap();
+        let mut text = String::from("# rx,ry,rz, fx,fy,fz, tx,ty,tz\n\n");
+        for (rx, ry) in [(0.0, 0.0), (90.0, 0.0), (0.0, 90.0), (45.0, 45.0)] {
+            let r = sensor_orientation_deg([rx, ry, 0.0]);
+            let w = tool.gravity_wrench(&r, &g);
+            let (f, t) = (w.force, w.torque);
+            text.push_str(&format!(
+                "{rx},{ry},0, {},{},{}, {},{},{} # pose\n",
+                f.x, f.y, f.z, t.x, t.y, t.z
+            ));
+        }
+        let p = write("good", &text);
+        let obs = read_tool_observations(&p).unwrap();
+        assert_eq!(obs.len(), 4);
+        let id = identify_tool(&obs, &g).unwrap();
+        assert!((id.load.mass - 0.75).abs() < 1e-9);
+        let shown = id.to_string();
+        assert!(shown.starts_with("mass            0.75000 kg\n"), "{shown}");
+        assert!(
+            shown.ends_with("observations    4 (4 distinct orientations)\n"),
+            "{shown}"
+        );
+        let v = serde_json::to_value(id).unwrap();
+        assert_eq!(v["com_m"].as_array().map(Vec::len), Some(3));
+        assert_eq!(v["distinct_orientations"], 4);
+
+        let bad = write("nan", "0,0,0,1,2,3,4,5,6\n0,0,0,1,x,3,4,5,6\n");
+        let e = read_tool_observations(&bad).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("{}:2: entry 5 (`x`) is not a number", bad.display())
+        );
+        let inf = write("inf", "0,0,0,1,inf,3,4,5,6\n");
+        let e = read_tool_observations(&inf).unwrap_err().to_string();
+        assert!(e.ends_with(":1: entry 5 (`inf`) is not finite"), "{e}");
+        let short = write("short", "# c\n0,0,0,1,2,3\n");
+        let e = read_tool_observations(&short).unwrap_err().to_string();
+        assert!(
+            e.ends_with(":2: expected 9 values (rx,ry,rz,fx,fy,fz,tx,ty,tz), got 6"),
+            "{e}"
+        );
+        let missing = std::path::Path::new("/nonexistent/obs.csv");
+        assert!(matches!(
+            read_tool_observations(missing),
+            Err(ObservationsError::Read { .. })
+        ));
+        for p in [p, bad, inf, short] {
+            std::fs::remove_file(p).ok();
+        }
+    }
 }

@@ -593,3 +593,70 @@ impl std::fmt::Display for CurrentTorqueReport {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod report_tests {
+    use super::*;
+
+    fn report() -> CurrentTorqueReport {
+        // A map with dead band 0.5 A and slope 4 N·m/A, swept up and down.
+        let mut points = Vec::new();
+        for (k, sweep) in [(0..=10).collect::<Vec<_>>(), (0..10).rev().collect()]
+            .into_iter()
+            .zip([Sweep::Up, Sweep::Down])
+        {
+            for s in k {
+                let i = 0.2 * f64::from(s);
+                let hyst = if sweep == Sweep::Down { 0.05 } else { 0.0 };
+                let torque_nm = 4.0 * (i - 0.5).max(0.0) + hyst;
+                points.push(CurrentTorquePoint {
+                    current_a: i,
+                    angle_rad: 0.1 * i,
+                    torque_nm,
+                    sweep,
+                });
+            }
+        }
+        let fit = fit_current_torque(&points).expect("fit");
+        CurrentTorqueReport {
+            module: 3,
+            serial: 90_003,
+            firmware: 0x3511,
+            module_max_current_a: 6.0,
+            plan_max_current_a: 2.0,
+            static_current_a: 2.0,
+            moment_nm: 14.1,
+            sim_angle_noise_deg: None,
+            points,
+            fit,
+            map_file: Some("map.toml".into()),
+        }
+    }
+
+    #[test]
+    fn the_report_displays_a_line_per_point_and_the_fit() {
+        let r = report();
+        let text = r.to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "module 3: bar moment 14.100 N*m");
+        assert_eq!(lines.len(), 2 + r.points.len() + 2);
+        assert!(lines[2].contains("   up      "), "{text}");
+        assert!(lines[2 + 11].contains("   down    "), "{text}");
+        assert!(lines[lines.len() - 2].starts_with("dead band 0."), "{text}");
+        assert_eq!(lines[lines.len() - 1], "map written to map.toml");
+    }
+
+    #[test]
+    fn the_report_serializes_with_a_unit_in_each_key() {
+        let r = report();
+        let v = serde_json::to_value(&r).expect("json");
+        assert_eq!(v["firmware"], "3511");
+        assert_eq!(v["module_max_current_A"], 6.0);
+        assert!(v["dead_band_A"].is_number() && v["slope_Nm_per_A"].is_number());
+        assert_eq!(v["points"][0]["current_A"], 0.0);
+        assert_eq!(v["points"][20]["sweep"], "down");
+        assert!(v["points"][1]["torque_Nm"].is_number() && v["points"][1]["angle_rad"].is_number());
+        assert!(v["sim_angle_noise_deg"].is_null());
+        assert_eq!(v["hysteresis_per_level"].as_array().map(Vec::len), Some(10));
+    }
+}

@@ -350,3 +350,78 @@ fn files_are_written_whole_or_not_at_all() {
     assert_eq!(names, ["fine.friction.toml", "fine.toml", "taken.toml"]);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_summary_serializes_the_report_keys_and_displays_the_text_report() {
+    let l = loaded("robots/powercube.toml");
+    let r = identify_dynamics(
+        &l.model,
+        &simulation(0.0, None),
+        &options(FrictionTerms::coulomb_viscous(), 1),
+        &|_| {},
+    )
+    .expect("identification");
+    let provenance = FileProvenance {
+        producer: "a test",
+        prior: "robots/powercube.toml",
+        data: None,
+        load: &l.report,
+    };
+    let out = Path::new("/nonexistent/identified.toml");
+    let summary = fmc_ident::DynamicsIdentSummary {
+        report: &r,
+        prior: &l.model,
+        provenance: &provenance,
+        out,
+        written: true,
+    };
+    let v = serde_json::to_value(summary).unwrap();
+    assert_eq!(v["robot"], "robots/powercube.toml");
+    assert_eq!(v["mode"], "simulate");
+    assert_eq!(v["exact_samples"], true);
+    assert_eq!(v["friction_terms"], serde_json::json!(["Fc", "Fv"]));
+    assert_eq!(v["base_parameters"].as_array().unwrap().len(), r.base.len());
+    assert!(v["base_parameters"][0]["true_value"].is_number(), "{v}");
+    let j1 = &v["friction"][0];
+    assert_eq!(j1["joint"], l.model.joints[0].name.as_str());
+    assert!(
+        j1["Fc_Nm"].is_number() && j1["true_Fv_Nm_s_per_rad"].is_number(),
+        "{j1}"
+    );
+    let val = &v["validation"];
+    assert_eq!(val["trajectory"], r.validation_target());
+    assert_eq!(
+        val["relative_rms_per_joint"].as_array().unwrap().len(),
+        l.model.dof()
+    );
+    assert!(val["max_abs_error_Nm"].is_number());
+    assert_eq!(v["excitation"]["period_s"], 10.0);
+    assert_eq!(
+        v["friction_out"], "/nonexistent/identified.friction.toml",
+        "{v}"
+    );
+    assert!(v.get("largest_base_parameter_error_rel").is_some());
+    let text = summary.to_string();
+    let first = text.lines().next().unwrap();
+    assert!(
+        first.starts_with(&format!(
+            "robots/powercube.toml: {} base parameters of {}",
+            r.base.len(),
+            r.base.full()
+        )),
+        "{text}"
+    );
+    assert!(
+        text.contains("\nvalidation on a random Fourier trajectory"),
+        "{text}"
+    );
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.starts_with("  friction "))
+            .count(),
+        l.model.dof()
+    );
+    assert!(
+        text.ends_with("identified friction written to /nonexistent/identified.friction.toml\n")
+    );
+}

@@ -326,3 +326,35 @@ fn the_corrected_uncertainty_covers_the_true_inertia_in_a_seeded_monte_carlo() {
     assert!(f(covered) >= 0.68, "coverage {}", f(covered));
     assert!(f(old_covered) < f(covered));
 }
+
+#[test]
+fn a_session_report_evaluates_each_part_given_and_serializes_its_keys() {
+    let p = TrifilarPendulum::load(&fixture("trifilar-appendix-b.toml")).unwrap();
+    let runs = InertiaCorrection::load_runs(&fixture("trifilar-calibration.toml")).unwrap();
+    let object = fmc_ident::TimedObject {
+        mass_kg: 5.0,
+        period_s: 1.9,
+        cycles: 10,
+    };
+    let trials = [[0.05, 0.055, 0.04], [0.052, 0.055, 0.042]];
+    let r = fmc_ident::TrifilarReport::evaluate(p, Some(&runs), Some(object), &trials).unwrap();
+    let c = r.correction.as_ref().unwrap();
+    assert_eq!(c.points.len(), runs.len());
+    let m = r.measurement.unwrap();
+    assert!(m.corrected_kgm2 < m.object_kgm2);
+    assert!((r.knife_edge.unwrap().com_m[0] - 0.051).abs() < 1e-12);
+    let v = serde_json::to_value(&r).unwrap();
+    assert_eq!(v["plate_inertia_kgm2"], p.plate_inertia_kgm2);
+    assert_eq!(v["correction"]["runs"], runs.len());
+    assert!(v["correction"].get("covariance").is_none(), "{v}");
+    assert!(v["correction"]["points"][0]["ratio"].is_number());
+    assert_eq!(v["measurement"]["corrected_kgm2"], m.corrected_kgm2);
+    let text = r.to_string();
+    assert_eq!(text.lines().count(), 1 + 1 + runs.len() + 1 + 1, "{text}");
+    assert!(text.ends_with("from 2 trial(s)\n"), "{text}");
+    // Only what was measured is reported.
+    let bare = fmc_ident::TrifilarReport::evaluate(p, None, None, &[]).unwrap();
+    assert_eq!(bare.to_string().lines().count(), 1);
+    let v = serde_json::to_value(&bare).unwrap();
+    assert!(v["correction"].is_null() && v["measurement"].is_null() && v["knife_edge"].is_null());
+}

@@ -44,6 +44,7 @@ pub mod files;
 pub mod linalg;
 mod pose;
 mod spatial;
+pub mod text;
 pub mod units;
 
 pub use error::LinalgError;

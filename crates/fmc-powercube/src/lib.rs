@@ -93,6 +93,6 @@ pub use module::{
     CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
     RecoverOptions, Recovery, state_error,
 };
-pub use report::{InfoReport, PositionUnit, StatusReport};
+pub use report::{InfoReport, PositionUnit, RecoveryReport, StatusReport};
 #[cfg(feature = "sim")]
 pub use sim::ModuleSpec;

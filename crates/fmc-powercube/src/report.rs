@@ -1,6 +1,7 @@
 //! How a module reads: its status line and status record ([`StatusReport`], in the
 //! module's [`PositionUnit`]) and its identification ([`InfoReport`]), each a `Display`
-//! (one line) and a `Serialize` (a unit in every numeric key).
+//! (one line) and a `Serialize` (a unit in every numeric key), and a recovery
+//! ([`RecoveryReport`]).
 
 use std::fmt;
 
@@ -8,7 +9,7 @@ use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
 use crate::codec::{CubeState, ModuleId};
-use crate::module::{ModuleInfo, ModuleStatus};
+use crate::module::{ModuleInfo, ModuleStatus, Recovery};
 
 /// The unit a module's positions are reported in: m for a linear module, rad or degrees
 /// for a rotary one.
@@ -147,5 +148,147 @@ impl Serialize for InfoReport<'_> {
         m.serialize_entry(&format!("max_velocity_{k}_per_s"), &i.max_velocity)?;
         m.serialize_entry("max_current_A", &i.max_current)?;
         m.end()
+    }
+}
+
+/// What [`crate::PowerCube::recover`] did to a module, in a unit. Displays as the status
+/// before, the watchdog turned off, the move back inside the soft limits (each when it
+/// happened), the status after and, when the module is not ready, the next step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecoveryReport {
+    /// The module.
+    pub id: ModuleId,
+    /// What was done.
+    pub recovery: Recovery,
+    /// The unit of its positions.
+    pub unit: PositionUnit,
+}
+
+impl fmt::Display for RecoveryReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (r, n) = (&self.recovery, self.id.get());
+        let line = |status| StatusReport {
+            id: self.id,
+            status,
+            unit: self.unit,
+        };
+        writeln!(f, "{}  (before)", line(r.before))?;
+        if r.watchdog_disarmed {
+            writeln!(f, "{n:>2}  comm watchdog turned off")?;
+        }
+        if let Some(t) = r.moved_back_to {
+            let u = self.unit.symbol();
+            writeln!(
+                f,
+                "{n:>2}  moved back inside the soft limits to {t:+.5} {u}"
+            )?;
+        }
+        writeln!(f, "{}", line(r.after))?;
+        if !r.ready() {
+            writeln!(
+                f,
+                "{n:>2}  reset, not homed: home it next (fmc powercube home --id {n})"
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::codec::ConfigWord;
+    use crate::module::CurrentTorqueMap;
+
+    fn info(config: ConfigWord) -> ModuleInfo {
+        ModuleInfo {
+            id: ModuleId::new(3).unwrap_or_else(|_| unreachable!()),
+            version: 0x3511,
+            serial: 90_003,
+            gear_ratio: 100.0,
+            default_config: config,
+            config,
+            setup: 0,
+            limits: (-1.5, 2.0),
+            max_velocity: 1.2,
+            max_acceleration: 4.0,
+            max_current: 6.0,
+            inc_ratio: 1.0,
+            torque_map: CurrentTorqueMap {
+                dead_band: 0.0,
+                torque_per_amp: 4.0,
+            },
+        }
+    }
+
+    fn status(state: CubeState) -> ModuleStatus {
+        ModuleStatus {
+            position: std::f64::consts::FRAC_PI_2,
+            velocity: -0.5,
+            current: 0.25,
+            state,
+        }
+    }
+
+    #[test]
+    fn positions_print_in_the_modules_unit() {
+        let rotary = info(ConfigWord::default());
+        let linear = info(ConfigWord::LINEAR);
+        assert_eq!(PositionUnit::of(&rotary, false), PositionUnit::Radian);
+        assert_eq!(PositionUnit::of(&rotary, true), PositionUnit::Degree);
+        assert_eq!(PositionUnit::of(&linear, true), PositionUnit::Metre);
+        let r = StatusReport {
+            id: rotary.id,
+            status: status(CubeState::HOME_OK),
+            unit: PositionUnit::Degree,
+        };
+        assert_eq!(
+            r.to_string(),
+            " 3  pos +90.00000 deg  vel -28.64789 deg/s  cur +0.250 A  state 0x00000002 HOME_OK"
+        );
+        let v = serde_json::to_value(r).unwrap_or_default();
+        assert_eq!(v["position_deg"], 90.0);
+        assert!(v["velocity_deg_per_s"].is_number());
+        assert_eq!(v["flags"], serde_json::json!(["HOME_OK"]));
+        assert!(v["fault"].is_null());
+    }
+
+    #[test]
+    fn a_scan_line_and_record_name_the_limits_in_rad_or_m() {
+        let rotary = info(ConfigWord::default());
+        assert_eq!(
+            InfoReport(&rotary).to_string(),
+            " 3  version 3511  serial    90003  rotary  gear 100  limits [-1.500, +2.000] rad"
+        );
+        let v = serde_json::to_value(InfoReport(&info(ConfigWord::LINEAR))).unwrap_or_default();
+        assert_eq!(v["version"], "3511");
+        assert_eq!(v["linear"], true);
+        assert_eq!(v["min_position_m"], -1.5);
+        assert_eq!(v["max_velocity_m_per_s"], 1.2);
+    }
+
+    #[test]
+    fn a_recovery_says_what_was_done_and_what_is_next() {
+        let id = info(ConfigWord::default()).id;
+        let recovery = Recovery {
+            before: status(CubeState::HALTED),
+            after: status(CubeState::default()),
+            watchdog_disarmed: true,
+            moved_back_to: Some(1.98),
+        };
+        let unit = PositionUnit::Radian;
+        let text = RecoveryReport { id, recovery, unit }.to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 5, "{text}");
+        assert!(lines[0].ends_with("HALTED  (before)"), "{text}");
+        assert_eq!(lines[1], " 3  comm watchdog turned off");
+        assert_eq!(
+            lines[2],
+            " 3  moved back inside the soft limits to +1.98000 rad"
+        );
+        assert_eq!(
+            lines[4],
+            " 3  reset, not homed: home it next (fmc powercube home --id 3)"
+        );
     }
 }
