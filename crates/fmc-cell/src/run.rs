@@ -147,9 +147,9 @@ impl CellRun {
 
     /// The time series as CSV ([`CSV_HEADER`]: the true normal force, its reference, the
     /// tool position, the phase counted from 0 as [`CellRun::phases`]), one line per
-    /// cycle, numbers as [`fmc_math::files::csv_number`] prints them.
+    /// cycle, numbers as [`fmc_math::text::num`] prints them.
     pub fn csv(&self) -> String {
-        use fmc_math::files::csv_number as num;
+        use fmc_math::text::num;
         let mut s = format!("{CSV_HEADER}\n");
         for r in &self.records {
             s.push_str(&format!(

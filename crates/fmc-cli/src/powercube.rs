@@ -21,12 +21,16 @@ use anyhow::{Context, Result, bail};
 use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::procedure::{self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint};
-use fmc_powercube::{ModuleTorqueMap, PowerCubeError, RecoverOptions};
+use fmc_powercube::{
+    InfoReport, ModuleStatus, ModuleTorqueMap, PositionUnit, PowerCubeError, RecoverOptions,
+    RecoveryReport, StatusReport,
+};
 use fmc_rt::StopSignal;
+
+use crate::output::with_schema;
 
 mod args;
 mod bus;
-mod show;
 
 #[cfg(feature = "sim")]
 pub use args::SimPowercubeArgs;
@@ -37,7 +41,6 @@ use args::{
 pub use args::{PowercubeCommand, parse_bus};
 pub(crate) use bus::{SimArm, open_spec};
 use bus::{is_real, motion_targets_named, open_bus, open_module, scan, targets};
-use show::{Units, info_json, status_json, status_line};
 
 /// The process's stop signal (installed before the bus is opened: a Ctrl-C during the
 /// scan then stops the command before it moves anything).
@@ -78,27 +81,25 @@ fn run_command(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
         PowercubeCommand::Vel(a) => {
             motion_targets_named(&a.bus, "vel")?;
             let v = wire(a.vel * scale(a.deg), "--vel")?;
-            let hold = Hold {
-                bus: &a.bus,
-                deg: a.deg,
-                home: a.home,
-                run: run_of(a.duration, a.hold)?,
-                what: "velocity",
-                maps: None,
-            };
+            let hold = Hold::new(
+                &a.bus,
+                a.deg,
+                a.home,
+                run_of(a.duration, a.hold)?,
+                "velocity",
+            );
             hold_each(&hold, Setpoint::Velocity(v), out).map(|_| ())
         }
         PowercubeCommand::Cur(a) => {
             motion_targets_named(&a.bus, "cur")?;
             let amps = wire(a.amps, "--amps")?;
-            let hold = Hold {
-                bus: &a.bus,
-                deg: false,
-                home: a.home,
-                run: run_of(a.duration, a.hold)?,
-                what: "current",
-                maps: None,
-            };
+            let hold = Hold::new(
+                &a.bus,
+                false,
+                a.home,
+                run_of(a.duration, a.hold)?,
+                "current",
+            );
             hold_each(&hold, Setpoint::Current(amps), out).map(|_| ())
         }
         PowercubeCommand::Torque(a) => torque(&a, out),
@@ -133,30 +134,26 @@ fn scan_modules(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     for id in found {
         rows.push(*open_module(&mut bus, id, &a.bus, None)?.info());
     }
+    let infos: Vec<InfoReport<'_>> = rows.iter().map(InfoReport).collect();
     if a.json {
-        let v: Vec<_> = rows.iter().map(info_json).collect();
-        let v = serde_json::json!({ "schema": "fmc/powercube-scan/v1", "modules": v });
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-        return Ok(());
+        let v = serde_json::json!({ "modules": infos });
+        return write_pretty(out, with_schema("powercube-scan", v));
     }
-    for i in rows {
-        let (kind, unit) = if i.is_linear() {
-            ("linear", "m")
-        } else {
-            ("rotary", "rad")
-        };
-        writeln!(
-            out,
-            "{:>2}  version {:04x}  serial {:>8}  {kind}  gear {:.0}  limits [{:+.3}, {:+.3}] {unit}",
-            i.id.get(),
-            i.version,
-            i.serial,
-            i.gear_ratio,
-            i.limits.0,
-            i.limits.1,
-        )?;
+    for i in infos {
+        writeln!(out, "{i}")?;
     }
     Ok(())
+}
+
+/// `value` as indented JSON, one line more.
+fn write_pretty(out: &mut dyn Write, value: serde_json::Value) -> Result<()> {
+    writeln!(out, "{}", serde_json::to_string_pretty(&value)?)?;
+    Ok(())
+}
+
+/// The status line (and record) of module `id` in unit `unit`.
+fn line(id: ModuleId, status: ModuleStatus, unit: PositionUnit) -> StatusReport {
+    StatusReport { id, status, unit }
 }
 
 /// `fmc powercube status`.
@@ -165,20 +162,15 @@ fn status(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     let mut rows = Vec::new();
     for id in targets(&mut bus, &a.bus)? {
         let mut m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, false);
-        rows.push((id, m.status()?, u));
+        let u = PositionUnit::of(m.info(), false);
+        rows.push(line(id, m.status()?, u));
     }
     if a.json {
-        let v: Vec<_> = rows
-            .iter()
-            .map(|(i, s, u)| status_json(*i, s, *u))
-            .collect();
-        let v = serde_json::json!({ "schema": "fmc/powercube-status/v1", "modules": v });
-        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-    } else {
-        for (i, s, u) in rows {
-            writeln!(out, "{}", status_line(i, &s, u))?;
-        }
+        let v = serde_json::json!({ "modules": rows });
+        return write_pretty(out, with_schema("powercube-status", v));
+    }
+    for r in rows {
+        writeln!(out, "{r}")?;
     }
     Ok(())
 }
@@ -191,9 +183,9 @@ fn home(a: &HomeArgs, out: &mut dyn Write) -> Result<()> {
     for id in targets(&mut bus, &a.bus)? {
         not_interrupted(&stop)?;
         let m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         match procedure::home_module(m, wait, &stop)? {
-            Ended::Done(s) => writeln!(out, "{}", status_line(id, &s, u))?,
+            Ended::Done(s) => writeln!(out, "{}", line(id, s, u))?,
             Ended::Stopped(_) => {
                 bail!("interrupted while homing {id}: halted (reset it before the next motion)")
             }
@@ -227,14 +219,14 @@ fn move_modules(a: &MoveArgs, out: &mut dyn Write) -> Result<()> {
     for id in targets(&mut bus, &a.bus)? {
         not_interrupted(&stop)?;
         let m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, a.deg);
+        let u = PositionUnit::of(m.info(), a.deg);
         match procedure::move_to(m, &spec, &stop)? {
             MoveEnd::Reached(s) | MoveEnd::Released(s) => {
-                writeln!(out, "{}", status_line(id, &s, u))?;
+                writeln!(out, "{}", line(id, s, u))?;
             }
             MoveEnd::StoppedHoming(_) => bail!("interrupted while homing {id}: stopped"),
             MoveEnd::Stopped(s, cause) => {
-                writeln!(out, "{}", status_line(id, &s, u))?;
+                writeln!(out, "{}", line(id, s, u))?;
                 bail!("interrupted by {cause} during the move: {id} stopped (velocity 0)");
             }
         }
@@ -250,6 +242,20 @@ struct Hold<'a> {
     run: Run,
     what: &'static str,
     maps: Option<&'a [ModuleTorqueMap]>,
+}
+
+impl<'a> Hold<'a> {
+    fn new(bus: &'a BusArgs, deg: bool, home: bool, run: Run, what: &'static str) -> Self {
+        let maps = None;
+        Hold {
+            bus,
+            deg,
+            home,
+            run,
+            what,
+            maps,
+        }
+    }
 }
 
 /// Holds `setpoint` on each target ([`procedure::hold`]), one after the other; gives
@@ -270,7 +276,7 @@ fn hold_each(
         not_interrupted(&stop)?;
         let map = h.maps.and_then(|ms| ms.iter().find(|m| m.id == id));
         let m = open_module(&mut bus, id, h.bus, map)?;
-        let u = Units::of(&m, h.deg);
+        let u = PositionUnit::of(m.info(), h.deg);
         driven.push((id, m.info().torque_map));
         let (status, ran, stopped) = match procedure::hold(m, setpoint, h.home, h.run, &stop)
             .with_context(|| format!("{} on {id}", h.what))?
@@ -282,7 +288,7 @@ fn hold_each(
                 stopped,
             } => (status, ran, stopped),
         };
-        writeln!(out, "{}", status_line(id, &status, u))?;
+        writeln!(out, "{}", line(id, status, u))?;
         match (stopped, h.run) {
             (Some(cause), Run::For(_)) => bail!(
                 "interrupted by {cause} after {:.2} s of {}: {id} stopped (velocity 0)",
@@ -329,12 +335,8 @@ fn torque(a: &TorqueArgs, out: &mut dyn Write) -> Result<()> {
     let nm = wire(a.nm, "--nm")?;
     let maps = torque_maps(&a.torque_map, a.bus.id)?;
     let hold = Hold {
-        bus: &a.bus,
-        deg: false,
-        home: a.home,
-        run: run_of(a.duration, a.hold)?,
-        what: "torque",
         maps: Some(&maps),
+        ..Hold::new(&a.bus, false, a.home, run_of(a.duration, a.hold)?, "torque")
     };
     for (id, map) in hold_each(&hold, Setpoint::Effort(nm), out)? {
         writeln!(
@@ -359,10 +361,10 @@ fn halt(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(a)?;
     for id in targets(&mut bus, a)? {
         let mut m = open_module(&mut bus, id, a, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         m.halt_module()?;
         let s = m.status()?;
-        writeln!(out, "{}", status_line(id, &s, u))?;
+        writeln!(out, "{}", line(id, s, u))?;
     }
     Ok(())
 }
@@ -372,7 +374,7 @@ fn reset(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(a)?;
     for id in targets(&mut bus, a)? {
         let mut m = open_module(&mut bus, id, a, None)?;
-        let u = Units::of(&m, false);
+        let u = PositionUnit::of(m.info(), false);
         // No one refreshes the watchdog after this command: a module left armed (a
         // killed `vel`) would halt again 100 ms after the RESET.
         if m.watchdog_enabled() {
@@ -380,7 +382,7 @@ fn reset(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
         }
         m.reset()?;
         let s = m.status()?;
-        writeln!(out, "{}", status_line(id, &s, u))?;
+        writeln!(out, "{}", line(id, s, u))?;
     }
     Ok(())
 }
@@ -399,30 +401,11 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     for id in targets(&mut bus, &a.bus)? {
         let mut m = open_module(&mut bus, id, &a.bus, None)?;
-        let u = Units::of(&m, false);
-        let r = m
+        let unit = PositionUnit::of(m.info(), false);
+        let recovery = m
             .recover(opts)
             .with_context(|| format!("{id} could not be recovered"))?;
-        writeln!(out, "{}  (before)", status_line(id, &r.before, u))?;
-        if r.watchdog_disarmed {
-            writeln!(out, "{:>2}  comm watchdog turned off", id.get())?;
-        }
-        if let Some(t) = r.moved_back_to {
-            let n = id.get();
-            writeln!(
-                out,
-                "{n:>2}  moved back inside the soft limits to {t:+.5} {}",
-                u.text()
-            )?;
-        }
-        writeln!(out, "{}", status_line(id, &r.after, u))?;
-        if !r.ready() {
-            let n = id.get();
-            writeln!(
-                out,
-                "{n:>2}  reset, not homed: home it next (fmc powercube home --id {n})"
-            )?;
-        }
+        write!(out, "{}", RecoveryReport { id, recovery, unit })?;
     }
     Ok(())
 }
