@@ -3,17 +3,16 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use fmc_dynamics::{
-    ArmPlant, DynamicsData, Friction, Rk4, SemiImplicitEuler, coriolis_centrifugal,
-    gravity_torques, kinetic_energy, mass_matrix, potential_energy, rnea,
+use fmc_dynamics::InverseDynamics;
+use fmc_dynamics::simulate::{
+    ConstantTorque, JointFriction, SimulateError, Simulation, TrajectoryRow,
 };
 use fmc_kinematics::Chain;
-use serde_json::json;
 
-use crate::args::{Numbers, RobotArgs, finite, joint_values, number_list, write_json};
-use crate::output::{num, with_schema};
+use crate::args::{Numbers, RobotArgs, finite, joint_values, number_list};
+use crate::output::{num, print_report};
 
 /// Arguments of `fmc dynamics`.
 #[derive(Debug, Args)]
@@ -113,250 +112,110 @@ pub fn dynamics(a: DynamicsArgs, out: &mut dyn Write) -> Result<()> {
     let q = joint_values(&model, &a.q.0, a.deg, "--q")?;
     let qd = vector_or_zero(&model, a.qd.as_ref(), a.deg, "--qd")?;
     let qdd = vector_or_zero(&model, a.qdd.as_ref(), a.deg, "--qdd")?;
-    let chain = Chain::from_model(&model);
-    let mut data = DynamicsData::new(&chain);
-    let tau: Vec<f64> = rnea(&chain, &mut data, &q, &qd, &qdd)
-        .iter()
-        .copied()
-        .collect();
-    let m = mass_matrix(&chain, &mut data, &q).clone();
-    let g: Vec<f64> = gravity_torques(&chain, &mut data, &q)
-        .iter()
-        .copied()
-        .collect();
-    let c: Vec<f64> = coriolis_centrifugal(&chain, &mut data, &q, &qd)
-        .iter()
-        .copied()
-        .collect();
-    finite("tau (joint torques)", &tau)?;
-    finite("M (mass matrix)", m.iter())?;
-    finite("g (gravity torques)", &g)?;
-    finite("c (Coriolis and centrifugal torques)", &c)?;
-    let n = chain.dof();
-    let rows: Vec<Vec<f64>> = (0..n)
-        .map(|i| (0..n).map(|j| m[(i, j)]).collect())
-        .collect();
-    if a.json {
-        return write_json(
-            out,
-            &with_schema(
-                "dynamics",
-                json!({ "tau_Nm": tau, "M_si": rows, "g_Nm": g, "c_Nm": c }),
-            ),
-        );
+    let r = InverseDynamics::compute(&Chain::from_model(&model), &q, &qd, &qdd)?;
+    finite("tau (joint torques)", &r.tau)?;
+    finite("M (mass matrix)", r.mass_matrix.iter().flatten())?;
+    finite("g (gravity torques)", &r.gravity)?;
+    finite("c (Coriolis and centrifugal torques)", &r.coriolis)?;
+    print_report(out, a.json, "dynamics", &r)
+}
+
+/// The number of steps of `--duration` and `--dt` (usage errors for values out of range).
+fn steps(duration: f64, dt: f64) -> Result<usize> {
+    if !(duration.is_finite() && duration > 0.0) {
+        crate::usage!("--duration must be a positive number of seconds, got {duration}");
     }
-    let list = |v: &[f64]| {
-        v.iter()
-            .map(|x| format!("{x:>11.5}"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    writeln!(
-        out,
-        "{}: inverse dynamics (SI: N m for revolute joints, N for prismatic)",
-        chain.name()
-    )?;
-    writeln!(out, "  tau = M qdd + c + g  [{}]", list(&tau))?;
-    writeln!(out, "  g (gravity)          [{}]", list(&g))?;
-    writeln!(out, "  c (Coriolis, centr.) [{}]", list(&c))?;
-    writeln!(out, "  M (mass matrix):")?;
-    for r in &rows {
-        writeln!(out, "    [{}]", list(r))?;
+    if !(dt.is_finite() && dt > 0.0 && dt <= duration) {
+        crate::usage!("--dt must be positive and no longer than --duration, got {dt}");
     }
-    Ok(())
+    let steps = (duration / dt).round();
+    if steps > 1e8 {
+        crate::usage!("--duration / --dt gives {steps:.0} steps; at most 1e8 are allowed");
+    }
+    Ok(steps as usize)
 }
 
 /// `fmc simulate`.
 pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
-    if !(a.duration.is_finite() && a.duration > 0.0) {
-        crate::usage!(
-            "--duration must be a positive number of seconds, got {}",
-            a.duration
-        );
-    }
-    if !(a.dt.is_finite() && a.dt > 0.0 && a.dt <= a.duration) {
-        crate::usage!(
-            "--dt must be positive and no longer than --duration, got {}",
-            a.dt
-        );
-    }
-    let steps = (a.duration / a.dt).round();
-    if steps > 1e8 {
-        crate::usage!("--duration / --dt gives {steps:.0} steps; at most 1e8 are allowed");
-    }
-    let steps = steps as usize;
+    let steps = steps(a.duration, a.dt)?;
     let model = a.robot.load()?;
-    let tau = joint_values(&model, &a.tau.0, false, "--tau")?;
-    let mut q = vector_or_zero(&model, a.q0.as_ref(), a.deg, "--q0")?;
-    let mut qd = vector_or_zero(&model, a.qd0.as_ref(), a.deg, "--qd0")?;
+    let sim = ConstantTorque {
+        tau: joint_values(&model, &a.tau.0, false, "--tau")?,
+        q0: vector_or_zero(&model, a.q0.as_ref(), a.deg, "--q0")?,
+        qd0: vector_or_zero(&model, a.qd0.as_ref(), a.deg, "--qd0")?,
+        dt: a.dt,
+        steps,
+        integrator: match a.integrator {
+            Integrator::Rk4 => fmc_dynamics::simulate::Integrator::Rk4,
+            Integrator::Euler => fmc_dynamics::simulate::Integrator::Euler,
+        },
+        friction: match a.friction {
+            FrictionChoice::None => JointFriction::None,
+            FrictionChoice::Eq529 => JointFriction::Eq529,
+        },
+    };
     let chain = Chain::from_model(&model);
-    let n = chain.dof();
-    let mut plant = ArmPlant::new(&chain);
-    plant.set_torques(&tau)?;
-    if a.friction == FrictionChoice::Eq529 {
-        plant.set_friction(&vec![Friction::thesis_eq_5_29(); n]);
-    }
-    // Shown in degrees with --deg (revolute joints; prismatic ones in m, m/s).
-    let revolute: Vec<bool> = model
-        .joints
-        .iter()
-        .map(|j| j.kind == fmc_model::JointKind::Revolute)
-        .collect();
-    let show = |v: &[f64]| -> Vec<f64> {
-        v.iter()
-            .zip(&revolute)
-            .map(|(x, r)| if a.deg && *r { x.to_degrees() } else { *x })
-            .collect()
+    let result = match &a.csv {
+        Some(path) => run_to_csv(&sim, &chain, a.deg, path),
+        None => sim.run(&chain, None).map_err(sim_error),
     };
-    let (qu, qdu) = if a.deg {
-        ("deg", "deg_per_s")
-    } else {
-        ("rad", "rad_per_s")
-    };
-    let header = {
-        let mut header = vec!["t_s".to_string()];
-        header.extend((1..=n).map(|i| {
-            let u = if revolute[i - 1] { qu } else { "m" };
-            format!("q{i}_{u}")
-        }));
-        header.extend((1..=n).map(|i| {
-            let u = if revolute[i - 1] { qdu } else { "m_per_s" };
-            format!("qd{i}_{u}")
-        }));
-        header.extend(["kinetic_J".into(), "potential_J".into(), "total_J".into()]);
-        header.join(",")
-    };
-    let mut energies = DynamicsData::new(&chain);
-    let mut energy = |q: &[f64], qd: &[f64]| {
-        let k = kinetic_energy(&chain, &mut energies, q, qd);
-        let p = potential_energy(&chain, &mut energies, q);
-        (k, p)
-    };
-    let write_row =
-        |w: &mut dyn Write, t: f64, q: &[f64], qd: &[f64], k: f64, p: f64| -> Result<()> {
-            let mut row = num(t);
-            for v in show(q).iter().chain(&show(qd)) {
-                row += ",";
-                row += &num(*v);
-            }
-            row += &format!(",{},{},{}", num(k), num(p), num(k + p));
-            writeln!(w, "{row}")?;
-            Ok(())
-        };
-    let (k0, p0) = energy(&q, &qd);
-    finite("the initial energy", &[k0, p0])?;
-    let mut rk = Rk4::new(2 * n);
-    let mut eu = SemiImplicitEuler::new(n);
-    let mut t = 0.0;
-    // The whole run, writing each row to `csv` when there is one.
-    let mut integrate = |mut csv: Option<&mut dyn Write>| -> Result<()> {
-        if let Some(w) = csv.as_mut() {
-            writeln!(w, "{header}")?;
-            write_row(*w, 0.0, &q, &qd, k0, p0)?;
-        }
-        for k in 0..steps {
-            t = (k + 1) as f64 * a.dt;
-            match a.integrator {
-                Integrator::Rk4 => {
-                    rk.step_mechanical(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?;
-                }
-                Integrator::Euler => eu.step(&mut plant, t - a.dt, &mut q, &mut qd, a.dt)?,
-            }
-            if q.iter().chain(&qd).any(|x| !x.is_finite()) {
-                bail!(
-                    "the simulation diverged at t = {t:.6} s (non-finite state); try a smaller --dt"
-                );
-            }
-            if let Some(w) = csv.as_mut() {
-                let (kk, pp) = energy(&q, &qd);
-                finite(&format!("the energy at t = {t:.6} s"), &[kk, pp])?;
-                write_row(*w, t, &q, &qd, kk, pp)?;
-            }
-        }
-        Ok(())
-    };
-    match &a.csv {
-        // Written to a temporary file renamed into place: a failed or killed run leaves
-        // no CSV that looks complete.
-        Some(path) => {
-            let mut failure = None;
-            let written = fmc_math::files::write_atomic_with(path, |w| {
-                integrate(Some(w)).map_err(|e| {
-                    let io = std::io::Error::other(format!("{e:#}"));
-                    failure = Some(e);
-                    io
-                })
-            });
-            if let Some(e) = failure {
-                return Err(e);
-            }
-            written.with_context(|| format!("writing the trajectory to {}", path.display()))?;
-        }
-        None => integrate(None)?,
-    }
-    let (k1, p1) = energy(&q, &qd);
-    finite("the final energy", &[k1, p1])?;
-    if a.json {
-        return write_json(
-            out,
-            &with_schema(
-                "simulate",
-                json!({
-                    "steps": steps,
-                    "t_end_s": t,
-                    format!("q_{qu}"): show(&q),
-                    format!("qd_{qdu}"): show(&qd),
-                    "energy_start_J": k0 + p0,
-                    "energy_end_J": k1 + p1,
-                }),
-            ),
-        );
-    }
-    writeln!(
-        out,
-        "{}: {steps} steps of {} s ({:?}), friction {:?}",
-        chain.name(),
-        a.dt,
-        a.integrator,
-        a.friction
-    )?;
-    let list = |v: &[f64]| {
-        v.iter()
-            .map(|x| format!("{x:>10.5}"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    let (qt, qdt) = if a.deg {
-        ("deg", "deg/s")
-    } else {
-        ("rad", "rad/s")
-    };
-    let prismatic = if revolute.iter().all(|r| *r) {
-        ""
-    } else {
-        ", prismatic joints m"
-    };
-    writeln!(out, "  final q  [{}] {qt}{prismatic}", list(&show(&q)))?;
-    writeln!(
-        out,
-        "  final qd [{}] {qdt}{}",
-        list(&show(&qd)),
-        if prismatic.is_empty() {
-            ""
-        } else {
-            ", prismatic joints m/s"
-        }
-    )?;
-    writeln!(
-        out,
-        "  energy: start {:.6} J, end {:.6} J (kinetic {:.6} J, potential {:.6} J)",
-        k0 + p0,
-        k1 + p1,
-        k1,
-        p1
-    )?;
-    if let Some(path) = &a.csv {
+    let mut report = result?;
+    report.degrees = a.deg;
+    print_report(out, a.json, "simulate", &report)?;
+    if let (Some(path), false) = (&a.csv, a.json) {
         writeln!(out, "  trajectory written to {}", path.display())?;
     }
     Ok(())
+}
+
+/// A simulation error as the command says it (a diverged run names `--dt`).
+fn sim_error(e: SimulateError) -> anyhow::Error {
+    match e {
+        SimulateError::Diverged { .. } => anyhow::anyhow!("{e}; try a smaller --dt"),
+        e => e.into(),
+    }
+}
+
+/// Runs `sim`, writing the trajectory to the CSV file `path` (a temporary file renamed
+/// into place: a failed or killed run leaves no CSV that looks complete).
+fn run_to_csv(
+    sim: &ConstantTorque,
+    chain: &Chain,
+    deg: bool,
+    path: &std::path::Path,
+) -> Result<Simulation> {
+    let revolute: Vec<bool> = chain
+        .joints()
+        .iter()
+        .map(|j| j.kind == fmc_model::JointKind::Revolute)
+        .collect();
+    let mut outcome = None;
+    let written = fmc_math::files::write_atomic_with(path, |w| {
+        writeln!(w, "{}", Simulation::csv_header(&revolute, deg))?;
+        let mut values = Vec::new();
+        let mut sink = |r: &TrajectoryRow<'_>| {
+            Simulation::csv_row(&revolute, deg, r, &mut values);
+            let text: Vec<String> = values.iter().copied().map(num).collect();
+            writeln!(w, "{}", text.join(","))
+        };
+        let result = sim.run(chain, Some(&mut sink));
+        let failed = result
+            .as_ref()
+            .err()
+            .map(|e| std::io::Error::other(e.to_string()));
+        outcome = Some(result);
+        failed.map_or(Ok(()), Err)
+    });
+    let context = || format!("writing the trajectory to {}", path.display());
+    match outcome {
+        Some(Err(e)) => Err(sim_error(e)),
+        Some(Ok(report)) => {
+            written.with_context(context)?;
+            Ok(report)
+        }
+        None => {
+            written.with_context(context)?;
+            anyhow::bail!("the simulation did not run")
+        }
+    }
 }

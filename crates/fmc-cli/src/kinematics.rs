@@ -2,19 +2,13 @@
 
 use std::io::Write;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
-use fmc_kinematics::{
-    Chain, ChainData, IkOptions, PowerCubeIk, compute_jacobian, condition_number,
-    forward_kinematics, manipulability, solve_ik,
-};
+use fmc_kinematics::{Chain, IkMethod, IkOptions, IkReport, JacobianReport, PoseReport, mid_range};
 use fmc_math::Pose;
-use serde_json::json;
 
-use crate::args::{
-    Numbers, RobotArgs, finite, joint_values, number_list, warn_outside_limits, write_json,
-};
-use crate::output::with_schema;
+use crate::args::{Numbers, RobotArgs, finite, joint_values, number_list, warn_outside_limits};
+use crate::output::print_report;
 
 /// Arguments of `fmc fk`.
 #[derive(Debug, Args)]
@@ -86,209 +80,59 @@ pub struct IkArgs {
     json: bool,
 }
 
-fn prepare(
-    robot: &RobotArgs,
-    q: &[f64],
-    deg: bool,
-) -> Result<(fmc_model::RobotModel, Chain, Vec<f64>)> {
+fn prepare(robot: &RobotArgs, q: &[f64], deg: bool) -> Result<(Chain, Vec<f64>)> {
     let model = robot.load()?;
     let q = joint_values(&model, q, deg, "--q")?;
     warn_outside_limits(&model, &q);
-    let chain = Chain::from_model(&model);
-    Ok((model, chain, q))
-}
-
-fn angle(x: f64, deg: bool) -> f64 {
-    if deg { x.to_degrees() } else { x }
+    Ok((Chain::from_model(&model), q))
 }
 
 /// `fmc fk`.
 pub fn fk(a: FkArgs, out: &mut dyn Write) -> Result<()> {
-    let (_model, chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
-    let mut data = ChainData::new(&chain);
-    let t = *forward_kinematics(&chain, &mut data, &q);
-    let m = t.to_homogeneous();
-    finite("the end-effector pose", m.iter())?;
-    let u = t.to_fixed_angles();
-    let unit = if a.deg { "deg" } else { "rad" };
-    if a.json {
-        let rows: Vec<Vec<f64>> = (0..4)
-            .map(|r| (0..4).map(|c| m[(r, c)]).collect())
-            .collect();
-        let rpy: Vec<f64> = (3..6).map(|k| angle(u[k], a.deg)).collect();
-        return write_json(
-            out,
-            &with_schema(
-                "fk",
-                json!({ "T_si": rows, "xyz_m": [u[0], u[1], u[2]], format!("rpy_{unit}"): rpy }),
-            ),
-        );
-    }
-    let frame = if chain.has_tool() {
-        "tool frame".to_string()
-    } else {
-        format!("frame {}", chain.dof())
-    };
-    writeln!(
-        out,
-        "{} end-effector ({frame}) in the base frame:",
-        chain.name()
-    )?;
-    writeln!(
-        out,
-        "  position        x = {:.6} m, y = {:.6} m, z = {:.6} m",
-        u[0], u[1], u[2]
-    )?;
-    writeln!(
-        out,
-        "  fixed XYZ angles rx = {:.6}, ry = {:.6}, rz = {:.6} {unit}",
-        angle(u[3], a.deg),
-        angle(u[4], a.deg),
-        angle(u[5], a.deg)
-    )?;
-    writeln!(out, "  homogeneous transform:")?;
-    for r in 0..4 {
-        writeln!(
-            out,
-            "    [{:>10.6} {:>10.6} {:>10.6} {:>10.6}]",
-            m[(r, 0)],
-            m[(r, 1)],
-            m[(r, 2)],
-            m[(r, 3)]
-        )?;
-    }
-    Ok(())
+    let (chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
+    let mut report = PoseReport::compute(&chain, &q)?;
+    finite("the end-effector pose", report.pose.to_homogeneous().iter())?;
+    report.degrees = a.deg;
+    print_report(out, a.json, "fk", &report)
 }
 
 /// `fmc jacobian`.
 pub fn jacobian(a: JacobianArgs, out: &mut dyn Write) -> Result<()> {
-    let (_model, chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
-    let mut data = ChainData::new(&chain);
-    let j = compute_jacobian(&chain, &mut data, &q).clone();
-    finite("the Jacobian", j.iter())?;
-    if a.json {
-        let rows: Vec<Vec<f64>> = (0..6)
-            .map(|r| (0..j.ncols()).map(|c| j[(r, c)]).collect())
-            .collect();
-        return write_json(out, &with_schema("jacobian", json!({ "J_si": rows })));
-    }
-    writeln!(
-        out,
-        "{}: Jacobian of the end-effector origin, base frame (rows vx vy vz [m/s], wx wy wz [rad/s] per unit joint rate):",
-        chain.name()
-    )?;
-    let labels = ["vx", "vy", "vz", "wx", "wy", "wz"];
-    for (r, label) in labels.iter().enumerate() {
-        write!(out, "  {label} [")?;
-        for c in 0..j.ncols() {
-            write!(out, " {:>10.6}", j[(r, c)])?;
-        }
-        writeln!(out, " ]")?;
-    }
-    writeln!(
-        out,
-        "  manipulability sqrt(det(J J^T)) = {:.6e}",
-        manipulability(&j)
-    )?;
+    let (chain, q) = prepare(&a.robot, &a.q.0, a.deg)?;
+    let report = JacobianReport::compute(&chain, &q)?;
+    let rows = &report.rows;
+    let by_column = (0..rows[0].len()).flat_map(|c| rows.iter().map(move |r| &r[c]));
+    finite("the Jacobian", by_column)?;
     // The condition number is infinite at a singular pose, by definition; that is printed
     // as `inf`, a meaningful value, not a failure.
-    writeln!(out, "  condition number = {:.6e}", condition_number(&j))?;
-    Ok(())
+    print_report(out, a.json, "jacobian", &report)
 }
 
 /// `fmc ik`.
 pub fn ik(a: IkArgs, out: &mut dyn Write) -> Result<()> {
     let model = a.robot.load()?;
     let chain = Chain::from_model(&model);
-    if a.pose.0.len() != 6 {
-        crate::usage!(
-            "--pose needs 6 values X,Y,Z,RX,RY,RZ, got {}",
-            a.pose.0.len()
-        );
+    let p = &a.pose.0;
+    if p.len() != 6 {
+        crate::usage!("--pose needs 6 values X,Y,Z,RX,RY,RZ, got {}", p.len());
     }
     let r = |x: f64| if a.deg { x.to_radians() } else { x };
-    let p = &a.pose.0;
     let target = Pose::from_fixed_angles(p[0], p[1], p[2], r(p[3]), r(p[4]), r(p[5]));
     let seed = match &a.seed {
         Some(s) => joint_values(&model, &s.0, a.deg, "--seed")?,
-        None => (0..chain.dof())
-            .map(|i| {
-                let (lo, hi) = chain.limits_of(i);
-                if lo.is_finite() && hi.is_finite() {
-                    0.5 * (lo + hi)
-                } else {
-                    0.0
-                }
-            })
-            .collect(),
+        None => mid_range(&chain),
     };
-    let mut data = ChainData::new(&chain);
-    let analytic = PowerCubeIk::new(&chain);
-    let (q, solver, iterations) = match (a.solver, &analytic) {
-        (Solver::Analytic, Err(e)) => bail!("{e}"),
-        (Solver::Analytic | Solver::Auto, Ok(ik)) => {
-            let seed6: [f64; 6] = core::array::from_fn(|i| seed[i]);
-            let q = ik.solve_nearest(&target, &seed6).map_err(|_| {
-                anyhow::anyhow!(
-                    "pose out of reach: no closed-form solution within the joint limits"
-                )
-            })?;
-            (q.to_vec(), "analytic", 0)
-        }
-        (Solver::Auto, Err(_)) | (Solver::Dls, _) => {
-            let sol = solve_ik(&chain, &mut data, &target, &seed, &IkOptions::default())?;
-            (sol.q.iter().copied().collect(), "dls", sol.iterations)
-        }
+    let method = match a.solver {
+        Solver::Auto => IkMethod::Auto,
+        Solver::Analytic => IkMethod::Analytic,
+        Solver::Dls => IkMethod::Dls,
     };
-    let reached = *forward_kinematics(&chain, &mut data, &q);
-    let e = reached.error_to(&target);
-    let (ep, eo) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
-    finite("the joint solution", &q)?;
-    finite("the IK residual", &[ep, eo])?;
-    let shown: Vec<f64> = q
-        .iter()
-        .zip(&model.joints)
-        .map(|(v, j)| {
-            if a.deg && j.kind == fmc_model::JointKind::Revolute {
-                v.to_degrees()
-            } else {
-                *v
-            }
-        })
-        .collect();
-    let unit = if a.deg { "deg" } else { "rad" };
-    if a.json {
-        return write_json(
-            out,
-            &with_schema(
-                "ik",
-                json!({
-                    format!("q_{unit}"): shown,
-                    "solver": solver,
-                    "iterations": iterations,
-                    "position_error_m": ep,
-                    format!("orientation_error_{unit}"): angle(eo, a.deg),
-                }),
-            ),
-        );
-    }
-    writeln!(out, "{}: inverse kinematics ({solver})", chain.name())?;
-    for (v, j) in shown.iter().zip(&model.joints) {
-        let u = match j.kind {
-            fmc_model::JointKind::Revolute => unit,
-            fmc_model::JointKind::Prismatic => "m",
-        };
-        writeln!(out, "  {:<16} {:>12.6} {u}", j.name, v)?;
-    }
-    writeln!(
-        out,
-        "  residual: {ep:.3e} m, {:.3e} {unit}{}",
-        angle(eo, a.deg),
-        if solver == "dls" {
-            format!(" after {iterations} iterations")
-        } else {
-            String::new()
-        }
+    let mut report = IkReport::solve(&chain, &target, &seed, method, &IkOptions::default())?;
+    finite("the joint solution", &report.q)?;
+    finite(
+        "the IK residual",
+        &[report.position_error, report.orientation_error],
     )?;
-    Ok(())
+    report.degrees = a.deg;
+    print_report(out, a.json, "ik", &report)
 }

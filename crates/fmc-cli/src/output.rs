@@ -66,6 +66,21 @@ pub fn with_schema(command: &str, value: serde_json::Value) -> serde_json::Value
     serde_json::Value::Object(map)
 }
 
+/// Writes a report: as one line of JSON with `"schema": "fmc/<schema>/v1"` added when
+/// `json` is set ([`with_schema`]), else as its text.
+pub fn print_report<R: serde::Serialize + fmt::Display>(
+    out: &mut dyn std::io::Write,
+    json: bool,
+    schema: &str,
+    report: &R,
+) -> anyhow::Result<()> {
+    if json {
+        return crate::args::write_json(out, &with_schema(schema, serde_json::to_value(report)?));
+    }
+    write!(out, "{report}")?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -96,21 +96,14 @@ pub struct AllArgs {
     out: PathBuf,
 }
 
-/// The default robot and test surfaces of the chapter-4 experiments, from the fixtures
-/// directory when not given.
+/// The robot and test surfaces of the chapter-4 experiments, the defaults from the
+/// fixtures directory when not given.
 fn force_control_inputs(
     robot: Option<&std::path::Path>,
     environments: Option<&std::path::Path>,
-) -> Result<(PathBuf, PathBuf)> {
-    let robot = crate::fixtures::or_default(robot, ROBOT_FIXTURE)?;
-    let environments = crate::fixtures::or_default(environments, ENVIRONMENTS_FIXTURE)?;
-    Ok((robot, environments))
+) -> Result<force_control::Inputs> {
+    force_control::Inputs::resolve(robot, environments, crate::fixtures::find)
 }
-
-/// [`fmc_repro::DEFAULT_ROBOT`] inside the fixtures directory.
-const ROBOT_FIXTURE: &str = "robots/powercube.toml";
-/// [`fmc_repro::DEFAULT_ENVIRONMENTS`] inside the fixtures directory.
-const ENVIRONMENTS_FIXTURE: &str = "environments";
 
 /// `context: error` as one error, without the error's sources: a [`ReproError`]'s message
 /// already holds its source's (`simulation: ...`), which `{:#}` would print a second time.
@@ -152,26 +145,14 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
         }
         ReproduceCommand::All(a) => {
             // The chapter-4 inputs found from any directory before anything runs.
-            let (robot, environments) = force_control_inputs(None, None)?;
+            let inputs = force_control_inputs(None, None)?;
             let ticker = Ticker::start("reproduce");
             for e in fmc_repro::ALL {
-                let dir = a.out.join(e.name);
                 ticker.stage(e.name);
                 let say = |s: &str| ticker.stage(&format!("{}: {s}", e.name));
-                let summary = if e.name == "force-control" {
-                    // As the registry's entry, on the fixtures found here.
-                    let exps = force_control::run(&robot, &environments)
-                        .and_then(|exps| force_control::write_into(&dir, &exps).map(|()| exps))
-                        .map_err(|err| one_error(&format!("experiment `{}`", e.name), &err))?;
-                    format!(
-                        "force-control: {} experiments, series in {}",
-                        exps.len(),
-                        dir.display()
-                    )
-                } else {
-                    (e.run)(&dir, Some(&say))
-                        .map_err(|err| one_error(&format!("experiment `{}`", e.name), &err))?
-                };
+                let summary = e
+                    .run_on(&a.out.join(e.name), &inputs, Some(&say))
+                    .map_err(|err| one_error(&format!("experiment `{}`", e.name), &err))?;
                 writeln!(out, "{summary}")?;
             }
             ticker.finish(&format!(
@@ -186,15 +167,15 @@ pub fn run(args: ReproduceArgs, out: &mut dyn Write) -> Result<()> {
 }
 
 fn force_control(a: ForceControlArgs, out: &mut dyn Write) -> Result<()> {
-    let (robot, environments) =
-        force_control_inputs(a.robot.as_deref(), a.environments.as_deref())?;
+    let inputs = force_control_inputs(a.robot.as_deref(), a.environments.as_deref())?;
+    let robot = &inputs.robot;
     // A `--tip`/`--lock` that does not fit the robot file is a usage error (exit 2),
     // found before any experiment runs.
     let options = a.load.options()?;
-    crate::args::load_robot(&robot, &options)?;
+    crate::args::load_robot(robot, &options)?;
     let ticker = Ticker::start("reproduce force-control");
     ticker.stage("the chapter-4 experiments");
-    let exps = force_control::run_with(&robot, &options, &environments).map_err(|e| {
+    let exps = force_control::run_with(robot, &options, &inputs.environments).map_err(|e| {
         one_error(
             &format!("running the chapter-4 experiments on {}", robot.display()),
             &e,
@@ -214,35 +195,6 @@ fn force_control(a: ForceControlArgs, out: &mut dyn Write) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
         return Ok(());
     }
-    writeln!(
-        out,
-        "chapter-4 experiments on the simulated testbed ({} runs; -mm-per-n: the gains read \
-         as mm/N per cycle instead of mm/lbf per cycle)",
-        exps.len()
-    )?;
-    for e in &exps {
-        let m = e
-            .metrics
-            .iter()
-            .map(|(k, v)| format!("{k} {}", force_control::show_metric(k, *v)))
-            .collect::<Vec<_>>()
-            .join(", ");
-        writeln!(out, "  {:<44} {m} ({})", e.name, e.stopped)?;
-    }
-    writeln!(
-        out,
-        "table 6-3 (thesis | fmc, mm/lbf per cycle | fmc, mm/N per cycle):"
-    )?;
-    for row in force_control::TABLE_6_3 {
-        use fmc_repro::experiments::GainReading;
-        writeln!(
-            out,
-            "  {:<78} {:<24} | {:<34} | {}",
-            row.quantity,
-            row.thesis_text,
-            force_control::row_text(row, &exps, GainReading::MmPerLbf),
-            force_control::row_text(row, &exps, GainReading::MmPerN)
-        )?;
-    }
+    write!(out, "{}", force_control::Listing(&exps))?;
     Ok(())
 }

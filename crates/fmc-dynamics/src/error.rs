@@ -22,6 +22,16 @@ pub enum DynamicsError {
         /// 0-based joint index of the failed pivot.
         joint: usize,
     },
+    /// An input has the wrong number of entries.
+    #[error("{what} has {got} entries, the chain has {expected} joints")]
+    WrongLength {
+        /// Which input.
+        what: &'static str,
+        /// The chain's DOF.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
     /// A parameter is out of its range.
     #[error("invalid parameter `{name}`: {reason}")]
     InvalidParameter {

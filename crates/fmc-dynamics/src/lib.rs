@@ -18,6 +18,10 @@
 //! system traits, joint friction (Coulomb + viscous, Stribeck, the thesis's eq. 5-29), the
 //! armature-controlled DC motor of eq. 5-14, and a simulated arm plant.
 //!
+//! Reports with a text form (`Display`) and, with the `serde` feature, a JSON form: the
+//! inverse dynamics at a state with its terms ([`InverseDynamics`]) and a free-running
+//! simulation under constant joint torques ([`simulate::ConstantTorque`]).
+//!
 //! Model/data split as in `fmc-kinematics`: an immutable `Chain` and a [`DynamicsData`]
 //! workspace sized once; no algorithm allocates per call (`tests/no_alloc.rs`).
 //!
@@ -48,7 +52,9 @@ mod gkic;
 pub mod integrate;
 pub mod motor;
 mod plant;
+mod report;
 mod rnea;
+pub mod simulate;
 
 pub use crba::mass_matrix;
 pub use data::DynamicsData;
@@ -60,6 +66,7 @@ pub use gkic::{PointLoad, coriolis_matrix, effective_inertia, gkic_torque, inert
 pub use integrate::{MechanicalSystem, OdeSystem, Rk4, SemiImplicitEuler};
 pub use motor::{DcMotor, MotorState};
 pub use plant::ArmPlant;
+pub use report::InverseDynamics;
 pub use rnea::{
     LinkMotion, coriolis_centrifugal, gravity_torques, outward_pass, rnea, rnea_with_tool_load,
 };

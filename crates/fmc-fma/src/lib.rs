@@ -56,6 +56,7 @@ pub mod gear;
 pub mod params;
 pub mod plant;
 pub mod reduced;
+pub mod report;
 pub mod sim;
 pub mod task;
 

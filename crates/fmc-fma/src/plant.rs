@@ -34,6 +34,72 @@ pub struct Fault {
     pub detection_delay: f64,
 }
 
+impl Fault {
+    /// The detection delay of a parsed fault ([`Fault::from_str`]), s: 20 ms.
+    pub const DETECTION_DELAY: f64 = 0.02;
+}
+
+/// Why a fault text ([`Fault::from_str`]) was refused; each message reads after the
+/// name of the setting it came from (`--fault motor `0`: ...`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FaultParseError {
+    /// Not three fields separated by `:`.
+    #[error("expects MOTOR:KIND:TIME, e.g. 1:locked:5")]
+    Shape,
+    /// The prime mover is not a number counted from 1.
+    #[error("motor `{0}`: expected a prime mover counted from 1")]
+    Motor(String),
+    /// The kind is not `locked`, `open` or `short`.
+    #[error("kind `{0}` (expected locked, open or short)")]
+    Kind(String),
+    /// The time is not a finite number.
+    #[error("time `{0}`: expected a finite time, s")]
+    Time(String),
+}
+
+impl std::str::FromStr for Fault {
+    type Err = FaultParseError;
+
+    /// `MOTOR:KIND:TIME`: the prime mover counted from 1 (as every output counts them),
+    /// `locked`, `open` or `short` ([`MotorStatus`]), the time in s; detected after
+    /// [`Fault::DETECTION_DELAY`].
+    ///
+    /// ```
+    /// use fmc_fma::plant::{Fault, MotorStatus};
+    /// let f: Fault = "2:open:5.5".parse()?;
+    /// assert_eq!((f.motor, f.kind, f.at), (1, MotorStatus::OpenCircuit, 5.5));
+    /// assert!("0:open:1".parse::<Fault>().is_err());
+    /// # Ok::<(), fmc_fma::plant::FaultParseError>(())
+    /// ```
+    fn from_str(s: &str) -> Result<Fault, FaultParseError> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let [motor, kind, at] = parts[..] else {
+            return Err(FaultParseError::Shape);
+        };
+        let motor = match motor.parse::<usize>() {
+            Ok(m) if m >= 1 => m - 1,
+            _ => return Err(FaultParseError::Motor(motor.to_string())),
+        };
+        let kind = match kind {
+            "locked" => MotorStatus::Locked,
+            "open" => MotorStatus::OpenCircuit,
+            "short" => MotorStatus::ShortCircuit,
+            k => return Err(FaultParseError::Kind(k.to_string())),
+        };
+        let at = match at.parse::<f64>() {
+            Ok(t) if t.is_finite() => t,
+            _ => return Err(FaultParseError::Time(at.to_string())),
+        };
+        Ok(Fault {
+            motor,
+            kind,
+            at,
+            detection_delay: Fault::DETECTION_DELAY,
+        })
+    }
+}
+
 /// The plant's measurable state at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantState<const N: usize> {
@@ -77,38 +143,50 @@ impl<const N: usize> StepInputs<N> {
 /// Energy flows over a run, J. Electrical energy in balances the rest:
 /// `electrical_in = copper + motor_damping + motor_friction + conversion_defect +
 /// joint_friction + burr + Δkinetic + Δpotential + constraint_loss` (see
-/// [`EnergyLedger::residual`]).
+/// [`EnergyLedger::residual`]). Serialized with the unit in every key (`copper_J`, ...).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct EnergyLedger {
     /// `∫ Σ vᵢ iᵢ dt`: electrical energy drawn from the drives (net of regeneration).
+    #[serde(rename = "electrical_in_J")]
     pub electrical_in: f64,
     /// `∫ Σ Rᵢ iᵢ² dt`: copper (Joule) losses.
+    #[serde(rename = "copper_J")]
     pub copper: f64,
     /// `∫ Σ Bᵢ ωᵢ² dt`: mechanical viscous damping in the motors.
+    #[serde(rename = "motor_damping_J")]
     pub motor_damping: f64,
     /// `∫ Σ F_Mᵢ(ωᵢ) ωᵢ dt`: motor friction (zero for the thesis's motors).
+    #[serde(rename = "motor_friction_J")]
     pub motor_friction: f64,
     /// `∫ Σ (K_bᵢ − K_mᵢ) iᵢ ωᵢ dt`: the power the motor model loses (or makes) because its
     /// back-EMF and torque constants differ. Table 5-4 gives `K_b = 0.040 V·s/rad` but
     /// `K_m = 0.039 N·m/A` for the motion prime mover, which an ideal machine cannot have;
     /// this term keeps the books honest.
+    #[serde(rename = "conversion_defect_J")]
     pub conversion_defect: f64,
     /// `∫ F(q̇) q̇ dt`: joint (transmission) friction at the output (eq. 5-29).
+    #[serde(rename = "joint_friction_J")]
     pub joint_friction: f64,
     /// `∫ τ_ext q̇ dt`: work done against the burr (and the plant noise `η`).
+    #[serde(rename = "burr_J")]
     pub burr: f64,
     /// Energy removed by ideal constraints: in the reduced model, minus the work its
     /// kinematic constraint `q̇_M = G⁺q̇ + q̇_N` does (the rotor energy that appears or
     /// vanishes when the weighting switches); in the coupled model, the kinetic energy lost
     /// when a prime mover locks.
+    #[serde(rename = "constraint_loss_J")]
     pub constraint_loss: f64,
     /// Kinetic energy (rotors and link) at the start.
+    #[serde(rename = "kinetic_start_J")]
     pub kinetic_start: f64,
     /// Kinetic energy at the end.
+    #[serde(rename = "kinetic_end_J")]
     pub kinetic_end: f64,
     /// Potential energy at the start.
+    #[serde(rename = "potential_start_J")]
     pub potential_start: f64,
     /// Potential energy at the end.
+    #[serde(rename = "potential_end_J")]
     pub potential_end: f64,
 }
 
@@ -201,5 +279,52 @@ mod tests {
         let mut off = l;
         off.copper += 0.1;
         assert!((off.relative_residual() + 0.1 / 10.1).abs() < 1e-3);
+    }
+
+    #[test]
+    fn faults_parse_counted_from_one() {
+        let f: Fault = "1:locked:5".parse().unwrap();
+        assert_eq!(
+            f,
+            Fault {
+                motor: 0,
+                kind: MotorStatus::Locked,
+                at: 5.0,
+                detection_delay: Fault::DETECTION_DELAY,
+            }
+        );
+        assert_eq!(
+            "2:short:0.5".parse::<Fault>().unwrap().kind,
+            MotorStatus::ShortCircuit
+        );
+        assert_eq!("1:locked".parse::<Fault>(), Err(FaultParseError::Shape));
+        assert_eq!(
+            "0:open:1".parse::<Fault>(),
+            Err(FaultParseError::Motor("0".into()))
+        );
+        assert_eq!(
+            "1:stuck:1".parse::<Fault>(),
+            Err(FaultParseError::Kind("stuck".into()))
+        );
+        assert_eq!(
+            "1:open:inf".parse::<Fault>(),
+            Err(FaultParseError::Time("inf".into()))
+        );
+        assert_eq!(
+            FaultParseError::Kind("stuck".into()).to_string(),
+            "kind `stuck` (expected locked, open or short)"
+        );
+    }
+
+    #[test]
+    fn the_ledger_serializes_with_units() {
+        let l = EnergyLedger {
+            copper: 2.5,
+            ..Default::default()
+        };
+        let v = serde_json::to_value(l).unwrap();
+        assert_eq!(v["copper_J"], 2.5);
+        assert_eq!(v.as_object().map(|o| o.len()), Some(12));
+        assert!(v.as_object().unwrap().keys().all(|k| k.ends_with("_J")));
     }
 }

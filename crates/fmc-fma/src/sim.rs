@@ -129,18 +129,23 @@ pub struct Sample {
     pub qd_null: [f64; MAX_MOTORS],
 }
 
-/// Error statistics over one window of the run.
+/// Error statistics over one window of the run. Serialized with the unit in every key
+/// (`pos_max_rad`, `vel_rms_rad_per_s`, ...).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Window {
     /// Samples in the window.
     pub samples: usize,
     /// Largest absolute position error, rad.
+    #[serde(rename = "pos_max_rad")]
     pub pos_max: f64,
     /// RMS position error, rad.
+    #[serde(rename = "pos_rms_rad")]
     pub pos_rms: f64,
     /// Largest absolute velocity error, rad/s.
+    #[serde(rename = "vel_max_rad_per_s")]
     pub vel_max: f64,
     /// RMS velocity error, rad/s.
+    #[serde(rename = "vel_rms_rad_per_s")]
     pub vel_rms: f64,
 }
 
@@ -187,7 +192,10 @@ impl WindowAcc {
 /// feed, which is what a deburring pass must hold. `position_performance` is the other
 /// reading the thesis's pairing "95 % ≈ 0.005 rad" allows, `1 − max|e| / 0.1 rad`; the
 /// thesis's second pair (84 % ≈ 0.025 rad) fits neither with the same scale.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+///
+/// *Serialized* with the unit in every key (`degraded_time_s`, `mean_speed_rad_per_s`,
+/// ...) and the prime-mover arrays cut to their `n_motors` valid entries.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Summary {
     /// Number of prime movers.
     pub n_motors: usize,
@@ -244,6 +252,54 @@ pub struct Summary {
     pub final_voltage: [f64; MAX_MOTORS],
     /// Errors from 0.5 s after a fault to the end of the task (zeros without a fault).
     pub after_fault: Window,
+}
+
+impl Serialize for Summary {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let n = self.n_motors.min(MAX_MOTORS);
+        let mut o = s.serialize_struct("Summary", 27)?;
+        o.serialize_field("n_motors", &self.n_motors)?;
+        o.serialize_field("all", &self.all)?;
+        o.serialize_field("small", &self.small)?;
+        o.serialize_field("large", &self.large)?;
+        o.serialize_field("after_fault", &self.after_fault)?;
+        o.serialize_field(
+            "tracking_performance_small",
+            &self.tracking_performance_small,
+        )?;
+        o.serialize_field(
+            "tracking_performance_large",
+            &self.tracking_performance_large,
+        )?;
+        o.serialize_field(
+            "position_performance_small",
+            &self.position_performance_small,
+        )?;
+        o.serialize_field(
+            "position_performance_large",
+            &self.position_performance_large,
+        )?;
+        o.serialize_field("degraded_time_s", &self.degraded_time)?;
+        o.serialize_field("mean_speed_rad_per_s", &self.mean_speed[..n])?;
+        o.serialize_field("velocity_ratio", &self.velocity_ratio)?;
+        o.serialize_field("mean_torque_Nm", &self.mean_torque[..n])?;
+        o.serialize_field("torque_ratio", &self.torque_ratio)?;
+        o.serialize_field("mean_drive_torque_Nm", &self.mean_drive_torque[..n])?;
+        o.serialize_field("drive_torque_ratio", &self.drive_torque_ratio)?;
+        o.serialize_field("peak_voltage_V", &self.peak_voltage[..n])?;
+        o.serialize_field("peak_current_A", &self.peak_current[..n])?;
+        o.serialize_field("rms_current_A", &self.rms_current[..n])?;
+        o.serialize_field("pvke", &self.pvke)?;
+        o.serialize_field("pvke_time_mean", &self.pvke_time_mean)?;
+        o.serialize_field("pvke_min", &self.pvke_min)?;
+        o.serialize_field("pvke_max", &self.pvke_max)?;
+        o.serialize_field("weight_switches", &self.weight_switches)?;
+        o.serialize_field("final_q_rad", &self.final_q)?;
+        o.serialize_field("final_error_rad", &self.final_error)?;
+        o.serialize_field("final_voltage_V", &self.final_voltage[..n])?;
+        o.end()
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default)]

@@ -11,6 +11,9 @@
 //!   ([`solve_ik`], [`ik_step`]) and the closed form for the PowerCube's spherical-wrist
 //!   geometry ([`PowerCubeIk`]).
 //! * [`manipulability`], [`condition_number`] and [`singular_values`] of a Jacobian.
+//! * Reports with a text form (`Display`) and a JSON form (`Serialize`): the pose
+//!   ([`PoseReport`]), the Jacobian ([`JacobianReport`]) and an inverse-kinematics
+//!   solution by either solver ([`IkReport::solve`]).
 //!
 //! The model/data split follows Pinocchio: a [`Chain`] is immutable and shared; a
 //! [`ChainData`] is the preallocated workspace the algorithms write into. Nothing
@@ -43,6 +46,7 @@ mod hessian;
 mod ik;
 mod jacobian;
 mod manipulability;
+mod report;
 
 pub use analytic::{IkSolutions, PowerCubeIk};
 pub use chain::{Chain, ChainJoint};
@@ -53,3 +57,4 @@ pub use hessian::{compute_hessian, point_hessian};
 pub use ik::{IkOptions, IkResidual, IkSolution, ik_step, solve_ik};
 pub use jacobian::{Frame, compute_jacobian, point_jacobian, point_translational_jacobian};
 pub use manipulability::{condition_number, manipulability, singular_values};
+pub use report::{IkMethod, IkReport, JacobianReport, PoseIkError, PoseReport, mid_range};

@@ -60,6 +60,7 @@
 mod error;
 mod model;
 pub mod options;
+mod summary;
 pub mod toml_format;
 pub mod urdf;
 mod validate;
@@ -74,6 +75,7 @@ pub use options::{
     LoadOptions, LoadReport, Loaded, LockSource, LockedJoint, MergePlace, MergedLink, load_with,
     load_with_report,
 };
+pub use summary::ModelSummary;
 pub use toml_format::load_toml;
 pub use urdf::load_urdf;
 

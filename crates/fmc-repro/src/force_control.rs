@@ -5,7 +5,7 @@
 //! regulation overshoot; every experiment's metrics and stop reason; their series as CSV,
 //! a JSON summary and the figures of [`crate::plot::experiment_figures`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::ReproError;
 use crate::experiments::{self, Experiment, GainReading};
@@ -526,6 +526,88 @@ pub fn run_with(
     environments: &Path,
 ) -> Result<Vec<Experiment>, ReproError> {
     experiments::force_control_with(robot, options, environments)
+}
+
+/// The inputs of the chapter-4 experiments: the robot file and the folder of the test
+/// surfaces.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Inputs {
+    /// The robot file.
+    pub robot: PathBuf,
+    /// The folder with `compliant-scale.toml` and `cork-pad.toml`.
+    pub environments: PathBuf,
+}
+
+impl Inputs {
+    /// `robot` and `environments` where given, else [`crate::ROBOT_FIXTURE`] and
+    /// [`crate::ENVIRONMENTS_FIXTURE`] found by `find` (a fixture path relative to the
+    /// fixtures directory, to a path or an error).
+    ///
+    /// # Errors
+    /// `find`'s error for a default it cannot find.
+    ///
+    /// ```
+    /// use std::path::{Path, PathBuf};
+    /// use fmc_repro::force_control::Inputs;
+    /// let find = |rel: &str| Ok::<_, ()>(Path::new("/fixtures").join(rel));
+    /// let i = Inputs::resolve(Some(Path::new("arm.urdf")), None, find)?;
+    /// assert_eq!(i.robot, PathBuf::from("arm.urdf"));
+    /// assert_eq!(i.environments, PathBuf::from("/fixtures/environments"));
+    /// # Ok::<(), ()>(())
+    /// ```
+    pub fn resolve<E>(
+        robot: Option<&Path>,
+        environments: Option<&Path>,
+        find: impl Fn(&str) -> Result<PathBuf, E>,
+    ) -> Result<Inputs, E> {
+        let or_find = |p: Option<&Path>, rel| p.map_or_else(|| find(rel), |p| Ok(p.to_path_buf()));
+        Ok(Inputs {
+            robot: or_find(robot, crate::ROBOT_FIXTURE)?,
+            environments: or_find(environments, crate::ENVIRONMENTS_FIXTURE)?,
+        })
+    }
+}
+
+/// The experiments as text: one line per run with its metrics and why it stopped, then
+/// table 6-3 with the thesis's values and this reproduction's under both readings of the
+/// gain unit.
+#[derive(Debug, Clone, Copy)]
+pub struct Listing<'a>(pub &'a [Experiment]);
+
+impl std::fmt::Display for Listing<'_> {
+    fn fmt(&self, out: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let exps = self.0;
+        writeln!(
+            out,
+            "chapter-4 experiments on the simulated testbed ({} runs; -mm-per-n: the gains read \
+             as mm/N per cycle instead of mm/lbf per cycle)",
+            exps.len()
+        )?;
+        for e in exps {
+            let m = e
+                .metrics
+                .iter()
+                .map(|(k, v)| format!("{k} {}", show_metric(k, *v)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            writeln!(out, "  {:<44} {m} ({})", e.name, e.stopped)?;
+        }
+        writeln!(
+            out,
+            "table 6-3 (thesis | fmc, mm/lbf per cycle | fmc, mm/N per cycle):"
+        )?;
+        for row in TABLE_6_3 {
+            writeln!(
+                out,
+                "  {:<78} {:<24} | {:<34} | {}",
+                row.quantity,
+                row.thesis_text,
+                row_text(row, exps, GainReading::MmPerLbf),
+                row_text(row, exps, GainReading::MmPerN)
+            )?;
+        }
+        Ok(())
+    }
 }
 
 /// The value of metric `key` of experiment `name` (`None` if either is missing or the
@@ -1180,6 +1262,35 @@ mod tests {
             series: vec![vec![0.0, 1.0], vec![0.1, 2.5]],
             robot: "powercube-6dof".into(),
         }
+    }
+
+    #[test]
+    fn the_listing_has_a_line_per_run_and_table_6_3() {
+        let exps = [exp(
+            "accommodation",
+            None,
+            vec![("peak_force_N", Some(12.5))],
+        )];
+        let text = Listing(&exps).to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines[0].starts_with("chapter-4 experiments on the simulated testbed (1 runs;"));
+        assert!(lines[1].starts_with("  accommodation "), "{}", lines[1]);
+        assert!(lines[1].ends_with(" (completed)"), "{}", lines[1]);
+        assert_eq!(lines.len(), 3 + TABLE_6_3.len());
+    }
+
+    #[test]
+    fn inputs_default_to_the_fixtures() {
+        let find = |rel: &str| Ok::<_, String>(PathBuf::from("/f").join(rel));
+        let i = Inputs::resolve(None, None, find).unwrap();
+        assert_eq!(i.robot, PathBuf::from("/f/robots/powercube.toml"));
+        assert!(crate::DEFAULT_ROBOT.ends_with(crate::ROBOT_FIXTURE));
+        assert!(crate::DEFAULT_ENVIRONMENTS.ends_with(crate::ENVIRONMENTS_FIXTURE));
+        let missing = |rel: &str| Err::<PathBuf, _>(rel.to_string());
+        assert_eq!(
+            Inputs::resolve(Some(Path::new("a.toml")), None, missing),
+            Err("environments".to_string())
+        );
     }
 
     #[test]

@@ -55,6 +55,10 @@ pub const DEFAULT_ROBOT: &str = "fixtures/robots/powercube.toml";
 /// The folder of the chapter-4 test surfaces, `compliant-scale.toml` and `cork-pad.toml`
 /// (relative to the workspace root).
 pub const DEFAULT_ENVIRONMENTS: &str = "fixtures/environments";
+/// [`DEFAULT_ROBOT`] inside the fixtures directory.
+pub const ROBOT_FIXTURE: &str = "robots/powercube.toml";
+/// [`DEFAULT_ENVIRONMENTS`] inside the fixtures directory.
+pub const ENVIRONMENTS_FIXTURE: &str = "environments";
 
 /// A registered reproduction: its name (the folder under the report directory and the
 /// name of its `fmc reproduce` command), what it reproduces, and the function that writes
@@ -76,14 +80,11 @@ pub const ALL: &[Entry] = &[
         name: "force-control",
         about: "chapter-4 force-control experiments, table 6-3",
         run: |dir, _| {
-            let exps =
-                force_control::run(Path::new(DEFAULT_ROBOT), Path::new(DEFAULT_ENVIRONMENTS))?;
-            force_control::write_into(dir, &exps)?;
-            Ok(format!(
-                "force-control: {} experiments, series in {}",
-                exps.len(),
-                dir.display()
-            ))
+            force_control_into(
+                dir,
+                Path::new(DEFAULT_ROBOT),
+                Path::new(DEFAULT_ENVIRONMENTS),
+            )
         },
     },
     Entry {
@@ -95,6 +96,38 @@ pub const ALL: &[Entry] = &[
         },
     },
 ];
+
+impl Entry {
+    /// Runs this reproduction into `dir` as [`Entry::run`] does, the chapter-4
+    /// experiments on `inputs` instead of the files under the workspace root.
+    ///
+    /// # Errors
+    /// The reproduction's.
+    pub fn run_on(
+        &self,
+        dir: &Path,
+        inputs: &force_control::Inputs,
+        progress: Progress<'_>,
+    ) -> Result<String, ReproError> {
+        if self.name == "force-control" {
+            force_control_into(dir, &inputs.robot, &inputs.environments)
+        } else {
+            (self.run)(dir, progress)
+        }
+    }
+}
+
+/// The chapter-4 experiments on `robot` and `environments`, written into `dir`; the
+/// one-line summary.
+fn force_control_into(dir: &Path, robot: &Path, environments: &Path) -> Result<String, ReproError> {
+    let exps = force_control::run(robot, environments)?;
+    force_control::write_into(dir, &exps)?;
+    Ok(format!(
+        "force-control: {} experiments, series in {}",
+        exps.len(),
+        dir.display()
+    ))
+}
 
 fn io_error(action: &'static str, path: &Path, e: &std::io::Error) -> ReproError {
     ReproError::Io {
