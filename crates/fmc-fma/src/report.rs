@@ -327,7 +327,7 @@ pub struct PerRegion {
 }
 
 impl PerRegion {
-    fn from(v: [f64; 3]) -> PerRegion {
+    fn of(v: [f64; 3]) -> PerRegion {
         PerRegion {
             c: v[0],
             e: v[1],
@@ -406,7 +406,7 @@ impl EnvelopeReport {
         let started = Instant::now();
         let grid = act.envelope(&spec, &nominal, progress)?;
         let elapsed = started.elapsed().as_secs_f64();
-        let per = |f: &dyn Fn(Region) -> f64| PerRegion::from(Region::ATTAINABLE.map(f));
+        let per = |f: &dyn Fn(Region) -> f64| PerRegion::of(Region::ATTAINABLE.map(f));
         let report = EnvelopeReport {
             class,
             nodes: nodes * nodes,
@@ -433,7 +433,7 @@ impl EnvelopeReport {
     ) -> Result<(), FmaError> {
         let (c, outside) = grid.coverage(points)?;
         self.coverage = Some(Coverage {
-            regions: PerRegion::from(c),
+            regions: PerRegion::of(c),
             outside,
         });
         Ok(())
