@@ -35,12 +35,12 @@ pub struct Fault {
 }
 
 impl Fault {
-    /// The detection delay of a parsed fault ([`Fault::from_str`]), s: 20 ms.
+    /// The detection delay of a parsed fault (`Fault`'s `FromStr`), s: 20 ms.
     pub const DETECTION_DELAY: f64 = 0.02;
 }
 
-/// Why a fault text ([`Fault::from_str`]) was refused; each message reads after the
-/// name of the setting it came from (`--fault motor `0`: ...`).
+/// Why a fault text (`Fault`'s `FromStr`) was refused; each message reads after the
+/// name of the setting it came from (e.g. `--fault`).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FaultParseError {

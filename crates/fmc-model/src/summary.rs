@@ -20,7 +20,7 @@ use crate::options::{LoadReport, LockSource};
 /// ```
 /// use fmc_model::{LoadReport, ModelSummary, RobotModel};
 ///
-/// let text = "name = \"one\"\n[[joint]]\nname = \"j\"\n[[link]]\nmass = 2.0\n";
+/// let text = "name = \"one\"\n[[joint]]\nname = \"j\"\n[[link]]\nmass = 2.0\ninertia_diag = [0.1, 0.1, 0.1]\n";
 /// let model = RobotModel::from_toml_str(text, None)?;
 /// let report = LoadReport {
 ///     root: None,
