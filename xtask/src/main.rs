@@ -44,6 +44,8 @@ mod models;
 mod pinocchio;
 mod recording;
 mod rt_jitter;
+#[cfg(test)]
+mod rust_source;
 mod tidy;
 
 use std::path::{Path, PathBuf};

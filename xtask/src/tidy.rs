@@ -104,6 +104,37 @@ mod tests {
         }
     }
 
+    /// The `fmc` CLI parses arguments and prints: the behaviour of every command lives in
+    /// the libraries (so a Rust or Python user of them gets it too). Its size and the
+    /// length of its functions are the measure that holds it there.
+    #[test]
+    fn the_cli_only_parses_and_prints() {
+        const MAX_LINES: usize = 4_000;
+        const MAX_FUNCTION_LINES: usize = 80;
+        let src = root().join("crates/fmc-cli/src");
+        let mut total = 0;
+        let mut long = Vec::new();
+        for file in walk(&src) {
+            let text = std::fs::read_to_string(&file).unwrap();
+            total += crate::rust_source::non_test_lines(&text);
+            for (name, line, len) in crate::rust_source::functions(&text) {
+                if len > MAX_FUNCTION_LINES {
+                    let shown = file.strip_prefix(root()).unwrap_or(&file).display();
+                    long.push(format!("{shown}:{line}: fn {name} is {len} lines"));
+                }
+            }
+        }
+        assert!(
+            total < MAX_LINES,
+            "crates/fmc-cli/src holds {total} lines outside tests (at most {MAX_LINES}): move behaviour into the libraries"
+        );
+        assert!(
+            long.is_empty(),
+            "CLI functions over {MAX_FUNCTION_LINES} lines:\n  {}",
+            long.join("\n  ")
+        );
+    }
+
     /// One row of the table of allowed dependency edges in docs/architecture.md.
     struct Allowed {
         /// Index of the crate's layer, from the bottom.
@@ -158,7 +189,7 @@ mod tests {
         let mut out = BTreeMap::new();
         for (krate, layer, deps) in &rows {
             let mut set = BTreeSet::new();
-            for d in deps {
+            for d in deps.iter().filter(|d| !d.starts_with("not ")) {
                 if d == "*" {
                     set.extend(
                         rows.iter()
@@ -168,6 +199,10 @@ mod tests {
                 } else {
                     set.insert(d.clone());
                 }
+            }
+            // `not X` takes a crate out of what the row's `*` allowed.
+            for d in deps.iter().filter_map(|d| d.strip_prefix("not ")) {
+                set.remove(&name(d));
             }
             out.insert(
                 krate.clone(),
@@ -261,6 +296,7 @@ mod tests {
         assert!(!sim.deps.contains("fmc-control") && !sim.deps.contains("fmc-task"));
         let cli = &allowed["fmc-cli"];
         assert!(cli.deps.contains("fmc-repro") && cli.deps.contains("fmc-math"));
+        assert!(!cli.deps.contains("fmc-control") && !cli.deps.contains("fmc-sim"));
         assert!(!cli.deps.contains("fmc-testkit"));
         assert!(allowed["fmc-math"].deps.is_empty());
         assert!(allowed["fmc-math"].layer < allowed["fmc-sim"].layer);
