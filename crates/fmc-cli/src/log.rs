@@ -98,49 +98,9 @@ pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
         LogCommand::Info(a) => {
             let r = Recording::open(&a.file)?;
             if a.json {
-                let topics: Vec<_> = r
-                    .topics()
-                    .iter()
-                    .map(|t| {
-                        serde_json::json!({
-                            "topic": t.topic, "schema": t.schema, "encoding": t.encoding,
-                            "messages": t.messages,
-                            "first_s": t.first_ns as f64 * 1e-9, "last_s": t.last_ns as f64 * 1e-9,
-                        })
-                    })
-                    .collect();
-                let v = serde_json::json!({
-                    "schema": "fmc/log-info/v1",
-                    "file": a.file.display().to_string(),
-                    "duration_s": r.duration_s(),
-                    "metadata": r.metadata(),
-                    "topics": topics,
-                });
-                writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
-                return Ok(());
-            }
-            writeln!(out, "{}: {:.3} s", a.file.display(), r.duration_s())?;
-            for (k, v) in r.metadata() {
-                writeln!(out, "  {k:<22} {v}")?;
-            }
-            writeln!(
-                out,
-                "  {:<22} {:>9}  {:<22} schema",
-                "topic", "messages", "first .. last (s)"
-            )?;
-            for t in r.topics() {
-                writeln!(
-                    out,
-                    "  {:<22} {:>9}  {:<22} {}",
-                    t.topic,
-                    t.messages,
-                    format!(
-                        "{:.3} .. {:.3}",
-                        t.first_ns as f64 * 1e-9,
-                        t.last_ns as f64 * 1e-9
-                    ),
-                    t.schema
-                )?;
+                writeln!(out, "{}", serde_json::to_string_pretty(&r.info().to_json())?)?;
+            } else {
+                write!(out, "{}", r.info())?;
             }
             Ok(())
         }
@@ -151,15 +111,8 @@ pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
             let r = Recording::open(&a.file)?;
             let csv = conventional_csv(&r.csv(&a.topic)?);
             match &a.out {
-                Some(p) => {
-                    let name = p
-                        .file_name()
-                        .map_or_else(|| "export".into(), |n| n.to_string_lossy().into_owned());
-                    let tmp = p.with_file_name(format!(".{name}.partial"));
-                    std::fs::write(&tmp, &csv)
-                        .with_context(|| format!("writing {}", tmp.display()))?;
-                    std::fs::rename(&tmp, p).with_context(|| format!("writing {}", p.display()))?;
-                }
+                Some(p) => fmc_math::files::write_atomic(p, csv.as_bytes())
+                    .with_context(|| format!("writing {}", p.display()))?,
                 None => out.write_all(csv.as_bytes())?,
             }
             Ok(())

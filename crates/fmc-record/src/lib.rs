@@ -44,7 +44,7 @@ mod schema;
 mod writer;
 
 pub use error::RecordError;
-pub use reader::{MAX_RECORDING_BYTES, Recording, TopicInfo};
+pub use reader::{MAX_RECORDING_BYTES, Recording, RecordingInfo, TopicInfo};
 pub use sample::{CycleSample, MAX_JOINTS};
 pub use schema::{CHANNELS, RUN_END_CHANNEL, TOPICS, Topic, messages, run_end};
 pub use writer::{Recorder, RecordingSummary, RunInfo};

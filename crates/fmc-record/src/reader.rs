@@ -226,3 +226,71 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
         other => out.push((prefix.to_string(), other.to_string())),
     }
 }
+
+/// What `fmc log info` shows of a recording ([`Recording::info`]): its file, duration,
+/// metadata and topics, as text ([`std::fmt::Display`]) or as the JSON document
+/// `fmc/log-info/v1` ([`RecordingInfo::to_json`]).
+#[derive(Debug, Clone, Copy)]
+pub struct RecordingInfo<'a>(&'a Recording);
+
+impl Recording {
+    /// The recording's [`RecordingInfo`].
+    pub fn info(&self) -> RecordingInfo<'_> {
+        RecordingInfo(self)
+    }
+}
+
+impl RecordingInfo<'_> {
+    /// The JSON document `fmc/log-info/v1`: `file`, `duration_s`, `metadata` and per
+    /// topic its name, schema, encoding, message count and first/last log time, s.
+    pub fn to_json(&self) -> Value {
+        let r = self.0;
+        let topics: Vec<Value> = r
+            .topics()
+            .iter()
+            .map(|t| {
+                serde_json::json!({
+                    "topic": t.topic, "schema": t.schema, "encoding": t.encoding,
+                    "messages": t.messages,
+                    "first_s": t.first_ns as f64 * 1e-9, "last_s": t.last_ns as f64 * 1e-9,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "schema": "fmc/log-info/v1",
+            "file": r.path.display().to_string(),
+            "duration_s": r.duration_s(),
+            "metadata": r.metadata(),
+            "topics": topics,
+        })
+    }
+}
+
+impl std::fmt::Display for RecordingInfo<'_> {
+    /// The file and duration, the metadata one key a line, then one line a topic.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = self.0;
+        writeln!(f, "{}: {:.3} s", r.path.display(), r.duration_s())?;
+        for (k, v) in r.metadata() {
+            writeln!(f, "  {k:<22} {v}")?;
+        }
+        writeln!(
+            f,
+            "  {:<22} {:>9}  {:<22} schema",
+            "topic", "messages", "first .. last (s)"
+        )?;
+        for t in r.topics() {
+            let span = format!(
+                "{:.3} .. {:.3}",
+                t.first_ns as f64 * 1e-9,
+                t.last_ns as f64 * 1e-9
+            );
+            writeln!(
+                f,
+                "  {:<22} {:>9}  {:<22} {}",
+                t.topic, t.messages, span, t.schema
+            )?;
+        }
+        Ok(())
+    }
+}
