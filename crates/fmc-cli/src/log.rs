@@ -98,7 +98,11 @@ pub fn run(cmd: LogCommand, out: &mut impl Write) -> Result<()> {
         LogCommand::Info(a) => {
             let r = Recording::open(&a.file)?;
             if a.json {
-                writeln!(out, "{}", serde_json::to_string_pretty(&r.info().to_json())?)?;
+                writeln!(
+                    out,
+                    "{}",
+                    serde_json::to_string_pretty(&r.info().to_json())?
+                )?;
             } else {
                 write!(out, "{}", r.info())?;
             }

@@ -4,7 +4,7 @@
 
 use fmc_devices::{CanFrame, CanId};
 use fmc_powercube::bus::socketcand::proto::{
-    Message, Timestamp, WireFrame, format_frame, format_send, parse,
+    Message, WireTimestamp, WireFrame, format_frame, format_send, parse,
 };
 use fmc_powercube::codec::{
     BaudCode, BroadcastCommand, Command, DataType, HostMessage, ModuleId, ModuleMessage, Motion,
@@ -148,7 +148,7 @@ proptest! {
         let id = if ext { id } else { id & 0x7ff };
         let f = WireFrame::new(id, ext, &data).unwrap();
         let mut buf = [0u8; 64];
-        let ts = Timestamp { secs: u64::from(secs), micros };
+        let ts = WireTimestamp { secs: u64::from(secs), micros };
         let n = format_frame(&f, ts, &mut buf);
         prop_assert_eq!(parse(&buf[..n]), Ok(Message::Frame { frame: f, timestamp: ts }));
         let n = format_send(&f, &mut buf);

@@ -15,7 +15,7 @@
 //!   choice); environment files ([`EnvironmentFile`], `fixtures/environments/*.toml`).
 //! * An external hand force ([`ExternalForce`]) for the accommodation experiments.
 //! * Devices: [`SimFtSensor`] (sensor-frame readings with the appendix-E mount, tool
-//!   weight, bias and seeded noise at SNR 75) and [`SimArm`]; scheduled [`Faults`]
+//!   weight, bias and seeded noise at SNR 75) and [`WorldArm`]; scheduled [`FaultPlan`]
 //!   (stale stream, NaN, device faults).
 //!
 //! Everything runs on simulated time and is deterministic for a given seed.
@@ -60,6 +60,6 @@ pub use error::SimError;
 pub use fmc_signal::SplitMix64;
 pub use plant::{JointTarget, Plant, RigidPlant, ServoParams, ServoPlant};
 pub use world::{
-    ExternalForce, Faults, Fidelity, STREAM_QUEUE_LEN, SensorModel, SharedWorld, SimArm,
-    SimFtSensor, Testbed, World, WorldConfig, nominal_q,
+    ExternalForce, FaultPlan, Fidelity, STREAM_QUEUE_LEN, SensorModel, SharedWorld, SimFtSensor,
+    Testbed, World, WorldArm, WorldConfig, nominal_q,
 };

@@ -117,7 +117,7 @@ impl SensorModel {
 
 /// Scheduled faults, by device read count (1-based: the `n`-th read).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Faults {
+pub struct FaultPlan {
     /// From this sensor read on, the sensor repeats its last sample (stale stream).
     pub sensor_stale_from: Option<u64>,
     /// This sensor read returns NaN on every axis.
@@ -160,8 +160,8 @@ pub struct WorldConfig {
     pub contacts: Vec<ContactPlane>,
     /// The sensor.
     pub sensor: SensorModel,
-    /// Faults.
-    pub faults: Faults,
+    /// Scheduled faults.
+    pub faults: FaultPlan,
 }
 
 /// The nominal PowerCube pose of the experiments: `q = (0, −30, −60, 0, 90, 0)°`, tool at
@@ -186,7 +186,7 @@ pub struct World {
     hand_wrench: Vector6<f64>,
     sensor: SensorModel,
     rng: SplitMix64,
-    faults: Faults,
+    faults: FaultPlan,
     sensor_reads: u64,
     arm_reads: u64,
     last_sample: Option<WrenchSample>,
@@ -387,13 +387,13 @@ impl World {
     }
 
     /// The scheduled faults.
-    pub fn faults(&self) -> Faults {
+    pub fn faults(&self) -> FaultPlan {
         self.faults
     }
 
     /// Replaces the scheduled faults (read counts go on: schedule from
     /// [`World::sensor_reads`] / [`World::arm_reads`] for "from now").
-    pub fn set_faults(&mut self, faults: Faults) {
+    pub fn set_faults(&mut self, faults: FaultPlan) {
         self.faults = faults;
     }
 
@@ -545,13 +545,13 @@ impl ForceTorqueSensor for SimFtSensor {
 /// commands set the plant's joint targets; non-finite values never exist (checked
 /// [`fmc_devices::JointCommand`]s).
 #[derive(Debug, Clone)]
-pub struct SimArm(pub SharedWorld);
+pub struct WorldArm(pub SharedWorld);
 
-impl ErrorType for SimArm {
+impl ErrorType for WorldArm {
     type Error = ErrorKind;
 }
 
-impl Arm for SimArm {
+impl Arm for WorldArm {
     fn dof(&self) -> usize {
         self.0.borrow().chain.dof()
     }
@@ -619,8 +619,8 @@ impl Testbed {
     }
 
     /// An arm handle.
-    pub fn arm(&self) -> SimArm {
-        SimArm(self.world.clone())
+    pub fn arm(&self) -> WorldArm {
+        WorldArm(self.world.clone())
     }
 
     /// Advances the world by `dt`.
@@ -678,7 +678,7 @@ mod tests {
                 substep: 1e-3,
                 contacts,
                 sensor,
-                faults: Faults::default(),
+                faults: FaultPlan::default(),
             },
         )
         .unwrap()

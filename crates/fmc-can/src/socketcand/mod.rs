@@ -33,8 +33,7 @@ use fmc_devices::{
 use thiserror::Error;
 
 use self::proto::{
-    Framer, Message, Simple, Timestamp as WireTimestamp, WireFrame, format_frame, format_send,
-    parse,
+    Framer, Message, Simple, WireFrame, WireTimestamp, format_frame, format_send, parse,
 };
 use crate::virtual_bus::{NodeCloser, VirtualBus, VirtualNode};
 use crate::{AcceptanceFilter, CanFilter, Timestamped};

@@ -4,12 +4,12 @@
 //! `fuzz/fuzz_targets/socketcand_parser.rs`).
 //!
 //! ```
-//! use fmc_can::socketcand::proto::{Message, Timestamp, WireFrame, format_frame, parse};
+//! use fmc_can::socketcand::proto::{Message, WireTimestamp, WireFrame, format_frame, parse};
 //! let f = WireFrame::standard(0x0a3, &[0x0a, 0x1d, 0x38, 0x46]).unwrap();
 //! let mut buf = [0u8; 64];
-//! let n = format_frame(&f, Timestamp { secs: 1_700_000_000, micros: 42 }, &mut buf);
+//! let n = format_frame(&f, WireTimestamp { secs: 1_700_000_000, micros: 42 }, &mut buf);
 //! assert_eq!(&buf[..n], b"< frame 0A3 1700000000.000042 0A1D3846 >");
-//! assert_eq!(parse(&buf[..n]), Ok(Message::Frame { frame: f, timestamp: Timestamp { secs: 1_700_000_000, micros: 42 } }));
+//! assert_eq!(parse(&buf[..n]), Ok(Message::Frame { frame: f, timestamp: WireTimestamp { secs: 1_700_000_000, micros: 42 } }));
 //! // python-can's send form: lowercase, unpadded, space-separated.
 //! assert_eq!(parse(b"< send 50B 4 1 95 a ff >"), Ok(Message::Send(WireFrame::standard(0x50b, &[1, 0x95, 0x0a, 0xff]).unwrap())));
 //! ```
@@ -86,7 +86,7 @@ impl WireFrame {
 
 /// A timestamp as `< frame >` prints it: seconds and microseconds (6 digits).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub struct Timestamp {
+pub struct WireTimestamp {
     /// Whole seconds (Unix time for socketcand).
     pub secs: u64,
     /// Microseconds, 0..=999 999.
@@ -121,7 +121,7 @@ pub enum Message<'a> {
         /// The frame.
         frame: WireFrame,
         /// Server timestamp.
-        timestamp: Timestamp,
+        timestamp: WireTimestamp,
     },
     /// `< error … >`, with the text after `error`.
     Error(&'a str),
@@ -229,7 +229,7 @@ fn parse_id(tok: &str, field: &'static str) -> Result<(u32, bool), ParseError> {
     Ok((id, extended))
 }
 
-fn parse_timestamp(tok: &str) -> Option<Timestamp> {
+fn parse_timestamp(tok: &str) -> Option<WireTimestamp> {
     let (s, us) = match tok.split_once('.') {
         Some((s, us)) => (s, us),
         None => (tok, ""),
@@ -245,7 +245,7 @@ fn parse_timestamp(tok: &str) -> Option<Timestamp> {
     for (i, b) in us.bytes().take(6).enumerate() {
         micros += u32::from(b - b'0') * 10u32.pow(5 - i as u32);
     }
-    Some(Timestamp { secs, micros })
+    Some(WireTimestamp { secs, micros })
 }
 
 /// Parses one message (with its `<` and `>`).
@@ -382,7 +382,7 @@ fn write_id(c: &mut Cursor<'_>, f: &WireFrame) {
 /// Formats `< frame ID SECS.USECS DATA >` exactly as socketcand's RAW mode (§3.1: `%03X`
 /// or `%08X`, 6-digit microseconds, contiguous uppercase data, two spaces before `>` for
 /// an empty payload) into `out` (64 bytes suffice); returns the length.
-pub fn format_frame(f: &WireFrame, ts: Timestamp, out: &mut [u8]) -> usize {
+pub fn format_frame(f: &WireFrame, ts: WireTimestamp, out: &mut [u8]) -> usize {
     let mut c = Cursor { buf: out, n: 0 };
     let _ = c.write_all(b"< frame ");
     write_id(&mut c, f);
@@ -437,7 +437,7 @@ mod tests {
             parse(&m),
             Ok(Message::Frame {
                 frame: WireFrame::standard(0x123, &[0x1a, 0x22, 0x03, 0x44]).unwrap(),
-                timestamp: Timestamp {
+                timestamp: WireTimestamp {
                     secs: 23,
                     micros: 424_242
                 }
@@ -515,7 +515,7 @@ mod tests {
             let f = WireFrame::new(id, ext, data).unwrap();
             let n = format_send(&f, &mut buf);
             assert_eq!(parse(&buf[..n]), Ok(Message::Send(f)));
-            let ts = Timestamp {
+            let ts = WireTimestamp {
                 secs: u64::from(id),
                 micros: 999_999,
             };
@@ -530,7 +530,7 @@ mod tests {
         }
         let n = format_frame(
             &WireFrame::standard(0x123, &[]).unwrap(),
-            Timestamp::default(),
+            WireTimestamp::default(),
             &mut buf,
         );
         assert_eq!(&buf[..n], b"< frame 123 0.000000  >");
