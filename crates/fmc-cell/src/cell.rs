@@ -16,7 +16,7 @@ use fmc_math::nalgebra::Vector3;
 use fmc_model::RobotModel;
 use fmc_signal::{BiasEstimator6, BiasProgress};
 
-use crate::erased::{DynArm, DynPacer, DynSensor};
+use crate::erased::{DynPacer, DynSensor};
 use crate::error::{BiasError, CellError, StartError, StartOrigin, Unsupported};
 use crate::file::CellSpec;
 
@@ -155,7 +155,7 @@ pub struct Cell {
     pub(crate) model: RobotModel,
     pub(crate) chain: Chain,
     pub(crate) ft: FtPipeline<DynSensor>,
-    pub(crate) arm: DynArm,
+    pub(crate) arm: crate::backend::CellArm,
     pub(crate) pacer: DynPacer,
     pub(crate) clock: AnyClock,
     pub(crate) truth: Option<Box<dyn GroundTruth>>,
@@ -167,8 +167,6 @@ pub struct Cell {
     pub(crate) scheduled: Vec<(u64, InjectedFault)>,
     /// Simulators and servers that must live as long as the cell.
     pub(crate) _keep: Vec<Box<dyn Any>>,
-    /// A hardware cell's chain, for the motion guard of its runs (`None`: simulated).
-    pub(crate) guarded: Option<crate::backend::hardware::SharedChain>,
     /// Raised: the hardware run in progress stops ([`Cell::stop_signal`]).
     pub(crate) stop: fmc_rt::StopSignal,
 }
@@ -270,7 +268,7 @@ impl Cell {
         let model = fmc_model::load_with(&robot, &spec.robot_options)?;
         let chain = Chain::from_model(&model);
         let start_q = start_joints(spec, &chain)?;
-        let (parts, guarded) = crate::backend::build(spec, &model, &chain, &start_q, world)?;
+        let parts = crate::backend::build(spec, &model, &chain, &start_q, world)?;
         // A hardware cell without a start pose starts where the arm is (read when a run
         // prepares).
         let start_from_arm = !spec.is_simulated() && spec.start_q.is_none();
@@ -308,7 +306,6 @@ impl Cell {
             inject: parts.inject,
             scheduled: Vec::new(),
             _keep: parts.keep,
-            guarded,
             stop: fmc_rt::StopSignal::new(),
         })
     }
@@ -363,7 +360,7 @@ impl Cell {
     }
 
     /// The arm.
-    pub fn arm(&mut self) -> &mut DynArm {
+    pub fn arm(&mut self) -> &mut dyn fmc_devices::Arm<Error = crate::erased::DeviceError> {
         &mut self.arm
     }
 
@@ -639,8 +636,8 @@ impl Cell {
         &mut self,
         timeout: Duration,
     ) -> Result<Option<fmc_control::StopReason>, CellError> {
-        let hardware = self.guarded.clone();
-        if hardware.is_some() {
+        let hardware = self.arm.is_hardware();
+        if hardware {
             crate::backend::hardware::termination();
         }
         let n = self.chain.dof();
@@ -666,12 +663,9 @@ impl Cell {
             self.pacer
                 .wait_until(t)
                 .map_err(dev("waiting for the start pose"))?;
-            if let Some(mut chain) = hardware.clone()
-                && let Some(cause) = crate::backend::hardware::stop_requested(&self.stop)
-            {
+            if hardware && let Some(cause) = crate::backend::hardware::stop_requested(&self.stop) {
                 tracing::warn!(%cause, "stop requested during the move to the start pose");
-                fmc_powercube::guard::Guarded::hold_still(&mut chain)
-                    .map_err(|e| CellError::device("holding the arm", e))?;
+                self.arm.hold_still()?;
                 return Ok(Some(fmc_control::StopReason::Requested));
             }
             self.arm.read(&mut states).map_err(dev("reading the arm"))?;
@@ -724,6 +718,8 @@ impl Cell {
             // blocking read gives (or starts) them.
             let mut idle = 0;
             let s = loop {
+                // A guarded arm waits with the sensor: its watchdog is fed.
+                self.arm.keep_alive()?;
                 if let Some(s) = self.ft.sensor_mut().try_read().map_err(dev)? {
                     break s;
                 }

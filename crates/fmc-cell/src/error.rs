@@ -33,12 +33,24 @@ pub enum CellError {
         reason: FileReason,
     },
     /// A file could not be read.
-    #[error("{path}: {message}")]
+    #[error("{}: {source}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The OS's message.
-        message: String,
+        /// The OS's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A sensor configuration file (a calibration) is not valid: the file and the
+    /// driver's error.
+    #[cfg(feature = "hardware")]
+    #[error("{}: {source}", path.display())]
+    SensorConfig {
+        /// The file.
+        path: PathBuf,
+        /// Why the driver refused it.
+        #[source]
+        source: fmc_ati::AtiError,
     },
     /// The robot model could not be loaded: the loader's error (boxed: it is large).
     #[error("robot model: {0}")]

@@ -285,13 +285,12 @@ impl CellSpec {
     /// and key of a malformed or invalid value.
     pub fn load(path: &Path) -> Result<CellSpec, CellError> {
         // The one bounded reader: at most MAX_FILE_BYTES; the error names the limit.
-        let text =
-            fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES).map_err(|e| {
-                CellError::Io {
-                    path: path.to_path_buf(),
-                    message: e.to_string(),
-                }
-            })?;
+        let text = fmc_math::files::read_to_string_bounded(path, Self::MAX_FILE_BYTES).map_err(
+            |source| CellError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        )?;
         CellSpec::parse(&text, path)
     }
 

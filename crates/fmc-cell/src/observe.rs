@@ -240,55 +240,25 @@ impl RunObserver for Live {
 /// `t`, s from the start of the run, and the tool pose.
 pub type HandPush = Box<dyn FnMut(f64, &Pose) -> Vector6<f64> + Send>;
 
-/// The motion guard of a hardware cell's loop: the modules' comm watchdog armed for the
-/// loop (its exchanges refresh it, and so does every cycle here), the cell's and the
-/// process's stop signals polled before every cycle, the joints held at the end, and the
-/// modules halted if the loop fails or panics (the guard dropped unfinished).
-pub(crate) struct GuardObserver {
-    guard: Option<fmc_powercube::guard::MotionGuard<crate::backend::hardware::SharedChain>>,
+/// The stop requests of a hardware cell's loop: the cell's and the process's stop signals
+/// polled before every cycle; a raised one stops the run ([`StopReason::Requested`]: the
+/// controller holds, and the loop ends the arm's motion guard holding).
+pub(crate) struct StopOnSignal {
     signal: fmc_rt::StopSignal,
 }
 
-impl GuardObserver {
-    /// Arms the watchdog of `chain`'s modules and installs the process's signal handling.
-    pub(crate) fn new(
-        chain: crate::backend::hardware::SharedChain,
-        signal: fmc_rt::StopSignal,
-    ) -> Result<GuardObserver, CellError> {
-        let guard = fmc_powercube::guard::MotionGuard::new(chain)
-            .map_err(|e| CellError::device("arming the modules' watchdog", e))?;
-        crate::backend::hardware::termination();
-        Ok(GuardObserver {
-            guard: Some(guard),
-            signal,
-        })
+impl StopOnSignal {
+    /// Polls `signal` (the cell's) and the process's (installed by the arm's guard).
+    pub(crate) fn new(signal: fmc_rt::StopSignal) -> StopOnSignal {
+        StopOnSignal { signal }
     }
 }
 
-impl RunObserver for GuardObserver {
+impl RunObserver for StopOnSignal {
     fn before_cycle(&mut self, cycle: &mut BeforeCycle<'_>) {
         if let Some(cause) = crate::backend::hardware::stop_requested(&self.signal) {
             tracing::warn!(%cause, "stop requested");
             cycle.request_stop(StopReason::Requested);
         }
-        // Between exchanges (a cycle longer than the refresh period).
-        if let Some(g) = self.guard.as_mut()
-            && let Err(e) = g.keep_alive()
-        {
-            tracing::warn!(error = %e, "watchdog refresh failed");
-        }
-    }
-    fn on_stop(&mut self, end: &RunEnd<'_>) -> Result<(), CellError> {
-        // Velocity 0 (the servos hold), then the watchdog off; a module that refuses is
-        // halted, and a run that completed then fails.
-        if let Some(g) = self.guard.take()
-            && let Err(e) = g.finish()
-        {
-            tracing::error!(error = %e, "stopping the modules at the end of the run");
-            if end.stop.is_none() {
-                return Err(CellError::device("stopping the modules", e));
-            }
-        }
-        Ok(())
     }
 }

@@ -253,6 +253,24 @@ impl Cell {
         options: &RunOptions,
         observers: &mut [&mut dyn RunObserver],
     ) -> Result<LoopRun, CellError> {
+        // A hardware cell's run is guarded from the first frame of the move to the start
+        // pose to the end of the loop (which ends the guard holding); a stop before the
+        // first cycle ends it holding here, an error halting the modules.
+        self.arm.guard()?;
+        let run = self.run_guarded(ctl, plan, options, observers);
+        if let Err(e) = self.arm.unguard(run.is_ok()) {
+            tracing::error!(error = %e, "stopping the modules at the end of the run");
+        }
+        run
+    }
+
+    fn run_guarded<C: TaskController>(
+        &mut self,
+        ctl: &mut C,
+        plan: &LoopPlan,
+        options: &RunOptions,
+        observers: &mut [&mut dyn RunObserver],
+    ) -> Result<LoopRun, CellError> {
         let wall = std::time::Instant::now();
         let d = plan.normal;
         if let Some(r) = self.prepare_checked(Duration::from_secs(60))? {
@@ -322,17 +340,12 @@ impl Cell {
         // A simulated cell served live keeps to the wall clock.
         let mut pacing = (live.server.is_some() && self.backend != Backend::Hardware)
             .then(crate::observe::WallPacing::default);
-        // A hardware cell's loop runs under a motion guard: the modules' comm watchdog
-        // armed (the loop's exchanges refresh it), a stop signal polled each cycle, the
-        // joints held at the end, halted if the loop fails or panics (the guard dropped
-        // unfinished).
-        let mut guard = match &self.guarded {
-            Some(chain) => Some(crate::observe::GuardObserver::new(
-                chain.clone(),
-                self.stop.clone(),
-            )?),
-            None => None,
-        };
+        // A hardware cell's loop runs under its arm's motion guard (the loop's exchanges
+        // refresh the watchdog), a stop signal polled each cycle.
+        let mut guard = self
+            .arm
+            .is_hardware()
+            .then(|| crate::observe::StopOnSignal::new(self.stop.clone()));
         let mut runner = LoopRunner::new(plan.rate_hz)?;
         let mut records = Vec::with_capacity(usize::try_from(plan.cycles).unwrap_or(0));
         let mut stop = None;
@@ -438,6 +451,15 @@ impl Cell {
             what: "pacing the loop".into(),
             source: e,
         })?;
+        // The modules are held and the watchdog off before the observers finish (a
+        // recording's flush may outlast the watchdog); a completed run whose modules do
+        // not stop fails.
+        if let Err(e) = arm.unguard(true) {
+            tracing::error!(error = %e, "stopping the modules at the end of the run");
+            if stop.is_none() {
+                return Err(e);
+            }
+        }
         if let Some(r) = stop {
             tracing::warn!(reason = %r.code(), "safe stop");
         }

@@ -255,8 +255,20 @@ impl<D: Guarded> MotionGuard<D> {
     ///
     /// # Errors
     /// The watchdog could not be armed (bus errors, time-out); the device is dropped.
-    pub fn new(mut device: D) -> Result<MotionGuard<D>, PowerCubeError> {
-        device.arm_watchdog()?;
+    pub fn new(device: D) -> Result<MotionGuard<D>, PowerCubeError> {
+        MotionGuard::try_new(device).map_err(|(e, _)| e)
+    }
+
+    /// As [`MotionGuard::new`], but a device whose watchdog could not be armed is given
+    /// back with the error (nothing was moved), so its owner keeps it: a hardware cell
+    /// that guards its chain for each run.
+    ///
+    /// # Errors
+    /// The watchdog could not be armed (bus errors, time-out), with the device.
+    pub fn try_new(mut device: D) -> Result<MotionGuard<D>, (PowerCubeError, D)> {
+        if let Err(e) = device.arm_watchdog() {
+            return Err((e, device));
+        }
         Ok(MotionGuard {
             device: Some(device),
             stop: None,
@@ -338,26 +350,39 @@ impl<D: Guarded> MotionGuard<D> {
     /// # Errors
     /// The stop failed (the modules were then sent HALT, and their watchdog stays on so
     /// they stop even if that did not arrive), or the watchdog could not be turned off.
-    pub fn finish(mut self) -> Result<D, PowerCubeError> {
-        let mut d = self.take();
-        if let Err(e) = d.hold_still() {
-            tracing::warn!(error = %e, "stopping failed; halting");
-            let _ = d.emergency_stop();
-            return Err(e);
-        }
-        d.disarm_watchdog()?;
-        Ok(d)
+    pub fn finish(self) -> Result<D, PowerCubeError> {
+        let (d, ended) = self.end(true);
+        ended.map(|()| d)
     }
 
     /// The emergency end: HALT, then the watchdog off; gives the device back.
     ///
     /// # Errors
     /// As [`MotionGuard::finish`].
-    pub fn abort(mut self) -> Result<D, PowerCubeError> {
+    pub fn abort(self) -> Result<D, PowerCubeError> {
+        let (d, ended) = self.end(false);
+        ended.map(|()| d)
+    }
+
+    /// [`MotionGuard::finish`] (`hold`) or [`MotionGuard::abort`] (not `hold`), giving the
+    /// device back whatever the outcome, with it: for an owner that keeps the device
+    /// after a stop that failed (a hardware cell's chain, guarded for each of its runs).
+    /// After a failed hold the watchdog stays on, as `finish` leaves it.
+    pub fn end(mut self, hold: bool) -> (D, Result<(), PowerCubeError>) {
         let mut d = self.take();
-        d.emergency_stop()?;
-        d.disarm_watchdog()?;
-        Ok(d)
+        let ended = if hold {
+            match d.hold_still() {
+                Ok(()) => d.disarm_watchdog(),
+                Err(e) => {
+                    tracing::warn!(error = %e, "stopping failed; halting");
+                    let _ = d.emergency_stop();
+                    Err(e)
+                }
+            }
+        } else {
+            d.emergency_stop().and_then(|()| d.disarm_watchdog())
+        };
+        (d, ended)
     }
 
     /// Lets the motion go on without the guard: the watchdog off, nothing stopped. Only

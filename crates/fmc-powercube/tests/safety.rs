@@ -590,3 +590,45 @@ fn a_checked_scan_under_a_frame_flood_finds_every_module_or_says_it_could_not() 
         "{r:?}"
     );
 }
+
+#[test]
+fn a_guard_ended_gives_the_chain_back_held_or_halted() {
+    let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
+    let sim = SimArm::thesis(&bus).unwrap();
+    let mut chain = PowerCubeChain::discover(bus.node(), ChainConfig::default()).unwrap();
+    chain.home_all(LONG).unwrap();
+    let mut cmd = JointCommands::new(6);
+    for k in 0..6 {
+        cmd.set(k, JointCommand::velocity(0.1).unwrap()).unwrap();
+    }
+    let mut st = JointStates::new(6);
+    let watchdog_on = |sim: &SimArm| {
+        (1..=6u8)
+            .filter(|k| {
+                sim.with_module(id(*k), |m| m.watchdog_deadline().is_some())
+                    .unwrap()
+            })
+            .count()
+    };
+    for hold in [true, false] {
+        let mut g = MotionGuard::try_new(chain).map_err(|(e, _)| e).unwrap();
+        assert_eq!(watchdog_on(&sim), 6, "armed while guarded");
+        g.exchange(&cmd, &mut st).unwrap();
+        let (back, ended) = g.end(hold);
+        ended.unwrap();
+        chain = back;
+        chain.link_mut().sleep(Duration::from_millis(300)).unwrap();
+        assert_eq!(watchdog_on(&sim), 0, "released at the end");
+        for k in 1..=6u8 {
+            let (v, s) = sim
+                .with_module(id(k), |m| (m.velocity(), m.state()))
+                .unwrap();
+            assert!(v.abs() < 1e-3, "{k}: {v}");
+            assert_eq!(s.contains(CubeState::HALTED), !hold, "{k}: {s}");
+        }
+        if !hold {
+            // The chain given back still drives its modules.
+            chain.reset_all().unwrap();
+        }
+    }
+}

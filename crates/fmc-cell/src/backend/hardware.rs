@@ -1,86 +1,162 @@
 //! The hardware backend: PowerCube modules on a CAN bus (SocketCAN or socketcand) and an
 //! ATI sensor (Net F/T over UDP or the serial controller), on the host's monotonic clock.
 //! The same code serves a simulated cell served as hardware (`fmc sim cell`). Connecting
-//! the devices (`connect::build`) needs the `hardware` feature; the motion guard's plumbing here
-//! is compiled in every build (the run loop names it).
+//! the devices (`connect::build`) and the guarded chain need the `hardware` feature; the
+//! stop signals polled here are compiled in every build (the run loop names them).
 //!
-//! The chain is shared ([`SharedChain`]) between the arm the cell drives and the motion
-//! guard ([`fmc_powercube::guard::MotionGuard`]) a run holds around its control loop
-//! (`run.rs`): the modules' comm watchdog is armed for the loop, and the loop is stopped
-//! on a [`StopSignal`] (SIGINT / SIGTERM / SIGHUP through `fmc_rt::termination`, or
-//! [`crate::Cell::stop_signal`]).
+//! A hardware cell's arm is its chain with the motion guard around it ([`GuardedChain`]):
+//! the chain is guarded ([`fmc_powercube::guard::MotionGuard`]) for every run (`run.rs`),
+//! from the first frame of the move to the start pose to the end of the loop: the modules' comm watchdog is armed, the joints are held at the end, the
+//! modules are halted on an error, and the run is stopped on a [`StopSignal`] (SIGINT /
+//! SIGTERM / SIGHUP through `fmc_rt::termination`, or [`crate::Cell::stop_signal`]).
 
-use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+use std::sync::OnceLock;
 
-use fmc_can::AnyBus;
-use fmc_devices::{Arm, ErrorType, JointCommands, JointStates, Timestamp};
-use fmc_powercube::guard::Guarded;
-use fmc_powercube::{PowerCubeChain, PowerCubeError};
 use fmc_rt::{StopCause, StopSignal};
 
 #[cfg(feature = "hardware")]
 pub(crate) use connect::build;
+#[cfg(feature = "hardware")]
+pub(crate) use guarded::GuardedChain;
 
-/// A hardware cell's PowerCube chain, shared between the cell's arm (every [`Arm`] call
-/// locks it; nothing else holds the lock between calls) and the run's motion guard
-/// ([`Guarded`]).
-#[derive(Debug, Clone)]
-pub(crate) struct SharedChain(Arc<Mutex<PowerCubeChain<AnyBus>>>);
+/// A hardware cell's chain, guarded while it moves.
+#[cfg(feature = "hardware")]
+mod guarded {
+    use fmc_can::AnyBus;
+    use fmc_devices::{Arm, ErrorType, JointCommands, JointStates};
+    use fmc_powercube::guard::{Guarded, MotionGuard};
+    use fmc_powercube::{PowerCubeChain, PowerCubeError};
 
-impl SharedChain {
-    fn lock(&self) -> MutexGuard<'_, PowerCubeChain<AnyBus>> {
-        // A panic while the chain was locked (in a driver call) leaves it usable: the
-        // guard that is dropped on that panic still needs it to stop the modules.
-        self.0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-    }
-}
+    type Chain = PowerCubeChain<AnyBus>;
 
-impl ErrorType for SharedChain {
-    type Error = PowerCubeError;
-}
+    /// The chain, idle between runs (the watchdog off) or under its motion guard.
+    #[derive(Debug)]
+    enum State {
+        Idle(Chain),
+        Guarded(MotionGuard<Chain>),
+    }
 
-impl Arm for SharedChain {
-    fn dof(&self) -> usize {
-        self.lock().dof()
-    }
-    fn read(&mut self, states: &mut JointStates) -> Result<(), PowerCubeError> {
-        self.lock().read(states)
-    }
-    fn write(&mut self, commands: &JointCommands) -> Result<(), PowerCubeError> {
-        self.lock().write(commands)
-    }
-    fn exchange(
-        &mut self,
-        commands: &JointCommands,
-        states: &mut JointStates,
-    ) -> Result<(), PowerCubeError> {
-        self.lock().exchange(commands, states)
-    }
-}
+    /// A hardware cell's arm: its PowerCube chain, under a [`MotionGuard`] while a run
+    /// moves it ([`GuardedChain::guard`] to [`GuardedChain::unguard`]),
+    /// idle between. Every [`Arm`] call goes to the chain — through the guard, which
+    /// refreshes the watchdog when it is due, while guarded.
+    #[derive(Debug)]
+    pub(crate) struct GuardedChain(Option<State>);
 
-impl Guarded for SharedChain {
-    fn arm_watchdog(&mut self) -> Result<(), PowerCubeError> {
-        Guarded::arm_watchdog(&mut *self.lock())
+    impl GuardedChain {
+        /// The idle `chain`.
+        pub(crate) fn new(chain: Chain) -> GuardedChain {
+            GuardedChain(Some(State::Idle(chain)))
+        }
+
+        fn state(&mut self) -> &mut State {
+            match &mut self.0 {
+                Some(s) => s,
+                // `0` is taken only inside `guard` and `unguard`, which put it back.
+                None => unreachable!("a GuardedChain's state is always put back"),
+            }
+        }
+
+        /// Puts the chain under its guard (the comm watchdog armed); already guarded, it
+        /// stays so.
+        ///
+        /// # Errors
+        /// The watchdog could not be armed (the chain stays idle).
+        pub(crate) fn guard(&mut self) -> Result<(), PowerCubeError> {
+            let (state, armed) = match self.0.take() {
+                Some(State::Idle(c)) => match MotionGuard::try_new(c) {
+                    Ok(g) => (State::Guarded(g), Ok(())),
+                    Err((e, c)) => (State::Idle(c), Err(e)),
+                },
+                Some(s @ State::Guarded(_)) => (s, Ok(())),
+                None => unreachable!("a GuardedChain's state is always put back"),
+            };
+            self.0 = Some(state);
+            armed
+        }
+
+        /// Ends the guard, if it is on: `hold` — the normal end — holds the joints still
+        /// ([`MotionGuard::finish`]); else the modules are halted ([`MotionGuard::abort`],
+        /// as a guard dropped unfinished). Then the watchdog is off and the chain idle.
+        ///
+        /// # Errors
+        /// The stop or the watchdog's release failed (the chain is idle all the same; the
+        /// modules were halted, or their watchdog stops them).
+        pub(crate) fn unguard(&mut self, hold: bool) -> Result<(), PowerCubeError> {
+            let g = match self.0.take() {
+                Some(State::Guarded(g)) => g,
+                idle => {
+                    self.0 = idle;
+                    return Ok(());
+                }
+            };
+            if !hold {
+                tracing::warn!("the run failed while the arm was guarded: halting");
+            }
+            let (chain, ended) = g.end(hold);
+            self.0 = Some(State::Idle(chain));
+            ended
+        }
+
+        /// Refreshes the watchdog if it is due (guarded; idle, nothing to refresh).
+        ///
+        /// # Errors
+        /// Bus errors.
+        pub(crate) fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
+            match self.state() {
+                State::Guarded(g) => g.keep_alive(),
+                State::Idle(_) => Ok(()),
+            }
+        }
+
+        /// Holds the joints still where they are (velocity 0; a module that refuses is
+        /// halted), guarded or not.
+        ///
+        /// # Errors
+        /// Bus errors, or the halt failed too.
+        pub(crate) fn hold_still(&mut self) -> Result<(), PowerCubeError> {
+            match self.state() {
+                State::Guarded(g) => Guarded::hold_still(&mut **g),
+                State::Idle(c) => Guarded::hold_still(c),
+            }
+        }
     }
-    fn disarm_watchdog(&mut self) -> Result<(), PowerCubeError> {
-        Guarded::disarm_watchdog(&mut *self.lock())
+
+    impl ErrorType for GuardedChain {
+        type Error = PowerCubeError;
     }
-    fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
-        Guarded::keep_alive(&mut *self.lock())
-    }
-    fn hold_still(&mut self) -> Result<(), PowerCubeError> {
-        Guarded::hold_still(&mut *self.lock())
-    }
-    fn emergency_stop(&mut self) -> Result<(), PowerCubeError> {
-        Guarded::emergency_stop(&mut *self.lock())
-    }
-    fn pause(&mut self, d: std::time::Duration) -> Result<(), PowerCubeError> {
-        Guarded::pause(&mut *self.lock(), d)
-    }
-    fn time(&self) -> Timestamp {
-        Guarded::time(&*self.lock())
+
+    /// The chain's joints, through the guard while it is on.
+    impl Arm for GuardedChain {
+        fn dof(&self) -> usize {
+            match &self.0 {
+                Some(State::Guarded(g)) => Arm::dof(g),
+                Some(State::Idle(c)) => c.dof(),
+                None => unreachable!("a GuardedChain's state is always put back"),
+            }
+        }
+        fn read(&mut self, states: &mut JointStates) -> Result<(), PowerCubeError> {
+            match self.state() {
+                State::Guarded(g) => g.read(states),
+                State::Idle(c) => c.read(states),
+            }
+        }
+        fn write(&mut self, commands: &JointCommands) -> Result<(), PowerCubeError> {
+            match self.state() {
+                State::Guarded(g) => g.write(commands),
+                State::Idle(c) => c.write(commands),
+            }
+        }
+        fn exchange(
+            &mut self,
+            commands: &JointCommands,
+            states: &mut JointStates,
+        ) -> Result<(), PowerCubeError> {
+            match self.state() {
+                State::Guarded(g) => g.exchange(commands, states),
+                State::Idle(c) => c.exchange(commands, states),
+            }
+        }
     }
 }
 
@@ -111,7 +187,6 @@ pub(crate) fn stop_requested(cell: &StopSignal) -> Option<StopCause> {
 #[cfg(feature = "hardware")]
 mod connect {
     use std::path::Path;
-    use std::sync::{Arc, Mutex};
 
     use fmc_ati::netft::SideChannel;
     use fmc_ati::{NetFt, NetFtConfig, SensorConfig, SerialConfig, SerialFt};
@@ -119,21 +194,21 @@ mod connect {
     use fmc_devices::{AnyClock, ForceTorqueSensor, WallClock};
     use fmc_powercube::{ChainConfig, ModuleTorqueMap, PowerCubeChain};
 
-    use super::SharedChain;
-    use crate::backend::Parts;
+    use super::GuardedChain;
+    use crate::backend::{CellArm, Parts};
     use crate::cell::Backend;
     use crate::erased::{DynSensor, Erased};
     use crate::error::{BusError, CellError, Unsupported};
     use crate::file::{ArmSpec, CalibrationSource, SensorSpec};
 
-    fn sensor_config(path: &Path) -> Result<SensorConfig, CellError> {
-        let text = std::fs::read_to_string(path).map_err(|e| CellError::Io {
+    pub(super) fn sensor_config(path: &Path) -> Result<SensorConfig, CellError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CellError::Io {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            source,
         })?;
-        SensorConfig::from_toml(&text).map_err(|e| CellError::Io {
+        SensorConfig::from_toml(&text).map_err(|source| CellError::SensorConfig {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            source,
         })
     }
 
@@ -177,13 +252,13 @@ mod connect {
 
     /// Builds the hardware backend with the cell file's current–torque maps
     /// ([`crate::CellSpec::torque_maps`]: by address, each checked against the serial number
-    /// its module reports; the others on parameter `0x07`); the chain is also given back
-    /// shared, for the run's guard.
+    /// its module reports; the others on parameter `0x07`). The arm is the chain with its
+    /// motion guard ([`GuardedChain`]), idle until a run.
     pub(crate) fn build(
         arm: &ArmSpec,
         torque_maps: &[ModuleTorqueMap],
         sensor_spec: &SensorSpec,
-    ) -> Result<(Parts, SharedChain), CellError> {
+    ) -> Result<Parts, CellError> {
         let ArmSpec::PowerCube {
             bus,
             home,
@@ -213,22 +288,62 @@ mod connect {
             what: "reading the F/T sensor before homing".into(),
             source: e,
         })?;
+        // Homing is not under the guard (the modules end it themselves at their home
+        // switch); the runs are.
         if *home {
             chain
                 .home_all(std::time::Duration::from_secs(60))
                 .map_err(|e| CellError::device("homing", e))?;
         }
-        let shared = SharedChain(Arc::new(Mutex::new(chain)));
-        let parts = Parts {
+        let chain = GuardedChain::new(chain);
+        Ok(Parts {
             backend: Backend::Hardware,
             sensor,
-            arm: Box::new(Erased(shared.clone())),
+            arm: CellArm::PowerCube(chain),
             pacer: Box::new(Erased(clock)),
             clock: AnyClock::Wall(clock),
             truth: None,
             keep: Vec::new(),
             inject: None,
+        })
+    }
+}
+
+#[cfg(test)]
+#[cfg(feature = "hardware")]
+mod tests {
+    #![allow(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        reason = "test code"
+    )]
+    use crate::CellError;
+
+    #[test]
+    fn a_sensor_config_that_cannot_be_read_keeps_the_os_error_and_a_bad_one_names_its_file() {
+        let missing = fmc_testkit::fixture("cells/no-such-calibration.toml");
+        let e = super::connect::sensor_config(&missing).unwrap_err();
+        let CellError::Io { path, source } = &e else {
+            panic!("{e:?}");
         };
-        Ok((parts, shared))
+        assert_eq!(path, &missing);
+        assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+        assert_eq!(e.to_string(), format!("{}: {source}", missing.display()));
+        assert!(std::error::Error::source(&e).is_some());
+
+        // A cell file is TOML, but not a sensor's configuration.
+        let not_config = fmc_testkit::fixture("cells/socketcand-netft.toml");
+        let e = super::connect::sensor_config(&not_config).unwrap_err();
+        let CellError::SensorConfig { path, source } = &e else {
+            panic!("{e:?}");
+        };
+        assert_eq!(path, &not_config);
+        assert!(matches!(source, fmc_ati::AtiError::Config(_)), "{source:?}");
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}: ", not_config.display())),
+            "{e}"
+        );
     }
 }

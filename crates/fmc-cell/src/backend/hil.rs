@@ -358,7 +358,7 @@ pub(crate) fn build(
     Ok(Parts {
         backend: Backend::Hil,
         sensor: Box::new(Erased(driver)),
-        arm: Box::new(Erased(arm)),
+        arm: crate::backend::CellArm::Any(Box::new(Erased(arm))),
         pacer: Box::new(pacer),
         clock: AnyClock::Sim(clock),
         truth: Some(Box::new(mw)),

@@ -3,12 +3,12 @@
 
 use std::any::Any;
 
-use fmc_devices::AnyClock;
+use fmc_devices::{AnyClock, Arm, ErrorType, JointCommands, JointStates};
 use fmc_kinematics::Chain;
 use fmc_model::RobotModel;
 
 use crate::cell::{Backend, GroundTruth, SimWorld};
-use crate::erased::{DynArm, DynPacer, DynSensor};
+use crate::erased::{DeviceError, DynArm, DynPacer, DynSensor};
 use crate::error::{CellError, Unsupported};
 use crate::file::{ArmSpec, CellSpec, SensorSpec};
 
@@ -22,13 +22,136 @@ pub mod sim;
 pub(crate) struct Parts {
     pub backend: Backend,
     pub sensor: DynSensor,
-    pub arm: DynArm,
+    pub arm: CellArm,
     pub pacer: DynPacer,
     pub clock: AnyClock,
     pub truth: Option<Box<dyn GroundTruth>>,
     pub keep: Vec<Box<dyn Any>>,
     /// Injects a fault into the simulated devices (`false`: this backend cannot).
     pub inject: Option<Injector>,
+}
+
+/// A cell's arm: a simulated arm of any driver, or a hardware cell's PowerCube chain with
+/// its motion guard, which a run puts on and ends ([`CellArm::guard`],
+/// [`CellArm::unguard`]).
+pub(crate) enum CellArm {
+    /// An arm that needs no guard (a simulated plant, the simulated modules of `hil`).
+    Any(DynArm),
+    /// A hardware cell's chain.
+    #[cfg(feature = "hardware")]
+    PowerCube(hardware::GuardedChain),
+}
+
+impl CellArm {
+    /// Whether this arm is a hardware chain (its runs are guarded and stop on a signal).
+    pub(crate) fn is_hardware(&self) -> bool {
+        match self {
+            CellArm::Any(_) => false,
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(_) => true,
+        }
+    }
+
+    /// Puts a hardware chain under its motion guard (the modules' comm watchdog armed)
+    /// and installs the process's signal handling; nothing on other arms.
+    ///
+    /// # Errors
+    /// The watchdog could not be armed.
+    pub(crate) fn guard(&mut self) -> Result<(), CellError> {
+        match self {
+            CellArm::Any(_) => Ok(()),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => {
+                c.guard()
+                    .map_err(|e| CellError::device("arming the modules' watchdog", e))?;
+                hardware::termination();
+                Ok(())
+            }
+        }
+    }
+
+    /// Ends a hardware chain's guard if it is on: `hold` holds the joints still (the
+    /// normal end), else the modules are halted; then the watchdog is off.
+    ///
+    /// # Errors
+    /// The modules could not be stopped.
+    pub(crate) fn unguard(&mut self, hold: bool) -> Result<(), CellError> {
+        match self {
+            CellArm::Any(_) => Ok(()),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c
+                .unguard(hold)
+                .map_err(|e| CellError::device("stopping the modules", e)),
+        }
+    }
+
+    /// Refreshes a guarded chain's watchdog if it is due (between exchanges: the sensor's
+    /// bias).
+    ///
+    /// # Errors
+    /// Bus errors.
+    pub(crate) fn keep_alive(&mut self) -> Result<(), CellError> {
+        match self {
+            CellArm::Any(_) => Ok(()),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c
+                .keep_alive()
+                .map_err(|e| CellError::device("refreshing the modules' watchdog", e)),
+        }
+    }
+
+    /// Holds a hardware chain's joints still where they are; nothing on other arms.
+    ///
+    /// # Errors
+    /// The modules could not be held (nor halted).
+    pub(crate) fn hold_still(&mut self) -> Result<(), CellError> {
+        match self {
+            CellArm::Any(_) => Ok(()),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c
+                .hold_still()
+                .map_err(|e| CellError::device("holding the arm", e)),
+        }
+    }
+}
+
+impl ErrorType for CellArm {
+    type Error = DeviceError;
+}
+
+impl Arm for CellArm {
+    fn dof(&self) -> usize {
+        match self {
+            CellArm::Any(a) => a.dof(),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c.dof(),
+        }
+    }
+    fn read(&mut self, states: &mut JointStates) -> Result<(), DeviceError> {
+        match self {
+            CellArm::Any(a) => a.read(states),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c.read(states).map_err(DeviceError::new),
+        }
+    }
+    fn write(&mut self, commands: &JointCommands) -> Result<(), DeviceError> {
+        match self {
+            CellArm::Any(a) => a.write(commands),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c.write(commands).map_err(DeviceError::new),
+        }
+    }
+    fn exchange(
+        &mut self,
+        commands: &JointCommands,
+        states: &mut JointStates,
+    ) -> Result<(), DeviceError> {
+        match self {
+            CellArm::Any(a) => a.exchange(commands, states),
+            #[cfg(feature = "hardware")]
+            CellArm::PowerCube(c) => c.exchange(commands, states).map_err(DeviceError::new),
+        }
+    }
 }
 
 /// A backend's fault injector ([`crate::InjectedFault`]).
@@ -42,18 +165,15 @@ pub(crate) fn overload(_: f64, _: &fmc_math::Pose) -> fmc_math::nalgebra::Vector
     fmc_math::nalgebra::Vector6::new(0.0, 0.0, 3200.0, 0.0, 0.0, 0.0)
 }
 
-/// Builds the backend of `spec`, with a hardware cell's chain shared for the run's
-/// motion guard (`None`: a simulated backend, unguarded). A backend this build was
-/// compiled without is [`Unsupported::NotBuilt`].
+/// Builds the backend of `spec`. A backend this build was compiled without is
+/// [`Unsupported::NotBuilt`].
 pub(crate) fn build(
     spec: &CellSpec,
     model: &RobotModel,
     chain: &Chain,
     start_q: &[f64],
     world: &SimWorld,
-) -> Result<(Parts, Option<hardware::SharedChain>), CellError> {
-    #[cfg(feature = "sim")]
-    let simulated = |p: Result<Parts, CellError>| p.map(|p| (p, None));
+) -> Result<Parts, CellError> {
     #[cfg(not(feature = "sim"))]
     let _ = (model, chain, start_q, world);
     #[cfg(not(all(feature = "sim", feature = "hardware")))]
@@ -67,30 +187,23 @@ pub(crate) fn build(
     };
     match (&spec.arm, &spec.sensor) {
         #[cfg(feature = "sim")]
-        (ArmSpec::ServoPlant, SensorSpec::Simulated { rate_hz }) => simulated(sim::build(
+        (ArmSpec::ServoPlant, SensorSpec::Simulated { rate_hz }) => {
+            sim::build(model, chain, start_q, sim::servo(), *rate_hz, world)
+        }
+        #[cfg(feature = "sim")]
+        (ArmSpec::RigidPlant { omega_rad_per_s }, SensorSpec::Simulated { rate_hz }) => sim::build(
             model,
             chain,
             start_q,
-            sim::servo(),
+            fmc_sim::Fidelity::RigidBody {
+                omega: *omega_rad_per_s,
+            },
             *rate_hz,
             world,
-        )),
-        #[cfg(feature = "sim")]
-        (ArmSpec::RigidPlant { omega_rad_per_s }, SensorSpec::Simulated { rate_hz }) => {
-            simulated(sim::build(
-                model,
-                chain,
-                start_q,
-                fmc_sim::Fidelity::RigidBody {
-                    omega: *omega_rad_per_s,
-                },
-                *rate_hz,
-                world,
-            ))
-        }
+        ),
         #[cfg(feature = "sim")]
         (ArmSpec::SimulatedPowerCube, SensorSpec::SimulatedNetFt { rate_hz }) => {
-            simulated(hil::build(model, chain, start_q, *rate_hz, world))
+            hil::build(model, chain, start_q, *rate_hz, world)
         }
         #[cfg(not(feature = "sim"))]
         (ArmSpec::ServoPlant | ArmSpec::RigidPlant { .. }, SensorSpec::Simulated { .. }) => {
@@ -102,7 +215,7 @@ pub(crate) fn build(
         }
         #[cfg(feature = "hardware")]
         (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {
-            hardware::build(&spec.arm, &spec.torque_maps, &spec.sensor).map(|(p, c)| (p, Some(c)))
+            hardware::build(&spec.arm, &spec.torque_maps, &spec.sensor)
         }
         #[cfg(not(feature = "hardware"))]
         (ArmSpec::PowerCube { .. }, SensorSpec::NetFt { .. } | SensorSpec::Serial { .. }) => {

@@ -211,7 +211,7 @@ pub(crate) fn build(
     Ok(Parts {
         backend: Backend::Sim,
         sensor: Box::new(Erased(bed.sensor())),
-        arm: Box::new(Erased(bed.arm())),
+        arm: crate::backend::CellArm::Any(Box::new(Erased(bed.arm()))),
         pacer: Box::new(Erased(PlantPacer::new(bed.clone(), rate_hz))),
         clock,
         truth: Some(Box::new(WorldTruth(bed, hands(world), 0.0))),
