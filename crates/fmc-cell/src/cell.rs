@@ -563,9 +563,18 @@ impl Cell {
         &mut self,
         timeout: Duration,
     ) -> Result<Option<fmc_control::StopReason>, CellError> {
-        if let Some(stop) = self.move_to_start(timeout)? {
+        // A hardware arm moves to the start pose under its motion guard, which ends
+        // holding (or halting, on an error).
+        self.arm.guard()?;
+        let moved = self.move_to_start(timeout);
+        let ended = self.arm.unguard(moved.is_ok());
+        if let Some(stop) = moved? {
+            if let Err(e) = ended {
+                tracing::error!(error = %e, "holding the arm after the stop");
+            }
             return Ok(Some(stop));
         }
+        ended?;
         let mut kin = ChainData::new(&self.chain);
         let tool = *forward_kinematics(&self.chain, &mut kin, &self.start_q);
         self.ft.set_tool_orientation(tool.rotation)?;
@@ -718,8 +727,6 @@ impl Cell {
             // blocking read gives (or starts) them.
             let mut idle = 0;
             let s = loop {
-                // A guarded arm waits with the sensor: its watchdog is fed.
-                self.arm.keep_alive()?;
                 if let Some(s) = self.ft.sensor_mut().try_read().map_err(dev)? {
                     break s;
                 }

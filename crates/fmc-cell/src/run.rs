@@ -253,13 +253,13 @@ impl Cell {
         options: &RunOptions,
         observers: &mut [&mut dyn RunObserver],
     ) -> Result<LoopRun, CellError> {
-        // A hardware cell's run is guarded from the first frame of the move to the start
-        // pose to the end of the loop (which ends the guard holding); a stop before the
-        // first cycle ends it holding here, an error halting the modules.
-        self.arm.guard()?;
+        // A hardware cell's arm is guarded for the move to the start pose and for the loop
+        // (each ends its guard holding); an error on the way halts the modules.
         let run = self.run_guarded(ctl, plan, options, observers);
-        if let Err(e) = self.arm.unguard(run.is_ok()) {
-            tracing::error!(error = %e, "stopping the modules at the end of the run");
+        if run.is_err()
+            && let Err(e) = self.arm.unguard(false)
+        {
+            tracing::error!(error = %e, "halting the modules after a failed run");
         }
         run
     }
@@ -342,6 +342,7 @@ impl Cell {
             .then(crate::observe::WallPacing::default);
         // A hardware cell's loop runs under its arm's motion guard (the loop's exchanges
         // refresh the watchdog), a stop signal polled each cycle.
+        self.arm.guard()?;
         let mut guard = self
             .arm
             .is_hardware()

@@ -281,6 +281,9 @@ where
             self.refresh_watchdog()?;
         }
         for k in 0..self.ids.len() {
+            // The modules armed first stay fed while the others are (two round trips
+            // each: on a slow bus, six of them outlast a watchdog's time-out).
+            self.keep_watchdog()?;
             let id = self.ids[k];
             let cur = match self.link.get(id, ParamId::Config)? {
                 ParamValue::U32(c) => ConfigWord(c),

@@ -5,8 +5,9 @@
 //! stop signals polled here are compiled in every build (the run loop names them).
 //!
 //! A hardware cell's arm is its chain with the motion guard around it ([`GuardedChain`]):
-//! the chain is guarded ([`fmc_powercube::guard::MotionGuard`]) for every run (`run.rs`),
-//! from the first frame of the move to the start pose to the end of the loop: the modules' comm watchdog is armed, the joints are held at the end, the
+//! the chain is guarded ([`fmc_powercube::guard::MotionGuard`]) from the first frame of a
+//! run's move to the start pose to its end, and again from the first cycle of the loop to
+//! its last (`cell.rs`, `run.rs`): the modules' comm watchdog is armed, the joints are held at the end, the
 //! modules are halted on an error, and the run is stopped on a [`StopSignal`] (SIGINT /
 //! SIGTERM / SIGHUP through `fmc_rt::termination`, or [`crate::Cell::stop_signal`]).
 
@@ -96,17 +97,6 @@ mod guarded {
             let (chain, ended) = g.end(hold);
             self.0 = Some(State::Idle(chain));
             ended
-        }
-
-        /// Refreshes the watchdog if it is due (guarded; idle, nothing to refresh).
-        ///
-        /// # Errors
-        /// Bus errors.
-        pub(crate) fn keep_alive(&mut self) -> Result<(), PowerCubeError> {
-            match self.state() {
-                State::Guarded(g) => g.keep_alive(),
-                State::Idle(_) => Ok(()),
-            }
         }
 
         /// Holds the joints still where they are (velocity 0; a module that refuses is

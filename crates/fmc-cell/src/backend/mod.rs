@@ -85,21 +85,6 @@ impl CellArm {
         }
     }
 
-    /// Refreshes a guarded chain's watchdog if it is due (between exchanges: the sensor's
-    /// bias).
-    ///
-    /// # Errors
-    /// Bus errors.
-    pub(crate) fn keep_alive(&mut self) -> Result<(), CellError> {
-        match self {
-            CellArm::Any(_) => Ok(()),
-            #[cfg(feature = "hardware")]
-            CellArm::PowerCube(c) => c
-                .keep_alive()
-                .map_err(|e| CellError::device("refreshing the modules' watchdog", e)),
-        }
-    }
-
     /// Holds a hardware chain's joints still where they are; nothing on other arms.
     ///
     /// # Errors
