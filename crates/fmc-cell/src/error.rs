@@ -58,8 +58,9 @@ pub enum CellError {
     /// The start pose is invalid or was not reached.
     #[error("invalid cell: {0}")]
     Start(#[from] StartError),
-    /// A combination of settings that no backend offers.
-    #[error("invalid cell: {0}")]
+    /// A combination of settings that no backend offers ("invalid cell: …"), or a
+    /// backend this build lacks (its text alone: the cell is valid).
+    #[error("{}", invalid_cell(.0, !matches!(.0, Unsupported::NotBuilt { .. })))]
     Unsupported(#[from] Unsupported),
     /// The sensor could not be biased.
     #[error("invalid cell: {0}")]
@@ -67,8 +68,9 @@ pub enum CellError {
     /// A setting of the sensor pipeline is invalid.
     #[error("invalid cell: {0}")]
     Pipeline(#[from] fmc_devices::ConfigError),
-    /// The CAN bus of the cell could not be named, opened or served.
-    #[error("invalid cell: {0}")]
+    /// The CAN bus of the cell could not be named ("invalid cell: …"), opened or served
+    /// (the device's error alone: the cell is valid).
+    #[error("{}", invalid_cell(.0, matches!(.0, BusError::Spec(_))))]
     Bus(#[from] BusError),
     /// A device failed while the cell was being brought up (connect, scan, home, bias).
     #[error("{what}: {source}")]
@@ -429,6 +431,15 @@ pub enum FileReason {
         "this arm and sensor do not make a cell: servo-plant and rigid-plant take sensor kind `sim`, sim-powercube takes `sim-netft`, powercube takes `netft` or `serial` (to run hardware devices against simulators, serve them with `fmc sim cell`)"
     )]
     Pairing,
+}
+
+/// `e`'s text, after "invalid cell: " when the cell file is what is wrong.
+fn invalid_cell(e: &dyn std::fmt::Display, invalid: bool) -> String {
+    if invalid {
+        format!("invalid cell: {e}")
+    } else {
+        e.to_string()
+    }
 }
 
 impl From<fmc_model::ModelError> for CellError {

@@ -36,6 +36,10 @@ pub(crate) struct Parts {
 /// [`CellArm::unguard`]).
 pub(crate) enum CellArm {
     /// An arm that needs no guard (a simulated plant, the simulated modules of `hil`).
+    #[cfg_attr(
+        not(feature = "sim"),
+        allow(dead_code, reason = "only the sim backends")
+    )]
     Any(DynArm),
     /// A hardware cell's chain.
     #[cfg(feature = "hardware")]
