@@ -289,7 +289,7 @@ mod connect {
         Ok(Parts {
             backend: Backend::Hardware,
             sensor,
-            arm: CellArm::PowerCube(chain),
+            arm: CellArm::PowerCube(Box::new(chain)),
             pacer: Box::new(Erased(clock)),
             clock: AnyClock::Wall(clock),
             truth: None,

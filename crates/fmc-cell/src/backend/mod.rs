@@ -43,7 +43,7 @@ pub(crate) enum CellArm {
     Any(DynArm),
     /// A hardware cell's chain.
     #[cfg(feature = "hardware")]
-    PowerCube(hardware::GuardedChain),
+    PowerCube(Box<hardware::GuardedChain>),
 }
 
 impl CellArm {
