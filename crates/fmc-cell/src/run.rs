@@ -174,7 +174,7 @@ impl CellRun {
     pub fn write_csv(&self, path: &std::path::Path) -> Result<(), CellError> {
         fmc_math::files::write_atomic(path, self.csv().as_bytes()).map_err(|e| CellError::Io {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            source: e,
         })
     }
 }
