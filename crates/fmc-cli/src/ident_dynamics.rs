@@ -13,8 +13,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use fmc_ident::{
     CompletionOptions, DynamicsIdentOptions, DynamicsIdentSummary, ExcitationDesign,
-    FileProvenance, FilterOptions, FrictionTerms, Recording, RunSource, SensorNoise,
-    SimulatedFriction, SimulationOptions, identify_dynamics,
+    FileProvenance, FilterOptions, FrictionTerms, Recording, Rule, RunSource, SensorNoise, Setting,
+    SimulatedFriction, SimulationOptions, check_hold_out, identify_dynamics,
 };
 
 use crate::args::{RobotArgs, write_json};
@@ -128,51 +128,37 @@ pub struct DynamicsIdentArgs {
     hold_out: f64,
 }
 
-fn positive(name: &str, v: f64) -> Result<()> {
-    if !(v.is_finite() && v > 0.0) {
-        crate::usage!("{name} {v}: expected a positive number");
+/// The flag of each checked setting, for the usage errors.
+fn flag(setting: Setting) -> &'static str {
+    match setting {
+        Setting::BaseFrequencyHz => "--base-frequency-hz",
+        Setting::MaxVelocityRadS => "--max-velocity-rad-s",
+        Setting::MaxAccelerationRadS2 => "--max-acceleration-rad-s2",
+        Setting::MarginRad => "--margin-rad",
+        Setting::Harmonics | Setting::Samples => "--harmonics and --samples",
+        Setting::CutoffHz => "--cutoff-hz",
+        Setting::TorqueCutoffHz => "--torque-cutoff-hz",
+        Setting::TrimS => "--trim-s",
+        Setting::Regularisation => "--friction-v-eps",
+        Setting::FrictionRate => "--friction-rate",
+        Setting::NoiseTorque => "--noise-nm",
+        Setting::NoisePosition => "--noise-rad",
+        Setting::MaxProjectionRounds => "--max-projection-rounds",
+        Setting::HoldOut => "--hold-out",
     }
-    Ok(())
 }
 
-/// The options of the procedure from the arguments (usage errors before anything loads).
+/// The options of the procedure from the arguments, checked by fmc-ident (usage errors
+/// naming the flag, before anything loads).
 fn options(a: &DynamicsIdentArgs) -> Result<(DynamicsIdentOptions, SimulationOptions)> {
-    for (flag, v) in [
-        ("--base-frequency-hz", a.base_frequency_hz),
-        ("--max-velocity-rad-s", a.max_velocity_rad_s),
-        ("--max-acceleration-rad-s2", a.max_acceleration_rad_s2),
-        ("--cutoff-hz", a.cutoff_hz),
-        ("--torque-cutoff-hz", a.torque_cutoff_hz),
-        ("--friction-v-eps", a.friction_v_eps),
-    ] {
-        positive(flag, v)?;
-    }
-    if !(a.noise_nm.is_finite() && a.noise_nm >= 0.0) {
-        crate::usage!("--noise-nm {}: expected a non-negative number", a.noise_nm);
-    }
     let noise_rad = a
         .noise_rad
         .unwrap_or(if a.noise_nm == 0.0 { 0.0 } else { 1e-5 });
-    if !(noise_rad.is_finite() && noise_rad >= 0.0) {
-        crate::usage!("--noise-rad {noise_rad}: expected a non-negative number");
-    }
-    if !(a.hold_out > 0.0 && a.hold_out < 0.9) {
-        crate::usage!("--hold-out {}: expected 0 < fraction < 0.9", a.hold_out);
-    }
-    if a.harmonics == 0 || a.samples == 0 {
-        crate::usage!("--harmonics and --samples must be positive");
-    }
     let terms = match a.friction {
         FrictionChoice::None => FrictionTerms::none(),
         FrictionChoice::CoulombViscous => FrictionTerms::coulomb_viscous(),
-        FrictionChoice::Eq529 => {
-            positive("--friction-rate", a.friction_rate)?;
-            FrictionTerms::exponential_drop(a.friction_rate)
-        }
+        FrictionChoice::Eq529 => FrictionTerms::exponential_drop(a.friction_rate),
     };
-    if a.max_projection_rounds == 0 {
-        crate::usage!("--max-projection-rounds must be positive");
-    }
     let options = DynamicsIdentOptions {
         terms: FrictionTerms {
             regularisation: a.friction_v_eps,
@@ -208,6 +194,15 @@ fn options(a: &DynamicsIdentArgs) -> Result<(DynamicsIdentOptions, SimulationOpt
         friction: a.sim_friction,
         friction_rate_s_per_rad: a.friction_rate,
     };
+    let checked = (simulation.validate())
+        .and_then(|()| check_hold_out(a.hold_out))
+        .and_then(|()| options.validate());
+    if let Err(e) = checked {
+        match e.rule {
+            Rule::PositiveCount => crate::usage!("{} {}", flag(e.setting), e.rule),
+            _ => crate::usage!("{} {}: {}", flag(e.setting), e.value, e.rule),
+        }
+    }
     Ok((options, simulation))
 }
 

@@ -58,7 +58,7 @@ pub enum DynamicsIdentError {
     Model(String),
     /// A setting of the procedure is out of its range; nothing was run.
     #[error("options: {0}")]
-    Options(String),
+    Options(#[from] crate::SettingError),
     /// A recorded run leaves nothing to hold out of the fit.
     #[error("too short to hold out a part")]
     HoldOutTooShort,

@@ -30,6 +30,7 @@ mod procedure;
 mod recording;
 mod regressor;
 mod robot_toml;
+mod settings;
 pub use base::BaseParameters;
 pub use dynamics_report::DynamicsIdentSummary;
 pub use estimate::{
@@ -58,3 +59,4 @@ pub use regressor::{
     physical_inconsistency, pseudo_inertia,
 };
 pub use robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};
+pub use settings::{MAX_HOLD_OUT, Rule, Setting, SettingError, check_hold_out};

@@ -33,6 +33,7 @@ use crate::excitation::{
 use crate::recording::{Recording, SensorNoise, simulate_run};
 use crate::regressor::{FrictionTerms, LINK_PARAMETERS, chain_parameters};
 use crate::robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};
+use crate::settings::{SettingError, check_hold_out};
 
 /// The true joint friction of the simulated arm, the same on every joint: fmc-dynamics'
 /// `FrictionLaw::CoulombViscous`, or the thesis's eq. 5-29 form
@@ -204,7 +205,7 @@ pub enum RunSource {
     Recorded {
         /// The run.
         recording: Recording,
-        /// Fraction of the run (its end) held out, `0 < hold_out < 1`.
+        /// Fraction of the run (its end) held out, `0 < hold_out <` [`crate::MAX_HOLD_OUT`].
         hold_out: f64,
         /// The run's name (its file) in errors about it.
         name: String,
@@ -432,65 +433,14 @@ fn step(what: &'static str) -> impl Fn(DynamicsIdentError) -> DynamicsIdentError
     }
 }
 
-fn check_positive(what: &str, v: f64) -> Result<(), DynamicsIdentError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(DynamicsIdentError::Options(format!(
-            "{what} {v}: expected a positive number"
-        )))
-    }
-}
-
-fn check_non_negative(what: &str, v: f64) -> Result<(), DynamicsIdentError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(DynamicsIdentError::Options(format!(
-            "{what} {v}: expected a non-negative number"
-        )))
-    }
-}
-
 impl DynamicsIdentOptions {
-    fn check(&self, source: &RunSource) -> Result<(), DynamicsIdentError> {
-        let f = &self.filter;
-        check_positive("cutoff_hz", f.cutoff_hz)?;
-        check_positive("torque_cutoff_hz", f.torque_cutoff_hz)?;
-        check_non_negative("trim_s", f.trim_s)?;
-        check_positive("regularisation_rad_s", self.terms.regularisation)?;
-        if let Some(rate) = self.terms.exponential_drop {
-            check_positive("exponential_drop rate_s_per_rad", rate)?;
-        }
-        if self.completion.max_iterations == 0 {
-            return Err(DynamicsIdentError::Options(
-                "completion max_iterations must be positive".into(),
-            ));
-        }
+    /// These options and the run's settings ([`crate::settings`]).
+    fn check(&self, source: &RunSource) -> Result<(), SettingError> {
+        self.validate()?;
         match source {
-            RunSource::Simulate(s) => {
-                let e = &s.excitation;
-                check_positive("base_frequency_hz", e.base_frequency_hz)?;
-                check_positive("max_velocity_rad_s", e.max_velocity_rad_s)?;
-                check_positive("max_acceleration_rad_s2", e.max_acceleration_rad_s2)?;
-                check_non_negative("margin_rad", e.margin_rad)?;
-                check_non_negative("noise torque", s.noise.torque)?;
-                check_non_negative("noise position", s.noise.position)?;
-                if e.harmonics == 0 || e.samples == 0 {
-                    return Err(DynamicsIdentError::Options(
-                        "harmonics and samples must be positive".into(),
-                    ));
-                }
-            }
-            RunSource::Recorded { hold_out, .. } => {
-                if !(*hold_out > 0.0 && *hold_out < 1.0) {
-                    return Err(DynamicsIdentError::Options(format!(
-                        "hold_out {hold_out}: expected 0 < fraction < 1"
-                    )));
-                }
-            }
+            RunSource::Simulate(s) => s.validate(),
+            RunSource::Recorded { hold_out, .. } => check_hold_out(*hold_out),
         }
-        Ok(())
     }
 }
 
@@ -683,7 +633,7 @@ pub fn identify_dynamics(
     options: &DynamicsIdentOptions,
     progress: &dyn Fn(&str),
 ) -> Result<DynamicsIdentReport, DynamicsIdentError> {
-    options.check(source)?;
+    options.check(source).map_err(DynamicsIdentError::Options)?;
     let terms = options.terms;
     let chain = Chain::from_model(prior);
     let n = chain.dof();
