@@ -172,7 +172,7 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         ..ModuleConfig::default()
     };
     let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
-    let (plan, info, static_current, plan_max_current) = plan_for(&a, load, &mut m, sim.is_some())?;
+    let (plan, info) = plan_for(&a, load, &mut m, sim.is_some())?;
     let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
     let points = sweep_guarded(&a, m, sim.as_ref(), vb, &plan, rig, &ticker)?;
     let fit = fit_current_torque(&points)?;
@@ -190,8 +190,8 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         serial: info.serial,
         firmware: info.version,
         module_max_current_a: info.max_current,
-        plan_max_current_a: plan_max_current,
-        static_current_a: static_current,
+        plan_max_current_a: plan.max_current_a(),
+        static_current_a: plan.limits().static_current_a,
         moment_nm: load.moment(),
         sim_angle_noise_deg: a.sim_angle_noise_deg,
         points,
@@ -255,14 +255,13 @@ fn checked_rig(a: &CurrentTorqueArgs) -> Result<(BarLoad, f64)> {
 }
 
 /// The plan of current steps for module `m`, its static limit checked before anything
-/// moves; gives the plan, the module's identification, the static current and the
-/// plan's largest current, A.
+/// moves; gives the plan and the module's identification.
 fn plan_for(
     a: &CurrentTorqueArgs,
     load: BarLoad,
     m: &mut PowerCube<&mut fmc_powercube::bus::AnyBus>,
     is_sim: bool,
-) -> Result<(CurrentTorquePlan, fmc_powercube::ModuleInfo, f64, f64)> {
+) -> Result<(CurrentTorquePlan, fmc_powercube::ModuleInfo)> {
     let name_slope = m.get_param(ParamId::DefTorqueRatio).ok();
     let info = *m.info();
     let slope_bound = match (a.slope_bound_nm_per_a, is_sim, name_slope) {
@@ -281,11 +280,10 @@ fn plan_for(
         Ok(l) => l,
         Err(e) => crate::usage!("--static-current-a: {e}"),
     };
-    let static_current = limits.static_current_a;
     // A plan the rig cannot carry out (above the static limit, a bar too light to hold
     // it) is a value the command cannot accept: exit status 2, before anything moves.
-    let plan_max_current = a.max_current_a.unwrap_or(static_current);
-    let mut plan = match CurrentTorquePlan::new(load, limits, plan_max_current, a.steps) {
+    let max_current = a.max_current_a.unwrap_or(limits.static_current_a);
+    let mut plan = match CurrentTorquePlan::new(load, limits, max_current, a.steps) {
         Ok(p) => p,
         Err(e @ (IdentError::ExceedsStaticLimit { .. } | IdentError::LoadTooLight { .. })) => {
             crate::usage!("{e}")
@@ -293,7 +291,7 @@ fn plan_for(
         Err(e) => return Err(e.into()),
     };
     plan.vertical_at = a.vertical_at;
-    Ok((plan, info, static_current, plan_max_current))
+    Ok((plan, info))
 }
 
 /// The sweep of [`run_current_torque`] on the module inside a motion guard (homed first

@@ -178,6 +178,7 @@ pub struct CurrentTorquePlan {
     load: BarLoad,
     limits: StaticLimits,
     currents: Vec<f64>,
+    max_current_a: f64,
     settle: Settle,
     /// Reported position (rad) at which the bar hangs straight down.
     pub vertical_at: f64,
@@ -237,6 +238,7 @@ impl CurrentTorquePlan {
             load,
             limits,
             currents: up.chain(down).collect(),
+            max_current_a: i_max,
             settle: Settle::default(),
             vertical_at: 0.0,
         })
@@ -251,6 +253,11 @@ impl CurrentTorquePlan {
     /// The currents in the order they are applied, A.
     pub fn currents(&self) -> &[f64] {
         &self.currents
+    }
+
+    /// The largest current of the plan, A (at most the static limit).
+    pub fn max_current_a(&self) -> f64 {
+        self.max_current_a
     }
 
     /// The load.
@@ -631,6 +638,18 @@ mod report_tests {
             fit,
             map_file: Some("map.toml".into()),
         }
+    }
+
+    #[test]
+    fn the_plan_keeps_its_largest_current() {
+        let load = BarLoad::new(0.6, 0.8, 2.0).expect("load");
+        let limits =
+            StaticLimits::for_module(6.0, None, Some(5.0), 70f64.to_radians()).expect("limits");
+        let plan = CurrentTorquePlan::new(load, limits, 1.5, 10).expect("plan");
+        assert_eq!(plan.max_current_a(), 1.5);
+        assert_eq!(plan.limits().static_current_a, 2.0);
+        let top = plan.currents().iter().copied().fold(0.0, f64::max);
+        assert_eq!(top, plan.max_current_a());
     }
 
     #[test]
