@@ -225,8 +225,10 @@ mod tests {
         let e = s.validate().unwrap_err();
         assert_eq!((e.setting, e.rule), (Setting::Samples, Rule::PositiveCount));
 
-        let mut o = DynamicsIdentOptions::default();
-        o.terms = crate::FrictionTerms::exponential_drop(0.0);
+        let o = DynamicsIdentOptions {
+            terms: crate::FrictionTerms::exponential_drop(0.0),
+            ..DynamicsIdentOptions::default()
+        };
         let e = o.validate().unwrap_err();
         assert_eq!((e.setting, e.rule), (Setting::FrictionRate, Rule::Positive));
         let mut o = DynamicsIdentOptions::default();
