@@ -40,17 +40,9 @@ pub fn number_list(s: &str) -> Result<Numbers, String> {
 pub struct RobotArgs {
     /// Robot model file (.toml or .urdf).
     pub file: PathBuf,
-    /// URDF: the link whose frame is the end-effector; the model is the chain from the root
-    /// link to it (needed when the tree branches; `fmc model show` lists the candidates).
-    /// TOML: only the file's end (the last link, or `tool`).
-    #[arg(long, value_name = "LINK")]
-    pub tip: Option<String>,
-    /// URDF: hold the movable joint NAME, off the root-to-tip chain, at VALUE — rad for a
-    /// revolute or continuous joint, m for a prismatic one, never degrees; its links
-    /// are carried by the chain at that configuration. Repeatable; joints not named are
-    /// held at 0, mimic joints follow their leader.
-    #[arg(long = "lock", value_name = "NAME=VALUE", value_parser = lock_arg)]
-    pub lock: Vec<(String, f64)>,
+    /// `--tip LINK`, `--lock NAME=VALUE`: how the file is read.
+    #[command(flatten)]
+    pub load: LoadArgs,
 }
 
 /// `--tip LINK` and `--lock NAME=VALUE` (repeatable): how to read a robot file, for a
@@ -152,7 +144,7 @@ impl RobotArgs {
     /// The load options these arguments give (a usage error when `--lock` names one joint
     /// twice; [`load_options`]).
     pub fn options(&self) -> Result<LoadOptions> {
-        load_options(self.tip.as_deref(), &self.lock)
+        self.load.options()
     }
 
     /// Loads the model (TOML or URDF by extension) with the tip and locks.
