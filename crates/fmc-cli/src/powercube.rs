@@ -22,8 +22,8 @@ use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::procedure::{self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint};
 use fmc_powercube::{
-    InfoReport, ModuleStatus, ModuleTorqueMap, PositionUnit, PowerCubeError, RecoverOptions,
-    RecoveryReport, StatusReport,
+    EffortReport, InfoReport, MapSpecError, ModuleStatus, ModuleTorqueMap, PositionUnit,
+    PowerCubeError, RecoverOptions, RecoveryReport, StatusReport,
 };
 use fmc_rt::StopSignal;
 
@@ -36,7 +36,7 @@ mod bus;
 pub use args::SimPowercubeArgs;
 use args::{
     BusArgs, HomeArgs, MoveArgs, RecoverArgs, StatusArgs, TorqueArgs, positive, run_of, scale,
-    secs, torque_maps, wire,
+    secs, wire,
 };
 pub use args::{PowercubeCommand, parse_bus};
 pub(crate) use bus::{SimArm, open_spec};
@@ -339,21 +339,29 @@ fn torque(a: &TorqueArgs, out: &mut dyn Write) -> Result<()> {
         ..Hold::new(&a.bus, false, a.home, run_of(a.duration, a.hold)?, "torque")
     };
     for (id, map) in hold_each(&hold, Setpoint::Effort(nm), out)? {
-        writeln!(
-            out,
-            "{:>2}  torque {nm:+.4} N*m sent as {:+.4} A (dead band {:.4} A, slope \
-             {:.4} N*m/A{})",
-            id.get(),
-            map.current_for(nm),
-            map.dead_band,
-            map.torque_per_amp,
-            match maps.iter().find(|m| m.id == id) {
-                Some(m) => format!(", map {}", m.path.display()),
-                None => ", parameter 0x07".into(),
-            }
-        )?;
+        let file = maps.iter().find(|m| m.id == id).map(|m| m.path.as_path());
+        let report = EffortReport {
+            id,
+            torque: nm,
+            map,
+            file,
+        };
+        writeln!(out, "{report}")?;
     }
     Ok(())
+}
+
+/// Reads the `--torque-map [ID=]FILE` values (before the bus is opened).
+fn torque_maps(values: &[String], id: Option<u8>) -> Result<Vec<ModuleTorqueMap>> {
+    match ModuleTorqueMap::from_specs(values, id) {
+        Ok(maps) => Ok(maps),
+        Err(MapSpecError::File(e)) => Err(e.into()),
+        Err(MapSpecError::Duplicate(n)) => crate::usage!("--torque-map: two maps for module {n}"),
+        Err(MapSpecError::NoModuleId(v)) => crate::usage!(
+            "--torque-map {v}: the file records no module id: write `ID={v}` or give --id"
+        ),
+        Err(e) => crate::usage!("--torque-map {e}"),
+    }
 }
 
 /// `fmc powercube halt`.
@@ -437,11 +445,5 @@ pub fn serve_sim(a: SimPowercubeArgs, out: &mut dyn Write) -> Result<()> {
         a.bitrate
     )?;
     out.flush()?;
-    while end.is_none_or(|e| Instant::now() < e) {
-        if !arm.is_running() {
-            bail!("a simulated module stopped");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    Ok(())
+    Ok(arm.serve_until(end)?)
 }

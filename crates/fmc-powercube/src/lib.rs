@@ -82,17 +82,18 @@ mod map_file;
 mod module;
 pub mod procedure;
 mod report;
+pub mod session;
 #[cfg(feature = "sim")]
 pub mod sim;
 
 pub use chain::{ChainConfig, ChainStats, PositionMode, PowerCubeChain, ReadMode, WATCHDOG_PERIOD};
 pub use codec::{ConfigWord, CubeState, Fault, ModuleId, ShortState};
 pub use error::PowerCubeError;
-pub use map_file::{CurrentTorqueMapFile, MapFileError, ModuleTorqueMap};
+pub use map_file::{CurrentTorqueMapFile, MapFileError, MapSpecError, ModuleTorqueMap};
 pub use module::{
     CurrentTorqueMap, ModuleConfig, ModuleInfo, ModuleStatus, MotionFeedback, PowerCube,
     RecoverOptions, Recovery, state_error,
 };
-pub use report::{InfoReport, PositionUnit, RecoveryReport, StatusReport};
+pub use report::{EffortReport, InfoReport, PositionUnit, RecoveryReport, StatusReport};
 #[cfg(feature = "sim")]
 pub use sim::ModuleSpec;

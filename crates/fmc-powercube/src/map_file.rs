@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::codec::ModuleId;
+use crate::codec::{CodecError, ModuleId};
 use crate::module::{CurrentTorqueMap, ModuleInfo};
 
 /// A map file that cannot be used: the file, the line (when known), the key, why.
@@ -350,7 +350,69 @@ pub struct ModuleTorqueMap {
     pub path: PathBuf,
 }
 
+/// Why a `[ID=]FILE` map spec ([`ModuleTorqueMap::from_specs`]) cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MapSpecError {
+    /// Digits before `=` that are no module address.
+    #[error("{0}: expected ID 1..31 before `=`")]
+    BadId(String),
+    /// No address: neither `ID=`, nor the file's `module_id`, nor a default.
+    #[error("{0}: the file records no module id")]
+    NoModuleId(String),
+    /// The address is outside 1..=31.
+    #[error("{spec}: {source}")]
+    BadModule {
+        /// The spec.
+        spec: String,
+        /// Why.
+        #[source]
+        source: CodecError,
+    },
+    /// Two maps for one module.
+    #[error("two maps for module {0}")]
+    Duplicate(u8),
+    /// The file cannot be read or used for the module.
+    #[error(transparent)]
+    File(#[from] MapFileError),
+}
+
 impl ModuleTorqueMap {
+    /// Reads the maps `specs` name, each `ID=FILE` for module ID or `FILE` for the
+    /// module the file records (its `module_id`), else `default_id`; at most one map per
+    /// module.
+    ///
+    /// # Errors
+    /// [`MapSpecError`]: a bad or missing address, a file that cannot be read (or
+    /// measured on another address), two maps for one module.
+    pub fn from_specs(specs: &[String], default_id: Option<u8>) -> Result<Vec<Self>, MapSpecError> {
+        let mut maps: Vec<ModuleTorqueMap> = Vec::new();
+        for v in specs {
+            let (given, path) = match v.split_once('=') {
+                Some((n, f)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => {
+                    let n: u8 = n.parse().map_err(|_| MapSpecError::BadId(v.clone()))?;
+                    (Some(n), PathBuf::from(f))
+                }
+                _ => (None, PathBuf::from(v)),
+            };
+            let file = CurrentTorqueMapFile::load(&path)?;
+            let n = given
+                .or(file.module_id)
+                .or(default_id)
+                .ok_or_else(|| MapSpecError::NoModuleId(v.clone()))?;
+            let module = ModuleId::new(n).map_err(|source| MapSpecError::BadModule {
+                spec: v.clone(),
+                source,
+            })?;
+            let m = ModuleTorqueMap::load(module, &path)?;
+            if maps.iter().any(|o| o.id == m.id) {
+                return Err(MapSpecError::Duplicate(n));
+            }
+            maps.push(m);
+        }
+        Ok(maps)
+    }
+
     /// Reads the map file at `path` for the module at `id`.
     ///
     /// # Errors
@@ -376,5 +438,53 @@ impl ModuleTorqueMap {
             file,
             path: path.to_path_buf(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, module_id: Option<u8>) -> String {
+        let id = module_id.map_or(String::new(), |n| format!("module_id = {n}\n"));
+        let p = dir.join(name);
+        let text = format!("{id}dead_band_A = 0.5\nslope_Nm_per_A = 4.0\n");
+        std::fs::write(&p, text).unwrap_or_else(|e| panic!("{e}"));
+        p.to_string_lossy().into_owned()
+    }
+
+    #[test]
+    fn map_specs_take_the_address_given_recorded_or_defaulted_once_each() {
+        let dir = std::env::temp_dir().join(format!("fmc-map-specs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let (with3, bare) = (write(&dir, "a.toml", Some(3)), write(&dir, "b.toml", None));
+        let maps = ModuleTorqueMap::from_specs(&[with3.clone(), format!("4={bare}")], None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let ids: Vec<u8> = maps.iter().map(|m| m.id.get()).collect();
+        assert_eq!(ids, [3, 4]);
+        let defaulted = ModuleTorqueMap::from_specs(std::slice::from_ref(&bare), Some(5));
+        assert_eq!(defaulted.map(|m| m[0].id.get()), Ok(5));
+        let err = |specs: &[String]| ModuleTorqueMap::from_specs(specs, None).err();
+        assert_eq!(
+            err(std::slice::from_ref(&bare)),
+            Some(MapSpecError::NoModuleId(bare.clone()))
+        );
+        assert_eq!(
+            err(&[format!("999={bare}")]),
+            Some(MapSpecError::BadId(format!("999={bare}")))
+        );
+        assert!(matches!(
+            err(&[format!("40={bare}")]),
+            Some(MapSpecError::BadModule { .. })
+        ));
+        assert_eq!(
+            err(&[with3.clone(), format!("3={bare}")]),
+            Some(MapSpecError::Duplicate(3))
+        );
+        assert!(matches!(
+            err(&[format!("4={with3}")]),
+            Some(MapSpecError::File(_))
+        ));
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

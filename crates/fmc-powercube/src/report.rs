@@ -9,7 +9,7 @@ use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 
 use crate::codec::{CubeState, ModuleId};
-use crate::module::{ModuleInfo, ModuleStatus, Recovery};
+use crate::module::{CurrentTorqueMap, ModuleInfo, ModuleStatus, Recovery};
 
 /// The unit a module's positions are reported in: m for a linear module, rad or degrees
 /// for a rotary one.
@@ -194,6 +194,40 @@ impl fmt::Display for RecoveryReport {
     }
 }
 
+/// The current a torque was sent as on one module, through its current–torque map
+/// (`sgn τ (i₀ + |τ| / k)`, [`CurrentTorqueMap::current_for`]). Displays as one line:
+/// `ID  torque … N*m sent as … A (dead band … A, slope … N*m/A, map FILE)`, or
+/// `parameter 0x07` when no map file was given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EffortReport<'a> {
+    /// The module.
+    pub id: ModuleId,
+    /// The torque held, N·m.
+    pub torque: f64,
+    /// The module's current–torque map.
+    pub map: CurrentTorqueMap,
+    /// The map file it came from (`None`: parameter 0x07).
+    pub file: Option<&'a std::path::Path>,
+}
+
+impl fmt::Display for EffortReport<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (nm, map) = (self.torque, self.map);
+        write!(
+            f,
+            "{:>2}  torque {nm:+.4} N*m sent as {:+.4} A (dead band {:.4} A, slope {:.4} N*m/A",
+            self.id.get(),
+            map.current_for(nm),
+            map.dead_band,
+            map.torque_per_amp,
+        )?;
+        match self.file {
+            Some(p) => write!(f, ", map {})", p.display()),
+            None => write!(f, ", parameter 0x07)"),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -290,5 +324,27 @@ mod tests {
             lines[4],
             " 3  reset, not homed: home it next (fmc powercube home --id 3)"
         );
+    }
+
+    #[test]
+    fn an_effort_report_names_the_current_and_where_its_map_came_from() {
+        let map = CurrentTorqueMap {
+            dead_band: 0.5,
+            torque_per_amp: 4.0,
+        };
+        let id = ModuleId::new(3).unwrap_or_else(|_| unreachable!());
+        let file = std::path::Path::new("m3.toml");
+        let r = EffortReport {
+            id,
+            torque: 2.0,
+            map,
+            file: Some(file),
+        };
+        assert_eq!(
+            r.to_string(),
+            " 3  torque +2.0000 N*m sent as +1.0000 A (dead band 0.5000 A, slope 4.0000 N*m/A, map m3.toml)"
+        );
+        let plain = EffortReport { file: None, ..r };
+        assert!(plain.to_string().ends_with("N*m/A, parameter 0x07)"));
     }
 }

@@ -6,9 +6,8 @@ use std::time::Duration;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use fmc_powercube::ModuleTorqueMap;
 use fmc_powercube::bus::{BitRate, BusSpec};
-use fmc_powercube::codec::{ModuleId, WireF32};
+use fmc_powercube::codec::WireF32;
 use fmc_powercube::procedure::Run;
 
 /// The longest `--duration` / `--wait` accepted, s (a day).
@@ -174,42 +173,6 @@ pub struct TorqueArgs {
     /// Home first.
     #[arg(long)]
     pub(super) home: bool,
-}
-
-/// Reads the `--torque-map [ID=]FILE` values (before the bus is opened).
-pub(super) fn torque_maps(values: &[String], id: Option<u8>) -> Result<Vec<ModuleTorqueMap>> {
-    let mut maps: Vec<ModuleTorqueMap> = Vec::new();
-    for v in values {
-        let (given, path) = match v.split_once('=') {
-            Some((n, f)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => {
-                let n: u8 = match n.parse() {
-                    Ok(n) => n,
-                    Err(_) => crate::usage!("--torque-map {v}: expected ID 1..31 before `=`"),
-                };
-                (Some(n), std::path::PathBuf::from(f))
-            }
-            _ => (None, std::path::PathBuf::from(v)),
-        };
-        let file = fmc_powercube::CurrentTorqueMapFile::load(&path)?;
-        let n = match (given, file.module_id, id) {
-            (Some(n), _, _) => n,
-            (None, Some(n), _) => n,
-            (None, None, Some(n)) => n,
-            (None, None, None) => crate::usage!(
-                "--torque-map {v}: the file records no module id: write `ID={v}` or give --id"
-            ),
-        };
-        let module = match ModuleId::new(n) {
-            Ok(m) => m,
-            Err(e) => crate::usage!("--torque-map {v}: {e}"),
-        };
-        let m = ModuleTorqueMap::load(module, &path)?;
-        if maps.iter().any(|o| o.id == m.id) {
-            crate::usage!("--torque-map: two maps for module {n}");
-        }
-        maps.push(m);
-    }
-    Ok(maps)
 }
 
 /// `fmc powercube recover`.

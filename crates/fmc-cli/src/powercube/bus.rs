@@ -1,28 +1,20 @@
-//! The bus and the modules a `fmc powercube` command acts on: the bus of `--bus` (with
-//! its `--log-can` log and reply filter), the scan, the targets
-//! ([`procedure::select_targets`]) and each module opened with its current–torque map.
+//! The bus and the modules a `fmc powercube` command acts on: the library's
+//! [`Session`] on the bus of `--bus` (with its `--log-can` log), the targets
+//! ([`Session::targets`]) and each module opened with its checked current–torque map.
 
 use std::time::Duration;
 
 use anyhow::{Context, Result};
 use fmc_powercube::bus::{AnyBus, BusSpec};
 use fmc_powercube::codec::ModuleId;
-use fmc_powercube::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
-use fmc_powercube::procedure::{self, TargetScan};
-#[cfg(feature = "sim")]
-pub(crate) use fmc_powercube::sim::SimArm;
-#[cfg(feature = "sim")]
-use fmc_powercube::sim::SimError;
-use fmc_powercube::{ModuleConfig, ModuleTorqueMap, PowerCube};
+use fmc_powercube::link::ScanReport;
+use fmc_powercube::procedure::TargetScan;
+pub(crate) use fmc_powercube::session::SessionArm as SimArm;
+pub(super) use fmc_powercube::session::is_real;
+use fmc_powercube::session::{self, OpenError, Session};
+use fmc_powercube::{ModuleTorqueMap, PowerCube};
 
 use super::args::BusArgs;
-
-/// A bus opened from `--bus`, with the simulated arm a `sim[:N]` spec starts (held so its
-/// modules keep answering while the bus is used).
-pub(super) struct OpenBus {
-    bus: AnyBus,
-    _sim: Option<SimArm>,
-}
 
 /// Refuses a motion command on a real bus that names neither `--id` nor `--all`.
 pub(super) fn motion_targets_named(args: &BusArgs, what: &str) -> Result<()> {
@@ -35,70 +27,39 @@ pub(super) fn motion_targets_named(args: &BusArgs, what: &str) -> Result<()> {
     Ok(())
 }
 
-pub(super) fn is_real(spec: &BusSpec) -> bool {
-    matches!(spec, BusSpec::SocketCan { .. } | BusSpec::Socketcand { .. })
-}
-
-/// A simulated arm: none in a build without the `sim` feature.
-#[cfg(not(feature = "sim"))]
-pub(crate) type SimArm = std::convert::Infallible;
-
-/// Opens the bus `spec` names, with the simulated modules of `sim[:N]` (the library's
-/// `fmc_powercube::sim::open_bus`).
-#[cfg(feature = "sim")]
-pub(crate) fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>), SimError> {
-    fmc_powercube::sim::open_bus(spec)
-}
-
-/// Opens the bus `spec` names; a build without the `sim` feature has no simulated
-/// modules and refuses `sim[:N]` (a bus nothing would answer on).
-#[cfg(not(feature = "sim"))]
-pub(crate) fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>)> {
-    if matches!(spec, BusSpec::Sim { .. }) {
-        crate::usage!("--bus {spec}: this fmc was built without the `sim` feature");
-    }
-    Ok((spec.open()?, None))
-}
-
-/// Opens the bus of `--bus` ([`open_spec`]), logging its frames when `--log-can` says
-/// so, and installs the filter that passes module replies only.
-pub(super) fn open_bus(args: &BusArgs) -> Result<OpenBus> {
-    let spec = &args.bus;
-    #[cfg(feature = "sim")]
-    let (bus, sim) = open_spec(spec).map_err(|e| match e {
-        // Names the interface or server already.
-        SimError::Open(e) => anyhow::Error::new(e),
-        e => anyhow::Error::new(e).context("starting the simulated modules"),
-    })?;
+/// `e` as the CLI reports it: `sim[:N]` in a build without the `sim` feature is a usage
+/// error.
+fn open_error(e: OpenError, spec: &BusSpec) -> anyhow::Error {
     #[cfg(not(feature = "sim"))]
-    let (bus, sim) = open_spec(spec)?;
-    let mut bus = match &args.log_can {
-        Some(path) => {
-            let iface = match spec {
-                BusSpec::SocketCan { interface } => interface.clone(),
-                BusSpec::Socketcand { bus, .. } => bus.clone(),
-                _ => "vcan0".to_string(),
-            };
-            bus.logged(path, &iface)
-                .with_context(|| format!("creating the CAN log {}", path.display()))?
-        }
-        None => bus,
-    };
-    install_ack_filter(&mut bus).context("setting CAN filters")?;
-    Ok(OpenBus { bus, _sim: sim })
+    if let OpenError::NoSimulator(_) = e {
+        let usage = format!("--bus {spec}: this fmc was built without the `sim` feature");
+        return anyhow::Error::new(crate::output::Usage(usage));
+    }
+    let _ = spec;
+    anyhow::Error::new(e)
+}
+
+/// Opens the bus `spec` names, with the simulated modules of `sim[:N]`
+/// ([`session::open_spec`]).
+pub(crate) fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>)> {
+    session::open_spec(spec).map_err(|e| open_error(e, spec))
+}
+
+/// Opens the bus of `--bus` with the `--log-can` log ([`Session::open`]).
+pub(super) fn open_bus(args: &BusArgs) -> Result<Session> {
+    Session::open(&args.bus, args.log_can.as_deref()).map_err(|e| open_error(e, &args.bus))
 }
 
 /// The scan of `args` (a checked scan: it says when it cannot vouch for its list).
-pub(super) fn scan(bus: &mut OpenBus, args: &BusArgs) -> Result<ScanReport> {
-    let mut link = M5Link::new(&mut bus.bus);
-    let mut opts = ScanOptions::new(Duration::from_millis(args.timeout_ms).max(SCAN_TIMEOUT));
-    opts.expect = args.expect.map(usize::from);
-    link.scan_checked(opts).context("scanning the bus")
+pub(super) fn scan(bus: &mut Session, args: &BusArgs) -> Result<ScanReport> {
+    let timeout = Duration::from_millis(args.timeout_ms);
+    let expect = args.expect.map(usize::from);
+    bus.scan(timeout, expect).context("scanning the bus")
 }
 
-/// The modules a command acts on ([`procedure::select_targets`]): `--id`, or every
-/// module a trustworthy scan finds.
-pub(super) fn targets(bus: &mut OpenBus, args: &BusArgs) -> Result<Vec<ModuleId>> {
+/// The modules a command acts on ([`Session::targets`]): `--id`, or every module a
+/// trustworthy scan finds.
+pub(super) fn targets(bus: &mut Session, args: &BusArgs) -> Result<Vec<ModuleId>> {
     let id = match args.id {
         Some(n) => Some(ModuleId::new(n).map_err(|e| anyhow::anyhow!("--id: {e}"))?),
         None => None,
@@ -107,23 +68,21 @@ pub(super) fn targets(bus: &mut OpenBus, args: &BusArgs) -> Result<Vec<ModuleId>
         timeout: Duration::from_millis(args.timeout_ms),
         expect: args.expect.map(usize::from),
     };
-    Ok(procedure::select_targets(&mut bus.bus, id, scan)?)
+    Ok(bus.targets(id, scan)?)
 }
 
 /// Opens module `id` with the current–torque map `map` (checked against the serial
 /// number the module reports) or, without one, parameter 0x07.
 pub(super) fn open_module<'a>(
-    bus: &'a mut OpenBus,
+    bus: &'a mut Session,
     id: ModuleId,
     args: &BusArgs,
     map: Option<&ModuleTorqueMap>,
 ) -> Result<PowerCube<&'a mut AnyBus>> {
-    let cfg = ModuleConfig {
-        reply_timeout: Duration::from_millis(args.timeout_ms),
-        torque_map: map.map(|m| m.file.map()),
-        ..ModuleConfig::default()
-    };
-    let m = PowerCube::open(&mut bus.bus, id, cfg).with_context(|| format!("opening {id}"))?;
+    let timeout = Duration::from_millis(args.timeout_ms);
+    let m = bus
+        .open_module(id, timeout, map)
+        .with_context(|| format!("opening {id}"))?;
     if let Some(map) = map {
         map.file
             .check_module(m.info())

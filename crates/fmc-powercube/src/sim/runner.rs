@@ -63,12 +63,16 @@ pub enum SimError {
     /// The bus of a spec could not be opened.
     #[error(transparent)]
     Open(#[from] OpenError),
+    /// A module of a served arm stopped serving ([`SimArm::serve_until`]).
+    #[error("a simulated module stopped")]
+    Stopped,
 }
 
 impl Error for SimError {
     fn kind(&self) -> ErrorKind {
         match self {
             SimError::Open(e) => e.kind(),
+            SimError::Stopped => ErrorKind::Disconnected,
             _ => ErrorKind::Configuration,
         }
     }
@@ -437,5 +441,37 @@ impl SimArm {
             Member::Thread(r) => r.is_running(),
             Member::Device(..) => true,
         })
+    }
+
+    /// Keeps serving until `end` (wall time; `None`: until the process ends), checking
+    /// every 50 ms that every module still serves ([`SimArm::is_running`]).
+    ///
+    /// # Errors
+    /// [`SimError::Stopped`] when a module stops serving.
+    pub fn serve_until(&self, end: Option<std::time::Instant>) -> Result<(), SimError> {
+        while end.is_none_or(|e| std::time::Instant::now() < e) {
+            if !self.is_running() {
+                return Err(SimError::Stopped);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod serve_tests {
+    use super::*;
+    use crate::bus::{BitRate, ClockMode};
+
+    #[test]
+    fn a_running_arm_serves_until_the_end_it_is_given() {
+        let bus = VirtualBus::new(BitRate::M1, ClockMode::Paced);
+        let arm = SimArm::first_n(&bus, 2).expect("arm");
+        let t0 = std::time::Instant::now();
+        let end = t0 + Duration::from_millis(120);
+        arm.serve_until(Some(end)).expect("served");
+        assert!(std::time::Instant::now() >= end);
+        assert_eq!(SimError::Stopped.kind(), ErrorKind::Disconnected);
     }
 }
