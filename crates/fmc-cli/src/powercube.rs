@@ -20,7 +20,8 @@ use anyhow::{Context, Result, bail};
 #[cfg(feature = "sim")]
 use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
-use fmc_powercube::procedure::{self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint};
+use fmc_powercube::procedure::{self, Ended, MoveEnd, MoveSpec, Profile, Run, Setpoint};
+use fmc_powercube::session::{Held, HoldError, HoldPlan};
 use fmc_powercube::{
     EffortReport, InfoReport, MapSpecError, ModuleStatus, ModuleTorqueMap, PositionUnit,
     PowerCubeError, RecoverOptions, RecoveryReport, StatusReport,
@@ -40,7 +41,7 @@ use args::{
 };
 pub use args::{PowercubeCommand, parse_bus};
 pub(crate) use bus::{SimArm, open_spec};
-use bus::{is_real, motion_targets_named, open_bus, open_module, scan, targets};
+use bus::{motion_targets_named, open_bus, open_module, scan, targets};
 
 /// The process's stop signal (installed before the bus is opened: a Ctrl-C during the
 /// scan then stops the command before it moves anything).
@@ -132,7 +133,7 @@ fn scan_modules(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     };
     let mut rows = Vec::new();
     for id in found {
-        rows.push(*open_module(&mut bus, id, &a.bus, None)?.info());
+        rows.push(*open_module(&mut bus, id, &a.bus)?.info());
     }
     let infos: Vec<InfoReport<'_>> = rows.iter().map(InfoReport).collect();
     if a.json {
@@ -161,7 +162,7 @@ fn status(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     let mut rows = Vec::new();
     for id in targets(&mut bus, &a.bus)? {
-        let mut m = open_module(&mut bus, id, &a.bus, None)?;
+        let mut m = open_module(&mut bus, id, &a.bus)?;
         let u = PositionUnit::of(m.info(), false);
         rows.push(line(id, m.status()?, u));
     }
@@ -182,7 +183,7 @@ fn home(a: &HomeArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     for id in targets(&mut bus, &a.bus)? {
         not_interrupted(&stop)?;
-        let m = open_module(&mut bus, id, &a.bus, None)?;
+        let m = open_module(&mut bus, id, &a.bus)?;
         let u = PositionUnit::of(m.info(), false);
         match procedure::home_module(m, wait, &stop)? {
             Ended::Done(s) => writeln!(out, "{}", line(id, s, u))?,
@@ -218,7 +219,7 @@ fn move_modules(a: &MoveArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     for id in targets(&mut bus, &a.bus)? {
         not_interrupted(&stop)?;
-        let m = open_module(&mut bus, id, &a.bus, None)?;
+        let m = open_module(&mut bus, id, &a.bus)?;
         let u = PositionUnit::of(m.info(), a.deg);
         match procedure::move_to(m, &spec, &stop)? {
             MoveEnd::Reached(s) | MoveEnd::Released(s) => {
@@ -258,7 +259,7 @@ impl<'a> Hold<'a> {
     }
 }
 
-/// Holds `setpoint` on each target ([`procedure::hold`]), one after the other; gives
+/// Holds `setpoint` on each target (`Session::hold_each`), one after the other; gives
 /// back each driven module's current–torque map.
 fn hold_each(
     h: &Hold<'_>,
@@ -268,64 +269,30 @@ fn hold_each(
     let stop = stop_signal()?;
     let mut bus = open_bus(h.bus)?;
     let ids = targets(&mut bus, h.bus)?;
-    if let Some(maps) = h.maps {
-        check_maps(h, maps, &ids)?;
-    }
-    let mut driven = Vec::new();
-    for id in ids {
-        not_interrupted(&stop)?;
-        let map = h.maps.and_then(|ms| ms.iter().find(|m| m.id == id));
-        let m = open_module(&mut bus, id, h.bus, map)?;
-        let u = PositionUnit::of(m.info(), h.deg);
-        driven.push((id, m.info().torque_map));
-        let (status, ran, stopped) = match procedure::hold(m, setpoint, h.home, h.run, &stop)
-            .with_context(|| format!("{} on {id}", h.what))?
-        {
-            HoldEnd::StoppedHoming(_) => bail!("interrupted while homing {id}: stopped"),
-            HoldEnd::Held {
-                status,
-                ran,
-                stopped,
-            } => (status, ran, stopped),
-        };
-        writeln!(out, "{}", line(id, status, u))?;
-        match (stopped, h.run) {
-            (Some(cause), Run::For(_)) => bail!(
-                "interrupted by {cause} after {:.2} s of {}: {id} stopped (velocity 0)",
-                ran.as_secs_f64(),
-                h.what
-            ),
-            // --hold: the signal is the normal end; the remaining modules are not moved.
-            (Some(_), _) => break,
-            (None, _) => {}
-        }
-    }
-    Ok(driven)
-}
-
-/// Every `--torque-map` names a driven module, and on a real bus every driven module has
-/// one (before anything moves).
-fn check_maps(h: &Hold<'_>, maps: &[ModuleTorqueMap], ids: &[ModuleId]) -> Result<()> {
-    if let Some(m) = maps.iter().find(|m| !ids.contains(&m.id)) {
-        bail!(
-            "--torque-map {}: module {} is not driven by this command",
-            m.path.display(),
-            m.id.get()
-        );
-    }
-    if is_real(&h.bus.bus)
-        && let Some(id) = ids.iter().find(|id| !maps.iter().any(|m| m.id == **id))
-    {
-        crate::usage!(
-            "`{}` on {}: {id} has no current-torque map; give --torque-map {}=FILE \
-             (fmc ident current-torque --out FILE writes one; parameter 0x07 is not a \
-             torque constant on real modules)",
-            h.what,
-            h.bus.bus,
-            id.get()
-        );
-    }
-    Ok(())
+    let plan = HoldPlan {
+        setpoint,
+        home: h.home,
+        run: h.run,
+        reply_timeout: Duration::from_millis(h.bus.timeout_ms),
+        deg: h.deg,
+        maps: h.maps,
+    };
+    let report = &mut |held: &Held| writeln!(out, "{}", held.report);
+    bus.hold_each(&ids, &plan, &stop, report)
+        .map_err(|e| match e {
+            HoldError::MapNotDriven { .. } | HoldError::MapRefused { .. } => {
+                anyhow::anyhow!("--torque-map {e}")
+            }
+            HoldError::MapMissing(id) => anyhow::Error::new(crate::output::Usage(format!(
+                "`{}` on {}: {id} has no current-torque map; give --torque-map {}=FILE \
+                 (fmc ident current-torque --out FILE writes one; parameter 0x07 is not a \
+                 torque constant on real modules)",
+                h.what,
+                h.bus.bus,
+                id.get()
+            ))),
+            e => e.into(),
+        })
 }
 
 /// `fmc powercube torque`: [`hold_each`] with the torque as effort, then what each
@@ -368,7 +335,7 @@ fn torque_maps(values: &[String], id: Option<u8>) -> Result<Vec<ModuleTorqueMap>
 fn halt(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(a)?;
     for id in targets(&mut bus, a)? {
-        let mut m = open_module(&mut bus, id, a, None)?;
+        let mut m = open_module(&mut bus, id, a)?;
         let u = PositionUnit::of(m.info(), false);
         m.halt_module()?;
         let s = m.status()?;
@@ -381,7 +348,7 @@ fn halt(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
 fn reset(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(a)?;
     for id in targets(&mut bus, a)? {
-        let mut m = open_module(&mut bus, id, a, None)?;
+        let mut m = open_module(&mut bus, id, a)?;
         let u = PositionUnit::of(m.info(), false);
         // No one refreshes the watchdog after this command: a module left armed (a
         // killed `vel`) would halt again 100 ms after the RESET.
@@ -408,7 +375,7 @@ fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
     };
     let mut bus = open_bus(&a.bus)?;
     for id in targets(&mut bus, &a.bus)? {
-        let mut m = open_module(&mut bus, id, &a.bus, None)?;
+        let mut m = open_module(&mut bus, id, &a.bus)?;
         let unit = PositionUnit::of(m.info(), false);
         let recovery = m
             .recover(opts)

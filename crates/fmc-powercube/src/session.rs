@@ -3,11 +3,13 @@
 //! format, with the filter that passes module replies only ([`Session::open`]); its
 //! checked scan ([`Session::scan`]), the modules a command acts on
 //! ([`Session::targets`]) and each module opened with its current–torque map
-//! ([`Session::open_module`]).
+//! ([`Session::open_module`]), and a setpoint held on each of them in turn
+//! ([`Session::hold_each`], torque against each module's current–torque map).
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use fmc_rt::{StopCause, StopSignal};
 use thiserror::Error;
 
 use crate::bus::{AnyBus, AnyBusError, BusSpec};
@@ -15,8 +17,9 @@ use crate::codec::ModuleId;
 use crate::error::PowerCubeError;
 use crate::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
 use crate::map_file::ModuleTorqueMap;
-use crate::module::{ModuleConfig, PowerCube};
-use crate::procedure::{self, TargetScan};
+use crate::module::{CurrentTorqueMap, ModuleConfig, PowerCube};
+use crate::procedure::{self, HoldEnd, Run, Setpoint, TargetScan};
+use crate::report::{PositionUnit, StatusReport};
 
 /// The simulated arm a `sim[:N]` bus starts (none in a build without the `sim` feature).
 #[cfg(feature = "sim")]
@@ -92,6 +95,7 @@ pub fn is_real(spec: &BusSpec) -> bool {
 pub struct Session {
     bus: AnyBus,
     _sim: Option<SessionArm>,
+    real: bool,
 }
 
 impl Session {
@@ -118,7 +122,11 @@ impl Session {
             None => bus,
         };
         install_ack_filter(&mut bus).map_err(OpenError::Filter)?;
-        Ok(Session { bus, _sim: sim })
+        Ok(Session {
+            bus,
+            _sim: sim,
+            real: is_real(spec),
+        })
     }
 
     /// The bus.
@@ -176,6 +184,208 @@ impl Session {
     }
 }
 
+/// What [`Session::hold_each`] holds on each module, and how.
+#[derive(Debug, Clone, Copy)]
+pub struct HoldPlan<'a> {
+    /// The setpoint.
+    pub setpoint: Setpoint,
+    /// Home each module first.
+    pub home: bool,
+    /// How long.
+    pub run: Run,
+    /// Each module's reply time-out.
+    pub reply_timeout: Duration,
+    /// Report positions in degrees (rotary modules).
+    pub deg: bool,
+    /// The current–torque maps (`Some` for a torque): each must name a driven module,
+    /// and on a real bus every driven module needs one.
+    pub maps: Option<&'a [ModuleTorqueMap]>,
+}
+
+/// One module's hold ([`Session::hold_each`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Held {
+    /// The status just before the stop.
+    pub report: StatusReport,
+    /// The module's current–torque map.
+    pub torque_map: CurrentTorqueMap,
+}
+
+/// Why [`Session::hold_each`] failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum HoldError {
+    /// A map for a module the hold does not drive (nothing moved).
+    #[error("{}: module {} is not driven by this command", path.display(), module.get())]
+    MapNotDriven {
+        /// The map's module.
+        module: ModuleId,
+        /// The map file.
+        path: PathBuf,
+    },
+    /// A torque on a real bus for a module without a map (nothing moved).
+    #[error("{0} has no current-torque map")]
+    MapMissing(ModuleId),
+    /// A map measured on another module (serial number).
+    #[error("{}: {message}", path.display())]
+    MapRefused {
+        /// The module.
+        module: ModuleId,
+        /// The map file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The stop signal came before a module was moved.
+    #[error("interrupted by {0} before any motion")]
+    Interrupted(StopCause),
+    /// A module could not be opened.
+    #[error("opening {module}")]
+    Open {
+        /// The module.
+        module: ModuleId,
+        /// Why.
+        #[source]
+        source: PowerCubeError,
+    },
+    /// The hold failed on a module.
+    #[error("{} on {module}", what(*setpoint))]
+    Hold {
+        /// The module.
+        module: ModuleId,
+        /// What was held.
+        setpoint: Setpoint,
+        /// Why.
+        #[source]
+        source: PowerCubeError,
+    },
+    /// The stop signal came while a module was homing: it was stopped.
+    #[error("interrupted while homing {0}: stopped")]
+    StoppedHoming(ModuleId),
+    /// The stop signal ended a [`Run::For`] early: the module was stopped.
+    #[error(
+        "interrupted by {cause} after {:.2} s of {}: {module} stopped (velocity 0)",
+        ran.as_secs_f64(),
+        what(*setpoint)
+    )]
+    CutShort {
+        /// The module.
+        module: ModuleId,
+        /// What was held.
+        setpoint: Setpoint,
+        /// How long it was held.
+        ran: Duration,
+        /// The stop's cause.
+        cause: StopCause,
+    },
+    /// The report callback failed.
+    #[error(transparent)]
+    Report(#[from] std::io::Error),
+}
+
+/// The name of what a setpoint holds: `velocity`, `current` or `torque`.
+fn what(s: Setpoint) -> &'static str {
+    match s {
+        Setpoint::Velocity(_) => "velocity",
+        Setpoint::Current(_) => "current",
+        Setpoint::Effort(_) => "torque",
+    }
+}
+
+impl Session {
+    /// Holds `plan`'s setpoint on each of `ids` in turn ([`procedure::hold`]), giving
+    /// each module's status to `report` when it stopped; with [`Run::UntilStopped`] the
+    /// stop signal ends the command (the remaining modules are not moved). Gives back
+    /// each driven module's current–torque map.
+    ///
+    /// # Errors
+    /// [`HoldError`]: the maps do not fit the modules (checked before anything moves),
+    /// a module cannot be opened or held, the stop signal came before or during a
+    /// motion (other than the end of [`Run::UntilStopped`]), `report` failed.
+    pub fn hold_each(
+        &mut self,
+        ids: &[ModuleId],
+        plan: &HoldPlan<'_>,
+        stop: &StopSignal,
+        report: &mut dyn FnMut(&Held) -> std::io::Result<()>,
+    ) -> Result<Vec<(ModuleId, CurrentTorqueMap)>, HoldError> {
+        if let Some(maps) = plan.maps {
+            check_maps(maps, ids, self.real)?;
+        }
+        let mut driven = Vec::new();
+        for &id in ids {
+            if let Some(cause) = stop.raised() {
+                return Err(HoldError::Interrupted(cause));
+            }
+            let map = plan.maps.and_then(|ms| ms.iter().find(|m| m.id == id));
+            let m = self
+                .open_module(id, plan.reply_timeout, map)
+                .map_err(|source| HoldError::Open { module: id, source })?;
+            if let Some(map) = map {
+                map.file
+                    .check_module(m.info())
+                    .map_err(|message| HoldError::MapRefused {
+                        module: id,
+                        path: map.path.clone(),
+                        message,
+                    })?;
+            }
+            let unit = PositionUnit::of(m.info(), plan.deg);
+            let torque_map = m.info().torque_map;
+            driven.push((id, torque_map));
+            let setpoint = plan.setpoint;
+            let end =
+                procedure::hold(m, setpoint, plan.home, plan.run, stop).map_err(|source| {
+                    HoldError::Hold {
+                        module: id,
+                        setpoint,
+                        source,
+                    }
+                })?;
+            let (status, ran, stopped) = match end {
+                HoldEnd::StoppedHoming(_) => return Err(HoldError::StoppedHoming(id)),
+                HoldEnd::Held {
+                    status,
+                    ran,
+                    stopped,
+                } => (status, ran, stopped),
+            };
+            let held = Held {
+                report: StatusReport { id, status, unit },
+                torque_map,
+            };
+            report(&held)?;
+            match (stopped, plan.run) {
+                (Some(cause), Run::For(_)) => {
+                    return Err(HoldError::CutShort {
+                        module: id,
+                        setpoint,
+                        ran,
+                        cause,
+                    });
+                }
+                (Some(_), _) => break,
+                (None, _) => {}
+            }
+        }
+        Ok(driven)
+    }
+}
+
+/// Every map names a driven module, and with `every` every driven module has one.
+fn check_maps(maps: &[ModuleTorqueMap], ids: &[ModuleId], every: bool) -> Result<(), HoldError> {
+    if let Some(m) = maps.iter().find(|m| !ids.contains(&m.id)) {
+        return Err(HoldError::MapNotDriven {
+            module: m.id,
+            path: m.path.clone(),
+        });
+    }
+    match ids.iter().find(|id| !maps.iter().any(|m| m.id == **id)) {
+        Some(id) if every => Err(HoldError::MapMissing(*id)),
+        _ => Ok(()),
+    }
+}
+
 #[cfg(all(test, feature = "sim"))]
 mod tests {
     use super::*;
@@ -210,5 +420,53 @@ mod tests {
         ));
         assert!(!is_real(&spec));
         assert!(is_real(&"socketcan:can0".parse().expect("spec")));
+    }
+
+    fn map(id: u8) -> ModuleTorqueMap {
+        let path = PathBuf::from(format!("m{id}.toml"));
+        let text = "dead_band_A = 0.5\nslope_Nm_per_A = 4.0\n";
+        ModuleTorqueMap {
+            id: ModuleId::new(id).expect("id"),
+            file: crate::CurrentTorqueMapFile::from_toml(text, &path).expect("map"),
+            path,
+        }
+    }
+
+    #[test]
+    fn a_hold_reports_each_module_and_maps_must_fit_the_driven_modules() {
+        let spec: BusSpec = "sim:3".parse().expect("spec");
+        let mut s = Session::open(&spec, None).expect("open");
+        let ids = [ModuleId::new(2).expect("id"), ModuleId::new(3).expect("id")];
+        let maps = [map(3)];
+        let plan = HoldPlan {
+            setpoint: Setpoint::Effort(1.0),
+            home: true,
+            run: Run::Momentary,
+            reply_timeout: Duration::from_millis(200),
+            deg: false,
+            maps: Some(&maps),
+        };
+        let mut seen = Vec::new();
+        let driven = s
+            .hold_each(&ids, &plan, &StopSignal::new(), &mut |h| {
+                seen.push(h.report.id);
+                Ok(())
+            })
+            .expect("held");
+        assert_eq!(seen, ids);
+        assert_eq!(driven.len(), 2);
+        assert_eq!(driven[1].1.dead_band, 0.5);
+        let undriven = [map(1)];
+        let plan = HoldPlan {
+            maps: Some(&undriven),
+            ..plan
+        };
+        let err = s.hold_each(&ids, &plan, &StopSignal::new(), &mut |_| Ok(()));
+        assert!(matches!(err, Err(HoldError::MapNotDriven { .. })));
+        assert!(matches!(
+            check_maps(&maps, &ids, true),
+            Err(HoldError::MapMissing(id)) if id == ids[0]
+        ));
+        assert!(check_maps(&maps, &ids, false).is_ok());
     }
 }

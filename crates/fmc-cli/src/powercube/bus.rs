@@ -1,18 +1,17 @@
 //! The bus and the modules a `fmc powercube` command acts on: the library's
 //! [`Session`] on the bus of `--bus` (with its `--log-can` log), the targets
-//! ([`Session::targets`]) and each module opened with its checked current–torque map.
+//! ([`Session::targets`]) and each module opened.
 
 use std::time::Duration;
 
 use anyhow::{Context, Result};
+use fmc_powercube::PowerCube;
 use fmc_powercube::bus::{AnyBus, BusSpec};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::link::ScanReport;
 use fmc_powercube::procedure::TargetScan;
 pub(crate) use fmc_powercube::session::SessionArm as SimArm;
-pub(super) use fmc_powercube::session::is_real;
-use fmc_powercube::session::{self, OpenError, Session};
-use fmc_powercube::{ModuleTorqueMap, PowerCube};
+use fmc_powercube::session::{self, OpenError, Session, is_real};
 
 use super::args::BusArgs;
 
@@ -71,22 +70,13 @@ pub(super) fn targets(bus: &mut Session, args: &BusArgs) -> Result<Vec<ModuleId>
     Ok(bus.targets(id, scan)?)
 }
 
-/// Opens module `id` with the current–torque map `map` (checked against the serial
-/// number the module reports) or, without one, parameter 0x07.
+/// Opens module `id` (with parameter 0x07 as its current–torque map).
 pub(super) fn open_module<'a>(
     bus: &'a mut Session,
     id: ModuleId,
     args: &BusArgs,
-    map: Option<&ModuleTorqueMap>,
 ) -> Result<PowerCube<&'a mut AnyBus>> {
     let timeout = Duration::from_millis(args.timeout_ms);
-    let m = bus
-        .open_module(id, timeout, map)
-        .with_context(|| format!("opening {id}"))?;
-    if let Some(map) = map {
-        map.file
-            .check_module(m.info())
-            .map_err(|e| anyhow::anyhow!("--torque-map {}: {e}", map.path.display()))?;
-    }
-    Ok(m)
+    let m = bus.open_module(id, timeout, None);
+    m.with_context(|| format!("opening {id}"))
 }
