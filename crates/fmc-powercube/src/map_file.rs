@@ -449,7 +449,7 @@ mod tests {
         let id = module_id.map_or(String::new(), |n| format!("module_id = {n}\n"));
         let p = dir.join(name);
         let text = format!("{id}dead_band_A = 0.5\nslope_Nm_per_A = 4.0\n");
-        std::fs::write(&p, text).unwrap_or_else(|e| panic!("{e}"));
+        std::fs::write(&p, text).unwrap_or_else(|e| unreachable!("{e}"));
         p.to_string_lossy().into_owned()
     }
 

@@ -426,8 +426,9 @@ mod tests {
         let path = PathBuf::from(format!("m{id}.toml"));
         let text = "dead_band_A = 0.5\nslope_Nm_per_A = 4.0\n";
         ModuleTorqueMap {
-            id: ModuleId::new(id).expect("id"),
-            file: crate::CurrentTorqueMapFile::from_toml(text, &path).expect("map"),
+            id: ModuleId::new(id).unwrap_or_else(|e| unreachable!("{e}")),
+            file: crate::CurrentTorqueMapFile::from_toml(text, &path)
+                .unwrap_or_else(|e| unreachable!("{e}")),
             path,
         }
     }
