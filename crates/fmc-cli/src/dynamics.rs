@@ -3,16 +3,14 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
 use fmc_dynamics::InverseDynamics;
-use fmc_dynamics::simulate::{
-    ConstantTorque, JointFriction, SimulateError, Simulation, TrajectoryRow,
-};
+use fmc_dynamics::simulate::{ConstantTorque, JointFriction, SimulateError};
 use fmc_kinematics::Chain;
 
 use crate::args::{Numbers, RobotArgs, finite, joint_values, number_list};
-use crate::output::{num, print_report};
+use crate::output::print_report;
 
 /// Arguments of `fmc dynamics`.
 #[derive(Debug, Args)]
@@ -156,7 +154,7 @@ pub fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     };
     let chain = Chain::from_model(&model);
     let result = match &a.csv {
-        Some(path) => run_to_csv(&sim, &chain, a.deg, path),
+        Some(path) => sim.run_to_csv(&chain, a.deg, path).map_err(sim_error),
         None => sim.run(&chain, None).map_err(sim_error),
     };
     let mut report = result?;
@@ -173,49 +171,5 @@ fn sim_error(e: SimulateError) -> anyhow::Error {
     match e {
         SimulateError::Diverged { .. } => anyhow::anyhow!("{e}; try a smaller --dt"),
         e => e.into(),
-    }
-}
-
-/// Runs `sim`, writing the trajectory to the CSV file `path` (a temporary file renamed
-/// into place: a failed or killed run leaves no CSV that looks complete).
-fn run_to_csv(
-    sim: &ConstantTorque,
-    chain: &Chain,
-    deg: bool,
-    path: &std::path::Path,
-) -> Result<Simulation> {
-    let revolute: Vec<bool> = chain
-        .joints()
-        .iter()
-        .map(|j| j.kind == fmc_model::JointKind::Revolute)
-        .collect();
-    let mut outcome = None;
-    let written = fmc_math::files::write_atomic_with(path, |w| {
-        writeln!(w, "{}", Simulation::csv_header(&revolute, deg))?;
-        let mut values = Vec::new();
-        let mut sink = |r: &TrajectoryRow<'_>| {
-            Simulation::csv_row(&revolute, deg, r, &mut values);
-            let text: Vec<String> = values.iter().copied().map(num).collect();
-            writeln!(w, "{}", text.join(","))
-        };
-        let result = sim.run(chain, Some(&mut sink));
-        let failed = result
-            .as_ref()
-            .err()
-            .map(|e| std::io::Error::other(e.to_string()));
-        outcome = Some(result);
-        failed.map_or(Ok(()), Err)
-    });
-    let context = || format!("writing the trajectory to {}", path.display());
-    match outcome {
-        Some(Err(e)) => Err(sim_error(e)),
-        Some(Ok(report)) => {
-            written.with_context(context)?;
-            Ok(report)
-        }
-        None => {
-            written.with_context(context)?;
-            anyhow::bail!("the simulation did not run")
-        }
     }
 }

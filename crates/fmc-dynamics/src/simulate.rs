@@ -108,6 +108,15 @@ pub enum SimulateError {
     /// The trajectory sink failed.
     #[error("writing the trajectory: {0}")]
     Sink(#[source] std::io::Error),
+    /// The trajectory file could not be written (the run itself succeeded).
+    #[error("writing the trajectory to {}: {source}", path.display())]
+    Write {
+        /// The CSV file.
+        path: std::path::PathBuf,
+        /// The OS's error.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 fn energy_name(at: EnergyAt) -> String {
@@ -168,6 +177,59 @@ impl Energies<'_> {
 }
 
 impl ConstantTorque {
+    /// Runs the simulation on `chain` as [`ConstantTorque::run`], writing the trajectory
+    /// to the CSV file `path` ([`Simulation::csv_header`], one [`Simulation::csv_row`] a
+    /// step, numbers as [`fmc_math::text::num`]; revolute joint values in degrees with
+    /// `degrees`). The file is written whole or not at all
+    /// ([`fmc_math::files::write_atomic_with`]): a run that fails leaves no CSV that looks
+    /// complete.
+    ///
+    /// # Errors
+    /// As [`ConstantTorque::run`]; [`SimulateError::Write`] when the file cannot be written.
+    pub fn run_to_csv(
+        &self,
+        chain: &Chain,
+        degrees: bool,
+        path: &std::path::Path,
+    ) -> Result<Simulation, SimulateError> {
+        let revolute: Vec<bool> = chain
+            .joints()
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect();
+        let mut outcome = None;
+        let written = fmc_math::files::write_atomic_with(path, |w| {
+            writeln!(w, "{}", Simulation::csv_header(&revolute, degrees))?;
+            let mut values = Vec::new();
+            let mut sink = |r: &TrajectoryRow<'_>| {
+                Simulation::csv_row(&revolute, degrees, r, &mut values);
+                let text: Vec<String> = values.iter().copied().map(fmc_math::text::num).collect();
+                writeln!(w, "{}", text.join(","))
+            };
+            let result = self.run(chain, Some(&mut sink));
+            // A failed run fails the write too, so that no file is left.
+            let failed = result
+                .as_ref()
+                .err()
+                .map(|e| std::io::Error::other(e.to_string()));
+            outcome = Some(result);
+            failed.map_or(Ok(()), Err)
+        });
+        let write_error = |source| SimulateError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        match outcome {
+            // The run failed: its error, not the write's it caused.
+            Some(Err(e)) => Err(e),
+            Some(Ok(report)) => written.map(|()| report).map_err(write_error),
+            // The file could not be made: the run never started.
+            None => Err(write_error(written.err().unwrap_or_else(|| {
+                std::io::Error::other("the trajectory file was not written")
+            }))),
+        }
+    }
+
     /// Runs the simulation on `chain`, giving every row (the initial state first, then one
     /// per step, with its energies) to `sink` when there is one.
     ///
@@ -396,6 +458,33 @@ mod tests {
             integrator: Integrator::Rk4,
             friction: JointFriction::None,
         }
+    }
+
+    #[test]
+    fn a_trajectory_file_is_written_whole_or_not_at_all() {
+        let chain = chain();
+        let dir = std::env::temp_dir().join(format!("fmc-dynamics-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("swing.csv");
+        let report = free(20).run_to_csv(&chain, true, &path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        assert!(lines.next().unwrap().starts_with("t_s,q1_deg,"));
+        assert_eq!(lines.count(), 21, "the initial state and one row a step");
+        // A run that fails leaves no file behind.
+        let bad = dir.join("diverged.csv");
+        let mut diverging = free(200);
+        diverging.tau[5] = 1e12;
+        diverging.dt = 0.1;
+        assert!(diverging.run_to_csv(&chain, false, &bad).is_err());
+        assert!(!bad.exists());
+        // A file that cannot be made is a write error naming it.
+        let missing = dir.join("no-such-dir").join("x.csv");
+        match free(2).run_to_csv(&chain, false, &missing) {
+            Err(SimulateError::Write { path, .. }) => assert_eq!(path, missing),
+            other => panic!("{other:?}"),
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
