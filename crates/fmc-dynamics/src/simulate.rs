@@ -471,6 +471,7 @@ mod tests {
         let mut lines = text.lines();
         assert!(lines.next().unwrap().starts_with("t_s,q1_deg,"));
         assert_eq!(lines.count(), 21, "the initial state and one row a step");
+        assert!((report.t_end - 0.02).abs() < 1e-12, "{}", report.t_end);
         // A run that fails leaves no file behind.
         let bad = dir.join("diverged.csv");
         let mut diverging = free(200);
