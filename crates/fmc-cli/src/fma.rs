@@ -12,7 +12,7 @@ use fmc_fma::plant::Fault;
 use fmc_fma::report::{
     Comparison, EnvelopeReport, GearReport, HELD_GAIN, RunSpec, task_operating_points,
 };
-use fmc_fma::sim::{ModelKind, Run, SimConfig};
+use fmc_fma::sim::{ModelKind, SimConfig};
 use fmc_fma::task::NoiseEntry;
 
 use crate::args::{finite, finite_json};
@@ -231,26 +231,13 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     finite("the energy residual", &[run.ledger.residual()])?;
     if let Some(path) = &a.csv {
         // A temporary file renamed into place: never a CSV cut off mid-line.
-        fmc_math::files::write_atomic_with(path, |w| write_csv(run, w))
+        fmc_math::files::write_atomic_with(path, |w| run.write_csv_with(w, num))
             .with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(dir) = &a.plots {
         fmc_repro::plot::task_figures(dir, &[(run.model.name(), run)])?;
     }
     print_report(out, a.json, "fma-simulate", &report)
-}
-
-/// The CSV of a run, one row per step: [`Run::csv_header`]'s `name_unit` columns, prime
-/// movers counted from 1, numbers as [`num`].
-fn write_csv(run: &Run, out: &mut dyn Write) -> std::io::Result<()> {
-    writeln!(out, "{}", run.csv_header())?;
-    let mut row = Vec::new();
-    for s in &run.samples {
-        run.csv_row(s, &mut row);
-        let text: Vec<String> = row.iter().copied().map(num).collect();
-        writeln!(out, "{}", text.join(","))?;
-    }
-    Ok(())
 }
 
 fn compare(a: CompareArgs, out: &mut dyn Write) -> Result<()> {

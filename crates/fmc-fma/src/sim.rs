@@ -401,13 +401,26 @@ impl Run {
     }
 
     /// Writes the samples as CSV, one row per step, with [`Run::csv_header`]'s columns and
-    /// every number in `{:.9e}` form (ten significant digits).
+    /// every number in `{:.9e}` form (ten significant digits; the reproduction's files).
     pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.write_csv_with(out, |x| format!("{x:.9e}"))
+    }
+
+    /// [`Run::write_csv`] with every number as `number` prints it (`fmc fma simulate
+    /// --csv` uses [`fmc_math::text::num`], the CLI's CSV convention).
+    ///
+    /// # Errors
+    /// The first error of `out`.
+    pub fn write_csv_with(
+        &self,
+        out: &mut dyn std::io::Write,
+        number: impl Fn(f64) -> String,
+    ) -> std::io::Result<()> {
         writeln!(out, "{}", self.csv_header())?;
         let mut row = Vec::new();
         for s in &self.samples {
             self.csv_row(s, &mut row);
-            let text: Vec<String> = row.iter().map(|x| format!("{x:.9e}")).collect();
+            let text: Vec<String> = row.iter().copied().map(&number).collect();
             writeln!(out, "{}", text.join(","))?;
         }
         Ok(())
