@@ -44,6 +44,7 @@ mod run;
 #[cfg(feature = "sim")]
 mod serve;
 mod session;
+mod summary;
 
 #[cfg(feature = "sim")]
 pub use backend::hil::ModuleWorld;
@@ -74,3 +75,4 @@ pub use run::{CSV_HEADER, CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions, R
 #[cfg(feature = "sim")]
 pub use serve::{ServeConfig, SimulatedCell};
 pub use session::{CellChoice, Session, SessionOptions};
+pub use summary::RunSummary;

@@ -165,7 +165,7 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
         let v = crate::output::with_schema("run", serde_json::to_value(&run)?);
         writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
     } else {
-        print_run(&task, &run, out)?;
+        write!(out, "{}", run.summary(&task))?;
     }
     exit_status(&task, &run, out)
 }
@@ -207,71 +207,6 @@ fn exit_status(task: &Task, run: &CellRun, out: &mut impl Write) -> Result<()> {
             run.force_phases.join(", ")
         );
         std::process::exit(NO_CONTACT_EXIT);
-    }
-    Ok(())
-}
-
-/// A metric for a reader: four significant digits, exponent form below 1e-5 m
-/// (`0.0002507`, `9.988`, `7.6e-6`).
-fn significant(x: f64) -> String {
-    crate::output::num(format!("{x:.3e}").parse().unwrap_or(x))
-}
-
-/// A stop's value or limit as text: `-` when it is not a number.
-fn stop_number(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x:.4}")
-    } else {
-        "-".into()
-    }
-}
-
-/// The run's metrics as text, one per line (`-` where a metric does not apply).
-fn print_run(task: &Task, run: &CellRun, out: &mut impl Write) -> Result<()> {
-    let m = &run.metrics;
-    writeln!(
-        out,
-        "task {} ({} Hz, {} s, {} on cell {})",
-        task.name, task.rate_hz, task.duration, run.backend, run.cell
-    )?;
-    let no_force = run.force_phases.is_empty();
-    for (k, v) in m.pairs().into_iter().chain(run.motion.pairs()) {
-        match v {
-            Some(v) if !(no_force && k == "rms_error_N") => {
-                writeln!(out, "  {k:<24} {}", significant(v))?;
-            }
-            _ => writeln!(out, "  {k:<24} -")?,
-        }
-    }
-    let phases = if no_force {
-        "- (none: the metrics span the run)".to_string()
-    } else {
-        run.force_phases.join(", ")
-    };
-    writeln!(out, "  {:<24} {phases}", "force_phases")?;
-    if let Some(c) = run.contact_made {
-        writeln!(out, "  {:<24} {c}", "contact_made")?;
-    }
-    writeln!(out, "  {:<24} {}", "stopped", m.stopped)?;
-    if let Some(r) = run.stop {
-        let d = r.detail();
-        writeln!(out, "  {:<24} {r}", "stop_reason")?;
-        writeln!(
-            out,
-            "  {:<24} axis {} value {} limit {} cycle {}",
-            "stop_detail",
-            d.axis,
-            stop_number(d.value),
-            stop_number(d.limit),
-            run.stop_cycle.map_or("-".into(), |k| k.to_string())
-        )?;
-    }
-    if let Some(k) = run.hold_failed {
-        writeln!(
-            out,
-            "  {:<24} {k} (the arm may not be holding)",
-            "hold_failed"
-        )?;
     }
     Ok(())
 }
