@@ -212,47 +212,6 @@ pub fn finite<'a>(what: &str, values: impl IntoIterator<Item = &'a f64>) -> Resu
     Ok(())
 }
 
-/// Fails if a serialized result holds a `null`, naming its key: serde turns a NaN or an
-/// infinity into `null`, so for a result without optional fields (run summaries, energy
-/// ledgers) a `null` is exactly a number that is not finite.
-#[cfg(feature = "sim")]
-pub fn finite_json(what: &str, value: &serde_json::Value) -> Result<()> {
-    fn walk(v: &serde_json::Value, at: &mut String) -> bool {
-        match v {
-            serde_json::Value::Null => false,
-            serde_json::Value::Number(n) => n.as_f64().is_none_or(f64::is_finite),
-            serde_json::Value::Array(a) => a.iter().enumerate().all(|(i, x)| {
-                let len = at.len();
-                // Entries counted from 1, as every message counts them.
-                at.push_str(&format!(" entry {}", i + 1));
-                let ok = walk(x, at);
-                if ok {
-                    at.truncate(len);
-                }
-                ok
-            }),
-            serde_json::Value::Object(o) => o.iter().all(|(k, x)| {
-                let len = at.len();
-                at.push('.');
-                at.push_str(k);
-                let ok = walk(x, at);
-                if ok {
-                    at.truncate(len);
-                }
-                ok
-            }),
-            _ => true,
-        }
-    }
-    let mut at = String::new();
-    if !walk(value, &mut at) {
-        bail!(
-            "{what}{at} is not finite: the inputs are out of the range where the computation is meaningful"
-        );
-    }
-    Ok(())
-}
-
 /// Writes a JSON value followed by a newline.
 pub fn write_json(out: &mut dyn std::io::Write, value: &serde_json::Value) -> Result<()> {
     serde_json::to_writer(&mut *out, value).context("writing JSON")?;

@@ -15,7 +15,7 @@ use fmc_fma::report::{
 use fmc_fma::sim::{ModelKind, SimConfig};
 use fmc_fma::task::NoiseEntry;
 
-use crate::args::{finite, finite_json};
+use crate::args::finite;
 use crate::output::{num, print_report};
 use crate::progress::Progress;
 
@@ -226,8 +226,6 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
     let class = ActuatorClass::parse(&a.class)?;
     let report = spec(class, &a)?.run()?;
     let run = &report.run;
-    finite_json("summary", &serde_json::to_value(run.summary)?)?;
-    finite_json("energy", &serde_json::to_value(run.ledger)?)?;
     finite("the energy residual", &[run.ledger.residual()])?;
     if let Some(path) = &a.csv {
         // A temporary file renamed into place: never a CSV cut off mid-line.
@@ -242,17 +240,6 @@ fn simulate(a: SimulateArgs, out: &mut dyn Write) -> Result<()> {
 
 fn compare(a: CompareArgs, out: &mut dyn Write) -> Result<()> {
     let table = Comparison::run(a.seed)?;
-    for r in &table.runs {
-        let name = r.class.name();
-        finite_json(
-            &format!("{name} summary"),
-            &serde_json::to_value(r.run.summary)?,
-        )?;
-        finite_json(
-            &format!("{name} energy"),
-            &serde_json::to_value(r.run.ledger)?,
-        )?;
-    }
     print_report(out, a.json, "fma-compare", &table)
 }
 

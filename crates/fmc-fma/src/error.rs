@@ -27,6 +27,15 @@ pub enum FmaError {
     /// A criterion was rejected by `fmc-criteria`.
     #[error("criterion: {0}")]
     Criteria(#[from] fmc_criteria::CriteriaError),
+    /// A result of a run holds NaN or an infinity (serialized as `null`), named by its key
+    /// path (`summary.all.pos_max_rad`).
+    #[error(
+        "{what} is not finite: the inputs are out of the range where the computation is meaningful"
+    )]
+    ResultNotFinite {
+        /// The result and the key path of the value.
+        what: String,
+    },
     /// The simulated state left the finite numbers (an unstable configuration).
     #[error("the simulation diverged at t = {t} s")]
     Diverged {

@@ -110,10 +110,55 @@ impl RunSpec {
             &task,
             &self.sim,
         )?;
-        Ok(ClassRun {
+        ClassRun {
             class: self.class,
             run,
-        })
+        }
+        .finite("")
+    }
+}
+
+/// The key path (` entry K` for array entries, counted from 1; `.key` for object keys) of
+/// the first `null` or non-finite number in `v`, appended to `at`; `false` if there is one.
+fn all_finite(v: &serde_json::Value, at: &mut String) -> bool {
+    use serde_json::Value;
+    let step = |at: &mut String, key: String, x: &Value| {
+        let len = at.len();
+        at.push_str(&key);
+        let ok = all_finite(x, at);
+        if ok {
+            at.truncate(len);
+        }
+        ok
+    };
+    match v {
+        Value::Null => false,
+        Value::Number(n) => n.as_f64().is_none_or(f64::is_finite),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .all(|(i, x)| step(at, format!(" entry {}", i + 1), x)),
+        Value::Object(o) => o.iter().all(|(k, x)| step(at, format!(".{k}"), x)),
+        _ => true,
+    }
+}
+
+impl ClassRun {
+    /// The run, if its summary and energy ledger are finite (serde turns a NaN or an
+    /// infinity into `null`, and neither holds an optional value); else
+    /// [`FmaError::ResultNotFinite`] naming the first value, after `prefix`.
+    fn finite(self, prefix: &str) -> Result<ClassRun, FmaError> {
+        for (name, value) in [
+            ("summary", serde_json::to_value(self.run.summary)),
+            ("energy", serde_json::to_value(self.run.ledger)),
+        ] {
+            let mut at = format!("{prefix}{name}");
+            let ok = value.is_ok_and(|v| all_finite(&v, &mut at));
+            if !ok {
+                return Err(FmaError::ResultNotFinite { what: at });
+            }
+        }
+        Ok(self)
     }
 }
 
@@ -240,7 +285,7 @@ impl Comparison {
                     &task,
                     &cfg,
                 )?;
-                Ok(ClassRun { class, run })
+                ClassRun { class, run }.finite(&format!("{} ", class.name()))
             })
             .collect::<Result<Vec<_>, FmaError>>()?;
         Ok(Comparison { runs })
@@ -563,6 +608,18 @@ impl fmt::Display for GearReport {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_first_value_that_is_not_finite_is_named_by_its_key_path() {
+        let v = serde_json::json!({"all": {"a": 1.0, "b": [0.5, null]}, "c": 2});
+        let mut at = "summary".to_string();
+        assert!(!all_finite(&v, &mut at));
+        assert_eq!(at, "summary.all.b entry 2");
+        let mut at = "energy".to_string();
+        assert!(all_finite(&serde_json::json!({"x": [1, 2.5]}), &mut at));
+        assert_eq!(at, "energy");
+    }
+
     use super::*;
 
     #[test]
