@@ -12,7 +12,6 @@
 //! checks and prints.
 
 use std::io::Write;
-use std::time::Duration;
 #[cfg(feature = "sim")]
 use std::time::Instant;
 
@@ -20,11 +19,11 @@ use anyhow::{Context, Result, bail};
 #[cfg(feature = "sim")]
 use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
-use fmc_powercube::procedure::{self, Ended, MoveEnd, MoveSpec, Profile, Run, Setpoint};
-use fmc_powercube::session::{Held, HoldError, HoldPlan};
+use fmc_powercube::procedure::{MoveSpec, Profile, Run, Setpoint};
+use fmc_powercube::session::values::{self, positive, run_of, scale, wire};
+use fmc_powercube::session::{CommandError, Held, HoldError, HoldPlan};
 use fmc_powercube::{
-    EffortReport, InfoReport, MapSpecError, ModuleStatus, ModuleTorqueMap, PositionUnit,
-    PowerCubeError, RecoverOptions, RecoveryReport, StatusReport,
+    EffortReport, InfoReport, MapSpecError, ModuleTorqueMap, PowerCubeError, RecoverOptions,
 };
 use fmc_rt::StopSignal;
 
@@ -35,13 +34,10 @@ mod bus;
 
 #[cfg(feature = "sim")]
 pub use args::SimPowercubeArgs;
-use args::{
-    BusArgs, HomeArgs, MoveArgs, RecoverArgs, StatusArgs, TorqueArgs, positive, run_of, scale,
-    secs, wire,
-};
+use args::{BusArgs, HomeArgs, MoveArgs, RecoverArgs, StatusArgs, TorqueArgs, value};
 pub use args::{PowercubeCommand, parse_bus};
 pub(crate) use bus::{SimArm, open_spec};
-use bus::{motion_targets_named, open_bus, open_module, scan, targets};
+use bus::{motion_targets_named, open_bus, scan, session, targets};
 
 /// The process's stop signal (installed before the bus is opened: a Ctrl-C during the
 /// scan then stops the command before it moves anything).
@@ -49,10 +45,12 @@ fn stop_signal() -> Result<StopSignal> {
     fmc_rt::termination().context("installing the SIGINT / SIGTERM handlers")
 }
 
-fn not_interrupted(stop: &StopSignal) -> Result<()> {
-    match stop.raised() {
-        Some(cause) => bail!("interrupted by {cause} before any motion"),
-        None => Ok(()),
+/// `e` with a module's own error as the first cause (what [`run`] looks for).
+fn failed(e: CommandError) -> anyhow::Error {
+    match e {
+        CommandError::Module(e) => e.into(),
+        CommandError::Report(e) => e.into(),
+        e => e.into(),
     }
 }
 
@@ -81,26 +79,16 @@ fn run_command(cmd: PowercubeCommand, out: &mut dyn Write) -> Result<()> {
         PowercubeCommand::Move(a) => move_modules(&a, out),
         PowercubeCommand::Vel(a) => {
             motion_targets_named(&a.bus, "vel")?;
-            let v = wire(a.vel * scale(a.deg), "--vel")?;
-            let hold = Hold::new(
-                &a.bus,
-                a.deg,
-                a.home,
-                run_of(a.duration, a.hold)?,
-                "velocity",
-            );
+            let v = value(wire(a.vel * scale(a.deg)), "--vel")?;
+            let run = value(run_of(a.duration, a.hold), "--duration")?;
+            let hold = Hold::new(&a.bus, a.deg, a.home, run, "velocity");
             hold_each(&hold, Setpoint::Velocity(v), out).map(|_| ())
         }
         PowercubeCommand::Cur(a) => {
             motion_targets_named(&a.bus, "cur")?;
-            let amps = wire(a.amps, "--amps")?;
-            let hold = Hold::new(
-                &a.bus,
-                false,
-                a.home,
-                run_of(a.duration, a.hold)?,
-                "current",
-            );
+            let amps = value(wire(a.amps), "--amps")?;
+            let run = value(run_of(a.duration, a.hold), "--duration")?;
+            let hold = Hold::new(&a.bus, false, a.home, run, "current");
             hold_each(&hold, Setpoint::Current(amps), out).map(|_| ())
         }
         PowercubeCommand::Torque(a) => torque(&a, out),
@@ -131,10 +119,7 @@ fn scan_modules(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
             report.found.iter().map(|(i, _)| *i).collect()
         }
     };
-    let mut rows = Vec::new();
-    for id in found {
-        rows.push(*open_module(&mut bus, id, &a.bus)?.info());
-    }
+    let rows = bus.infos(&found, a.bus.reply_timeout()).map_err(failed)?;
     let infos: Vec<InfoReport<'_>> = rows.iter().map(InfoReport).collect();
     if a.json {
         let v = serde_json::json!({ "modules": infos });
@@ -152,20 +137,10 @@ fn write_pretty(out: &mut dyn Write, value: serde_json::Value) -> Result<()> {
     Ok(())
 }
 
-/// The status line (and record) of module `id` in unit `unit`.
-fn line(id: ModuleId, status: ModuleStatus, unit: PositionUnit) -> StatusReport {
-    StatusReport { id, status, unit }
-}
-
 /// `fmc powercube status`.
 fn status(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
-    let mut bus = open_bus(&a.bus)?;
-    let mut rows = Vec::new();
-    for id in targets(&mut bus, &a.bus)? {
-        let mut m = open_module(&mut bus, id, &a.bus)?;
-        let u = PositionUnit::of(m.info(), false);
-        rows.push(line(id, m.status()?, u));
-    }
+    let (mut bus, ids) = session(&a.bus)?;
+    let rows = bus.statuses(&ids, a.bus.reply_timeout()).map_err(failed)?;
     if a.json {
         let v = serde_json::json!({ "modules": rows });
         return write_pretty(out, with_schema("powercube-status", v));
@@ -176,63 +151,39 @@ fn status(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     Ok(())
 }
 
-/// `fmc powercube home` ([`procedure::home_module`]).
+/// `fmc powercube home` (`Session::home_each`).
 fn home(a: &HomeArgs, out: &mut dyn Write) -> Result<()> {
-    let wait = secs(a.wait, "--wait")?;
+    let wait = value(values::seconds(a.wait), "--wait")?;
     let stop = stop_signal()?;
-    let mut bus = open_bus(&a.bus)?;
-    for id in targets(&mut bus, &a.bus)? {
-        not_interrupted(&stop)?;
-        let m = open_module(&mut bus, id, &a.bus)?;
-        let u = PositionUnit::of(m.info(), false);
-        match procedure::home_module(m, wait, &stop)? {
-            Ended::Done(s) => writeln!(out, "{}", line(id, s, u))?,
-            Ended::Stopped(_) => {
-                bail!("interrupted while homing {id}: halted (reset it before the next motion)")
-            }
-        }
-    }
-    Ok(())
+    let (mut bus, ids) = session(&a.bus)?;
+    let report = &mut |r: &_| writeln!(out, "{r}");
+    bus.home_each(&ids, a.bus.reply_timeout(), wait, &stop, report)
+        .map_err(failed)
 }
 
-/// `fmc powercube move` ([`procedure::move_to`]).
+/// `fmc powercube move` (`Session::move_each`).
 fn move_modules(a: &MoveArgs, out: &mut dyn Write) -> Result<()> {
     motion_targets_named(&a.bus, "move")?;
     let k = scale(a.deg);
+    let ramp = |v: Option<f64>, flag| v.map(|v| value(positive(v * k), flag)).transpose();
     let profile = match a.step_ms {
-        Some(ms) => match u16::try_from(ms) {
-            Ok(t) if t >= 1 => Profile::Step(Duration::from_millis(ms)),
-            _ => crate::usage!("--step-ms {ms}: expected 1 to 65535"),
-        },
+        Some(ms) => value(values::step(ms), "--step-ms")?,
         None => Profile::Ramp {
-            velocity: a.vel.map(|v| positive(v * k, "--vel")).transpose()?,
-            acceleration: a.acc.map(|v| positive(v * k, "--acc")).transpose()?,
+            velocity: ramp(a.vel, "--vel")?,
+            acceleration: ramp(a.acc, "--acc")?,
         },
     };
     let spec = MoveSpec {
-        position: wire(a.pos * k, "--pos")?,
+        position: value(wire(a.pos * k), "--pos")?,
         profile,
         home: a.home,
         wait: !a.no_wait,
     };
     let stop = stop_signal()?;
-    let mut bus = open_bus(&a.bus)?;
-    for id in targets(&mut bus, &a.bus)? {
-        not_interrupted(&stop)?;
-        let m = open_module(&mut bus, id, &a.bus)?;
-        let u = PositionUnit::of(m.info(), a.deg);
-        match procedure::move_to(m, &spec, &stop)? {
-            MoveEnd::Reached(s) | MoveEnd::Released(s) => {
-                writeln!(out, "{}", line(id, s, u))?;
-            }
-            MoveEnd::StoppedHoming(_) => bail!("interrupted while homing {id}: stopped"),
-            MoveEnd::Stopped(s, cause) => {
-                writeln!(out, "{}", line(id, s, u))?;
-                bail!("interrupted by {cause} during the move: {id} stopped (velocity 0)");
-            }
-        }
-    }
-    Ok(())
+    let (mut bus, ids) = session(&a.bus)?;
+    let report = &mut |r: &_| writeln!(out, "{r}");
+    bus.move_each(&ids, a.bus.reply_timeout(), &spec, a.deg, &stop, report)
+        .map_err(failed)
 }
 
 /// What `vel`, `cur` and `torque` share.
@@ -273,7 +224,7 @@ fn hold_each(
         setpoint,
         home: h.home,
         run: h.run,
-        reply_timeout: Duration::from_millis(h.bus.timeout_ms),
+        reply_timeout: h.bus.reply_timeout(),
         deg: h.deg,
         maps: h.maps,
     };
@@ -299,11 +250,12 @@ fn hold_each(
 /// module was sent.
 fn torque(a: &TorqueArgs, out: &mut dyn Write) -> Result<()> {
     motion_targets_named(&a.bus, "torque")?;
-    let nm = wire(a.nm, "--nm")?;
+    let nm = value(wire(a.nm), "--nm")?;
     let maps = torque_maps(&a.torque_map, a.bus.id)?;
+    let run = value(run_of(a.duration, a.hold), "--duration")?;
     let hold = Hold {
         maps: Some(&maps),
-        ..Hold::new(&a.bus, false, a.home, run_of(a.duration, a.hold)?, "torque")
+        ..Hold::new(&a.bus, false, a.home, run, "torque")
     };
     for (id, map) in hold_each(&hold, Setpoint::Effort(nm), out)? {
         let file = maps.iter().find(|m| m.id == id).map(|m| m.path.as_path());
@@ -331,58 +283,33 @@ fn torque_maps(values: &[String], id: Option<u8>) -> Result<Vec<ModuleTorqueMap>
     }
 }
 
-/// `fmc powercube halt`.
+/// `fmc powercube halt` (`Session::halt_each`).
 fn halt(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
-    let mut bus = open_bus(a)?;
-    for id in targets(&mut bus, a)? {
-        let mut m = open_module(&mut bus, id, a)?;
-        let u = PositionUnit::of(m.info(), false);
-        m.halt_module()?;
-        let s = m.status()?;
-        writeln!(out, "{}", line(id, s, u))?;
-    }
-    Ok(())
+    let (mut bus, ids) = session(a)?;
+    let report = &mut |r: &_| writeln!(out, "{r}");
+    bus.halt_each(&ids, a.reply_timeout(), report)
+        .map_err(failed)
 }
 
-/// `fmc powercube reset`.
+/// `fmc powercube reset` (`Session::reset_each`: watchdog off, then RESET).
 fn reset(a: &BusArgs, out: &mut dyn Write) -> Result<()> {
-    let mut bus = open_bus(a)?;
-    for id in targets(&mut bus, a)? {
-        let mut m = open_module(&mut bus, id, a)?;
-        let u = PositionUnit::of(m.info(), false);
-        // No one refreshes the watchdog after this command: a module left armed (a
-        // killed `vel`) would halt again 100 ms after the RESET.
-        if m.watchdog_enabled() {
-            m.set_watchdog(false)?;
-        }
-        m.reset()?;
-        let s = m.status()?;
-        writeln!(out, "{}", line(id, s, u))?;
-    }
-    Ok(())
+    let (mut bus, ids) = session(a)?;
+    let report = &mut |r: &_| writeln!(out, "{r}");
+    bus.reset_each(&ids, a.reply_timeout(), report)
+        .map_err(failed)
 }
 
-/// `fmc powercube recover` (`PowerCube::recover`).
+/// `fmc powercube recover` (`Session::recover_each`).
 fn recover(a: &RecoverArgs, out: &mut dyn Write) -> Result<()> {
-    let velocity = a.vel.map(|v| positive(v, "--vel")).transpose()?;
-    if !(a.inset.is_finite() && a.inset >= 0.0) {
-        crate::usage!("--inset {}: expected a distance >= 0 rad", a.inset);
-    }
     let opts = RecoverOptions {
-        velocity,
-        inset: a.inset,
+        velocity: a.vel.map(|v| value(positive(v), "--vel")).transpose()?,
+        inset: value(values::inset(a.inset), "--inset")?,
         ..RecoverOptions::default()
     };
-    let mut bus = open_bus(&a.bus)?;
-    for id in targets(&mut bus, &a.bus)? {
-        let mut m = open_module(&mut bus, id, &a.bus)?;
-        let unit = PositionUnit::of(m.info(), false);
-        let recovery = m
-            .recover(opts)
-            .with_context(|| format!("{id} could not be recovered"))?;
-        write!(out, "{}", RecoveryReport { id, recovery, unit })?;
-    }
-    Ok(())
+    let (mut bus, ids) = session(&a.bus)?;
+    let report = &mut |r: &_| write!(out, "{r}");
+    bus.recover_each(&ids, a.bus.reply_timeout(), opts, report)
+        .map_err(failed)
 }
 
 /// `fmc sim powercube`: a simulated arm on a paced virtual bus, served over socketcand.
@@ -392,7 +319,7 @@ pub fn serve_sim(a: SimPowercubeArgs, out: &mut dyn Write) -> Result<()> {
         crate::usage!("--modules {} must be 1..=31", a.modules);
     }
     let end = match a.duration {
-        Some(d) => Some(Instant::now() + secs(d, "--duration")?),
+        Some(d) => Some(Instant::now() + value(values::seconds(d), "--duration")?),
         None => None,
     };
     let bus = VirtualBus::new(a.bitrate, ClockMode::Paced);

@@ -4,7 +4,9 @@
 //! checked scan ([`Session::scan`]), the modules a command acts on
 //! ([`Session::targets`]) and each module opened with its current–torque map
 //! ([`Session::open_module`]), and a setpoint held on each of them in turn
-//! ([`Session::hold_each`], torque against each module's current–torque map).
+//! ([`Session::hold_each`], torque against each module's current–torque map); the other
+//! module commands over a list of modules (info, status, home, move, halt, reset,
+//! recover), each reporting module by module; the checks of their values ([`values`]).
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -18,8 +20,12 @@ use crate::error::PowerCubeError;
 use crate::link::{M5Link, SCAN_TIMEOUT, ScanOptions, ScanReport, install_ack_filter};
 use crate::map_file::ModuleTorqueMap;
 use crate::module::{CurrentTorqueMap, ModuleConfig, PowerCube};
+use crate::module::{ModuleInfo, RecoverOptions};
 use crate::procedure::{self, HoldEnd, Run, Setpoint, TargetScan};
-use crate::report::{PositionUnit, StatusReport};
+use crate::procedure::{Ended, MoveEnd, MoveSpec};
+use crate::report::{PositionUnit, RecoveryReport, StatusReport};
+
+pub mod values;
 
 /// The simulated arm a `sim[:N]` bus starts (none in a build without the `sim` feature).
 #[cfg(feature = "sim")]
@@ -369,6 +375,242 @@ impl Session {
             }
         }
         Ok(driven)
+    }
+}
+
+/// Why a module command ([`Session::statuses`], [`Session::home_each`], …) failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum CommandError {
+    /// The stop signal came before a module was moved.
+    #[error("interrupted by {0} before any motion")]
+    Interrupted(StopCause),
+    /// A module could not be opened.
+    #[error("opening {module}")]
+    Open {
+        /// The module.
+        module: ModuleId,
+        /// Why.
+        #[source]
+        source: PowerCubeError,
+    },
+    /// A module failed (the error names it).
+    #[error(transparent)]
+    Module(#[from] PowerCubeError),
+    /// A module could not be recovered.
+    #[error("{module} could not be recovered")]
+    Recover {
+        /// The module.
+        module: ModuleId,
+        /// Why.
+        #[source]
+        source: PowerCubeError,
+    },
+    /// The stop signal came while a module was homing: it was halted.
+    #[error("interrupted while homing {0}: halted (reset it before the next motion)")]
+    HomingHalted(ModuleId),
+    /// The stop signal came while a module was homing before a move: it was stopped.
+    #[error("interrupted while homing {0}: stopped")]
+    StoppedHoming(ModuleId),
+    /// The stop signal came during a move: the module was stopped (velocity 0).
+    #[error("interrupted by {cause} during the move: {module} stopped (velocity 0)")]
+    MoveStopped {
+        /// The module.
+        module: ModuleId,
+        /// The stop's cause.
+        cause: StopCause,
+    },
+    /// The report callback failed.
+    #[error(transparent)]
+    Report(#[from] std::io::Error),
+}
+
+/// The report callback of the module commands: one status line per module.
+pub type StatusSink<'a> = &'a mut dyn FnMut(&StatusReport) -> std::io::Result<()>;
+
+impl Session {
+    /// Opens module `id` with parameter 0x07 as its map ([`Session::open_module`]).
+    fn module(
+        &mut self,
+        id: ModuleId,
+        reply_timeout: Duration,
+    ) -> Result<PowerCube<&mut AnyBus>, CommandError> {
+        self.open_module(id, reply_timeout, None)
+            .map_err(|source| CommandError::Open { module: id, source })
+    }
+
+    /// What each of `ids` says of itself (version, serial, type).
+    ///
+    /// # Errors
+    /// [`CommandError::Open`].
+    pub fn infos(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+    ) -> Result<Vec<ModuleInfo>, CommandError> {
+        let mut rows = Vec::new();
+        for &id in ids {
+            rows.push(*self.module(id, reply_timeout)?.info());
+        }
+        Ok(rows)
+    }
+
+    /// The status of each of `ids` (positions in the module's own unit).
+    ///
+    /// # Errors
+    /// [`CommandError::Open`], [`CommandError::Module`].
+    pub fn statuses(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+    ) -> Result<Vec<StatusReport>, CommandError> {
+        let mut rows = Vec::new();
+        for &id in ids {
+            let mut m = self.module(id, reply_timeout)?;
+            let unit = PositionUnit::of(m.info(), false);
+            rows.push(StatusReport {
+                id,
+                status: m.status()?,
+                unit,
+            });
+        }
+        Ok(rows)
+    }
+
+    /// Homes each of `ids` in turn ([`procedure::home_module`], up to `wait` each),
+    /// giving each homed module's status to `report`.
+    ///
+    /// # Errors
+    /// [`CommandError::Interrupted`] before a module, [`CommandError::HomingHalted`]
+    /// during its homing; [`CommandError::Open`], [`CommandError::Module`],
+    /// [`CommandError::Report`].
+    pub fn home_each(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+        wait: Duration,
+        stop: &StopSignal,
+        report: StatusSink<'_>,
+    ) -> Result<(), CommandError> {
+        for &id in ids {
+            not_interrupted(stop)?;
+            let m = self.module(id, reply_timeout)?;
+            let unit = PositionUnit::of(m.info(), false);
+            match procedure::home_module(m, wait, stop)? {
+                Ended::Done(status) => report(&StatusReport { id, status, unit })?,
+                Ended::Stopped(_) => return Err(CommandError::HomingHalted(id)),
+            }
+        }
+        Ok(())
+    }
+
+    /// Moves each of `ids` in turn ([`procedure::move_to`]), giving its status to
+    /// `report` when the move ended (or was stopped); positions in degrees with `deg`.
+    ///
+    /// # Errors
+    /// [`CommandError::Interrupted`] before a module, [`CommandError::StoppedHoming`]
+    /// or [`CommandError::MoveStopped`] during its motion; [`CommandError::Open`],
+    /// [`CommandError::Module`], [`CommandError::Report`].
+    pub fn move_each(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+        spec: &MoveSpec,
+        deg: bool,
+        stop: &StopSignal,
+        report: StatusSink<'_>,
+    ) -> Result<(), CommandError> {
+        for &id in ids {
+            not_interrupted(stop)?;
+            let m = self.module(id, reply_timeout)?;
+            let unit = PositionUnit::of(m.info(), deg);
+            match procedure::move_to(m, spec, stop)? {
+                MoveEnd::Reached(status) | MoveEnd::Released(status) => {
+                    report(&StatusReport { id, status, unit })?;
+                }
+                MoveEnd::StoppedHoming(_) => return Err(CommandError::StoppedHoming(id)),
+                MoveEnd::Stopped(status, cause) => {
+                    report(&StatusReport { id, status, unit })?;
+                    return Err(CommandError::MoveStopped { module: id, cause });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Halts each of `ids` (emergency stop), giving its status after to `report`.
+    ///
+    /// # Errors
+    /// [`CommandError::Open`], [`CommandError::Module`], [`CommandError::Report`].
+    pub fn halt_each(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+        report: StatusSink<'_>,
+    ) -> Result<(), CommandError> {
+        for &id in ids {
+            let mut m = self.module(id, reply_timeout)?;
+            let unit = PositionUnit::of(m.info(), false);
+            m.halt_module()?;
+            let status = m.status()?;
+            report(&StatusReport { id, status, unit })?;
+        }
+        Ok(())
+    }
+
+    /// Resets each of `ids`, its comm watchdog turned off first (no one refreshes it
+    /// after the command: a module left armed would halt again 100 ms after the RESET),
+    /// giving its status after to `report`.
+    ///
+    /// # Errors
+    /// [`CommandError::Open`], [`CommandError::Module`], [`CommandError::Report`].
+    pub fn reset_each(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+        report: StatusSink<'_>,
+    ) -> Result<(), CommandError> {
+        for &id in ids {
+            let mut m = self.module(id, reply_timeout)?;
+            let unit = PositionUnit::of(m.info(), false);
+            if m.watchdog_enabled() {
+                m.set_watchdog(false)?;
+            }
+            m.reset()?;
+            let status = m.status()?;
+            report(&StatusReport { id, status, unit })?;
+        }
+        Ok(())
+    }
+
+    /// Recovers each of `ids` ([`PowerCube::recover`]), giving what was done to `report`.
+    ///
+    /// # Errors
+    /// [`CommandError::Recover`]; [`CommandError::Open`], [`CommandError::Report`].
+    pub fn recover_each(
+        &mut self,
+        ids: &[ModuleId],
+        reply_timeout: Duration,
+        opts: RecoverOptions,
+        report: &mut dyn FnMut(&RecoveryReport) -> std::io::Result<()>,
+    ) -> Result<(), CommandError> {
+        for &id in ids {
+            let mut m = self.module(id, reply_timeout)?;
+            let unit = PositionUnit::of(m.info(), false);
+            let recovery = m
+                .recover(opts)
+                .map_err(|source| CommandError::Recover { module: id, source })?;
+            report(&RecoveryReport { id, recovery, unit })?;
+        }
+        Ok(())
+    }
+}
+
+/// [`CommandError::Interrupted`] once the stop signal is raised.
+fn not_interrupted(stop: &StopSignal) -> Result<(), CommandError> {
+    match stop.raised() {
+        Some(cause) => Err(CommandError::Interrupted(cause)),
+        None => Ok(()),
     }
 }
 

@@ -7,11 +7,7 @@ use std::time::Duration;
 use anyhow::Result;
 use clap::{Args, Subcommand};
 use fmc_powercube::bus::{BitRate, BusSpec};
-use fmc_powercube::codec::WireF32;
-use fmc_powercube::procedure::Run;
-
-/// The longest `--duration` / `--wait` accepted, s (a day).
-const MAX_SECONDS: f64 = 86_400.0;
+use fmc_powercube::session::values::ValueError;
 
 /// Parses a `--bus` value: `socketcan:IFACE`, `socketcand:HOST:PORT/BUS`, `virtual`, or
 /// `sim[:N]` (N simulated modules, 1..=31).
@@ -217,48 +213,16 @@ pub enum PowercubeCommand {
     Recover(RecoverArgs),
 }
 
-pub(super) fn scale(deg: bool) -> f64 {
-    if deg {
-        std::f64::consts::PI / 180.0
-    } else {
-        1.0
-    }
+/// `r`, its error a usage error naming `flag`.
+pub(super) fn value<T>(r: Result<T, ValueError>, flag: &str) -> Result<T> {
+    r.map_err(|e| anyhow::Error::new(crate::output::Usage(format!("{flag} {e}"))))
 }
 
-/// A time argument: finite, 0..=[`MAX_SECONDS`].
-pub(super) fn secs(s: f64, what: &str) -> Result<Duration> {
-    if !(s.is_finite() && (0.0..=MAX_SECONDS).contains(&s)) {
-        crate::usage!("{what} {s:?}: expected a number of seconds from 0 to {MAX_SECONDS}");
+impl BusArgs {
+    /// The reply time-out of `--timeout-ms`.
+    pub(super) fn reply_timeout(&self) -> Duration {
+        Duration::from_millis(self.timeout_ms)
     }
-    Duration::try_from_secs_f64(s).map_err(|e| anyhow::anyhow!("{what} {s}: {e}"))
-}
-
-/// A value that goes on the wire as a 32-bit float: finite after the conversion.
-pub(super) fn wire(v: f64, what: &str) -> Result<f64> {
-    match WireF32::from_f64("value", v) {
-        Ok(_) => Ok(v),
-        Err(_) => crate::usage!(
-            "{what} {v:?}: not a finite 32-bit float (the modules take |x| <= 3.4e38); nothing sent"
-        ),
-    }
-}
-
-/// A positive wire value (ramp velocity / acceleration).
-pub(super) fn positive(v: f64, what: &str) -> Result<f64> {
-    let v = wire(v, what)?;
-    if v <= 0.0 {
-        crate::usage!("{what} {v:?}: must be positive");
-    }
-    Ok(v)
-}
-
-/// How long a `vel`, `cur` or `torque` command holds its value.
-pub(super) fn run_of(duration: Option<f64>, hold: bool) -> Result<Run> {
-    Ok(match (duration, hold) {
-        (Some(d), _) => Run::For(secs(d, "--duration")?),
-        (None, true) => Run::UntilStopped,
-        (None, false) => Run::Momentary,
-    })
 }
 
 /// Arguments of `fmc sim powercube`.

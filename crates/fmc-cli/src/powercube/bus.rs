@@ -2,10 +2,7 @@
 //! [`Session`] on the bus of `--bus` (with its `--log-can` log), the targets
 //! ([`Session::targets`]) and each module opened.
 
-use std::time::Duration;
-
 use anyhow::{Context, Result};
-use fmc_powercube::PowerCube;
 use fmc_powercube::bus::{AnyBus, BusSpec};
 use fmc_powercube::codec::ModuleId;
 use fmc_powercube::link::ScanReport;
@@ -51,9 +48,9 @@ pub(super) fn open_bus(args: &BusArgs) -> Result<Session> {
 
 /// The scan of `args` (a checked scan: it says when it cannot vouch for its list).
 pub(super) fn scan(bus: &mut Session, args: &BusArgs) -> Result<ScanReport> {
-    let timeout = Duration::from_millis(args.timeout_ms);
     let expect = args.expect.map(usize::from);
-    bus.scan(timeout, expect).context("scanning the bus")
+    bus.scan(args.reply_timeout(), expect)
+        .context("scanning the bus")
 }
 
 /// The modules a command acts on ([`Session::targets`]): `--id`, or every module a
@@ -64,19 +61,15 @@ pub(super) fn targets(bus: &mut Session, args: &BusArgs) -> Result<Vec<ModuleId>
         None => None,
     };
     let scan = TargetScan {
-        timeout: Duration::from_millis(args.timeout_ms),
+        timeout: args.reply_timeout(),
         expect: args.expect.map(usize::from),
     };
     Ok(bus.targets(id, scan)?)
 }
 
-/// Opens module `id` (with parameter 0x07 as its current–torque map).
-pub(super) fn open_module<'a>(
-    bus: &'a mut Session,
-    id: ModuleId,
-    args: &BusArgs,
-) -> Result<PowerCube<&'a mut AnyBus>> {
-    let timeout = Duration::from_millis(args.timeout_ms);
-    let m = bus.open_module(id, timeout, None);
-    m.with_context(|| format!("opening {id}"))
+/// The session on the bus of `--bus` and the modules the command acts on ([`targets`]).
+pub(super) fn session(args: &BusArgs) -> Result<(Session, Vec<ModuleId>)> {
+    let mut bus = open_bus(args)?;
+    let ids = targets(&mut bus, args)?;
+    Ok((bus, ids))
 }
