@@ -15,7 +15,7 @@ use std::io::Write;
 #[cfg(feature = "sim")]
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 #[cfg(feature = "sim")]
 use fmc_powercube::bus::{ClockMode, ServerLimits, SocketcandServer, VirtualBus};
 use fmc_powercube::codec::ModuleId;
@@ -37,7 +37,7 @@ pub use args::SimPowercubeArgs;
 use args::{BusArgs, HomeArgs, MoveArgs, RecoverArgs, StatusArgs, TorqueArgs, value};
 pub use args::{PowercubeCommand, parse_bus};
 pub(crate) use bus::{SimArm, open_spec};
-use bus::{motion_targets_named, open_bus, scan, session, targets};
+use bus::{motion_targets_named, open_bus, session, targets};
 
 /// The process's stop signal (installed before the bus is opened: a Ctrl-C during the
 /// scan then stops the command before it moves anything).
@@ -103,21 +103,9 @@ fn scan_modules(a: &StatusArgs, out: &mut dyn Write) -> Result<()> {
     let mut bus = open_bus(&a.bus)?;
     let found = match a.bus.id {
         Some(_) => targets(&mut bus, &a.bus)?,
-        None => {
-            let report = scan(&mut bus, &a.bus)?;
-            if let Some(problem) = report.problem() {
-                let ids: Vec<String> = report
-                    .found
-                    .iter()
-                    .map(|(i, _)| i.get().to_string())
-                    .collect();
-                bail!("{problem}; answered: [{}]", ids.join(", "));
-            }
-            if report.found.is_empty() {
-                bail!("no PowerCube module answers on the bus");
-            }
-            report.found.iter().map(|(i, _)| *i).collect()
-        }
+        None => bus
+            .scan_all(a.bus.reply_timeout(), a.bus.expect.map(usize::from))
+            .map_err(failed)?,
     };
     let rows = bus.infos(&found, a.bus.reply_timeout()).map_err(failed)?;
     let infos: Vec<InfoReport<'_>> = rows.iter().map(InfoReport).collect();

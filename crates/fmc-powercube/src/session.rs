@@ -420,9 +420,29 @@ pub enum CommandError {
         /// The stop's cause.
         cause: StopCause,
     },
+    /// The scan failed.
+    #[error("scanning the bus")]
+    Scan(#[source] PowerCubeError),
+    /// The scan cannot vouch for its list ([`ScanReport::problem`]).
+    #[error("{problem}; answered: [{}]", list(answered))]
+    ScanUntrusted {
+        /// What is wrong with the scan.
+        problem: String,
+        /// The modules that answered.
+        answered: Vec<ModuleId>,
+    },
+    /// No module answered the scan.
+    #[error("no PowerCube module answers on the bus")]
+    NoneAnswered,
     /// The report callback failed.
     #[error(transparent)]
     Report(#[from] std::io::Error),
+}
+
+/// `1, 2, 3`.
+fn list(ids: &[ModuleId]) -> String {
+    let ids: Vec<String> = ids.iter().map(|i| i.get().to_string()).collect();
+    ids.join(", ")
 }
 
 /// The report callback of the module commands: one status line per module.
@@ -437,6 +457,27 @@ impl Session {
     ) -> Result<PowerCube<&mut AnyBus>, CommandError> {
         self.open_module(id, reply_timeout, None)
             .map_err(|source| CommandError::Open { module: id, source })
+    }
+
+    /// The modules a trustworthy scan ([`Session::scan`]) finds.
+    ///
+    /// # Errors
+    /// [`CommandError::Scan`], [`CommandError::ScanUntrusted`],
+    /// [`CommandError::NoneAnswered`].
+    pub fn scan_all(
+        &mut self,
+        timeout: Duration,
+        expect: Option<usize>,
+    ) -> Result<Vec<ModuleId>, CommandError> {
+        let report = self.scan(timeout, expect).map_err(CommandError::Scan)?;
+        let answered: Vec<ModuleId> = report.found.iter().map(|(i, _)| *i).collect();
+        if let Some(problem) = report.problem() {
+            return Err(CommandError::ScanUntrusted { problem, answered });
+        }
+        if answered.is_empty() {
+            return Err(CommandError::NoneAnswered);
+        }
+        Ok(answered)
     }
 
     /// What each of `ids` says of itself (version, serial, type).

@@ -2,10 +2,9 @@
 //! [`Session`] on the bus of `--bus` (with its `--log-can` log), the targets
 //! ([`Session::targets`]) and each module opened.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use fmc_powercube::bus::{AnyBus, BusSpec};
 use fmc_powercube::codec::ModuleId;
-use fmc_powercube::link::ScanReport;
 use fmc_powercube::procedure::TargetScan;
 pub(crate) use fmc_powercube::session::SessionArm as SimArm;
 use fmc_powercube::session::{self, OpenError, Session, is_real};
@@ -44,13 +43,6 @@ pub(crate) fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>)> {
 /// Opens the bus of `--bus` with the `--log-can` log ([`Session::open`]).
 pub(super) fn open_bus(args: &BusArgs) -> Result<Session> {
     Session::open(&args.bus, args.log_can.as_deref()).map_err(|e| open_error(e, &args.bus))
-}
-
-/// The scan of `args` (a checked scan: it says when it cannot vouch for its list).
-pub(super) fn scan(bus: &mut Session, args: &BusArgs) -> Result<ScanReport> {
-    let expect = args.expect.map(usize::from);
-    bus.scan(args.reply_timeout(), expect)
-        .context("scanning the bus")
 }
 
 /// The modules a command acts on ([`Session::targets`]): `--id`, or every module a
