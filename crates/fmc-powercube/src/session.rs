@@ -753,4 +753,56 @@ mod tests {
         ));
         assert!(check_maps(&maps, &ids, false).is_ok());
     }
+
+    #[test]
+    fn the_module_commands_report_each_module_and_a_raised_stop_moves_nothing() {
+        let spec: BusSpec = "sim:2".parse().expect("spec");
+        let mut s = Session::open(&spec, None).expect("open");
+        let t = Duration::from_millis(200);
+        let ids = s.scan_all(SCAN_TIMEOUT, Some(2)).expect("scan");
+        assert_eq!(ids.len(), 2);
+        assert!(matches!(
+            s.scan_all(SCAN_TIMEOUT, Some(3)),
+            Err(CommandError::ScanUntrusted { ref answered, .. }) if answered.len() == 2
+        ));
+        assert_eq!(s.infos(&ids, t).expect("infos").len(), 2);
+        assert_eq!(s.statuses(&ids, t).expect("statuses")[1].id, ids[1]);
+        let mut seen = Vec::new();
+        let stop = StopSignal::new();
+        s.home_each(&ids, t, Duration::from_secs(30), &stop, &mut |r| {
+            seen.push(r.id);
+            Ok(())
+        })
+        .expect("homed");
+        let spec = MoveSpec {
+            position: 0.1,
+            profile: values::step(200).expect("step"),
+            home: false,
+            wait: true,
+        };
+        s.move_each(&ids[..1], t, &spec, false, &stop, &mut |r| {
+            seen.push(r.id);
+            Ok(())
+        })
+        .expect("moved");
+        s.halt_each(&ids[..1], t, &mut |r| {
+            seen.push(r.id);
+            Ok(())
+        })
+        .expect("halted");
+        s.reset_each(&ids[..1], t, &mut |r| {
+            seen.push(r.id);
+            Ok(())
+        })
+        .expect("reset");
+        s.recover_each(&ids[..1], t, RecoverOptions::default(), &mut |r| {
+            seen.push(r.id);
+            Ok(())
+        })
+        .expect("recovered");
+        assert_eq!(seen, [ids[0], ids[1], ids[0], ids[0], ids[0], ids[0]]);
+        stop.raise();
+        let err = s.home_each(&ids, t, Duration::from_secs(30), &stop, &mut |_| Ok(()));
+        assert!(matches!(err, Err(CommandError::Interrupted(_))));
+    }
 }
