@@ -7,7 +7,7 @@ use fmc_cell::{
     SimWorld,
 };
 use fmc_control::{CartesianLaw, PositionForceController, Resolver, SafetyLimits, Supervisor};
-use fmc_devices::{Arm, JointStates};
+use fmc_devices::JointStates;
 use fmc_math::nalgebra::{Vector3, Vector6};
 use fmc_sim::EnvironmentFile;
 
