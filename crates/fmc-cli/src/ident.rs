@@ -10,22 +10,21 @@ use std::time::Duration;
 use crate::args::{Numbers, number_list};
 use crate::output::with_schema;
 use crate::progress::Ticker;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_devices::WallClock;
 use fmc_ident::{
-    BarLoad, CurrentTorquePlan, CurrentTorquePoint, CurrentTorqueReport, IdentError,
-    InertiaCorrection, StaticLimits, TimedObject, TrifilarPendulum, TrifilarReport,
-    fit_current_torque, run_current_torque,
+    BarLoad, CurrentTorquePlan, CurrentTorqueReport, CurrentTorqueRig, IdentError,
+    InertiaCorrection, PlanRefused, PlanRequest, RigError, TimedObject, TrifilarPendulum,
+    TrifilarReport, fit_current_torque, run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
 use fmc_powercube::codec::{ModuleId, ParamId};
-use fmc_powercube::guard::MotionGuard;
 use fmc_powercube::link::install_ack_filter;
-use fmc_powercube::procedure::{self, Ended};
+use fmc_powercube::procedure;
 #[cfg(feature = "sim")]
 use fmc_powercube::sim::Injection;
-use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile, ModuleConfig, PowerCube};
+use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile};
 
 /// `fmc ident ...`
 #[derive(Debug, Subcommand)]
@@ -157,24 +156,58 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
 
 fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
     let rig = checked_rig(&a)?;
-    let load = rig.0;
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
     let (mut bus, sim) = crate::powercube::open_spec(&a.bus).context("opening the bus")?;
     install_ack_filter(&mut bus).context("setting CAN filters")?;
     let vb = bus.virtual_bus();
-    let cfg = ModuleConfig {
-        reply_timeout: Duration::from_millis(a.timeout_ms),
-        // The procedure's efforts are currents: the unit map (effort = current, A).
-        torque_map: Some(CurrentTorqueMap {
-            dead_band: 0.0,
-            torque_per_amp: 1.0,
-        }),
-        ..ModuleConfig::default()
+    let timeout = Duration::from_millis(a.timeout_ms);
+    let mut m = procedure::open_current_driven(&mut bus, id, timeout)
+        .with_context(|| format!("opening {id}"))?;
+    let ratio = m.get_param(ParamId::DefTorqueRatio).ok();
+    let info = *m.info();
+    let request = PlanRequest {
+        module_max_current_a: info.max_current,
+        static_current_a: a.static_current_a,
+        slope_bound_nm_per_a: a.slope_bound_nm_per_a,
+        simulated_torque_ratio: ratio.filter(|_| sim.is_some()).map(|v| v.as_f64()),
+        max_current_a: a.max_current_a,
+        steps: a.steps,
     };
-    let mut m = PowerCube::open(&mut bus, id, cfg).with_context(|| format!("opening {id}"))?;
-    let (plan, info) = plan_for(&a, load, &mut m, sim.is_some())?;
+    // A plan the rig cannot carry out (a static limit above a third of MaxCur, a plan
+    // above it, a bar too light to hold it) is refused with exit status 2 before anything
+    // moves.
+    let plan = match CurrentTorquePlan::for_module(&rig, &request) {
+        Ok(p) => p,
+        Err(PlanRefused::StaticLimit(e)) => crate::usage!("--static-current-a: {e}"),
+        Err(PlanRefused::Plan(
+            e @ (IdentError::ExceedsStaticLimit { .. } | IdentError::LoadTooLight { .. }),
+        )) => crate::usage!("{e}"),
+        Err(PlanRefused::Plan(e)) => return Err(e.into()),
+    };
     let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
-    let points = sweep_guarded(&a, m, sim.as_ref(), vb, &plan, rig, &ticker)?;
+    // On SIGINT / SIGTERM / SIGHUP the procedure's next read or command through the guard
+    // fails and the module is halted; a simulated module is always homed first.
+    let stop = fmc_rt::termination().context("installing the SIGINT / SIGTERM handlers")?;
+    let home = a.home || sim.is_some();
+    if home {
+        ticker.stage("homing");
+    }
+    let points = procedure::guarded(m, home, &stop, |guard| {
+        ticker.stage(&format!("{} current steps up and down", a.steps));
+        // The simulated rig: the bar and weight hung on the module after homing, and the
+        // angle read with the thesis's reading error if asked.
+        #[cfg(feature = "sim")]
+        if let Some(arm) = &sim {
+            let (moment, noise) = (rig.load.moment(), rig.angle_noise_rad);
+            for i in Injection::bar_rig(moment, a.vertical_at, noise, a.sim_seed) {
+                arm.inject(id, i);
+            }
+        }
+        match vb {
+            Some(vb) => run_current_torque(guard, &mut vb.pacer(), &plan),
+            None => run_current_torque(guard, &mut WallClock::new(), &plan),
+        }
+    })?;
     let fit = fit_current_torque(&points)?;
     ticker.finish(&format!("{} points", points.len()));
     if let Some(path) = &a.out {
@@ -192,7 +225,7 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         module_max_current_a: info.max_current,
         plan_max_current_a: plan.max_current_a(),
         static_current_a: plan.limits().static_current_a,
-        moment_nm: load.moment(),
+        moment_nm: rig.load.moment(),
         sim_angle_noise_deg: a.sim_angle_noise_deg,
         points,
         fit,
@@ -217,31 +250,26 @@ fn print<T: serde::Serialize + std::fmt::Display>(
     Ok(())
 }
 
-/// The bar and weight, the angle limits and the noise option, checked before the bus is
-/// opened; gives the load and the angle noise, rad.
-fn checked_rig(a: &CurrentTorqueArgs) -> Result<(BarLoad, f64)> {
+/// The rig ([`CurrentTorqueRig::new`]) and the options that depend on the bus, checked
+/// before the bus is opened, with the flags' names.
+fn checked_rig(a: &CurrentTorqueArgs) -> Result<CurrentTorqueRig> {
     let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
-    if !(a.max_angle_deg.is_finite() && a.max_angle_deg > 0.0 && a.max_angle_deg < 90.0) {
-        crate::usage!(
-            "--max-angle-deg {}: expected 0 < angle < 90",
-            a.max_angle_deg
-        );
-    }
-    if !a.vertical_at.is_finite() {
-        crate::usage!("--vertical-at must be finite");
-    }
     let is_sim = matches!(a.bus, BusSpec::Sim { .. });
-    let noise_rad = match a.sim_angle_noise_deg {
-        Some(_) if !is_sim => crate::usage!(
-            "--sim-angle-noise-deg is for a simulated bus only (`--bus sim`), not {}",
-            a.bus
-        ),
-        Some(d) if !(d.is_finite() && d >= 0.0) => {
-            crate::usage!("--sim-angle-noise-deg {d}: expected a standard deviation >= 0")
-        }
-        Some(d) => d.to_radians(),
-        None => 0.0,
-    };
+    let rig =
+        match CurrentTorqueRig::new(load, a.max_angle_deg, a.vertical_at, a.sim_angle_noise_deg) {
+            Err(RigError::MaxAngle(v)) => {
+                crate::usage!("--max-angle-deg {v}: expected 0 < angle < 90")
+            }
+            Err(RigError::VerticalAt(_)) => crate::usage!("--vertical-at must be finite"),
+            _ if a.sim_angle_noise_deg.is_some() && !is_sim => crate::usage!(
+                "--sim-angle-noise-deg is for a simulated bus only (`--bus sim`), not {}",
+                a.bus
+            ),
+            Err(RigError::AngleNoise(d)) => {
+                crate::usage!("--sim-angle-noise-deg {d}: expected a standard deviation >= 0")
+            }
+            Ok(rig) => rig,
+        };
     if !is_sim && a.slope_bound_nm_per_a.is_none() {
         crate::usage!(
             "on {} give --slope-bound-nm-per-a K (the data sheet's torque constant x gear \
@@ -251,107 +279,7 @@ fn checked_rig(a: &CurrentTorqueArgs) -> Result<(BarLoad, f64)> {
             a.bus
         );
     }
-    Ok((load, noise_rad))
-}
-
-/// The plan of current steps for module `m`, its static limit checked before anything
-/// moves; gives the plan and the module's identification.
-fn plan_for(
-    a: &CurrentTorqueArgs,
-    load: BarLoad,
-    m: &mut PowerCube<&mut fmc_powercube::bus::AnyBus>,
-    is_sim: bool,
-) -> Result<(CurrentTorquePlan, fmc_powercube::ModuleInfo)> {
-    let name_slope = m.get_param(ParamId::DefTorqueRatio).ok();
-    let info = *m.info();
-    let slope_bound = match (a.slope_bound_nm_per_a, is_sim, name_slope) {
-        (Some(k), _, _) => Some(k),
-        (None, true, Some(v)) => Some(1.25 * v.as_f64()),
-        _ => None,
-    };
-    // The static limit: a third of MaxCur at most (thesis 3.1.1.1.3), before anything
-    // moves.
-    let limits = match StaticLimits::for_module(
-        info.max_current,
-        a.static_current_a,
-        slope_bound,
-        a.max_angle_deg.to_radians(),
-    ) {
-        Ok(l) => l,
-        Err(e) => crate::usage!("--static-current-a: {e}"),
-    };
-    // A plan the rig cannot carry out (above the static limit, a bar too light to hold
-    // it) is a value the command cannot accept: exit status 2, before anything moves.
-    let max_current = a.max_current_a.unwrap_or(limits.static_current_a);
-    let mut plan = match CurrentTorquePlan::new(load, limits, max_current, a.steps) {
-        Ok(p) => p,
-        Err(e @ (IdentError::ExceedsStaticLimit { .. } | IdentError::LoadTooLight { .. })) => {
-            crate::usage!("{e}")
-        }
-        Err(e) => return Err(e.into()),
-    };
-    plan.vertical_at = a.vertical_at;
-    Ok((plan, info))
-}
-
-/// The sweep of [`run_current_torque`] on the module inside a motion guard (homed first
-/// on a simulated bus or with `--home`), stopped on SIGINT / SIGTERM / SIGHUP: the
-/// procedure's next read or command through the guard fails and the module is halted.
-#[cfg_attr(not(feature = "sim"), allow(unused_variables))]
-fn sweep_guarded(
-    a: &CurrentTorqueArgs,
-    m: PowerCube<&mut fmc_powercube::bus::AnyBus>,
-    sim: Option<&crate::powercube::SimArm>,
-    vb: Option<fmc_powercube::bus::VirtualBus>,
-    plan: &CurrentTorquePlan,
-    (load, noise_rad): (BarLoad, f64),
-    ticker: &Ticker,
-) -> Result<Vec<CurrentTorquePoint>> {
-    let id = m.id();
-    let stop = fmc_rt::termination().context("installing the SIGINT / SIGTERM handlers")?;
-    let mut guard = MotionGuard::new(m)
-        .context("arming the watchdog")?
-        .stop_on(stop.clone());
-    if a.home || sim.is_some() {
-        ticker.stage("homing");
-        let wait = procedure::HOME_WAIT;
-        if let Ended::Stopped(cause) = procedure::home(&mut guard, wait, &stop).context("homing")? {
-            guard.finish().context("stopping the module")?;
-            bail!(
-                "interrupted by {cause} while homing module {}: stopped",
-                a.id
-            );
-        }
-    }
-    ticker.stage(&format!("{} current steps up and down", a.steps));
-    #[cfg(feature = "sim")]
-    if let Some(arm) = sim {
-        // The simulated rig: the bar and weight hung on the module after homing, and the
-        // angle read with the thesis's reading error if asked.
-        let moment = load.moment();
-        let vertical_at = a.vertical_at;
-        arm.inject(
-            id,
-            Injection::GravityLoad {
-                moment,
-                vertical_at,
-            },
-        );
-        let seed = a.sim_seed;
-        arm.inject(
-            id,
-            Injection::AngleNoise {
-                sigma_rad: noise_rad,
-                seed,
-            },
-        );
-    }
-    let points = match vb {
-        Some(vb) => run_current_torque(&mut guard, &mut vb.pacer(), plan)?,
-        None => run_current_torque(&mut guard, &mut WallClock::new(), plan)?,
-    };
-    guard.finish().context("stopping the module")?;
-    Ok(points)
+    Ok(rig)
 }
 
 fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {

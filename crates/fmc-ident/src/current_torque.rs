@@ -24,6 +24,10 @@
 //! depends on the device traits only, so the caller — `fmc ident current-torque --out` —
 //! writes the fit into it).
 //!
+//! **Plan.** [`CurrentTorqueRig::new`] checks the rig as given (largest angle, vertical,
+//! angle noise); [`CurrentTorquePlan::for_module`] makes the plan from the module's MaxCur
+//! and a [`PlanRequest`], the one call a front end needs.
+//!
 //! **Safety.** [`StaticLimits::for_module`] caps the static current at a third of the
 //! module's MaxCur; [`CurrentTorquePlan::new`] refuses a plan whose largest current is above
 //! the static limit (a third of the rated current, section 3.1.1.1.3) or whose torque
@@ -148,6 +152,108 @@ impl StaticLimits {
     }
 }
 
+/// The rig of a run as given: the bar and weight, the largest angle, the reported
+/// position of the downward vertical and the reading error of the angle (thesis
+/// section 3.1.1.1), checked before anything moves ([`CurrentTorqueRig::new`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurrentTorqueRig {
+    /// The bar and weight.
+    pub load: BarLoad,
+    /// Largest angle of the bar from vertical, rad (0 < · < π/2).
+    pub max_angle_rad: f64,
+    /// Reported position at which the bar hangs straight down, rad.
+    pub vertical_at: f64,
+    /// Standard deviation of the angle's reading error, rad (0: exact).
+    pub angle_noise_rad: f64,
+}
+
+/// Why [`CurrentTorqueRig::new`] refused a rig.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum RigError {
+    /// The largest angle is not strictly between 0 and 90 degrees.
+    #[error("largest angle {0} deg: expected 0 < angle < 90")]
+    MaxAngle(f64),
+    /// The reported position of the vertical is not finite.
+    #[error("vertical position {0} rad: must be finite")]
+    VerticalAt(f64),
+    /// The angle noise is negative or not finite.
+    #[error("angle noise {0} deg: expected a standard deviation >= 0")]
+    AngleNoise(f64),
+}
+
+impl CurrentTorqueRig {
+    /// The rig with `load`, largest angle `max_angle_deg` (0 < · < 90), the vertical at
+    /// `vertical_at` rad and an angle reading error of `angle_noise_deg` (standard
+    /// deviation ≥ 0; `None`: exact).
+    ///
+    /// # Errors
+    /// [`RigError`], checked in that order: largest angle, vertical, noise.
+    pub fn new(
+        load: BarLoad,
+        max_angle_deg: f64,
+        vertical_at: f64,
+        angle_noise_deg: Option<f64>,
+    ) -> Result<Self, RigError> {
+        if !(max_angle_deg.is_finite() && max_angle_deg > 0.0 && max_angle_deg < 90.0) {
+            return Err(RigError::MaxAngle(max_angle_deg));
+        }
+        if !vertical_at.is_finite() {
+            return Err(RigError::VerticalAt(vertical_at));
+        }
+        let angle_noise_rad = match angle_noise_deg {
+            Some(d) if !(d.is_finite() && d >= 0.0) => return Err(RigError::AngleNoise(d)),
+            Some(d) => d.to_radians(),
+            None => 0.0,
+        };
+        Ok(Self {
+            load,
+            max_angle_rad: max_angle_deg.to_radians(),
+            vertical_at,
+            angle_noise_rad,
+        })
+    }
+}
+
+/// What a plan is made of besides the rig ([`CurrentTorquePlan::for_module`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanRequest {
+    /// The module's rated current (MaxCur), A.
+    pub module_max_current_a: f64,
+    /// Static current limit, A (`None`: a third of MaxCur, which is also its cap).
+    pub static_current_a: Option<f64>,
+    /// Upper bound of the slope, N·m/A (`None`: see `simulated_torque_ratio`).
+    pub slope_bound_nm_per_a: Option<f64>,
+    /// The module's torque ratio (PowerCube parameter 0x07), N·m/A, when the module is
+    /// simulated (there it is the plant's slope): without a given slope bound, the bound
+    /// is 1.25 × this. `None` on a real module (0x07 is not a torque constant there).
+    pub simulated_torque_ratio: Option<f64>,
+    /// The plan's largest current, A (`None`: the static limit).
+    pub max_current_a: Option<f64>,
+    /// Current steps from 0 to the largest current (and as many back).
+    pub steps: usize,
+}
+
+impl PlanRequest {
+    /// The slope bound the plan checks: the given one, else 1.25 × the simulated
+    /// module's torque ratio, else none.
+    pub fn slope_bound(&self) -> Option<f64> {
+        self.slope_bound_nm_per_a
+            .or(self.simulated_torque_ratio.map(|k| 1.25 * k))
+    }
+}
+
+/// Why [`CurrentTorquePlan::for_module`] made no plan, by the stage that refused it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanRefused {
+    /// The static limit ([`StaticLimits::for_module`]): a static current above a third
+    /// of MaxCur, or a non-positive value.
+    #[error(transparent)]
+    StaticLimit(IdentError),
+    /// The plan on those limits ([`CurrentTorquePlan::new`]).
+    #[error(transparent)]
+    Plan(IdentError),
+}
+
 /// How the procedure decides that the bar has settled after a current step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settle {
@@ -242,6 +348,30 @@ impl CurrentTorquePlan {
             settle: Settle::default(),
             vertical_at: 0.0,
         })
+    }
+
+    /// The plan of `request` on `rig`: the static limit of the module
+    /// ([`StaticLimits::for_module`] with [`PlanRequest::slope_bound`] and the rig's
+    /// largest angle), the largest current (default: that limit), the steps, and the
+    /// rig's vertical.
+    ///
+    /// # Errors
+    /// [`PlanRefused::StaticLimit`] with the errors of [`StaticLimits::for_module`],
+    /// [`PlanRefused::Plan`] with those of [`CurrentTorquePlan::new`]. Nothing moves
+    /// before a plan exists.
+    pub fn for_module(rig: &CurrentTorqueRig, request: &PlanRequest) -> Result<Self, PlanRefused> {
+        let limits = StaticLimits::for_module(
+            request.module_max_current_a,
+            request.static_current_a,
+            request.slope_bound(),
+            rig.max_angle_rad,
+        )
+        .map_err(PlanRefused::StaticLimit)?;
+        let max_current = request.max_current_a.unwrap_or(limits.static_current_a);
+        let mut plan =
+            Self::new(rig.load, limits, max_current, request.steps).map_err(PlanRefused::Plan)?;
+        plan.vertical_at = rig.vertical_at;
+        Ok(plan)
     }
 
     /// The same plan with other settle criteria.
@@ -650,6 +780,108 @@ mod report_tests {
         assert_eq!(plan.limits().static_current_a, 2.0);
         let top = plan.currents().iter().copied().fold(0.0, f64::max);
         assert_eq!(top, plan.max_current_a());
+    }
+
+    fn rig() -> CurrentTorqueRig {
+        let load = BarLoad::new(0.6, 0.8, 2.0).expect("load");
+        CurrentTorqueRig::new(load, 70.0, 0.25, Some(0.5)).expect("rig")
+    }
+
+    fn request() -> PlanRequest {
+        PlanRequest {
+            module_max_current_a: 6.0,
+            static_current_a: None,
+            slope_bound_nm_per_a: None,
+            simulated_torque_ratio: None,
+            max_current_a: None,
+            steps: 20,
+        }
+    }
+
+    #[test]
+    fn the_rig_is_checked_in_order_angle_vertical_noise() {
+        let load = BarLoad::new(0.6, 0.8, 2.0).expect("load");
+        let r = rig();
+        assert_eq!(r.max_angle_rad, 70f64.to_radians());
+        assert_eq!(r.vertical_at, 0.25);
+        assert_eq!(r.angle_noise_rad, 0.5f64.to_radians());
+        let exact = CurrentTorqueRig::new(load, 45.0, 0.0, None).expect("rig");
+        assert_eq!(exact.angle_noise_rad, 0.0);
+        for bad in [0.0, 90.0, -3.0, f64::NAN] {
+            let e = CurrentTorqueRig::new(load, bad, f64::NAN, Some(-1.0));
+            assert!(matches!(e, Err(RigError::MaxAngle(_))), "{bad}: {e:?}");
+        }
+        let e = CurrentTorqueRig::new(load, 70.0, f64::INFINITY, Some(-1.0));
+        assert_eq!(e, Err(RigError::VerticalAt(f64::INFINITY)));
+        let e = CurrentTorqueRig::new(load, 70.0, 0.0, Some(-1.0));
+        assert_eq!(e, Err(RigError::AngleNoise(-1.0)));
+        assert!(CurrentTorqueRig::new(load, 70.0, 0.0, Some(f64::NAN)).is_err());
+    }
+
+    #[test]
+    fn the_slope_bound_is_the_given_one_else_a_margin_on_the_simulated_ratio() {
+        let mut q = request();
+        assert_eq!(q.slope_bound(), None);
+        q.simulated_torque_ratio = Some(4.0);
+        assert_eq!(q.slope_bound(), Some(5.0));
+        q.slope_bound_nm_per_a = Some(3.0);
+        assert_eq!(q.slope_bound(), Some(3.0));
+    }
+
+    #[test]
+    fn the_plan_for_a_module_takes_the_static_limit_and_the_rigs_vertical() {
+        let mut q = request();
+        q.simulated_torque_ratio = Some(4.0);
+        let plan = CurrentTorquePlan::for_module(&rig(), &q).expect("plan");
+        assert_eq!(plan.max_current_a(), 2.0);
+        assert_eq!(plan.limits().slope_bound_nm_per_a, Some(5.0));
+        assert_eq!(plan.limits().max_angle_rad, 70f64.to_radians());
+        assert_eq!(plan.vertical_at, 0.25);
+        assert_eq!(plan.currents().len(), 41);
+        q.max_current_a = Some(1.5);
+        q.steps = 10;
+        let plan = CurrentTorquePlan::for_module(&rig(), &q).expect("plan");
+        assert_eq!(plan.max_current_a(), 1.5);
+        assert_eq!(plan.currents().len(), 21);
+    }
+
+    #[test]
+    fn a_refused_plan_names_its_stage() {
+        let mut q = request();
+        q.static_current_a = Some(50.0);
+        let e = CurrentTorquePlan::for_module(&rig(), &q);
+        assert!(
+            matches!(
+                e,
+                Err(PlanRefused::StaticLimit(
+                    IdentError::StaticLimitAboveRated { .. }
+                ))
+            ),
+            "{e:?}"
+        );
+        let mut q = request();
+        q.max_current_a = Some(3.0);
+        let e = CurrentTorquePlan::for_module(&rig(), &q);
+        assert!(
+            matches!(
+                e,
+                Err(PlanRefused::Plan(IdentError::ExceedsStaticLimit { .. }))
+            ),
+            "{e:?}"
+        );
+        // 20 N*m/A x 2 A is more than the bar holds at 70 degrees.
+        let mut q = request();
+        q.slope_bound_nm_per_a = Some(20.0);
+        let e = CurrentTorquePlan::for_module(&rig(), &q);
+        assert!(
+            matches!(e, Err(PlanRefused::Plan(IdentError::LoadTooLight { .. }))),
+            "{e:?}"
+        );
+        let mut q = request();
+        q.module_max_current_a = 0.0;
+        let e = CurrentTorquePlan::for_module(&rig(), &q);
+        assert!(matches!(e, Err(PlanRefused::StaticLimit(_))), "{e:?}");
+        assert!(e.is_err_and(|e| e.to_string().starts_with("rated_current_a = 0")));
     }
 
     #[test]

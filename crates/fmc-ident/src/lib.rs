@@ -13,7 +13,8 @@ mod trifilar;
 
 pub use current_torque::{
     BarLoad, CurrentTorqueFit, CurrentTorquePlan, CurrentTorquePoint, CurrentTorqueReport,
-    HysteresisLevel, Settle, StaticLimits, Sweep, fit_current_torque, run_current_torque,
+    CurrentTorqueRig, HysteresisLevel, PlanRefused, PlanRequest, RigError, Settle, StaticLimits,
+    Sweep, fit_current_torque, run_current_torque,
 };
 pub use error::IdentError;
 pub use trifilar::{

@@ -1,7 +1,7 @@
 //! The motion procedures of `fmc powercube` as library calls, one module at a time:
 //! which modules a command acts on ([`select_targets`]), guarded homing ([`home`]), a
-//! move to a checked target ([`move_to`]) and a held velocity, current or torque
-//! ([`hold`]). Each moving procedure runs the module inside a
+//! move to a checked target ([`move_to`]), a held velocity, current or torque
+//! ([`hold`]) and any caller's procedure on a guarded module ([`guarded`]). Each moving procedure runs the module inside a
 //! [`MotionGuard`] — comm watchdog armed while it moves,
 //! velocity 0 at the normal end and on a [`StopSignal`] (SIGINT / SIGTERM / SIGHUP, from
 //! `fmc_rt::termination`), HALT on an error or a panic — and says how it ended; what to
@@ -50,7 +50,7 @@ use crate::codec::ModuleId;
 use crate::error::PowerCubeError;
 use crate::guard::{MotionGuard, Supervised};
 use crate::link::{M5Link, SCAN_TIMEOUT, ScanOptions};
-use crate::module::{ModuleStatus, PowerCube};
+use crate::module::{CurrentTorqueMap, ModuleConfig, ModuleStatus, PowerCube};
 
 /// How long homing may take inside [`move_to`] and [`hold`] (bus time).
 pub const HOME_WAIT: Duration = Duration::from_secs(60);
@@ -163,6 +163,97 @@ where
     let ended = home(&mut guard, wait, stop)?;
     guard.finish()?;
     Ok(ended)
+}
+
+/// The unit current–torque map: an effort of `x` is `x` A of motor current, and the
+/// effort read is the current (for procedures that drive a module by current through
+/// the device traits, e.g. the current–torque identification of thesis section 3.1.1.1).
+pub const CURRENT_AS_EFFORT: CurrentTorqueMap = CurrentTorqueMap {
+    dead_band: 0.0,
+    torque_per_amp: 1.0,
+};
+
+/// Opens module `id` on `bus` with [`CURRENT_AS_EFFORT`] as its map and `reply_timeout`:
+/// its efforts are motor currents, A.
+///
+/// # Errors
+/// As [`PowerCube::open`].
+pub fn open_current_driven<B>(
+    bus: B,
+    id: ModuleId,
+    reply_timeout: Duration,
+) -> Result<PowerCube<B>, PowerCubeError>
+where
+    B: CanBus + Clock,
+    B::Error: Send + Sync + 'static,
+{
+    let cfg = ModuleConfig {
+        reply_timeout,
+        torque_map: Some(CURRENT_AS_EFFORT),
+        ..ModuleConfig::default()
+    };
+    PowerCube::open(bus, id, cfg)
+}
+
+/// Why [`guarded`] gave nothing, by its stage; on a failure the guard was dropped, which
+/// halts the module.
+#[derive(Debug, thiserror::Error)]
+pub enum GuardedError<E> {
+    /// The stop signal came during homing: the module was stopped (a module still
+    /// homing is halted) and the body did not run.
+    #[error("interrupted by {cause} while homing {module}: stopped")]
+    StoppedHoming {
+        /// The module.
+        module: ModuleId,
+        /// The signal's cause.
+        cause: StopCause,
+    },
+    /// Arming the guard (the comm watchdog) failed; nothing moved.
+    #[error("arming the watchdog")]
+    Arm(#[source] PowerCubeError),
+    /// Homing failed or did not end within [`HOME_WAIT`].
+    #[error("homing")]
+    Home(#[source] PowerCubeError),
+    /// The body failed.
+    #[error(transparent)]
+    Body(E),
+    /// Stopping the module at the end failed.
+    #[error("stopping the module")]
+    Finish(#[source] PowerCubeError),
+}
+
+/// Runs `body` on `module` inside a [`MotionGuard`] that stops on `stop` (every read or
+/// command of the body through the guard fails once the signal is raised), homing the
+/// module first if `home_first` (within [`HOME_WAIT`]), and finishes the guard at the
+/// end: velocity 0 and the watchdog off after the body, HALT if anything failed; gives
+/// what the body gave.
+///
+/// # Errors
+/// [`GuardedError`], by stage (the stop signal during homing is
+/// [`GuardedError::StoppedHoming`]).
+pub fn guarded<B, T, E>(
+    module: PowerCube<B>,
+    home_first: bool,
+    stop: &StopSignal,
+    body: impl FnOnce(&mut MotionGuard<PowerCube<B>>) -> Result<T, E>,
+) -> Result<T, GuardedError<E>>
+where
+    B: CanBus + Clock,
+    B::Error: Send + Sync + 'static,
+{
+    let mut g = MotionGuard::new(module)
+        .map_err(GuardedError::Arm)?
+        .stop_on(stop.clone());
+    if home_first
+        && let Ended::Stopped(cause) = home(&mut g, HOME_WAIT, stop).map_err(GuardedError::Home)?
+    {
+        let module = g.id();
+        g.finish().map_err(GuardedError::Finish)?;
+        return Err(GuardedError::StoppedHoming { module, cause });
+    }
+    let out = body(&mut g).map_err(GuardedError::Body)?;
+    g.finish().map_err(GuardedError::Finish)?;
+    Ok(out)
 }
 
 /// The motion profile of a move.

@@ -4,7 +4,7 @@
 
 use fmc_devices::{CanFrame, CanId};
 use fmc_powercube::bus::socketcand::proto::{
-    Message, WireTimestamp, WireFrame, format_frame, format_send, parse,
+    Message, WireFrame, WireTimestamp, format_frame, format_send, parse,
 };
 use fmc_powercube::codec::{
     BaudCode, BroadcastCommand, Command, DataType, HostMessage, ModuleId, ModuleMessage, Motion,

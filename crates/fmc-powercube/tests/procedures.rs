@@ -12,7 +12,7 @@ use fmc_powercube::bus::{BitRate, ClockMode, VirtualBus, VirtualNode};
 use fmc_powercube::codec::{ModuleId, ParamId, ParamValue};
 use fmc_powercube::guard::MotionGuard;
 use fmc_powercube::procedure::{
-    self, Ended, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint, TargetScan,
+    self, Ended, GuardedError, HoldEnd, MoveEnd, MoveSpec, Profile, Run, Setpoint, TargetScan,
 };
 use fmc_powercube::sim::SimArm;
 use fmc_powercube::{
@@ -201,6 +201,44 @@ fn a_held_velocity_runs_for_its_time_and_a_signal_ends_a_hold() {
     .unwrap_err();
     assert!(matches!(e, PowerCubeError::NotHomed { .. }), "{e}");
     assert!(sim_state(&sim, 1).1.abs() < 1e-6);
+}
+
+#[test]
+fn a_guarded_body_runs_homed_and_ends_stopped_or_halted() {
+    let (bus, sim) = arm(1);
+    let stop = StopSignal::new();
+    let v = procedure::guarded(open(&bus, 1), true, &stop, |g| {
+        g.set_velocity(0.2)?;
+        g.link_mut().sleep(Duration::from_millis(300))?;
+        Ok::<_, PowerCubeError>(g.status()?.velocity)
+    })
+    .unwrap();
+    assert!((v - 0.2).abs() < 0.01, "{v}");
+    let mut m = open(&bus, 1);
+    m.link_mut().sleep(Duration::from_millis(500)).unwrap();
+    let (_, v, s) = sim_state(&sim, 1);
+    assert!(s.contains(CubeState::HOME_OK), "{s}");
+    assert!(v.abs() < 0.01 && !s.contains(CubeState::HALTED), "{v} {s}");
+    assert!(!watchdog_on(&mut m));
+    // The body's error is its own, and the module is halted.
+    let e = procedure::guarded(open(&bus, 1), false, &stop, |g| {
+        g.set_velocity(0.2)?;
+        Err::<(), _>("the body gave up")
+    })
+    .unwrap_err();
+    assert!(matches!(e, GuardedError::Body("the body gave up")), "{e:?}");
+    assert!(sim_state(&sim, 1).2.contains(CubeState::HALTED));
+    // A signal before homing: stopped there, and the body never runs.
+    let (bus, _sim) = arm(1);
+    stop.raise();
+    let end = procedure::guarded(
+        open(&bus, 1),
+        true,
+        &stop,
+        |_| -> Result<(), PowerCubeError> { panic!("the body ran after the signal") },
+    )
+    .unwrap();
+    assert_eq!(end, GuardedEnd::StoppedHoming(StopCause::Requested));
 }
 
 #[test]
