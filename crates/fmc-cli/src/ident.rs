@@ -14,16 +14,14 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use fmc_devices::WallClock;
 use fmc_ident::{
-    BarLoad, CurrentTorquePlan, CurrentTorqueReport, CurrentTorqueRig, IdentError,
-    InertiaCorrection, PlanRefused, PlanRequest, RigError, TimedObject, TrifilarPendulum,
-    TrifilarReport, fit_current_torque, run_current_torque,
+    BarLoad, CurrentTorquePlan, CurrentTorqueReport, CurrentTorqueRig, InertiaCorrection,
+    PlanRefused, PlanRequest, RigError, TimedObject, TrifilarPendulum, TrifilarReport,
+    run_current_torque,
 };
 use fmc_powercube::bus::BusSpec;
 use fmc_powercube::codec::{ModuleId, ParamId};
 use fmc_powercube::link::install_ack_filter;
 use fmc_powercube::procedure;
-#[cfg(feature = "sim")]
-use fmc_powercube::sim::Injection;
 use fmc_powercube::{CurrentTorqueMap, CurrentTorqueMapFile};
 
 /// `fmc ident ...`
@@ -155,13 +153,36 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
 }
 
 fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
-    let rig = checked_rig(&a)?;
+    // The rig and the options that depend on the bus, before the bus is opened.
+    let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
+    let is_sim = matches!(a.bus, BusSpec::Sim { .. });
+    let noise = a.sim_angle_noise_deg;
+    let rig = match CurrentTorqueRig::new(load, a.max_angle_deg, a.vertical_at, noise) {
+        Err(RigError::MaxAngle(v)) => crate::usage!("--max-angle-deg {v}: expected 0 < angle < 90"),
+        Err(RigError::VerticalAt(_)) => crate::usage!("--vertical-at must be finite"),
+        _ if noise.is_some() && !is_sim => crate::usage!(
+            "--sim-angle-noise-deg is for a simulated bus only (`--bus sim`), not {}",
+            a.bus
+        ),
+        Err(RigError::AngleNoise(d)) => {
+            crate::usage!("--sim-angle-noise-deg {d}: expected a standard deviation >= 0")
+        }
+        Ok(rig) => rig,
+    };
+    if !is_sim && a.slope_bound_nm_per_a.is_none() {
+        crate::usage!(
+            "on {} give --slope-bound-nm-per-a K (the data sheet's torque constant x gear \
+             ratio, with a margin): without it nothing checks before the run that the bar \
+             can hold the largest current's torque (parameter 0x07 is not a torque \
+             constant on real modules)",
+            a.bus
+        );
+    }
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
     let (mut bus, sim) = crate::powercube::open_spec(&a.bus).context("opening the bus")?;
     install_ack_filter(&mut bus).context("setting CAN filters")?;
     let vb = bus.virtual_bus();
-    let timeout = Duration::from_millis(a.timeout_ms);
-    let mut m = procedure::open_current_driven(&mut bus, id, timeout)
+    let mut m = procedure::open_current_driven(&mut bus, id, Duration::from_millis(a.timeout_ms))
         .with_context(|| format!("opening {id}"))?;
     let ratio = m.get_param(ParamId::DefTorqueRatio).ok();
     let info = *m.info();
@@ -173,16 +194,13 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         max_current_a: a.max_current_a,
         steps: a.steps,
     };
-    // A plan the rig cannot carry out (a static limit above a third of MaxCur, a plan
-    // above it, a bar too light to hold it) is refused with exit status 2 before anything
-    // moves.
+    // A plan the rig cannot carry out (a static limit above MaxCur / 3, a plan above it,
+    // a bar too light to hold it): exit status 2 before anything moves.
     let plan = match CurrentTorquePlan::for_module(&rig, &request) {
         Ok(p) => p,
         Err(PlanRefused::StaticLimit(e)) => crate::usage!("--static-current-a: {e}"),
-        Err(PlanRefused::Plan(
-            e @ (IdentError::ExceedsStaticLimit { .. } | IdentError::LoadTooLight { .. }),
-        )) => crate::usage!("{e}"),
-        Err(PlanRefused::Plan(e)) => return Err(e.into()),
+        Err(PlanRefused::Unsafe(e)) => crate::usage!("{e}"),
+        Err(PlanRefused::Setting(e)) => return Err(e.into()),
     };
     let ticker = Ticker::start(&format!("ident current-torque module {}", a.id));
     // On SIGINT / SIGTERM / SIGHUP the procedure's next read or command through the guard
@@ -198,39 +216,29 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         // angle read with the thesis's reading error if asked.
         #[cfg(feature = "sim")]
         if let Some(arm) = &sim {
-            let (moment, noise) = (rig.load.moment(), rig.angle_noise_rad);
-            for i in Injection::bar_rig(moment, a.vertical_at, noise, a.sim_seed) {
-                arm.inject(id, i);
-            }
+            let noise = rig.angle_noise_rad;
+            arm.hang_bar(id, rig.load.moment(), a.vertical_at, noise, a.sim_seed);
         }
         match vb {
             Some(vb) => run_current_torque(guard, &mut vb.pacer(), &plan),
             None => run_current_torque(guard, &mut WallClock::new(), &plan),
         }
     })?;
-    let fit = fit_current_torque(&points)?;
-    ticker.finish(&format!("{} points", points.len()));
+    let (serial, version) = (info.serial, info.version);
+    let mut report =
+        CurrentTorqueReport::new(a.id, serial, version, info.max_current, &plan, points)?;
+    ticker.finish(&format!("{} points", report.points.len()));
     if let Some(path) = &a.out {
+        let fit = &report.fit;
+        let made_by = "fmc ident current-torque (thesis section 3.1.1.1)";
         let map = CurrentTorqueMap {
             dead_band: fit.dead_band_a,
             torque_per_amp: fit.slope_nm_per_a,
         };
-        let made_by = "fmc ident current-torque (thesis section 3.1.1.1)";
         CurrentTorqueMapFile::new(map, Some(&info), Some(fit.r2), made_by).write_atomic(path)?;
     }
-    let report = CurrentTorqueReport {
-        module: a.id,
-        serial: info.serial,
-        firmware: info.version,
-        module_max_current_a: info.max_current,
-        plan_max_current_a: plan.max_current_a(),
-        static_current_a: plan.limits().static_current_a,
-        moment_nm: rig.load.moment(),
-        sim_angle_noise_deg: a.sim_angle_noise_deg,
-        points,
-        fit,
-        map_file: a.out.as_ref().map(|p| p.display().to_string()),
-    };
+    report.sim_angle_noise_deg = a.sim_angle_noise_deg;
+    report.map_file = a.out.as_ref().map(|p| p.display().to_string());
     print(out, a.json.then_some("ident-current-torque"), &report)
 }
 
@@ -248,38 +256,6 @@ fn print<T: serde::Serialize + std::fmt::Display>(
         None => write!(out, "{report}")?,
     }
     Ok(())
-}
-
-/// The rig ([`CurrentTorqueRig::new`]) and the options that depend on the bus, checked
-/// before the bus is opened, with the flags' names.
-fn checked_rig(a: &CurrentTorqueArgs) -> Result<CurrentTorqueRig> {
-    let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
-    let is_sim = matches!(a.bus, BusSpec::Sim { .. });
-    let rig =
-        match CurrentTorqueRig::new(load, a.max_angle_deg, a.vertical_at, a.sim_angle_noise_deg) {
-            Err(RigError::MaxAngle(v)) => {
-                crate::usage!("--max-angle-deg {v}: expected 0 < angle < 90")
-            }
-            Err(RigError::VerticalAt(_)) => crate::usage!("--vertical-at must be finite"),
-            _ if a.sim_angle_noise_deg.is_some() && !is_sim => crate::usage!(
-                "--sim-angle-noise-deg is for a simulated bus only (`--bus sim`), not {}",
-                a.bus
-            ),
-            Err(RigError::AngleNoise(d)) => {
-                crate::usage!("--sim-angle-noise-deg {d}: expected a standard deviation >= 0")
-            }
-            Ok(rig) => rig,
-        };
-    if !is_sim && a.slope_bound_nm_per_a.is_none() {
-        crate::usage!(
-            "on {} give --slope-bound-nm-per-a K (the data sheet's torque constant x gear \
-             ratio, with a margin): without it nothing checks before the run that the bar \
-             can hold the largest current's torque (parameter 0x07 is not a torque \
-             constant on real modules)",
-            a.bus
-        );
-    }
-    Ok(rig)
 }
 
 fn trifilar(a: TrifilarArgs, out: &mut dyn Write) -> Result<()> {

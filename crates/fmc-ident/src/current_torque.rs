@@ -249,9 +249,14 @@ pub enum PlanRefused {
     /// of MaxCur, or a non-positive value.
     #[error(transparent)]
     StaticLimit(IdentError),
-    /// The plan on those limits ([`CurrentTorquePlan::new`]).
+    /// A plan the rig cannot carry out ([`CurrentTorquePlan::new`]'s
+    /// [`IdentError::ExceedsStaticLimit`] and [`IdentError::LoadTooLight`]).
     #[error(transparent)]
-    Plan(IdentError),
+    Unsafe(IdentError),
+    /// Another setting of the plan out of its range ([`CurrentTorquePlan::new`]'s
+    /// [`IdentError::InvalidValue`], e.g. fewer than 4 steps).
+    #[error(transparent)]
+    Setting(IdentError),
 }
 
 /// How the procedure decides that the bar has settled after a current step.
@@ -357,8 +362,8 @@ impl CurrentTorquePlan {
     ///
     /// # Errors
     /// [`PlanRefused::StaticLimit`] with the errors of [`StaticLimits::for_module`],
-    /// [`PlanRefused::Plan`] with those of [`CurrentTorquePlan::new`]. Nothing moves
-    /// before a plan exists.
+    /// [`PlanRefused::Unsafe`] and [`PlanRefused::Setting`] with those of
+    /// [`CurrentTorquePlan::new`]. Nothing moves before a plan exists.
     pub fn for_module(rig: &CurrentTorqueRig, request: &PlanRequest) -> Result<Self, PlanRefused> {
         let limits = StaticLimits::for_module(
             request.module_max_current_a,
@@ -368,8 +373,13 @@ impl CurrentTorquePlan {
         )
         .map_err(PlanRefused::StaticLimit)?;
         let max_current = request.max_current_a.unwrap_or(limits.static_current_a);
-        let mut plan =
-            Self::new(rig.load, limits, max_current, request.steps).map_err(PlanRefused::Plan)?;
+        let refused = |e| match e {
+            IdentError::ExceedsStaticLimit { .. } | IdentError::LoadTooLight { .. } => {
+                PlanRefused::Unsafe(e)
+            }
+            e => PlanRefused::Setting(e),
+        };
+        let mut plan = Self::new(rig.load, limits, max_current, request.steps).map_err(refused)?;
         plan.vertical_at = rig.vertical_at;
         Ok(plan)
     }
@@ -691,6 +701,37 @@ fn hex4<S: serde::Serializer>(v: &u16, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_str(&format!("{v:04x}"))
 }
 
+impl CurrentTorqueReport {
+    /// The report of `plan`'s run on the module at address `module` (serial, firmware
+    /// version, rated current MaxCur in A), with the fit of its settled `points`
+    /// ([`fit_current_torque`]); no angle noise and no map file recorded.
+    ///
+    /// # Errors
+    /// As [`fit_current_torque`].
+    pub fn new(
+        module: u8,
+        serial: u32,
+        firmware: u16,
+        module_max_current_a: f64,
+        plan: &CurrentTorquePlan,
+        points: Vec<CurrentTorquePoint>,
+    ) -> Result<Self, IdentError> {
+        Ok(Self {
+            module,
+            serial,
+            firmware,
+            module_max_current_a,
+            plan_max_current_a: plan.max_current_a(),
+            static_current_a: plan.limits().static_current_a,
+            moment_nm: plan.load().moment(),
+            sim_angle_noise_deg: None,
+            fit: fit_current_torque(&points)?,
+            points,
+            map_file: None,
+        })
+    }
+}
+
 impl std::fmt::Display for CurrentTorqueReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let fit = &self.fit;
@@ -865,7 +906,7 @@ mod report_tests {
         assert!(
             matches!(
                 e,
-                Err(PlanRefused::Plan(IdentError::ExceedsStaticLimit { .. }))
+                Err(PlanRefused::Unsafe(IdentError::ExceedsStaticLimit { .. }))
             ),
             "{e:?}"
         );
@@ -874,7 +915,20 @@ mod report_tests {
         q.slope_bound_nm_per_a = Some(20.0);
         let e = CurrentTorquePlan::for_module(&rig(), &q);
         assert!(
-            matches!(e, Err(PlanRefused::Plan(IdentError::LoadTooLight { .. }))),
+            matches!(e, Err(PlanRefused::Unsafe(IdentError::LoadTooLight { .. }))),
+            "{e:?}"
+        );
+        let mut q = request();
+        q.steps = 2;
+        let e = CurrentTorquePlan::for_module(&rig(), &q);
+        assert!(
+            matches!(
+                e,
+                Err(PlanRefused::Setting(IdentError::InvalidValue {
+                    what: "steps",
+                    ..
+                }))
+            ),
             "{e:?}"
         );
         let mut q = request();
@@ -882,6 +936,20 @@ mod report_tests {
         let e = CurrentTorquePlan::for_module(&rig(), &q);
         assert!(matches!(e, Err(PlanRefused::StaticLimit(_))), "{e:?}");
         assert!(e.is_err_and(|e| e.to_string().starts_with("rated_current_a = 0")));
+    }
+
+    #[test]
+    fn the_report_of_a_run_takes_the_plan_and_fits_the_points() {
+        let plan = CurrentTorquePlan::for_module(&rig(), &request()).expect("plan");
+        let r = report();
+        let got = CurrentTorqueReport::new(3, 90_003, 0x3511, 6.0, &plan, r.points.clone())
+            .expect("report");
+        assert_eq!(got.plan_max_current_a, 2.0);
+        assert_eq!(got.static_current_a, 2.0);
+        assert_eq!(got.moment_nm, plan.load().moment());
+        assert_eq!(got.fit, r.fit);
+        assert_eq!((got.sim_angle_noise_deg, got.map_file), (None, None));
+        assert!(CurrentTorqueReport::new(3, 1, 1, 6.0, &plan, Vec::new()).is_err());
     }
 
     #[test]

@@ -106,25 +106,6 @@ pub enum Injection {
     },
 }
 
-impl Injection {
-    /// The current–torque rig of thesis section 3.1.1.1 on a simulated module: the bar
-    /// and weight of `moment` N·m hung with the vertical at `vertical_at`
-    /// ([`Injection::GravityLoad`]), and the angle read with a reading error of
-    /// `angle_noise_rad` seeded by `seed` ([`Injection::AngleNoise`]; 0: exact).
-    pub fn bar_rig(moment: f64, vertical_at: f64, angle_noise_rad: f64, seed: u64) -> [Self; 2] {
-        [
-            Self::GravityLoad {
-                moment,
-                vertical_at,
-            },
-            Self::AngleNoise {
-                sigma_rad: angle_noise_rad,
-                seed,
-            },
-        ]
-    }
-}
-
 /// Seeded standard normal draws (the workspace's SplitMix64, Box–Muller) for
 /// [`Injection::AngleNoise`].
 #[derive(Debug, Clone, Copy)]
@@ -1397,25 +1378,6 @@ mod tests {
         });
         let off = reported_positions(&mut m, t, 3);
         assert!(off.iter().all(|x| (x - truth).abs() < 1e-6), "{off:?}");
-    }
-
-    #[test]
-    fn the_bar_rig_is_the_gravity_load_and_the_angle_noise() {
-        let [load, noise] = Injection::bar_rig(14.1, 0.2, 0.01, 7);
-        assert_eq!(
-            load,
-            Injection::GravityLoad {
-                moment: 14.1,
-                vertical_at: 0.2
-            }
-        );
-        assert_eq!(
-            noise,
-            Injection::AngleNoise {
-                sigma_rad: 0.01,
-                seed: 7
-            }
-        );
     }
 
     #[test]

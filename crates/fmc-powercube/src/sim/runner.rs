@@ -435,6 +435,30 @@ impl SimArm {
         self.with_module(id, |m| m.inject(what)).is_some()
     }
 
+    /// Hangs the current–torque rig of thesis section 3.1.1.1 on module `id`: the bar
+    /// and weight of `moment` N·m with the vertical at `vertical_at`
+    /// ([`Injection::GravityLoad`]), and its angle read with a reading error of
+    /// `angle_noise_rad` seeded by `seed` ([`Injection::AngleNoise`]; 0: exact); `false`
+    /// if there is no such module.
+    pub fn hang_bar(
+        &self,
+        id: ModuleId,
+        moment: f64,
+        vertical_at: f64,
+        angle_noise_rad: f64,
+        seed: u64,
+    ) -> bool {
+        let load = Injection::GravityLoad {
+            moment,
+            vertical_at,
+        };
+        let noise = Injection::AngleNoise {
+            sigma_rad: angle_noise_rad,
+            seed,
+        };
+        self.inject(id, load) && self.inject(id, noise)
+    }
+
     /// Whether every module thread is still serving (a module run by the bus always is).
     pub fn is_running(&self) -> bool {
         self.runners.iter().all(|(_, r)| match r {
