@@ -179,7 +179,8 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
         );
     }
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
-    let (mut bus, sim) = crate::powercube::open_spec(&a.bus).context("opening the bus")?;
+    let (mut bus, sim): (_, Option<crate::powercube::SimArm>) =
+        crate::powercube::open_spec(&a.bus).context("opening the bus")?;
     install_ack_filter(&mut bus).context("setting CAN filters")?;
     let vb = bus.virtual_bus();
     let mut m = procedure::open_current_driven(&mut bus, id, Duration::from_millis(a.timeout_ms))

@@ -209,7 +209,8 @@ fn a_guarded_body_runs_homed_and_ends_stopped_or_halted() {
     let stop = StopSignal::new();
     let v = procedure::guarded(open(&bus, 1), true, &stop, |g| {
         g.set_velocity(0.2)?;
-        g.link_mut().sleep(Duration::from_millis(300))?;
+        let run = Some(Duration::from_millis(300));
+        g.supervise(run, &StopSignal::new(), |m| m.check_moving().map(|_| false))?;
         Ok::<_, PowerCubeError>(g.status()?.velocity)
     })
     .unwrap();
@@ -222,23 +223,65 @@ fn a_guarded_body_runs_homed_and_ends_stopped_or_halted() {
     assert!(!watchdog_on(&mut m));
     // The body's error is its own, and the module is halted.
     let e = procedure::guarded(open(&bus, 1), false, &stop, |g| {
-        g.set_velocity(0.2)?;
-        Err::<(), _>("the body gave up")
+        g.set_velocity(0.2).map_err(|e| e.to_string())?;
+        Err::<(), _>("the body gave up".to_string())
     })
     .unwrap_err();
-    assert!(matches!(e, GuardedError::Body("the body gave up")), "{e:?}");
+    assert!(
+        matches!(&e, GuardedError::Body(m) if m == "the body gave up"),
+        "{e:?}"
+    );
     assert!(sim_state(&sim, 1).2.contains(CubeState::HALTED));
     // A signal before homing: stopped there, and the body never runs.
     let (bus, _sim) = arm(1);
     stop.raise();
-    let end = procedure::guarded(
+    let e = procedure::guarded(
         open(&bus, 1),
         true,
         &stop,
         |_| -> Result<(), PowerCubeError> { panic!("the body ran after the signal") },
     )
-    .unwrap();
-    assert_eq!(end, GuardedEnd::StoppedHoming(StopCause::Requested));
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            GuardedError::StoppedHoming {
+                cause: StopCause::Requested,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "interrupted by a stop request while homing module 1: stopped"
+    );
+    // A module opened current-driven takes its efforts as currents.
+    let m = procedure::open_current_driven(bus.node(), id(1), Duration::from_millis(200)).unwrap();
+    assert_eq!(m.info().torque_map, procedure::CURRENT_AS_EFFORT);
+}
+
+#[test]
+fn the_hung_bar_loads_the_simulated_module_and_blurs_its_angle() {
+    let (bus, sim) = arm(1);
+    let stop = StopSignal::new();
+    procedure::home_module(open(&bus, 1), Duration::from_secs(60), &stop).unwrap();
+    assert!(!sim.hang_bar(id(9), 10.0, 0.0, 0.0, 7), "no module 9");
+    assert!(sim.hang_bar(id(1), 0.0, 0.0, 0.05, 7));
+    let truth = sim_state(&sim, 1).0;
+    let mut m = open(&bus, 1);
+    let (a, b) = (m.status().unwrap().position, m.status().unwrap().position);
+    assert!(a != b && (a - truth).abs() < 0.3, "{a} {b} {truth}");
+    assert_eq!(sim_state(&sim, 1).0, truth, "the plant is untouched");
+    // A moment on the output: the unbraked joint, held at zero current, sags.
+    assert!(sim.hang_bar(id(1), 5.0, 0.5, 0.0, 7));
+    m.set_current(0.0).unwrap();
+    m.link_mut().sleep(Duration::from_millis(500)).unwrap();
+    assert!(
+        sim_state(&sim, 1).0 > truth + 0.01,
+        "{}",
+        sim_state(&sim, 1).0
+    );
 }
 
 #[test]
