@@ -152,8 +152,9 @@ pub fn run(cmd: IdentCommand, out: &mut dyn Write) -> Result<()> {
     }
 }
 
-fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
-    // The rig and the options that depend on the bus, before the bus is opened.
+/// The rig and the options that depend on the bus, checked before the bus is opened
+/// (usage errors naming the flags).
+fn checked_rig(a: &CurrentTorqueArgs) -> Result<CurrentTorqueRig> {
     let load = BarLoad::new(a.bar_length_m, a.bar_mass_kg, a.weight_kg)?;
     let is_sim = matches!(a.bus, BusSpec::Sim { .. });
     let noise = a.sim_angle_noise_deg;
@@ -178,6 +179,11 @@ fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
             a.bus
         );
     }
+    Ok(rig)
+}
+
+fn current_torque(a: CurrentTorqueArgs, out: &mut dyn Write) -> Result<()> {
+    let rig = checked_rig(&a)?;
     let id = ModuleId::new(a.id).map_err(|e| anyhow::anyhow!("--id: {e}"))?;
     let (mut bus, sim): (_, Option<crate::powercube::SimArm>) =
         crate::powercube::open_spec(&a.bus).context("opening the bus")?;
