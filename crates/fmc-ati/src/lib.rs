@@ -13,7 +13,7 @@
 //! * [`Calibration`] / [`SensorConfig`]: counts per unit and units (configuration or
 //!   device, never a constant), rated capacity.
 //! * `sim`: what the simulators share: `sim::WrenchSource`, noise at the thesis's
-//!   signal-to-noise ratio of 75, injectable `sim::Faults`.
+//!   signal-to-noise ratio of 75, injectable `sim::WireFaults`.
 //!
 //! **Features.** `sim` (default) builds the simulators and `sim::`. A hardware build
 //! (`default-features = false`) has the drivers, codecs and calibration only.

@@ -13,8 +13,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use fmc_ident::{
     CompletionOptions, DynamicsIdentOptions, DynamicsIdentSummary, ExcitationDesign,
-    FileProvenance, FilterOptions, FrictionTerms, Recording, Rule, RunSource, SensorNoise, Setting,
-    SimulatedFriction, SimulationOptions, check_hold_out, identify_dynamics,
+    FileProvenance, FilterOptions, FrictionTerms, RecordedRun, Rule, RunSource, SensorNoise,
+    Setting, SimulatedFriction, SimulationOptions, check_hold_out, identify_dynamics,
 };
 
 use crate::args::{RobotArgs, write_json};
@@ -215,7 +215,7 @@ pub fn run(a: DynamicsIdentArgs, out: &mut dyn Write) -> Result<()> {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             RunSource::Recorded {
-                recording: Recording::from_csv(&text, loaded.model.dof())
+                recording: RecordedRun::from_csv(&text, loaded.model.dof())
                     .with_context(|| format!("reading {}", path.display()))?,
                 hold_out: a.hold_out,
                 name: path.display().to_string(),

@@ -53,7 +53,7 @@ pub use procedure::{
     FilterOptions, IdentifiedFiles, Refusal, RunReport, RunSource, SimulatedFriction,
     SimulationOptions, base_parameter_unit, friction_path, identify_dynamics,
 };
-pub use recording::{Recording, SensorNoise, simulate_run, zero_phase_lowpass};
+pub use recording::{RecordedRun, SensorNoise, simulate_run, zero_phase_lowpass};
 pub use regressor::{
     FrictionTerms, LINK_PARAMETER_NAMES, LINK_PARAMETERS, RegressorData, chain_parameters,
     joint_torque_regressor, link_from_parameters, link_parameters, parameter_names,

@@ -30,7 +30,7 @@ use crate::estimate::{
 use crate::excitation::{
     Excitation, ExcitationLimits, ExcitationOptions, FourierTrajectory, optimise_excitation,
 };
-use crate::recording::{Recording, SensorNoise, simulate_run};
+use crate::recording::{RecordedRun, SensorNoise, simulate_run};
 use crate::regressor::{FrictionTerms, LINK_PARAMETERS, chain_parameters};
 use crate::robot_toml::{JointFrictionEntry, JointFrictionFile, model_to_toml};
 use crate::settings::{SettingError, check_hold_out};
@@ -204,7 +204,7 @@ pub enum RunSource {
     /// A recorded run; its end is held out of the fit and validates it (measured torques).
     Recorded {
         /// The run.
-        recording: Recording,
+        recording: RecordedRun,
         /// Fraction of the run (its end) held out, `0 < hold_out <` [`crate::MAX_HOLD_OUT`].
         hold_out: f64,
         /// The run's name (its file) in errors about it.
@@ -213,7 +213,7 @@ pub enum RunSource {
 }
 
 /// How a run's positions and torques become identification data
-/// ([`Recording::to_dataset_filtered`]).
+/// ([`RecordedRun::to_dataset_filtered`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FilterOptions {
     /// Low-pass cut-off of the positions (before they are differentiated), Hz.
@@ -463,7 +463,7 @@ impl Check {
 
 /// The data of a recorded run: the fit's part and the held-out end.
 fn recorded(
-    rec: &Recording,
+    rec: &RecordedRun,
     hold_out: f64,
     name: &str,
     filter: &FilterOptions,

@@ -4,7 +4,7 @@
 //! CSV layout: a header `t,q1,…,qN,tau1,…,tauN` (any names; the first column is time in
 //! s, then `N` positions in rad, then `N` torques in N·m), one row per sample at a
 //! constant rate. Speeds and accelerations are not measured:
-//! [`Recording::to_dataset_filtered`] low-passes positions and torques with zero-phase
+//! [`RecordedRun::to_dataset_filtered`] low-passes positions and torques with zero-phase
 //! filters (a second-order Butterworth run forward and backward, so no lag; the torques'
 //! cut-off may be higher, to keep friction's steps at speed reversals) and differentiates
 //! the positions by central differences, then drops the ends the filter has not settled
@@ -22,7 +22,7 @@ use fmc_signal::SplitMix64;
 
 /// A recorded run.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Recording {
+pub struct RecordedRun {
     /// Joints.
     pub n: usize,
     /// Sample times, s (constant step).
@@ -42,13 +42,13 @@ pub struct SensorNoise {
     pub torque: f64,
 }
 
-impl Recording {
+impl RecordedRun {
     /// Reads a CSV recording with `n` joints.
     ///
     /// # Errors
     /// [`DynamicsIdentError::Data`] naming the line of a malformed row.
-    pub fn from_csv(text: &str, n: usize) -> Result<Recording, DynamicsIdentError> {
-        let mut rec = Recording {
+    pub fn from_csv(text: &str, n: usize) -> Result<RecordedRun, DynamicsIdentError> {
+        let mut rec = RecordedRun {
             n,
             t: Vec::new(),
             q: Vec::new(),
@@ -84,7 +84,7 @@ impl Recording {
         Ok(rec)
     }
 
-    /// The recording as CSV (the layout [`Recording::from_csv`] reads).
+    /// The recording as CSV (the layout [`RecordedRun::from_csv`] reads).
     pub fn to_csv(&self) -> String {
         let mut s = String::from("t");
         for i in 1..=self.n {
@@ -122,14 +122,14 @@ impl Recording {
         self.to_dataset_filtered(cutoff_hz, cutoff_hz, trim, decimate)
     }
 
-    /// [`Recording::to_dataset`] with the torques low-passed at `torque_cutoff_hz` and the
+    /// [`RecordedRun::to_dataset`] with the torques low-passed at `torque_cutoff_hz` and the
     /// positions at `position_cutoff_hz`. Both filters are zero-phase, so the two differ
     /// only in gain, which is within 1e-4 of 1 below a fifth of the lower cut-off: a
     /// higher torque cut-off keeps the fast torque steps of Coulomb friction at speed
     /// reversals where the regressor's friction columns (of the filtered speeds) put them.
     ///
     /// # Errors
-    /// As [`Recording::to_dataset`].
+    /// As [`RecordedRun::to_dataset`].
     pub fn to_dataset_filtered(
         &self,
         position_cutoff_hz: f64,
@@ -255,7 +255,7 @@ pub fn simulate_run(
     kd_per_s: f64,
     noise: SensorNoise,
     seed: u64,
-) -> Result<Recording, DynamicsIdentError> {
+) -> Result<RecordedRun, DynamicsIdentError> {
     let n = truth.chain.dof();
     let mut plant = ArmPlant::new(&truth.chain);
     plant.set_friction(&truth.friction);
@@ -269,7 +269,7 @@ pub fn simulate_run(
     let mut held = vec![0.0; n];
     let mut rng = SplitMix64::new(seed);
     let steps = (duration / dt).round() as usize;
-    let mut rec = Recording {
+    let mut rec = RecordedRun {
         n,
         t: Vec::with_capacity(steps + 1),
         q: Vec::with_capacity((steps + 1) * n),

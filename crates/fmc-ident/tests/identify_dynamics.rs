@@ -281,7 +281,7 @@ fn bad_settings_and_a_short_run_are_typed_errors() {
 
     // 1.2 s at 1 kHz: after trimming 0.5 s at each end and decimating by 20, ten samples,
     // the held-out quarter of which rounds to nothing... or too few to fit.
-    let recording = fmc_ident::Recording {
+    let recording = fmc_ident::RecordedRun {
         n: 6,
         t: (0..1200).map(|k| k as f64 * 1e-3).collect(),
         q: (0..1200 * 6).map(|k| (k as f64 * 1e-4).sin()).collect(),

@@ -44,7 +44,7 @@ pub enum OpenError {
     /// The simulated modules of `sim[:N]` could not be started.
     #[cfg(feature = "sim")]
     #[error("starting the simulated modules")]
-    Sim(#[source] crate::sim::SimError),
+    Sim(#[source] crate::sim::SimulatorError),
     /// `sim[:N]` in a build without the `sim` feature (a bus nothing would answer on).
     #[cfg(not(feature = "sim"))]
     #[error("{0}: this build has no simulated modules (feature `sim`)")]
@@ -72,7 +72,7 @@ pub enum OpenError {
 #[cfg(feature = "sim")]
 pub fn open_spec(spec: &BusSpec) -> Result<(AnyBus, Option<SessionArm>), OpenError> {
     crate::sim::open_bus(spec).map_err(|e| match e {
-        crate::sim::SimError::Open(e) => OpenError::Bus(e),
+        crate::sim::SimulatorError::Open(e) => OpenError::Bus(e),
         e => OpenError::Sim(e),
     })
 }

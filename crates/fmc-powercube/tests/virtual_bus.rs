@@ -681,7 +681,7 @@ fn the_chain_reaches_the_bus_limited_rate() {
 #[test]
 fn bus_specs_open_with_the_simulated_arm_they_ask_for() {
     use fmc_powercube::bus::BusSpec;
-    use fmc_powercube::sim::{DEFAULT_SIM_MODULES, SimError, open_bus};
+    use fmc_powercube::sim::{DEFAULT_SIM_MODULES, SimulatorError, open_bus};
     let spec = |s: &str| s.parse::<BusSpec>().unwrap();
     let (bus, arm) = open_bus(&spec("sim")).unwrap();
     let arm = arm.expect("a simulated arm");
@@ -697,6 +697,6 @@ fn bus_specs_open_with_the_simulated_arm_they_ask_for() {
     assert!(matches!(e, PowerCubeError::Config(_)), "{e}");
     // More modules than addresses.
     let e = open_bus(&spec("sim:32")).unwrap_err();
-    assert!(matches!(e, SimError::TooManyModules(32)), "{e}");
+    assert!(matches!(e, SimulatorError::TooManyModules(32)), "{e}");
     assert_eq!(e.kind(), ErrorKind::Configuration);
 }

@@ -18,7 +18,7 @@ use super::codec::{
 };
 use crate::calibration::Calibration;
 use crate::error::AtiError;
-use crate::sim::{Faults, NoiseModel, WrenchSource};
+use crate::sim::{NoiseModel, WireFaults, WrenchSource};
 
 /// Settings of the simulated controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,7 +71,7 @@ impl SerialSimConfig {
 /// warm-starts; `CB` changes the throttle; an unknown command gets an `Error:` line.
 pub struct SerialSimulator {
     path: String,
-    faults: Faults,
+    faults: WireFaults,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     slave: Option<TTYPort>,
@@ -104,7 +104,7 @@ impl SerialSimulator {
             .name()
             .ok_or_else(|| AtiError::Config("pseudo-terminal has no name".into()))?;
         let _ = master.set_timeout(Duration::from_millis(5));
-        let faults = Faults::new();
+        let faults = WireFaults::new();
         let stop = Arc::new(AtomicBool::new(false));
         let mut state = SimState::new(config, Box::new(source), faults.clone());
         let stop2 = stop.clone();
@@ -130,7 +130,7 @@ impl SerialSimulator {
     }
 
     /// The fault injector.
-    pub fn faults(&self) -> Faults {
+    pub fn faults(&self) -> WireFaults {
         self.faults.clone()
     }
 
@@ -159,7 +159,7 @@ impl Drop for SerialSimulator {
 struct SimState {
     config: SerialSimConfig,
     source: Box<dyn WrenchSource>,
-    faults: Faults,
+    faults: WireFaults,
     noise: NoiseModel,
     start: Instant,
     mode: RecordMode,
@@ -176,7 +176,7 @@ struct SimState {
 }
 
 impl SimState {
-    fn new(config: SerialSimConfig, source: Box<dyn WrenchSource>, faults: Faults) -> Self {
+    fn new(config: SerialSimConfig, source: Box<dyn WrenchSource>, faults: WireFaults) -> Self {
         let now = Instant::now();
         Self {
             noise: NoiseModel::from_snr(&config.capacity, config.snr, config.seed),
@@ -255,7 +255,7 @@ impl SimState {
             return;
         }
         if let Some(d) = self.faults.take_stall() {
-            Faults::wait_stall(d, stop);
+            WireFaults::wait_stall(d, stop);
             self.next_record = Instant::now();
         }
         let now = Instant::now();

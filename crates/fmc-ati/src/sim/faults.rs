@@ -35,7 +35,7 @@ struct Inner {
 /// * bad checksum (serial binary with checksum): the checksum byte is wrong;
 /// * duplicate (Net F/T): the previous datagram is sent again.
 #[derive(Debug, Clone, Default)]
-pub struct Faults(Arc<Inner>);
+pub struct WireFaults(Arc<Inner>);
 
 /// How many faults of each kind a simulator has injected so far.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -59,7 +59,7 @@ fn take(a: &AtomicU32) -> bool {
         .is_ok()
 }
 
-impl Faults {
+impl WireFaults {
     /// No faults armed.
     pub fn new() -> Self {
         Self::default()
@@ -177,7 +177,7 @@ mod tests {
 
     #[test]
     fn armed_faults_are_consumed_once_each() {
-        let f = Faults::new();
+        let f = WireFaults::new();
         f.drop_next(2);
         assert!(f.take_drop());
         assert!(f.clone().take_drop());

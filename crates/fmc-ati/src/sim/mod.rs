@@ -4,7 +4,7 @@
 mod faults;
 mod noise;
 
-pub use faults::{FaultCounts, Faults};
+pub use faults::{FaultCounts, WireFaults};
 pub use noise::{NoiseModel, SplitMix64};
 
 use fmc_math::Wrench;

@@ -255,7 +255,7 @@ impl Pacer for HilPacer {
 /// these devices cannot have it.
 pub(crate) fn inject(
     fault: crate::cell::InjectedFault,
-    faults: &fmc_ati::sim::Faults,
+    faults: &fmc_ati::sim::WireFaults,
     mw: &ModuleWorld,
     bus: &VirtualBus,
     wrist: usize,

@@ -10,6 +10,6 @@ mod spec;
 
 pub use module::{Injection, RAW_CURRENT_FULL_SCALE, SIM_STEP, SOFT_LIMIT_MARGIN, SimModule};
 pub use runner::{
-    DEFAULT_SIM_MODULES, IDLE_TICK, SharedModule, SimArm, SimError, SimRunner, open_bus,
+    DEFAULT_SIM_MODULES, IDLE_TICK, SharedModule, SimArm, SimRunner, SimulatorError, open_bus,
 };
 pub use spec::{ControlSpec, HomingSpec, LimitSpec, ModuleKind, ModuleSpec, MotorSpec, SpecError};

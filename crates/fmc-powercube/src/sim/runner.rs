@@ -47,7 +47,7 @@ pub type SharedModule = Arc<Mutex<SimModule>>;
 /// A simulator could not be started.
 #[derive(Debug, Error)]
 #[non_exhaustive]
-pub enum SimError {
+pub enum SimulatorError {
     /// A module specification is invalid.
     #[error(transparent)]
     Spec(#[from] SpecError),
@@ -68,11 +68,11 @@ pub enum SimError {
     Stopped,
 }
 
-impl Error for SimError {
+impl Error for SimulatorError {
     fn kind(&self) -> ErrorKind {
         match self {
-            SimError::Open(e) => e.kind(),
-            SimError::Stopped => ErrorKind::Disconnected,
+            SimulatorError::Open(e) => e.kind(),
+            SimulatorError::Stopped => ErrorKind::Disconnected,
             _ => ErrorKind::Configuration,
         }
     }
@@ -99,9 +99,9 @@ pub const DEFAULT_SIM_MODULES: usize = 6;
 /// ```
 ///
 /// # Errors
-/// [`SimError::Open`] if the bus cannot be opened, [`SimError::TooManyModules`] for
+/// [`SimulatorError::Open`] if the bus cannot be opened, [`SimulatorError::TooManyModules`] for
 /// `sim:N` with `N > 31`, or the modules' start-up errors.
-pub fn open_bus(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>), SimError> {
+pub fn open_bus(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>), SimulatorError> {
     let n = match spec {
         BusSpec::Sim { devices } => Some(devices.unwrap_or(DEFAULT_SIM_MODULES)),
         _ => None,
@@ -109,7 +109,7 @@ pub fn open_bus(spec: &BusSpec) -> Result<(AnyBus, Option<SimArm>), SimError> {
     if let Some(n) = n
         && n > 31
     {
-        return Err(SimError::TooManyModules(n));
+        return Err(SimulatorError::TooManyModules(n));
     }
     let bus = spec.open()?;
     let arm = match (n, bus.virtual_bus()) {
@@ -150,7 +150,7 @@ impl SimRunner {
         mut bus: B,
         modules: Vec<SimModule>,
         closer: Option<Box<dyn Fn() + Send>>,
-    ) -> Result<SimRunner, SimError>
+    ) -> Result<SimRunner, SimulatorError>
     where
         B: CanBus + Clock + Send + 'static,
     {
@@ -290,7 +290,7 @@ impl core::fmt::Debug for Member {
 /// let bus = VirtualBus::new(BitRate::M1, ClockMode::Simulated);
 /// let arm = SimArm::thesis(&bus)?; // ids 1..=6: PR 110 ×2, PR 090 ×2, PW 090 ×2
 /// assert_eq!(arm.ids().len(), 6);
-/// # Ok::<(), fmc_powercube::sim::SimError>(())
+/// # Ok::<(), fmc_powercube::sim::SimulatorError>(())
 /// ```
 #[derive(Debug)]
 pub struct SimArm {
@@ -302,11 +302,11 @@ impl SimArm {
     /// own.
     ///
     /// # Errors
-    /// [`SimError`] for an invalid spec, a duplicate id, or a thread that cannot start.
+    /// [`SimulatorError`] for an invalid spec, a duplicate id, or a thread that cannot start.
     pub fn spawn(
         bus: &VirtualBus,
         modules: Vec<(ModuleId, ModuleSpec)>,
-    ) -> Result<SimArm, SimError> {
+    ) -> Result<SimArm, SimulatorError> {
         SimArm::make(modules, |m| {
             let node = bus.node();
             let closer = node.closer();
@@ -337,11 +337,11 @@ impl SimArm {
     /// ```
     ///
     /// # Errors
-    /// [`SimError`] for an invalid spec or a duplicate id.
+    /// [`SimulatorError`] for an invalid spec or a duplicate id.
     pub fn lock_step(
         bus: &VirtualBus,
         modules: Vec<(ModuleId, ModuleSpec)>,
-    ) -> Result<SimArm, SimError> {
+    ) -> Result<SimArm, SimulatorError> {
         SimArm::make(modules, |m| {
             let module: SharedModule = Arc::new(Mutex::new(m));
             let device = bus.device(
@@ -356,12 +356,12 @@ impl SimArm {
 
     fn make(
         modules: Vec<(ModuleId, ModuleSpec)>,
-        mut serve: impl FnMut(SimModule) -> Result<Member, SimError>,
-    ) -> Result<SimArm, SimError> {
+        mut serve: impl FnMut(SimModule) -> Result<Member, SimulatorError>,
+    ) -> Result<SimArm, SimulatorError> {
         let mut runners: Vec<(ModuleId, Member)> = Vec::with_capacity(modules.len());
         for (id, spec) in modules {
             if runners.iter().any(|(i, _)| *i == id) {
-                return Err(SimError::DuplicateId(id));
+                return Err(SimulatorError::DuplicateId(id));
             }
             let m = SimModule::new(id, spec)?;
             runners.push((id, serve(m)?));
@@ -373,8 +373,8 @@ impl SimArm {
     /// PR 090, PW 090 (two axes).
     ///
     /// # Errors
-    /// [`SimError`].
-    pub fn thesis(bus: &VirtualBus) -> Result<SimArm, SimError> {
+    /// [`SimulatorError`].
+    pub fn thesis(bus: &VirtualBus) -> Result<SimArm, SimulatorError> {
         SimArm::first_n(bus, 6)
     }
 
@@ -382,21 +382,21 @@ impl SimArm {
     /// modules beyond.
     ///
     /// # Errors
-    /// [`SimError`].
-    pub fn first_n(bus: &VirtualBus, n: usize) -> Result<SimArm, SimError> {
+    /// [`SimulatorError`].
+    pub fn first_n(bus: &VirtualBus, n: usize) -> Result<SimArm, SimulatorError> {
         SimArm::spawn(bus, SimArm::first_n_specs(n)?)
     }
 
     /// The modules of [`SimArm::thesis`], for [`SimArm::spawn`] or [`SimArm::lock_step`].
     ///
     /// # Errors
-    /// [`SimError`].
-    pub fn thesis_specs() -> Result<Vec<(ModuleId, ModuleSpec)>, SimError> {
+    /// [`SimulatorError`].
+    pub fn thesis_specs() -> Result<Vec<(ModuleId, ModuleSpec)>, SimulatorError> {
         SimArm::first_n_specs(6)
     }
 
     /// The modules of [`SimArm::first_n`].
-    fn first_n_specs(n: usize) -> Result<Vec<(ModuleId, ModuleSpec)>, SimError> {
+    fn first_n_specs(n: usize) -> Result<Vec<(ModuleId, ModuleSpec)>, SimulatorError> {
         let arm = ModuleSpec::thesis_arm()?;
         let mut modules = Vec::with_capacity(n);
         for (k, id) in ModuleId::all().take(n.min(31)).enumerate() {
@@ -471,11 +471,11 @@ impl SimArm {
     /// every 50 ms that every module still serves ([`SimArm::is_running`]).
     ///
     /// # Errors
-    /// [`SimError::Stopped`] when a module stops serving.
-    pub fn serve_until(&self, end: Option<std::time::Instant>) -> Result<(), SimError> {
+    /// [`SimulatorError::Stopped`] when a module stops serving.
+    pub fn serve_until(&self, end: Option<std::time::Instant>) -> Result<(), SimulatorError> {
         while end.is_none_or(|e| std::time::Instant::now() < e) {
             if !self.is_running() {
-                return Err(SimError::Stopped);
+                return Err(SimulatorError::Stopped);
             }
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -496,6 +496,6 @@ mod serve_tests {
         let end = t0 + Duration::from_millis(120);
         arm.serve_until(Some(end)).expect("served");
         assert!(std::time::Instant::now() >= end);
-        assert_eq!(SimError::Stopped.kind(), ErrorKind::Disconnected);
+        assert_eq!(SimulatorError::Stopped.kind(), ErrorKind::Disconnected);
     }
 }

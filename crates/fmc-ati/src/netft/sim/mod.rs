@@ -35,7 +35,7 @@ use fmc_math::nalgebra::Vector6;
 use super::codec::{RdtRecord, StatusLayout};
 use crate::calibration::Calibration;
 use crate::error::AtiError;
-use crate::sim::{Faults, NoiseModel, WrenchSource};
+use crate::sim::{NoiseModel, WireFaults, WrenchSource};
 
 /// Settings of the simulated box (both modes; the socket addresses are used by
 /// [`NetFtSimulator`] only).
@@ -109,14 +109,14 @@ struct RecordMaker {
     layout: StatusLayout,
     source: Box<dyn WrenchSource>,
     noise: NoiseModel,
-    faults: Faults,
+    faults: WireFaults,
     ft_sequence: u32,
     latched: bool,
     bias: Option<Wrench>,
 }
 
 impl RecordMaker {
-    fn new(config: &NetFtSimConfig, source: Box<dyn WrenchSource>, faults: Faults) -> Self {
+    fn new(config: &NetFtSimConfig, source: Box<dyn WrenchSource>, faults: WireFaults) -> Self {
         Self {
             calibration: config.calibration,
             capacity: config.capacity.as_vector(),

@@ -14,7 +14,7 @@ use crate::error::AtiError;
 use crate::netft::codec::{RDT_RECORD_LEN, RdtCommand, RdtRequest};
 use crate::netft::driver::{MAX_DATAGRAM, NetFt, NetFtConfig, SideChannel};
 use crate::netft::transport::RdtTransport;
-use crate::sim::{Faults, WrenchSource};
+use crate::sim::{WireFaults, WrenchSource};
 
 /// A simulated Net F/T box on simulated time ([`SimClock`]), for simulated cells: the same
 /// RDT records, sequence numbers, status words, noise, saturation, bias, latch and faults
@@ -49,7 +49,7 @@ use crate::sim::{Faults, WrenchSource};
 ///
 /// The box serves no HTTP or TCP side channel: [`SimTimeNetFtSimulator::connect`] gives
 /// the driver the box's calibration when the configuration names any side channel.
-/// Faults ([`SimTimeNetFtSimulator::faults`]) act as on the wall-clock box; a stall
+/// WireFaults ([`SimTimeNetFtSimulator::faults`]) act as on the wall-clock box; a stall
 /// silences the box for its duration of simulated time from the last time the driver
 /// looked (records due in it are never sent).
 ///
@@ -85,7 +85,7 @@ use crate::sim::{Faults, WrenchSource};
 pub struct SimTimeNetFtSimulator {
     core: Arc<Mutex<Core>>,
     clock: SimClock,
-    faults: Faults,
+    faults: WireFaults,
     calibration: Calibration,
 }
 
@@ -120,7 +120,7 @@ impl SimTimeNetFtSimulator {
         source: impl WrenchSource + 'static,
     ) -> Result<Self, AtiError> {
         config.validate()?;
-        let faults = Faults::new();
+        let faults = WireFaults::new();
         let core = Core {
             maker: RecordMaker::new(&config, Box::new(source), faults.clone()),
             faults: faults.clone(),
@@ -194,7 +194,7 @@ impl SimTimeNetFtSimulator {
     }
 
     /// The fault injector.
-    pub fn faults(&self) -> Faults {
+    pub fn faults(&self) -> WireFaults {
         self.faults.clone()
     }
 
@@ -357,7 +357,7 @@ impl Stream {
 
 struct Core {
     maker: RecordMaker,
-    faults: Faults,
+    faults: WireFaults,
     rate_hz: u32,
     buffer_records: u32,
     stream: Option<Stream>,

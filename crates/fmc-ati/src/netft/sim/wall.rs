@@ -13,7 +13,7 @@ use crate::error::AtiError;
 use crate::netft::codec::{
     CALINFO_REQUEST_LEN, CalInfo, RDT_RECORD_LEN, RdtCommand, RdtRequest, encode_calinfo,
 };
-use crate::sim::{Faults, WrenchSource};
+use crate::sim::{WireFaults, WrenchSource};
 
 #[derive(Debug)]
 struct Shared {
@@ -65,7 +65,7 @@ pub struct NetFtSimulator {
     http_addr: Option<SocketAddr>,
     calinfo_addr: Option<SocketAddr>,
     shared: Arc<Shared>,
-    faults: Faults,
+    faults: WireFaults,
     threads: Vec<JoinHandle<()>>,
 }
 
@@ -102,7 +102,7 @@ impl NetFtSimulator {
             stop: AtomicBool::new(false),
             rate_hz: AtomicU32::new(config.rate_hz),
         });
-        let faults = Faults::new();
+        let faults = WireFaults::new();
         let mut threads = Vec::new();
         let mut http_addr = None;
         if let Some(b) = config.http_bind {
@@ -150,7 +150,7 @@ impl NetFtSimulator {
     }
 
     /// The fault injector.
-    pub fn faults(&self) -> Faults {
+    pub fn faults(&self) -> WireFaults {
         self.faults.clone()
     }
 
@@ -265,7 +265,7 @@ fn calinfo(s: &mut TcpStream, config: &NetFtSimConfig) {
 struct Rdt {
     config: NetFtSimConfig,
     maker: RecordMaker,
-    faults: Faults,
+    faults: WireFaults,
     shared: Arc<Shared>,
     start: Instant,
     client: Option<SocketAddr>,
@@ -280,7 +280,7 @@ impl Rdt {
     fn new(
         config: NetFtSimConfig,
         source: Box<dyn WrenchSource>,
-        faults: Faults,
+        faults: WireFaults,
         shared: Arc<Shared>,
     ) -> Self {
         let now = Instant::now();
@@ -315,7 +315,7 @@ impl Rdt {
                 continue;
             };
             if let Some(d) = self.faults.take_stall() {
-                Faults::wait_stall(d, &self.shared.stop);
+                WireFaults::wait_stall(d, &self.shared.stop);
                 // The box's clock runs on: the samples of the stall are never sent.
                 self.sent_records = self.due_records();
             }
