@@ -70,7 +70,9 @@ pub use metrics::{
     ContactMetrics, Ending, MotionMetrics, contact_metrics, force_phases, motion_metrics,
     run_metrics, task_metrics,
 };
-pub use observe::{AfterCycle, BeforeCycle, HandPush, RunEnd, RunObserver, RunStart};
+pub use observe::{
+    AfterCycle, BeforeCycle, HandPush, RunEnd, RunObserver, RunStart, StopOnRequest,
+};
 pub use run::{CSV_HEADER, CellRun, CycleRecord, LoopPlan, LoopRun, RunOptions, RunQuantity};
 #[cfg(feature = "sim")]
 pub use serve::{ServeConfig, SimulatedCell};

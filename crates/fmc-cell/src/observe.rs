@@ -240,6 +240,36 @@ impl RunObserver for Live {
 /// `t`, s from the start of the run, and the tool pose.
 pub type HandPush = Box<dyn FnMut(f64, &Pose) -> Vector6<f64> + Send>;
 
+/// An observer that stops the run as soon as `signal` is raised: a requested stop
+/// ([`StopReason::Requested`]: the controller holds its last safe command and the loop
+/// ends, the recording and the live view closed whole), on every backend. With
+/// `fmc_rt::termination()` it gives SIGINT / SIGTERM / SIGHUP that meaning, as `fmc run`
+/// does; with a `StopSignal` raised by hand it is another thread's stop button.
+#[derive(Debug, Clone)]
+pub struct StopOnRequest {
+    signal: fmc_rt::StopSignal,
+}
+
+impl StopOnRequest {
+    /// Polls `signal` before every cycle.
+    pub fn new(signal: fmc_rt::StopSignal) -> StopOnRequest {
+        StopOnRequest { signal }
+    }
+
+    /// Why the signal was raised, if it was.
+    pub fn raised(&self) -> Option<fmc_rt::StopCause> {
+        self.signal.raised()
+    }
+}
+
+impl RunObserver for StopOnRequest {
+    fn before_cycle(&mut self, cycle: &mut BeforeCycle<'_>) {
+        if self.signal.raised().is_some() {
+            cycle.request_stop(StopReason::Requested);
+        }
+    }
+}
+
 /// The stop requests of a hardware cell's loop: the cell's and the process's stop signals
 /// polled before every cycle; a raised one stops the run ([`StopReason::Requested`]: the
 /// controller holds, and the loop ends the arm's motion guard holding).

@@ -68,7 +68,8 @@ use clap::{Parser, Subcommand};
                   2 bad usage (an unknown command or flag, a value that does not parse or that \
                   the command cannot accept); 3 a safety stop of `fmc run` (the run's output \
                   is printed first); 4 a run of `fmc run` whose force task never made \
-                  contact (its output printed first).\n\nFixtures (default robot and environment files) are \
+                  contact (its output printed first); 130 / 143 / 129 a run of `fmc run` \
+                  stopped by SIGINT / SIGTERM / SIGHUP (a requested stop; output printed first).\n\nFixtures (default robot and environment files) are \
                   looked for in --fixtures DIR, else $FMC_FIXTURES, else a `fixtures` directory \
                   beside the binary or above it, else ./fixtures. JSON output carries \
                   \"schema\": \"fmc/<command>/v1\" and units in its keys; see docs/cli.md."

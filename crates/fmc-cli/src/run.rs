@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use fmc_cell::{CellChoice, CellError, CellRun};
 use fmc_task::Task;
@@ -39,7 +39,7 @@ pub const NO_CONTACT_EXIT: i32 = 4;
 /// Arguments of `fmc run`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Exit status: 0 the task completed; 3 a safety stop (the stop, its axis, value, limit and cycle are printed); 4 a task with a force phase that never made contact (\"contact_made\": false, a warning on standard error); 1 an error (a file, a device, a cell that cannot be built); 2 bad arguments."
+    after_help = "Exit status: 0 the task completed; 3 a safety stop (the stop, its axis, value, limit and cycle are printed); 4 a task with a force phase that never made contact (\"contact_made\": false, a warning on standard error); 1 an error (a file, a device, a cell that cannot be built); 2 bad arguments; 130, 143, 129 the run was stopped by SIGINT (Ctrl-C), SIGTERM or SIGHUP: a requested stop on every backend (the arm holds, a recording is closed whole, the output is printed first); a second signal ends fmc at once."
 )]
 pub struct RunArgs {
     /// The task file (fixtures/tasks/*.toml).
@@ -147,7 +147,13 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     // (the simulated testbed finishes in moments): redrawn on a terminal, else one line.
     let ticker = (args.cell.is_some() || args.backend != Backend::Sim)
         .then(|| crate::progress::Ticker::start(&format!("run {} on {}", task.name, s.spec.name)));
-    let run = cell.run_with(&task, &args.options()).map_err(|e| match e {
+    // SIGINT / SIGTERM / SIGHUP from here on: a requested stop on every backend (the arm
+    // holds, the recording closes whole, the output is printed), then the signal's exit
+    // status; a second signal ends the process at once.
+    let signal = fmc_rt::termination().context("installing the SIGINT / SIGTERM handlers")?;
+    let mut on_signal = fmc_cell::StopOnRequest::new(signal);
+    let run = cell.run_observed(&task, &args.options(), &mut [&mut on_signal]);
+    let run = run.map_err(|e| match e {
         e @ CellError::Refused(_) => crate::task::refused(e, &task.places, &choice),
         e => anyhow::Error::from(e).context(format!("running {} on `{}`", task.name, s.spec.name)),
     })?;
@@ -167,7 +173,24 @@ pub fn run(args: RunArgs, out: &mut impl Write) -> Result<()> {
     } else {
         write!(out, "{}", run.summary(&task))?;
     }
+    if let Some(cause) = on_signal.raised() {
+        out.flush()?;
+        crate::progress::flush_final_lines();
+        eprintln!("stopped by {cause}: the run ended with a requested stop");
+        std::process::exit(signal_exit(cause));
+    }
     exit_status(&task, &run, out)
+}
+
+/// The exit status of a run stopped by a signal, as a shell reports a process the signal
+/// ended: 128 + its number (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
+fn signal_exit(cause: fmc_rt::StopCause) -> i32 {
+    match cause {
+        fmc_rt::StopCause::Interrupt => 130,
+        fmc_rt::StopCause::Terminate => 143,
+        fmc_rt::StopCause::Hangup => 129,
+        fmc_rt::StopCause::Requested => 1,
+    }
 }
 
 /// The recording's and the live view's summaries, on standard error.
